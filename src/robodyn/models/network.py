@@ -1,0 +1,257 @@
+"""The paper's structured network, batched over joints, with its analytic Jacobian.
+
+For joint i (one network per joint, all joints evaluated as one batch)::
+
+    y_i(k) = Σ_j f_ij(x(k)) · u_j(k) + g_i(z(k))
+
+where every ``f_ij`` and ``g_i`` is a small multilayer perceptron: hidden layer(s) of
+sigmoidal neurons followed by one linear neuron (paper, eqs. 15–16). ``x`` are the
+inputs of the matrix elements (q(k)), ``z`` the inputs of the bias term ([q(k), q(k−1)]).
+
+This module knows nothing about robots or units: it maps arrays to arrays. Parameters of
+all joints are one array ``w`` of shape (B, P), B = number of joints (networks), laid out
+per joint as ``[f_i1 | f_i2 | … | f_in | g_i]`` and, inside each sub-network, layer by
+layer ``W_1 (h_1×d), b_1 (h_1), …, W_L, b_L, c (h_L), d (1)``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["ACTIVATIONS", "Activation", "StructuredNetwork", "subnet_param_count"]
+
+
+@dataclass(frozen=True)
+class Activation:
+    """A sigmoidal activation: its function, its derivative expressed through its output,
+    and its active input range (where it is not saturated, for Nguyen–Widrow)."""
+
+    name: str
+    active_range: float
+
+    def __call__(self, x: np.ndarray) -> np.ndarray:
+        if self.name == "bipolar":
+            # 2/(1 + e^-x) - 1 == tanh(x/2): the paper's eq. (15) with its lost "2" restored.
+            return np.tanh(0.5 * x)
+        return np.tanh(x)
+
+    def derivative_from_output(self, y: np.ndarray) -> np.ndarray:
+        if self.name == "bipolar":
+            return 0.5 * (1.0 - y * y)
+        return 1.0 - y * y
+
+
+ACTIVATIONS = {
+    "bipolar": Activation("bipolar", active_range=4.0),
+    "tanh": Activation("tanh", active_range=2.0),
+}
+
+
+def subnet_param_count(n_inputs: int, hidden: tuple[int, ...]) -> int:
+    """Weights and biases of one sub-network with ``n_inputs`` inputs, hidden widths ``hidden``
+    and one linear output neuron."""
+    count, fan_in = 0, n_inputs
+    for width in hidden:
+        count += width * (fan_in + 1)
+        fan_in = width
+    return count + fan_in + 1
+
+
+class _SubnetLayout:
+    """Slices of one sub-network's parameters inside its flat block."""
+
+    def __init__(self, n_inputs: int, hidden: tuple[int, ...]):
+        self.n_inputs = n_inputs
+        self.hidden = hidden
+        self.layers: list[tuple[slice, slice, tuple[int, int]]] = []
+        offset, fan_in = 0, n_inputs
+        for width in hidden:
+            w_slice = slice(offset, offset + width * fan_in)
+            offset += width * fan_in
+            b_slice = slice(offset, offset + width)
+            offset += width
+            self.layers.append((w_slice, b_slice, (width, fan_in)))
+            fan_in = width
+        self.out_w = slice(offset, offset + fan_in)
+        self.out_b = slice(offset + fan_in, offset + fan_in + 1)
+        self.size = offset + fan_in + 1
+
+
+def _mlp_forward(theta: np.ndarray, x: np.ndarray, layout: _SubnetLayout, act: Activation):
+    """Evaluate G sub-networks that share the input x.
+
+    theta : (G, p) parameters; x : (N, d) shared inputs.
+    Returns the outputs (G, N) and the hidden activations [(G, N, h_l)] for the Jacobian.
+    """
+    activations = []
+    a = np.broadcast_to(x, (theta.shape[0],) + x.shape)
+    for w_slice, b_slice, shape in layout.layers:
+        weights = theta[:, w_slice].reshape((theta.shape[0],) + shape)
+        a = act(np.matmul(a, weights.transpose(0, 2, 1)) + theta[:, None, b_slice])
+        activations.append(a)
+    out = np.einsum("gnh,gh->gn", a, theta[:, layout.out_w]) + theta[:, layout.out_b]
+    return out, activations
+
+
+def _mlp_jacobian(theta, x, layout, act, activations) -> np.ndarray:
+    """∂(output)/∂theta for G sub-networks: (G, N, p), by back-propagation of the scalar output."""
+    n_groups, n_samples = theta.shape[0], x.shape[0]
+    jac = np.empty((n_groups, n_samples, layout.size))
+    jac[:, :, layout.out_w] = activations[-1]
+    jac[:, :, layout.out_b] = 1.0
+    # delta: ∂out/∂(pre-activation) of the current layer, (G, N, h_l)
+    delta = theta[:, None, layout.out_w] * act.derivative_from_output(activations[-1])
+    for index in range(len(layout.layers) - 1, -1, -1):
+        w_slice, b_slice, shape = layout.layers[index]
+        below = activations[index - 1] if index > 0 else np.broadcast_to(x, (n_groups,) + x.shape)
+        jac[:, :, w_slice] = (delta[:, :, :, None] * below[:, :, None, :]).reshape(n_groups, n_samples, -1)
+        jac[:, :, b_slice] = delta
+        if index > 0:
+            weights = theta[:, w_slice].reshape((n_groups,) + shape)
+            delta = np.matmul(delta, weights) * act.derivative_from_output(activations[index - 1])
+    return jac
+
+
+class StructuredNetwork:
+    """``y_i = Σ_j f_ij(x) u_j + g_i(z)`` for i = 1…B, with B = n_out networks.
+
+    Parameters
+    ----------
+    n_out : int
+        Number of networks (joints), B.
+    n_u : int
+        Number of multiplied inputs u_j (n: one f_ij per j).
+    n_x : int
+        Inputs of each f_ij.
+    n_z : int
+        Inputs of each g_i.
+    hidden : tuple of int
+        Widths of the hidden layers of every sub-network (paper: ``(2,)``).
+    activation : {"bipolar", "tanh"}
+        Hidden-layer activation (paper: bipolar sigmoid).
+    """
+
+    def __init__(self, n_out: int, n_u: int, n_x: int, n_z: int,
+                 hidden: tuple[int, ...] = (2,), activation: str = "bipolar"):
+        if activation not in ACTIVATIONS:
+            raise ValueError(f"unknown activation {activation!r}; choose one of {sorted(ACTIVATIONS)}")
+        hidden = tuple(int(h) for h in hidden)
+        if not hidden or min(hidden) < 1:
+            raise ValueError(f"hidden must list at least one positive layer width, got {hidden}")
+        self.n_out, self.n_u, self.n_x, self.n_z = n_out, n_u, n_x, n_z
+        self.hidden = hidden
+        self.activation = ACTIVATIONS[activation]
+        self.f_layout = _SubnetLayout(n_x, hidden)
+        self.g_layout = _SubnetLayout(n_z, hidden)
+        self.f_size = self.f_layout.size
+        self.n_params = n_u * self.f_size + self.g_layout.size
+
+    # -- parameter views ------------------------------------------------------------------
+    def _split(self, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """f parameters as (B·n_u, p_f) and g parameters as (B, p_g)."""
+        if w.shape != (self.n_out, self.n_params):
+            raise ValueError(f"weights must have shape ({self.n_out}, {self.n_params}), got {w.shape}")
+        theta_f = w[:, : self.n_u * self.f_size].reshape(self.n_out * self.n_u, self.f_size)
+        theta_g = w[:, self.n_u * self.f_size:]
+        return theta_f, theta_g
+
+    # -- evaluation -----------------------------------------------------------------------
+    def components(self, w: np.ndarray, x: np.ndarray, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The sub-network outputs.
+
+        Returns
+        -------
+        F : ndarray, shape (N, B, n_u)
+            ``F[k, i, j] = f_ij(x(k))``.
+        g : ndarray, shape (N, B)
+            ``g[k, i] = g_i(z(k))``.
+        """
+        theta_f, theta_g = self._split(w)
+        f_out, _ = _mlp_forward(theta_f, x, self.f_layout, self.activation)
+        g_out, _ = _mlp_forward(theta_g, z, self.g_layout, self.activation)
+        F = f_out.reshape(self.n_out, self.n_u, -1).transpose(2, 0, 1)
+        return F, g_out.T
+
+    def forward(self, w: np.ndarray, x: np.ndarray, z: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """Network outputs y (B, N) for inputs x (N, n_x), z (N, n_z), u (N, n_u)."""
+        F, g = self.components(w, x, z)
+        return (np.einsum("kij,kj->ik", F, u) + g.T)
+
+    def forward_and_jacobian(self, w, x, z, u) -> tuple[np.ndarray, np.ndarray]:
+        """Outputs y (B, N) and their Jacobian ∂y/∂w (B, N, P), analytic."""
+        theta_f, theta_g = self._split(w)
+        n_samples = x.shape[0]
+        f_out, f_acts = _mlp_forward(theta_f, x, self.f_layout, self.activation)
+        g_out, g_acts = _mlp_forward(theta_g, z, self.g_layout, self.activation)
+        jac_f = _mlp_jacobian(theta_f, x, self.f_layout, self.activation, f_acts)  # (B·n_u, N, p_f)
+        jac_g = _mlp_jacobian(theta_g, z, self.g_layout, self.activation, g_acts)  # (B, N, p_g)
+        f_out = f_out.reshape(self.n_out, self.n_u, n_samples)
+        y = np.einsum("ijk,kj->ik", f_out, u) + g_out
+        jac = np.empty((self.n_out, n_samples, self.n_params))
+        jac_f = jac_f.reshape(self.n_out, self.n_u, n_samples, self.f_size) * u.T[None, :, :, None]
+        jac[:, :, : self.n_u * self.f_size] = jac_f.transpose(0, 2, 1, 3).reshape(self.n_out, n_samples, -1)
+        jac[:, :, self.n_u * self.f_size:] = jac_g
+        return y, jac
+
+    # -- initialisation -------------------------------------------------------------------
+    def initial_weights(self, rng: np.random.Generator) -> np.ndarray:
+        """Nguyen–Widrow initialisation of every sub-network, inputs assumed in [−1, 1].
+
+        Each hidden layer of width h with fan-in d gets random weight directions of norm
+        ``0.7·h^(1/d)`` scaled by half the activation's active input range, and biases
+        uniform in ±that norm (Nguyen & Widrow 1990, as MATLAB's ``initnw``). Output neurons
+        get weights and bias uniform in [−1, 1] (MATLAB's ``rands`` for linear layers).
+        """
+        theta_f = self._init_block(rng, self.f_layout, self.n_out * self.n_u)
+        theta_g = self._init_block(rng, self.g_layout, self.n_out)
+        return np.concatenate([theta_f.reshape(self.n_out, -1), theta_g], axis=1)
+
+    def _init_block(self, rng, layout: _SubnetLayout, count: int) -> np.ndarray:
+        theta = np.empty((count, layout.size))
+        for w_slice, b_slice, (width, fan_in) in layout.layers:
+            magnitude = 0.7 * width ** (1.0 / fan_in) * self.activation.active_range / 2.0
+            directions = rng.normal(size=(count, width, fan_in))
+            directions /= np.linalg.norm(directions, axis=2, keepdims=True)
+            theta[:, w_slice] = (magnitude * directions).reshape(count, -1)
+            theta[:, b_slice] = rng.uniform(-magnitude, magnitude, size=(count, width))
+        theta[:, layout.out_w] = rng.uniform(-1.0, 1.0, size=(count, layout.out_w.stop - layout.out_w.start))
+        theta[:, layout.out_b] = rng.uniform(-1.0, 1.0, size=(count, 1))
+        return theta
+
+    # -- scaling ----------------------------------------------------------------------------
+    def fold_scaling(self, w, *, x_offset, x_scale, z_offset, z_scale, u_scale, y_offset, y_scale) -> np.ndarray:
+        """Weights of the same structure that act on unscaled inputs and give unscaled outputs.
+
+        With ``x_s = (x − x_offset)/x_scale`` (likewise z), ``u_s = u/u_scale`` and
+        ``y = y_scale·y_s + y_offset``, the trained network on scaled signals equals the
+        returned network on raw signals exactly: the first layers absorb the input affine
+        maps, the output neurons absorb ``y_scale/u_scale_j`` and ``y_offset`` goes into
+        g's output bias. This is why scaling does not change the paper's structure.
+
+        ``x_*`` (n_x,), ``z_*`` (n_z,), ``u_scale`` (n_u,), ``y_*`` (B,).
+        """
+        folded = np.array(w, dtype=float)
+        theta_f, theta_g = self._split(folded)
+        B, n_u = self.n_out, self.n_u
+        gain_f = (np.asarray(y_scale, dtype=float)[:, None] / np.asarray(u_scale, dtype=float)[None, :]).reshape(-1)
+        self._fold_block(theta_f, self.f_layout, x_offset, x_scale, gain_f, np.zeros(B * n_u))
+        self._fold_block(theta_g, self.g_layout, z_offset, z_scale,
+                         np.asarray(y_scale, dtype=float), np.asarray(y_offset, dtype=float))
+        folded[:, : n_u * self.f_size] = theta_f.reshape(B, -1)
+        folded[:, n_u * self.f_size:] = theta_g
+        return folded
+
+    @staticmethod
+    def _fold_block(theta, layout, offset, scale, out_gain, out_offset) -> None:
+        """In place: first layer absorbs (x − offset)/scale; output becomes gain·out + offset.
+
+        theta (G, p); offset, scale (d,); out_gain, out_offset (G,).
+        """
+        w_slice, b_slice, shape = layout.layers[0]
+        weights = theta[:, w_slice].reshape((theta.shape[0],) + shape) / np.asarray(scale, dtype=float)
+        theta[:, b_slice] -= np.einsum("ghd,d->gh", weights, np.asarray(offset, dtype=float))
+        theta[:, w_slice] = weights.reshape(theta.shape[0], -1)
+        theta[:, layout.out_w] *= out_gain[:, None]
+        theta[:, layout.out_b] = theta[:, layout.out_b] * out_gain[:, None] + out_offset[:, None]

@@ -1,0 +1,141 @@
+"""Tables and figures for people: degrees, aligned columns, one panel per joint.
+
+Units: inputs in SI/rad; everything shown is converted to degrees (angles) or N·m.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from .io_utils import atomic_path
+
+__all__ = ["format_scores", "format_table", "plot_dataset", "plot_predictions"]
+
+
+def _fmt_row(label: str, values, width: int = 9, digits: int = 4) -> str:
+    return f"{label:<28}" + "".join(f"{v:>{width}.{digits}f}" for v in values)
+
+
+def _header(n: int, width: int = 9) -> str:
+    return f"{'(deg)':<28}" + "".join(f"{'q' + str(j + 1):>{width}}" for j in range(n))
+
+
+def format_scores(scores: dict) -> str:
+    """The per-joint Qav/Qmax of :func:`robodyn.evaluate.evaluate` beside its floors, as text."""
+    n = len(scores["Qav_deg"])
+    lines = [f"{scores.get('model', 'model')} one-step quality on {scores.get('N', '?')} samples", _header(n)]
+    for index in ("Qav_deg", "Qmax_deg"):
+        name = index.split("_")[0]
+        lines.append(_fmt_row(f"{name} model", scores[index]))
+        lines.append(_fmt_row(f"{name} naive floor", scores["naive"][index]))
+        if "oracle" in scores:
+            lines.append(_fmt_row(f"{name} oracle floor", scores["oracle"][index]))
+    te = scores.get("target_error")
+    if te:
+        lines.append(_fmt_row(f"RMS {te['quantity']} error ({te['unit']})", te["rms"]).replace("(deg)", ""))
+    cond = scores.get("condition_number")
+    if cond:
+        lines.append(f"condition number of the identified matrix: max {cond['max']:.3g}, "
+                     f"median {cond['median']:.3g}")
+    for message in scores.get("warnings", []):
+        lines.append(f"warning: {message}")
+    return "\n".join(lines)
+
+
+def format_table(rows: list[tuple[str, list[float]]], n: int, digits: int = 4) -> str:
+    """A plain-text table: one labelled row of n per-joint values per entry."""
+    return "\n".join([_header(n)] + [_fmt_row(label, values, digits=digits) for label, values in rows])
+
+
+def _pyplot():
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _save(fig, path) -> None:
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=110, format="png")
+
+
+def plot_dataset(dataset, trajectory, path, *, title: str = "") -> None:
+    """The paper's Fig. 2: per joint, measured and reference q (deg) and the torque τ (N·m).
+
+    Parameters
+    ----------
+    dataset : Dataset
+    trajectory : Trajectory or None
+        Reference drawn beside the measured trajectory when given.
+    path : str or Path
+        PNG file, written atomically.
+    """
+    plt = _pyplot()
+    n = dataset.n
+    fig, axes = plt.subplots(n, 2, figsize=(11, 1.9 * n + 0.8), sharex=True, squeeze=False)
+    t = dataset.t
+    q_ref = trajectory.evaluate(t)[0] if trajectory is not None else None
+    for j in range(n):
+        ax_q, ax_tau = axes[j]
+        if q_ref is not None:
+            ax_q.plot(t, np.rad2deg(q_ref[:, j]), color="0.6", lw=2.5, label="reference")
+        ax_q.plot(t, np.rad2deg(dataset.q[:, j]), color="C0", lw=1.0, label="measured")
+        ax_q.set_ylabel(f"q{j + 1} (deg)")
+        ax_tau.plot(t, dataset.tau[:, j], color="C3", lw=0.6)
+        ax_tau.set_ylabel(f"τ{j + 1} (N·m)")
+        for ax in (ax_q, ax_tau):
+            ax.grid(alpha=0.3)
+    axes[0, 0].legend(loc="best", fontsize=8)
+    axes[0, 0].set_title("joint positions")
+    axes[0, 1].set_title("control signals")
+    axes[-1, 0].set_xlabel("t (s)")
+    axes[-1, 1].set_xlabel("t (s)")
+    if title:
+        fig.suptitle(title)
+    fig.tight_layout()
+    _save(fig, path)
+    plt.close(fig)
+
+
+def plot_predictions(dataset, predictions: dict, path, *, title: str = "") -> None:
+    """Per joint, measured q (deg) and the one-step prediction error of each model (deg).
+
+    Parameters
+    ----------
+    dataset : Dataset
+    predictions : dict
+        label -> (N−2, n) predicted q(k+1), rad; the naive floor is drawn when labelled so.
+    path : str or Path
+        PNG file, written atomically.
+    """
+    plt = _pyplot()
+    n = dataset.n
+    t = dataset.t[2:]
+    q_true = dataset.q[2:]
+    fig, axes = plt.subplots(n, 2, figsize=(11, 1.9 * n + 0.8), sharex=True, squeeze=False)
+    for j in range(n):
+        ax_q, ax_e = axes[j]
+        ax_q.plot(t, np.rad2deg(q_true[:, j]), color="0.5", lw=2.5, label="measured")
+        for index, (label, q_pred) in enumerate(predictions.items()):
+            ax_q.plot(t, np.rad2deg(q_pred[:, j]), lw=0.8, color=f"C{index}", label=label)
+            ax_e.plot(t, np.rad2deg(q_pred[:, j] - q_true[:, j]), lw=0.6, color=f"C{index}", label=label)
+        ax_q.set_ylabel(f"q{j + 1} (deg)")
+        ax_e.set_ylabel(f"e{j + 1} (deg)")
+        ax_e.set_yscale("symlog", linthresh=1e-3)
+        for ax in (ax_q, ax_e):
+            ax.grid(alpha=0.3)
+    axes[0, 0].legend(loc="best", fontsize=7)
+    axes[0, 1].legend(loc="best", fontsize=7)
+    axes[0, 0].set_title("measured and predicted q(k+1)")
+    axes[0, 1].set_title("one-step error (symlog)")
+    axes[-1, 0].set_xlabel("t (s)")
+    axes[-1, 1].set_xlabel("t (s)")
+    if title:
+        fig.suptitle(title)
+    fig.tight_layout()
+    _save(fig, Path(path))
+    plt.close(fig)

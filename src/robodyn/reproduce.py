@@ -1,0 +1,252 @@
+"""The whole paper in one call: simulate, train NIIM and IIM over seeds, evaluate, report.
+
+Units: SI/rad inside; Qav and Qmax in degrees, as Table 2 prints them.
+
+Kept apart from :mod:`robodyn.paper` (the paper's constants) because this module runs the
+experiment and writes files; the constants stay importable without any of that.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import platform
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from . import __version__, robots
+from .control import controller_from_name
+from .evaluate import evaluate, lagged_prediction, naive_prediction, oracle_prediction, quality_indexes
+from .io_utils import atomic_write
+from .models import IIM, NIIM
+from .paper import DURATION, TABLE2, TP, test_trajectory, train_trajectory
+from .report import format_table, plot_dataset, plot_predictions
+from .simulate import simulate
+
+__all__ = ["ReproductionSettings", "reproduce"]
+
+SPLITS = ("train", "test")
+INDEXES = ("Qav_deg", "Qmax_deg")
+#: Agreement threshold, degrees, when the paper's IIM rows are compared with the error of
+#: predicting q(k−1) (READING.md, finding 2).
+LAG_MATCH_TOL_DEG = 0.012
+
+
+@dataclass(frozen=True)
+class ReproductionSettings:
+    """Everything needed to rerun the reproduction.
+
+    Parameters
+    ----------
+    seeds : int
+        Training seeds per model (0 … seeds−1).
+    epochs : int
+        Levenberg–Marquardt epoch limit (paper: 1000).
+    controller : {"smc-sign", "smc-sat"}
+        Sliding mode variant of the simulation.
+    hidden : tuple of int
+        Hidden widths of every sub-network (paper: (2,)).
+    robot : str
+        Plant name (paper: "puma560").
+    """
+
+    seeds: int = 5
+    epochs: int = 1000
+    controller: str = "smc-sign"
+    hidden: tuple[int, ...] = (2,)
+    robot: str = "puma560"
+
+    def __post_init__(self) -> None:
+        if self.seeds < 1 or self.epochs < 1:
+            raise ValueError(f"seeds and epochs must be positive, got {self.seeds}, {self.epochs}")
+
+
+def _median_and_runs(per_seed: list[dict]) -> dict:
+    out = {}
+    for index in INDEXES:
+        runs = np.array([run[index] for run in per_seed])
+        out[index] = np.median(runs, axis=0).tolist()
+        out[f"{index}_min"] = runs.min(axis=0).tolist()
+        out[f"{index}_max"] = runs.max(axis=0).tolist()
+    out["seeds"] = per_seed
+    return out
+
+
+def reproduce(settings: ReproductionSettings, out_dir, *, progress: bool | None = None) -> dict:
+    """Run the reproduction and write ``results.json``, ``report.md``, datasets and figures.
+
+    Returns
+    -------
+    dict
+        ``{"results": <results.json content>, "table": <text table>}``.
+    """
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    started = time.perf_counter()
+    robot = robots.get(settings.robot)
+    trajectories = {"train": train_trajectory(), "test": test_trajectory()}
+    data = {}
+    for split, trajectory in trajectories.items():
+        controller = controller_from_name(settings.controller, robot)
+        data[split] = simulate(robot, trajectory, controller, Tp=TP, T=DURATION, progress=progress,
+                               meta={"preset": f"paper-{split}", "controller_name": settings.controller})
+        data[split].save(out / f"{split}.npz")
+        plot_dataset(data[split], trajectory, out / f"fig2_{split}.png",
+                     title=f"paper-{split}, {settings.controller} (cf. the paper's Fig. 2)")
+    simulated = time.perf_counter()
+
+    floors = {"naive": {}, "oracle": {}, "lagged": {}}
+    for split, dataset in data.items():
+        q_true = dataset.q[2:]
+        floors["naive"][split] = quality_indexes(naive_prediction(dataset), q_true)
+        floors["oracle"][split] = quality_indexes(oracle_prediction(dataset, robot), q_true)
+        floors["lagged"][split] = quality_indexes(lagged_prediction(dataset), q_true)
+
+    ours: dict = {}
+    fitted: dict = {}
+    for cls in (NIIM, IIM):
+        per_split: dict = {split: [] for split in SPLITS}
+        for seed in range(settings.seeds):
+            model = cls(hidden=settings.hidden, epochs=settings.epochs, seed=seed, progress=progress)
+            model.fit(data["train"])
+            if seed == 0:
+                fitted[cls.kind] = model
+            for split in SPLITS:
+                scores = evaluate(model, data[split], robot=robot)
+                per_split[split].append({
+                    "seed": seed,
+                    "Qav_deg": scores["Qav_deg"],
+                    "Qmax_deg": scores["Qmax_deg"],
+                    "target_error": scores["target_error"],
+                    "condition_number": scores["condition_number"],
+                    "beats_naive_Qav": scores["beats_naive_Qav"],
+                    "fit_time_s": model.fit_time_,
+                    "n_epochs": model.n_iter_.tolist(),
+                    "stop_reason": list(model.stop_reason_),
+                    "warnings": scores["warnings"],
+                })
+        ours[cls.kind] = {split: _median_and_runs(per_split[split]) for split in SPLITS}
+    trained = time.perf_counter()
+
+    lag_check = _lag_check(floors["lagged"])
+    results = {
+        "paper": TABLE2,
+        "robodyn": ours,
+        "floors": floors,
+        "findings": {"iim_rows_equal_lagged_error": lag_check},
+        "settings": {
+            **dataclasses.asdict(settings),
+            "Tp": TP,
+            "T": DURATION,
+            "robot": robot.describe(),
+            "controller_settings": controller_from_name(settings.controller, robot).describe(),
+            "trajectories": {split: tr.describe() for split, tr in trajectories.items()},
+            "protocol": "one-step prediction, k = 1..N-2; Qav/Qmax in degrees (paper eqs. 17-19)",
+            "robodyn_version": __version__,
+            "python": platform.python_version(),
+            "numpy": np.__version__,
+        },
+        "timing_s": {"simulate": simulated - started, "train_and_evaluate": trained - simulated},
+    }
+    table = _table2_text(results)
+    for split in SPLITS:
+        predictions = {f"{kind} (seed 0)": model.predict(data[split]) for kind, model in fitted.items()}
+        predictions["naive floor"] = naive_prediction(data[split])
+        plot_predictions(data[split], predictions, out / f"predictions_{split}.png",
+                         title=f"one-step prediction, paper-{split}")
+    text = json.dumps(results, indent=2)
+    atomic_write(out / "results.json", lambda f: f.write(text), text=True)
+    report = _report_markdown(results, table)
+    atomic_write(out / "report.md", lambda f: f.write(report), text=True)
+    return {"results": results, "table": table}
+
+
+def _lag_check(lagged: dict) -> dict:
+    """Compare the paper's IIM rows with the error of predicting q(k−1), entry by entry."""
+    differences = {}
+    within = total = 0
+    for split in SPLITS:
+        for index in INDEXES:
+            paper = np.asarray(TABLE2["IIM"][split][index])
+            ours = np.asarray(lagged[split][index])
+            diff = np.abs(paper - ours)
+            differences[f"{split}/{index}"] = diff.tolist()
+            within += int(np.sum(diff <= LAG_MATCH_TOL_DEG))
+            total += diff.size
+    return {"tolerance_deg": LAG_MATCH_TOL_DEG, "entries_within": within, "entries": total,
+            "abs_difference_deg": differences}
+
+
+def _range_row(stats: dict, index: str) -> list[str]:
+    return [f"{m:.4f} [{lo:.4f}–{hi:.4f}]" for m, lo, hi in
+            zip(stats[index], stats[f"{index}_min"], stats[f"{index}_max"])]
+
+
+def _table2_text(results: dict) -> str:
+    """Table 2's layout: paper, ours (median over seeds), floors; per split and index."""
+    blocks = []
+    n = len(results["floors"]["naive"]["train"]["Qav_deg"])
+    for index in INDEXES:
+        for split in SPLITS:
+            rows = []
+            for kind in ("NIIM", "IIM"):
+                rows.append((f"{kind} paper", results["paper"][kind][split][index]))
+                rows.append((f"{kind} robodyn median", results["robodyn"][kind][split][index]))
+            rows.append(("naive floor", results["floors"]["naive"][split][index]))
+            rows.append(("oracle floor", results["floors"]["oracle"][split][index]))
+            rows.append(("|q(k+1) - q(k-1)|", results["floors"]["lagged"][split][index]))
+            blocks.append(f"{index.split('_')[0]}, {split}\n" + format_table(rows, n))
+    return "\n\n".join(blocks)
+
+
+def _markdown_table(header: list[str], rows: list[list[str]]) -> str:
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    lines += ["| " + " | ".join(row) + " |" for row in rows]
+    return "\n".join(lines)
+
+
+def _report_markdown(results: dict, table: str) -> str:
+    settings = results["settings"]
+    n = len(results["floors"]["naive"]["train"]["Qav_deg"])
+    header = ["row"] + [f"q{j + 1} (deg)" for j in range(n)]
+    sections = [
+        "# Możaryn & Kurek (ICANN 2005), Table 2, reproduced by robodyn",
+        "",
+        f"Protocol: {settings['protocol']}. Plant: {settings['robot']['name']}, controller "
+        f"`{settings['controller']}`, Tp = {settings['Tp']} s, T = {settings['T']} s. "
+        f"Models trained with seeds 0…{settings['seeds'] - 1}, {settings['epochs']} LM epochs; "
+        "our rows are the median over seeds with [min–max].",
+        "",
+    ]
+    for index in INDEXES:
+        for split in SPLITS:
+            rows = []
+            for kind in ("NIIM", "IIM"):
+                rows.append([f"{kind} paper"] + [f"{v:.3f}" for v in results["paper"][kind][split][index]])
+                rows.append([f"{kind} robodyn"] + _range_row(results["robodyn"][kind][split], index))
+            for floor, label in (("naive", "naive floor 2q(k)−q(k−1)"), ("oracle", "oracle floor (true M, H)"),
+                                 ("lagged", "error of predicting q(k−1)")):
+                rows.append([label] + [f"{v:.4f}" for v in results["floors"][floor][split][index]])
+            sections += [f"## {index.split('_')[0]}, {split}", "", _markdown_table(header, rows), ""]
+    lag = results["findings"]["iim_rows_equal_lagged_error"]
+    sections += [
+        "## What the numbers say",
+        "",
+        f"- The paper's IIM rows match the error of predicting q(k−1) instead of q(k+1) in "
+        f"{lag['entries_within']} of {lag['entries']} entries within {lag['tolerance_deg']}° "
+        "(computed above, row 'error of predicting q(k−1)'): READING.md finding 2, a two-sample "
+        "misalignment rather than the model's error.",
+    ]
+    for kind in ("NIIM", "IIM"):
+        for split in SPLITS:
+            runs = results["robodyn"][kind][split]["seeds"]
+            beats = sum(all(run["beats_naive_Qav"]) for run in runs)
+            worst_cond = max(run["condition_number"]["max"] for run in runs)
+            sections.append(
+                f"- {kind} on {split}: {beats} of {len(runs)} seeds beat the naive floor's Qav on every joint; "
+                f"largest condition number of the identified matrix {worst_cond:.3g}.")
+    sections += ["", "Plain-text table:", "", "```", table, "```", ""]
+    return "\n".join(sections)

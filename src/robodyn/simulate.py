@@ -1,0 +1,184 @@
+"""Closed-loop simulation of a robot under a controller, sampled into a Dataset.
+
+Units: time in s, q in rad, q̇ in rad/s, τ in N·m.
+
+The controller is evaluated at each sampling instant t_k = k·Tp and its torque τ(k) is held
+constant over [t_k, t_k + Tp) (a zero-order hold), so τ(k) is the torque that moves q(k) to
+q(k+1). The plant is integrated with fixed-step classic RK4 on ``substeps`` steps per
+sampling period: the run is deterministic.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from tqdm.auto import tqdm
+
+from . import __version__
+from .data import Dataset
+
+__all__ = ["Measurement", "SimulationError", "simulate"]
+
+
+class SimulationError(RuntimeError):
+    """The simulated state left the finite numbers (the closed loop diverged)."""
+
+
+@dataclass(frozen=True)
+class Measurement:
+    """How the recorded joint positions are measured (off by default).
+
+    Only the recorded q is affected; the controller sees the true state, so that the
+    dataset's noise can be varied without changing the motion.
+
+    Parameters
+    ----------
+    noise_std : float
+        Standard deviation of white Gaussian noise added to q, rad.
+    quantum : float
+        Encoder resolution, rad: recorded q is rounded to a multiple of it (0: off).
+    seed : int
+        Seed of the noise generator.
+    """
+
+    noise_std: float = 0.0
+    quantum: float = 0.0
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        if not (np.isfinite(self.noise_std) and self.noise_std >= 0):
+            raise ValueError(f"noise_std must be a non-negative number of rad, got {self.noise_std}")
+        if not (np.isfinite(self.quantum) and self.quantum >= 0):
+            raise ValueError(f"quantum must be a non-negative number of rad, got {self.quantum}")
+
+    def apply(self, q: np.ndarray) -> np.ndarray:
+        """Return the measured copy of q (N, n)."""
+        measured = np.array(q, dtype=float)
+        if self.noise_std > 0:
+            measured += np.random.default_rng(self.seed).normal(0.0, self.noise_std, measured.shape)
+        if self.quantum > 0:
+            measured = np.round(measured / self.quantum) * self.quantum
+        return measured
+
+
+def _rk4_hold(robot, q: np.ndarray, qd: np.ndarray, tau: np.ndarray, dt: float, steps: int):
+    """Integrate q̈ = FD(q, q̇, τ) with τ held, ``steps`` RK4 steps of ``dt``."""
+    fd = robot.forward_dynamics
+    for _ in range(steps):
+        a1 = fd(q, qd, tau)
+        q2, qd2 = q + 0.5 * dt * qd, qd + 0.5 * dt * a1
+        a2 = fd(q2, qd2, tau)
+        q3, qd3 = q + 0.5 * dt * qd2, qd + 0.5 * dt * a2
+        a3 = fd(q3, qd3, tau)
+        q4, qd4 = q + dt * qd3, qd + dt * a3
+        a4 = fd(q4, qd4, tau)
+        q = q + dt / 6.0 * (qd + 2.0 * qd2 + 2.0 * qd3 + qd4)
+        qd = qd + dt / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+    return q, qd
+
+
+def simulate(
+    robot,
+    trajectory,
+    controller,
+    *,
+    Tp: float = 0.01,
+    T: float = 10.0,
+    substeps: int = 10,
+    measurement: Measurement | None = None,
+    q0: np.ndarray | None = None,
+    qd0: np.ndarray | None = None,
+    progress: bool | None = None,
+    meta: dict | None = None,
+) -> Dataset:
+    """Simulate ``robot`` tracking ``trajectory`` under ``controller``.
+
+    Parameters
+    ----------
+    robot : Robot
+        The plant.
+    trajectory : Trajectory
+        The reference; its ``n`` must equal ``robot.n``.
+    controller : Controller
+        Evaluated once per sample; its torque is held over the sampling period.
+    Tp : float
+        Sampling time, s.
+    T : float
+        Duration, s: ``N = round(T / Tp)`` samples at ``t = 0, Tp, …, (N−1)·Tp``.
+    substeps : int
+        RK4 steps per sampling period.
+    measurement : Measurement, optional
+        Noise and quantisation of the recorded q (off by default).
+    q0, qd0 : ndarray, shape (n,), optional
+        Initial state; default the reference at t = 0.
+    progress : bool, optional
+        Show a progress bar; default only on a terminal.
+    meta : dict, optional
+        Extra metadata merged into the dataset's ``meta``.
+
+    Returns
+    -------
+    Dataset
+        ``t`` (N,), ``q`` (N, n) rad, ``tau`` (N, n) N·m, ``meta`` with every setting.
+
+    Raises
+    ------
+    ValueError
+        On inconsistent sizes or non-positive times.
+    SimulationError
+        If the closed loop diverges.
+    """
+    if not (Tp > 0 and T > 0):
+        raise ValueError(f"Tp and T must be positive, got Tp={Tp}, T={T}")
+    if int(substeps) < 1:
+        raise ValueError(f"substeps must be at least 1, got {substeps}")
+    n_samples = int(round(T / Tp))
+    if n_samples < 3:
+        raise ValueError(f"T/Tp gives {n_samples} samples; at least 3 are needed (raise T or lower Tp)")
+    if trajectory.n != robot.n:
+        raise ValueError(f"the trajectory has {trajectory.n} joints but the robot has {robot.n}")
+    substeps = int(substeps)
+    t = np.arange(n_samples) * Tp
+    q_ref, qd_ref, qdd_ref = trajectory.evaluate(t)
+    q = np.array(q_ref[0] if q0 is None else q0, dtype=float)
+    qd = np.array(qd_ref[0] if qd0 is None else qd0, dtype=float)
+    if q.shape != (robot.n,) or qd.shape != (robot.n,):
+        raise ValueError(f"q0 and qd0 must have shape ({robot.n},)")
+
+    q_log = np.empty((n_samples, robot.n))
+    tau_log = np.empty((n_samples, robot.n))
+    dt = Tp / substeps
+    bar = tqdm(range(n_samples), desc="simulate", unit="sample", leave=False,
+               disable=None if progress is None else not progress)
+    for k in bar:
+        tau = np.asarray(controller.torque(t[k], q, qd, q_ref[k], qd_ref[k], qdd_ref[k]), dtype=float)
+        if not np.all(np.isfinite(tau)) or not np.all(np.isfinite(q)):
+            raise SimulationError(
+                f"the closed loop diverged at t = {t[k]:.3f} s (non-finite state or torque); "
+                "lower the controller gains or Tp"
+            )
+        q_log[k] = q
+        tau_log[k] = tau
+        q, qd = _rk4_hold(robot, q, qd, tau, dt, substeps)
+
+    if measurement is not None:
+        q_log = measurement.apply(q_log)
+    info = {
+        "robodyn_version": __version__,
+        "robot": robot.describe(),
+        "controller": controller.describe(),
+        "trajectory": trajectory.describe(),
+        "Tp": Tp,
+        "T": T,
+        "substeps": substeps,
+        "measurement": None if measurement is None else {
+            "noise_std": measurement.noise_std,
+            "quantum": measurement.quantum,
+            "seed": measurement.seed,
+        },
+        "source": "simulation",
+    }
+    if meta:
+        info.update(meta)
+    return Dataset(t=t, q=q_log, tau=tau_log, meta=info)
