@@ -80,38 +80,49 @@ class _SubnetLayout:
 
 
 def _mlp_forward(theta: np.ndarray, x: np.ndarray, layout: _SubnetLayout, act: Activation):
-    """Evaluate G sub-networks that share the input x.
+    """Evaluate a stack of sub-networks that share the input x.
 
-    theta : (G, p) parameters; x : (N, d) shared inputs.
-    Returns the outputs (G, N) and the hidden activations [(G, N, h_l)] for the Jacobian.
+    theta : (*G, p) parameters (any leading group shape); x : (N, d) shared inputs.
+    Returns the outputs (*G, N) and the hidden activations [(*G, N, h_l)] for the Jacobian.
     """
+    groups = theta.shape[:-1]
     activations = []
-    a = np.broadcast_to(x, (theta.shape[0],) + x.shape)
+    a = x
     for w_slice, b_slice, shape in layout.layers:
-        weights = theta[:, w_slice].reshape((theta.shape[0],) + shape)
-        a = act(np.matmul(a, weights.transpose(0, 2, 1)) + theta[:, None, b_slice])
+        weights = theta[..., w_slice].reshape(groups + shape)
+        a = act(np.matmul(a, np.swapaxes(weights, -1, -2)) + theta[..., None, b_slice])
         activations.append(a)
-    out = np.einsum("gnh,gh->gn", a, theta[:, layout.out_w]) + theta[:, layout.out_b]
+    out = np.matmul(a, theta[..., layout.out_w, None])[..., 0] + theta[..., layout.out_b]
     return out, activations
 
 
-def _mlp_jacobian(theta, x, layout, act, activations) -> np.ndarray:
-    """∂(output)/∂theta for G sub-networks: (G, N, p), by back-propagation of the scalar output."""
-    n_groups, n_samples = theta.shape[0], x.shape[0]
-    jac = np.empty((n_groups, n_samples, layout.size))
-    jac[:, :, layout.out_w] = activations[-1]
-    jac[:, :, layout.out_b] = 1.0
-    # delta: ∂out/∂(pre-activation) of the current layer, (G, N, h_l)
-    delta = theta[:, None, layout.out_w] * act.derivative_from_output(activations[-1])
+def _mlp_jacobian_into(dest: np.ndarray, theta, x, layout, act, activations, gain=None) -> None:
+    """Fill ``dest`` (*G, N, p), possibly a strided view, with gain·∂(output)/∂theta.
+
+    Back-propagation of each sub-network's scalar output; ``gain`` (*G, N) multiplies the
+    whole Jacobian (the u_j of the structured sum), folded into the deltas so that no extra
+    pass over the Jacobian is needed.
+    """
+    groups = theta.shape[:-1]
+    top = activations[-1]
+    if gain is None:
+        dest[..., layout.out_w] = top
+        dest[..., layout.out_b] = 1.0
+        delta = theta[..., None, layout.out_w] * act.derivative_from_output(top)
+    else:
+        np.multiply(top, gain[..., None], out=dest[..., layout.out_w])
+        dest[..., layout.out_b] = gain[..., None]
+        delta = (theta[..., None, layout.out_w] * gain[..., None]) * act.derivative_from_output(top)
+    # delta: gain·∂out/∂(pre-activation) of the current layer, (*G, N, h_l)
     for index in range(len(layout.layers) - 1, -1, -1):
         w_slice, b_slice, shape = layout.layers[index]
-        below = activations[index - 1] if index > 0 else np.broadcast_to(x, (n_groups,) + x.shape)
-        jac[:, :, w_slice] = (delta[:, :, :, None] * below[:, :, None, :]).reshape(n_groups, n_samples, -1)
-        jac[:, :, b_slice] = delta
+        below = activations[index - 1] if index > 0 else x
+        target = dest[..., w_slice].reshape(dest.shape[:-1] + shape)
+        np.multiply(delta[..., :, None], below[..., None, :], out=target)
+        dest[..., b_slice] = delta
         if index > 0:
-            weights = theta[:, w_slice].reshape((n_groups,) + shape)
+            weights = theta[..., w_slice].reshape(groups + shape)
             delta = np.matmul(delta, weights) * act.derivative_from_output(activations[index - 1])
-    return jac
 
 
 class StructuredNetwork:
@@ -150,10 +161,10 @@ class StructuredNetwork:
 
     # -- parameter views ------------------------------------------------------------------
     def _split(self, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """f parameters as (B·n_u, p_f) and g parameters as (B, p_g)."""
+        """f parameters as (B, n_u, p_f) and g parameters as (B, p_g) (views where possible)."""
         if w.shape != (self.n_out, self.n_params):
             raise ValueError(f"weights must have shape ({self.n_out}, {self.n_params}), got {w.shape}")
-        theta_f = w[:, : self.n_u * self.f_size].reshape(self.n_out * self.n_u, self.f_size)
+        theta_f = w[:, : self.n_u * self.f_size].reshape(self.n_out, self.n_u, self.f_size)
         theta_g = w[:, self.n_u * self.f_size:]
         return theta_f, theta_g
 
@@ -169,30 +180,36 @@ class StructuredNetwork:
             ``g[k, i] = g_i(z(k))``.
         """
         theta_f, theta_g = self._split(w)
-        f_out, _ = _mlp_forward(theta_f, x, self.f_layout, self.activation)
-        g_out, _ = _mlp_forward(theta_g, z, self.g_layout, self.activation)
-        F = f_out.reshape(self.n_out, self.n_u, -1).transpose(2, 0, 1)
-        return F, g_out.T
+        f_out, _ = _mlp_forward(theta_f, x, self.f_layout, self.activation)  # (B, n_u, N)
+        g_out, _ = _mlp_forward(theta_g, z, self.g_layout, self.activation)  # (B, N)
+        return f_out.transpose(2, 0, 1), g_out.T
 
     def forward(self, w: np.ndarray, x: np.ndarray, z: np.ndarray, u: np.ndarray) -> np.ndarray:
         """Network outputs y (B, N) for inputs x (N, n_x), z (N, n_z), u (N, n_u)."""
-        F, g = self.components(w, x, z)
-        return (np.einsum("kij,kj->ik", F, u) + g.T)
+        theta_f, theta_g = self._split(w)
+        f_out, _ = _mlp_forward(theta_f, x, self.f_layout, self.activation)
+        g_out, _ = _mlp_forward(theta_g, z, self.g_layout, self.activation)
+        return np.einsum("ijk,kj->ik", f_out, u) + g_out
 
-    def forward_and_jacobian(self, w, x, z, u) -> tuple[np.ndarray, np.ndarray]:
-        """Outputs y (B, N) and their Jacobian ∂y/∂w (B, N, P), analytic."""
+    def forward_and_jacobian(self, w, x, z, u, out: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Outputs y (B, N) and their Jacobian ∂y/∂w (B, N, P), analytic.
+
+        ``out``, if given, is a (B, N, P) float64 array to write the Jacobian into (reused
+        across calls to save allocations).
+        """
         theta_f, theta_g = self._split(w)
         n_samples = x.shape[0]
-        f_out, f_acts = _mlp_forward(theta_f, x, self.f_layout, self.activation)
-        g_out, g_acts = _mlp_forward(theta_g, z, self.g_layout, self.activation)
-        jac_f = _mlp_jacobian(theta_f, x, self.f_layout, self.activation, f_acts)  # (B·n_u, N, p_f)
-        jac_g = _mlp_jacobian(theta_g, z, self.g_layout, self.activation, g_acts)  # (B, N, p_g)
-        f_out = f_out.reshape(self.n_out, self.n_u, n_samples)
+        f_out, f_acts = _mlp_forward(theta_f, x, self.f_layout, self.activation)  # (B, n_u, N)
+        g_out, g_acts = _mlp_forward(theta_g, z, self.g_layout, self.activation)  # (B, N)
         y = np.einsum("ijk,kj->ik", f_out, u) + g_out
-        jac = np.empty((self.n_out, n_samples, self.n_params))
-        jac_f = jac_f.reshape(self.n_out, self.n_u, n_samples, self.f_size) * u.T[None, :, :, None]
-        jac[:, :, : self.n_u * self.f_size] = jac_f.transpose(0, 2, 1, 3).reshape(self.n_out, n_samples, -1)
-        jac[:, :, self.n_u * self.f_size:] = jac_g
+        shape = (self.n_out, n_samples, self.n_params)
+        jac = np.empty(shape) if out is None or out.shape != shape else out
+        n_f = self.n_u * self.f_size
+        # the f block of each joint's row, seen as (B, n_u, N, p_f): a strided view, no copy
+        f_view = jac[:, :, :n_f].reshape(self.n_out, n_samples, self.n_u, self.f_size).transpose(0, 2, 1, 3)
+        _mlp_jacobian_into(f_view, theta_f, x, self.f_layout, self.activation, f_acts,
+                           gain=np.broadcast_to(u.T, (self.n_out,) + u.T.shape))
+        _mlp_jacobian_into(jac[:, :, n_f:], theta_g, z, self.g_layout, self.activation, g_acts)
         return y, jac
 
     # -- initialisation -------------------------------------------------------------------
@@ -235,6 +252,7 @@ class StructuredNetwork:
         folded = np.array(w, dtype=float)
         theta_f, theta_g = self._split(folded)
         B, n_u = self.n_out, self.n_u
+        theta_f = theta_f.reshape(B * n_u, self.f_size)
         gain_f = (np.asarray(y_scale, dtype=float)[:, None] / np.asarray(u_scale, dtype=float)[None, :]).reshape(-1)
         self._fold_block(theta_f, self.f_layout, x_offset, x_scale, gain_f, np.zeros(B * n_u))
         self._fold_block(theta_g, self.g_layout, z_offset, z_scale,
