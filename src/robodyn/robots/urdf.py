@@ -1,0 +1,283 @@
+"""Robots from URDF files (through Pinocchio's parser), and URDF export of Pinocchio robots.
+
+Units: SI and radians, as URDF itself: lengths m, masses kg, inertias kg·m², joint
+damping N·m·s/rad, joint friction N·m, gravity m/s².
+
+The base is fixed (no floating root joint). Fixed joints are merged into their parent
+body by Pinocchio; revolute, prismatic and continuous joints become the n joints, in
+Pinocchio's depth-first order (``robot.joint_names``). A continuous joint is loaded as an
+unbounded revolute joint with one coordinate (the angle), not Pinocchio's default
+(cos, sin) pair, so that ``q`` always has n entries.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+import os
+import xml.etree.ElementTree as ET
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import ArrayLike
+
+from .base import RobotError
+from .pinocchio_robot import PinocchioRobot
+
+__all__ = ["URDFRobot", "from_urdf", "to_urdf"]
+
+_MOVING = {"revolute", "prismatic", "continuous"}
+_UNSUPPORTED = {"floating", "planar"}
+_BIG = repr(float(np.finfo(float).max))  # Pinocchio's own "no limit"
+
+
+class URDFRobot(PinocchioRobot):
+    """A robot loaded from a URDF file; build it with :func:`from_urdf`."""
+
+    path: str
+
+    def describe(self) -> dict[str, Any]:
+        # "name" is the factory ("urdf") so that robots.get(**describe()) reloads the file;
+        # the URDF's own robot name is self.name.
+        return {"name": "urdf", **self._settings}
+
+
+def _fail(path: str | os.PathLike[str], why: str) -> RobotError:
+    return RobotError(f"URDF file {str(path)!r}: {why}")
+
+
+def from_urdf(
+    path: str | os.PathLike[str],
+    *,
+    motor_inertia: ArrayLike | None = None,
+    friction: bool = False,
+    gravity: float = 9.81,
+    sha256: str | None = None,
+) -> URDFRobot:
+    """Load a fixed-base robot with inertial data from a URDF file.
+
+    Parameters
+    ----------
+    path : str or path-like
+        The URDF file.
+    motor_inertia : float or array_like, shape (n,), optional
+        Motor inertia reflected to each joint (``Jm G²``), kg·m², added to the diagonal of M.
+        URDF has no field for it; default none.
+    friction : bool
+        Use each joint's ``<dynamics damping="…" friction="…"/>`` as viscous
+        (N·m·s/rad) and symmetric Coulomb (N·m) friction. Default off.
+    gravity : float
+        Magnitude of gravity along -z of the base, m/s².
+    sha256 : str, optional
+        Expected SHA-256 of the file (as in :meth:`describe`); refuse the file if it differs.
+
+    Returns
+    -------
+    robot : URDFRobot
+        ``robot.name`` is the URDF's robot name; ``robot.describe()`` holds
+        ``{"name": "urdf", "path", "sha256", "motor_inertia", "friction", "gravity"}``.
+
+    Raises
+    ------
+    RobotError (a ValueError)
+        The file is missing or unreadable, is not URDF, has no revolute, prismatic or
+        continuous joint, has a floating or planar joint, has no mass anywhere, its M(q) is
+        singular, or its hash differs from ``sha256``. The message names the file.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise _fail(path, "no such file; check the path")
+    try:
+        raw = path.read_bytes()
+    except OSError as exc:
+        raise _fail(path, f"cannot be read ({exc.strerror})") from None
+    digest = hashlib.sha256(raw).hexdigest()
+    if sha256 is not None and sha256 != digest:
+        raise _fail(path, f"its SHA-256 is {digest}, not the expected {sha256}: the file has changed")
+    try:
+        root = ET.fromstring(raw)
+    except ET.ParseError as exc:
+        raise _fail(path, f"is not well-formed XML ({exc})") from None
+    if root.tag != "robot":
+        raise _fail(path, f"is not URDF: the root element is <{root.tag}>, not <robot>")
+
+    moving = 0
+    for joint in root.iter("joint"):
+        kind = joint.get("type", "")
+        if kind in _UNSUPPORTED:
+            raise _fail(
+                path,
+                f"joint {joint.get('name')!r} is of type {kind!r}; only revolute, prismatic, "
+                "continuous and fixed joints are supported",
+            )
+        if kind == "continuous":
+            # One coordinate per joint: make it a revolute joint without position limits.
+            joint.set("type", "revolute")
+            limit = joint.find("limit")
+            if limit is None:
+                limit = ET.SubElement(joint, "limit", effort=_BIG, velocity=_BIG)
+            limit.set("lower", "-" + _BIG)
+            limit.set("upper", _BIG)
+        moving += kind in _MOVING
+    if moving == 0:
+        raise _fail(path, "has no revolute, prismatic or continuous joint, so nothing moves")
+
+    try:
+        model = pin.buildModelFromXML(ET.tostring(root, encoding="unicode"))
+    except (ValueError, RuntimeError) as exc:
+        raise _fail(path, f"Pinocchio could not build a model from it ({exc})") from None
+    if model.nq != model.nv:
+        raise _fail(path, f"has joints with more than one coordinate (nq = {model.nq}, nv = {model.nv})")
+    if sum(model.inertias[i].mass for i in range(1, model.njoints)) <= 0:
+        raise _fail(path, "every link has zero mass: give the moving links <inertial> data")
+
+    kwargs: dict[str, Any] = {}
+    if friction:
+        kwargs = dict(
+            viscous=np.array(model.damping),
+            coulomb_pos=np.array(model.upperDryFrictionLimit),
+            coulomb_neg=np.array(model.lowerDryFrictionLimit),
+        )
+    armature = None
+    if motor_inertia is not None:
+        armature = np.asarray(motor_inertia, dtype=float)
+        if armature.ndim > 1 or armature.size not in (1, model.nv) or np.any(armature < 0):
+            raise _fail(
+                path,
+                f"motor_inertia must be one number or {model.nv} numbers ≥ 0 (one per joint), "
+                f"got {motor_inertia!r}",
+            )
+    robot = URDFRobot(
+        model,
+        name=model.name or path.stem,
+        armature=armature,
+        gravity=gravity,
+        settings={
+            "path": str(path.resolve()),
+            "sha256": digest,
+            "motor_inertia": None if armature is None else np.broadcast_to(armature, (model.nv,)).tolist(),
+            "friction": bool(friction),
+            "gravity": float(gravity),
+        },
+        **kwargs,
+    )
+    robot.path = str(path.resolve())
+
+    # A joint that moves no mass gives a singular M; test at a generic configuration.
+    lo = np.clip(np.array(model.lowerPositionLimit), -math.pi, math.pi)
+    hi = np.clip(np.array(model.upperPositionLimit), -math.pi, math.pi)
+    q = lo + (hi - lo) * np.random.default_rng(0).uniform(0.2, 0.8, model.nv)
+    try:
+        np.linalg.cholesky(robot.inertia(q))
+    except np.linalg.LinAlgError:
+        raise _fail(
+            path,
+            "its inertia matrix M(q) is singular: some joint moves no mass or inertia; add "
+            "<inertial> data to the links it carries, or pass motor_inertia",
+        ) from None
+    return robot
+
+
+def _joint_kind(joint: pin.JointModel) -> tuple[str, np.ndarray]:
+    name = joint.shortname()
+    axes = {"X": np.array([1.0, 0.0, 0.0]), "Y": np.array([0.0, 1.0, 0.0]), "Z": np.array([0.0, 0.0, 1.0])}
+    if name in ("JointModelRX", "JointModelRY", "JointModelRZ"):
+        return "revolute", axes[name[-1]]
+    if name in ("JointModelRUBX", "JointModelRUBY", "JointModelRUBZ"):
+        return "continuous", axes[name[-1]]
+    if name in ("JointModelPX", "JointModelPY", "JointModelPZ"):
+        return "prismatic", axes[name[-1]]
+    if name == "JointModelRevoluteUnaligned":
+        return "revolute", np.array(joint.extract().axis)
+    if name == "JointModelRevoluteUnboundedUnaligned":
+        return "continuous", np.array(joint.extract().axis)
+    if name == "JointModelPrismaticUnaligned":
+        return "prismatic", np.array(joint.extract().axis)
+    raise RobotError(f"to_urdf: joint type {name} has no URDF equivalent")
+
+
+def _num(x: float) -> str:
+    return repr(float(x))
+
+
+def _vec(v: ArrayLike) -> str:
+    return " ".join(_num(x) for x in np.asarray(v, dtype=float))
+
+
+def to_urdf(robot: PinocchioRobot | pin.Model, path: str | os.PathLike[str] | None = None) -> str:
+    """Write the rigid-body model of a Pinocchio-backed robot as URDF.
+
+    Each Pinocchio joint becomes a URDF joint and a link ``<joint name>_link`` holding the
+    joint's total inertia (its bodies merged), expressed in the joint frame. Numbers are
+    written with full precision, so :func:`from_urdf` reproduces M, C and G to rounding.
+    Motor inertia (armature) and friction are not written: URDF has no armature field, and
+    the toolbox's asymmetric Coulomb friction has no URDF form; pass them to
+    :func:`from_urdf` again (``motor_inertia=robot.armature``).
+
+    Parameters
+    ----------
+    robot : PinocchioRobot or pinocchio.Model
+        A fixed-base model with one-degree-of-freedom joints (e.g. :func:`puma560`).
+    path : str or path-like, optional
+        Where to write the file (atomically: a temporary file, then a rename).
+
+    Returns
+    -------
+    urdf : str
+        The URDF text.
+    """
+    model = robot.model if isinstance(robot, PinocchioRobot) else robot
+    if not isinstance(model, pin.Model):
+        raise RobotError(
+            f"to_urdf needs a Pinocchio-backed robot (puma560, from_urdf) or a pinocchio.Model, "
+            f"got {type(robot).__name__}"
+        )
+    names = list(model.names)
+    link = ["base"] + [f"{names[i]}_link" for i in range(1, model.njoints)]
+    lines = ['<?xml version="1.0"?>', f'<robot name="{model.name or "robot"}">', '  <link name="base"/>']
+    for i in range(1, model.njoints):
+        Y = model.inertias[i]
+        I = np.array(Y.inertia)  # noqa: E741 (about the COM, joint-frame axes)
+        lines += [
+            f'  <link name="{link[i]}">',
+            "    <inertial>",
+            f'      <origin xyz="{_vec(Y.lever)}" rpy="0 0 0"/>',
+            f'      <mass value="{_num(Y.mass)}"/>',
+            f'      <inertia ixx="{_num(I[0, 0])}" ixy="{_num(I[0, 1])}" ixz="{_num(I[0, 2])}" '
+            f'iyy="{_num(I[1, 1])}" iyz="{_num(I[1, 2])}" izz="{_num(I[2, 2])}"/>',
+            "    </inertial>",
+            "  </link>",
+        ]
+    for i in range(1, model.njoints):
+        kind, axis = _joint_kind(model.joints[i])
+        idx = model.joints[i].idx_q
+        lo, hi = float(model.lowerPositionLimit[idx]), float(model.upperPositionLimit[idx])
+        limited = math.isfinite(lo) and math.isfinite(hi) and max(abs(lo), abs(hi)) < 1e300
+        if kind == "revolute" and not limited:
+            kind = "continuous"
+        X = model.jointPlacements[i]
+        lines += [
+            f'  <joint name="{names[i]}" type="{kind}">',
+            f'    <parent link="{link[model.parents[i]]}"/>',
+            f'    <child link="{link[i]}"/>',
+            f'    <origin xyz="{_vec(X.translation)}" rpy="{_vec(pin.rpy.matrixToRpy(X.rotation))}"/>',
+            f'    <axis xyz="{_vec(axis)}"/>',
+        ]
+        effort = float(model.effortLimit[model.joints[i].idx_v])
+        velocity = float(model.velocityLimit[model.joints[i].idx_v])
+        effort = effort if math.isfinite(effort) else float(_BIG)
+        velocity = velocity if math.isfinite(velocity) else float(_BIG)
+        bounds = f' lower="{_num(lo)}" upper="{_num(hi)}"' if kind != "continuous" and limited else ""
+        if kind == "prismatic" and not limited:
+            bounds = f' lower="-{_BIG}" upper="{_BIG}"'
+        lines += [f'    <limit{bounds} effort="{_num(effort)}" velocity="{_num(velocity)}"/>', "  </joint>"]
+    lines.append("</robot>")
+    text = "\n".join(lines) + "\n"
+    if path is not None:
+        path = Path(path)
+        tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
+        tmp.write_text(text, encoding="utf-8")
+        os.replace(tmp, path)
+    return text
