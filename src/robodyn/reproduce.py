@@ -99,11 +99,15 @@ def reproduce(settings: ReproductionSettings, out_dir, *, progress: bool | None 
     simulated = time.perf_counter()
 
     floors = {"naive": {}, "oracle": {}, "lagged": {}}
+    lagged_reference = {}
     for split, dataset in data.items():
         q_true = dataset.q[2:]
         floors["naive"][split] = quality_indexes(naive_prediction(dataset), q_true)
         floors["oracle"][split] = quality_indexes(oracle_prediction(dataset, robot), q_true)
         floors["lagged"][split] = quality_indexes(lagged_prediction(dataset), q_true)
+        # the same misalignment on the reference trajectory itself (no tracking error)
+        q_ref = trajectories[split].evaluate(dataset.t)[0]
+        lagged_reference[split] = quality_indexes(q_ref[:-2], q_ref[2:])
 
     ours: dict = {}
     fitted: dict = {}
@@ -131,7 +135,8 @@ def reproduce(settings: ReproductionSettings, out_dir, *, progress: bool | None 
         ours[cls.kind] = {split: _median_and_runs(per_split[split]) for split in SPLITS}
     trained = time.perf_counter()
 
-    lag_check = _lag_check(floors["lagged"])
+    lag_check = {"reference": _lag_check(lagged_reference), "measured": _lag_check(floors["lagged"]),
+                 "lagged_reference": lagged_reference}
     results = {
         "paper": TABLE2,
         "robodyn": ours,
@@ -232,13 +237,17 @@ def _report_markdown(results: dict, table: str) -> str:
                 rows.append([label] + [f"{v:.4f}" for v in results["floors"][floor][split][index]])
             sections += [f"## {index.split('_')[0]}, {split}", "", _markdown_table(header, rows), ""]
     lag = results["findings"]["iim_rows_equal_lagged_error"]
+    ref, measured = lag["reference"], lag["measured"]
     sections += [
         "## What the numbers say",
         "",
-        f"- The paper's IIM rows match the error of predicting q(k−1) instead of q(k+1) in "
-        f"{lag['entries_within']} of {lag['entries']} entries within {lag['tolerance_deg']}° "
-        "(computed above, row 'error of predicting q(k−1)'): READING.md finding 2, a two-sample "
-        "misalignment rather than the model's error.",
+        f"- The paper's IIM rows match |q(k+1) − q(k−1)|, the error of predicting q(k−1) instead "
+        f"of q(k+1), in {ref['entries_within']} of {ref['entries']} entries within "
+        f"{ref['tolerance_deg']}° on the reference trajectories ({measured['entries_within']} of "
+        f"{measured['entries']} on the measured, chattering q: row 'error of predicting q(k−1)' "
+        "above). That is a two-sample misalignment (READING.md finding 2), not a model's error.",
+        "- The naive predictor 2q(k) − q(k−1) scores below every entry of the paper's Table 2 "
+        "(READING.md finding 1): a score means something only beside it.",
     ]
     for kind in ("NIIM", "IIM"):
         for split in SPLITS:

@@ -1,0 +1,70 @@
+"""The reproduction: files, keys, the computed finding about the paper's IIM rows."""
+
+import json
+
+import numpy as np
+import pytest
+
+from robodyn.paper import TABLE2
+from robodyn.reproduce import ReproductionSettings, reproduce
+
+
+@pytest.fixture(scope="module")
+def short_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("reproduce")
+    outcome = reproduce(ReproductionSettings(seeds=2, epochs=3), out, progress=False)
+    return out, outcome
+
+
+def test_writes_results_report_and_figures(short_run):
+    out, outcome = short_run
+    for name in ("results.json", "report.md", "train.npz", "test.npz", "fig2_train.png", "fig2_test.png",
+                 "predictions_train.png", "predictions_test.png"):
+        assert (out / name).is_file(), name
+    results = json.loads((out / "results.json").read_text())
+    assert set(results) >= {"paper", "robodyn", "floors", "settings"}
+    assert results["paper"] == TABLE2
+    for kind in ("NIIM", "IIM"):
+        for split in ("train", "test"):
+            entry = results["robodyn"][kind][split]
+            assert len(entry["Qav_deg"]) == 6 and len(entry["Qmax_deg"]) == 6
+            assert [run["seed"] for run in entry["seeds"]] == [0, 1]
+            runs = np.array([run["Qav_deg"] for run in entry["seeds"]])
+            np.testing.assert_allclose(entry["Qav_deg"], np.median(runs, axis=0))
+    for floor in ("naive", "oracle"):
+        for split in ("train", "test"):
+            assert len(results["floors"][floor][split]["Qmax_deg"]) == 6
+    assert results["settings"]["seeds"] == 2 and results["settings"]["epochs"] == 3
+    assert "Qav, train" in outcome["table"]
+
+
+def test_paper_iim_rows_equal_the_error_of_predicting_q_k_minus_1(short_run):
+    # READING.md finding 2, computed from our simulation, not typed in: 22 of 24 entries
+    # agree within 0.012 deg; the two that do not are the paper's inconsistent ones.
+    out, _ = short_run
+    results = json.loads((out / "results.json").read_text())
+    check = results["findings"]["iim_rows_equal_lagged_error"]["reference"]
+    assert check["entries"] == 24
+    assert check["entries_within"] >= 22
+    diff = check["abs_difference_deg"]
+    assert diff["train/Qav_deg"][4] > 0.5      # paper's Qav IIM train q5 = 0.74 > its Qmax 0.25
+    assert diff["train/Qmax_deg"][5] > 0.4     # paper's Qmax IIM train q6 = 0.70 vs 1.15
+    report = (out / "report.md").read_text()
+    assert f"in {check['entries_within']} of 24 entries" in report
+
+
+def test_naive_floor_is_below_every_table2_entry(short_run):
+    # READING.md finding 1: the trivial predictor already beats every printed figure.
+    out, _ = short_run
+    results = json.loads((out / "results.json").read_text())
+    for split in ("train", "test"):
+        for index in ("Qav_deg", "Qmax_deg"):
+            naive = np.asarray(results["floors"]["naive"][split][index])
+            for kind in ("NIIM", "IIM"):
+                assert np.all(naive < np.asarray(TABLE2[kind][split][index]))
+
+
+@pytest.mark.slow
+def test_full_reproduction_runs(tmp_path):
+    outcome = reproduce(ReproductionSettings(), tmp_path, progress=False)
+    assert len(outcome["results"]["robodyn"]["NIIM"]["test"]["seeds"]) == 5
