@@ -244,7 +244,7 @@ def test_single_and_batch_agree(robot: robots.Robot) -> None:
 
 def test_bad_shapes_raise(robot: robots.Robot) -> None:
     n = robot.n
-    with pytest.raises(ValueError, match=rf"expected \({n},\)"):
+    with pytest.raises(ValueError, match=rf"shape \({n},\) for one state"):
         robot.inertia(np.zeros(n + 1))
     with pytest.raises(ValueError, match="q has shape"):
         robot.gravity(np.zeros((2, 3, n)))

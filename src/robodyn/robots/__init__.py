@@ -71,10 +71,10 @@ def get(name: str, **kwargs: Any) -> Robot:
         factory = _FACTORIES[name]
     except (KeyError, TypeError):
         known = ", ".join(repr(k) for k in _FACTORIES)
-        raise RobotError(f"unknown robot {name!r}; known robots: {known}") from None
+        raise RobotError(f"<robot>: unknown robot {name!r}; fix: use one of {known}") from None
     params = inspect.signature(factory).parameters
     unknown = sorted(set(kwargs) - set(params))
     if unknown:
         accepted = ", ".join(params)
-        raise RobotError(f"robot {name!r}: unknown setting(s) {unknown}; it accepts: {accepted}")
+        raise RobotError(f"<robot>: {name} has no setting(s) {unknown}; fix: use {accepted}")
     return factory(**kwargs)

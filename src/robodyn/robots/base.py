@@ -26,11 +26,16 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ..errors import RobodynError
+
 __all__ = ["Robot", "RobotError"]
 
 
-class RobotError(ValueError):
-    """Bad input to a robot: wrong array shape, unknown robot, unusable model file."""
+class RobotError(RobodynError, ValueError):
+    """Bad input to a robot: wrong array shape, unknown robot, unusable robot file.
+
+    Messages follow ``robodyn.errors``: ``"<source>: <problem>; fix: <what to do>"``.
+    """
 
 
 class Robot(abc.ABC):
@@ -68,20 +73,20 @@ class Robot(abc.ABC):
                 a = np.ascontiguousarray(value, dtype=np.float64)
             except (TypeError, ValueError) as exc:
                 raise RobotError(
-                    f"{self.name}: {key} must be a numeric array of shape (n,) or (N, n) "
-                    f"with n = {self.n}; could not convert it to floats ({exc})"
+                    f"<array>: {self.name}: {key} is not numeric ({exc}); fix: pass floats, "
+                    f"shape ({self.n},) for one state or (N, {self.n}) for a batch"
                 ) from None
             if a.ndim not in (1, 2) or a.shape[-1] != self.n:
                 raise RobotError(
-                    f"{self.name}: {key} has shape {a.shape}; expected ({self.n},) for one "
-                    f"state or (N, {self.n}) for a batch of N states"
+                    f"<array>: {self.name}: {key} has shape {a.shape}; fix: pass shape "
+                    f"({self.n},) for one state or (N, {self.n}) for a batch of N states"
                 )
             if shape is None:
                 shape, first = a.shape, key
             elif a.shape != shape:
                 raise RobotError(
-                    f"{self.name}: {key} has shape {a.shape} but {first} has shape {shape}; "
-                    "pass arrays of the same shape"
+                    f"<array>: {self.name}: {key} has shape {a.shape} but {first} has shape "
+                    f"{shape}; fix: pass arrays of the same shape"
                 )
             out.append(a)
         single = len(shape) == 1  # type: ignore[arg-type]

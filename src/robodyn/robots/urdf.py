@@ -44,8 +44,8 @@ class URDFRobot(PinocchioRobot):
         return {"name": "urdf", **self._settings}
 
 
-def _fail(path: str | os.PathLike[str], why: str) -> RobotError:
-    return RobotError(f"URDF file {str(path)!r}: {why}")
+def _fail(path: str | os.PathLike[str], problem: str, fix: str) -> RobotError:
+    return RobotError(f"{path}: {problem}; fix: {fix}")
 
 
 def from_urdf(
@@ -88,20 +88,26 @@ def from_urdf(
     """
     path = Path(path)
     if not path.is_file():
-        raise _fail(path, "no such file; check the path")
+        raise _fail(path, "no such file", "check the path to the URDF file")
     try:
         raw = path.read_bytes()
     except OSError as exc:
-        raise _fail(path, f"cannot be read ({exc.strerror})") from None
+        raise _fail(path, f"cannot be read ({exc.strerror})", "check its permissions") from None
     digest = hashlib.sha256(raw).hexdigest()
     if sha256 is not None and sha256 != digest:
-        raise _fail(path, f"its SHA-256 is {digest}, not the expected {sha256}: the file has changed")
+        raise _fail(
+            path,
+            f"its SHA-256 is {digest}, not the expected {sha256} (the file has changed)",
+            "restore the file the data was made with, or load it without sha256",
+        )
     try:
         root = ET.fromstring(raw)
     except ET.ParseError as exc:
-        raise _fail(path, f"is not well-formed XML ({exc})") from None
+        raise _fail(path, f"is not well-formed XML ({exc})", "repair the URDF") from None
     if root.tag != "robot":
-        raise _fail(path, f"is not URDF: the root element is <{root.tag}>, not <robot>")
+        raise _fail(
+            path, f"is not URDF: the root element is <{root.tag}>, not <robot>", "pass a URDF file"
+        )
 
     moving = 0
     for joint in root.iter("joint"):
@@ -109,8 +115,8 @@ def from_urdf(
         if kind in _UNSUPPORTED:
             raise _fail(
                 path,
-                f"joint {joint.get('name')!r} is of type {kind!r}; only revolute, prismatic, "
-                "continuous and fixed joints are supported",
+                f"joint {joint.get('name')!r} is of type {kind!r}",
+                "use revolute, prismatic, continuous or fixed joints (the base is fixed)",
             )
         if kind == "continuous":
             # One coordinate per joint: make it a revolute joint without position limits.
@@ -122,16 +128,22 @@ def from_urdf(
             limit.set("upper", _BIG)
         moving += kind in _MOVING
     if moving == 0:
-        raise _fail(path, "has no revolute, prismatic or continuous joint, so nothing moves")
+        raise _fail(
+            path, "has no revolute, prismatic or continuous joint", "describe the robot's moving joints"
+        )
 
     try:
         model = pin.buildModelFromXML(ET.tostring(root, encoding="unicode"))
     except (ValueError, RuntimeError) as exc:
-        raise _fail(path, f"Pinocchio could not build a model from it ({exc})") from None
+        raise _fail(path, f"Pinocchio could not build a model from it ({exc})", "repair the URDF") from None
     if model.nq != model.nv:
-        raise _fail(path, f"has joints with more than one coordinate (nq = {model.nq}, nv = {model.nv})")
+        raise _fail(
+            path,
+            f"has joints with more than one coordinate (nq = {model.nq}, nv = {model.nv})",
+            "use one-degree-of-freedom joints",
+        )
     if sum(model.inertias[i].mass for i in range(1, model.njoints)) <= 0:
-        raise _fail(path, "every link has zero mass: give the moving links <inertial> data")
+        raise _fail(path, "every link has zero mass", "give the moving links <inertial> data")
 
     kwargs: dict[str, Any] = {}
     if friction:
@@ -146,8 +158,8 @@ def from_urdf(
         if armature.ndim > 1 or armature.size not in (1, model.nv) or np.any(armature < 0):
             raise _fail(
                 path,
-                f"motor_inertia must be one number or {model.nv} numbers ≥ 0 (one per joint), "
-                f"got {motor_inertia!r}",
+                f"motor_inertia {motor_inertia!r} does not fit its {model.nv} joints",
+                f"pass one number or {model.nv} numbers ≥ 0, kg·m², one per joint",
             )
     robot = URDFRobot(
         model,
@@ -174,8 +186,8 @@ def from_urdf(
     except np.linalg.LinAlgError:
         raise _fail(
             path,
-            "its inertia matrix M(q) is singular: some joint moves no mass or inertia; add "
-            "<inertial> data to the links it carries, or pass motor_inertia",
+            "its inertia matrix M(q) is singular: some joint moves no mass or inertia",
+            "add <inertial> data to the links that joint carries, or pass motor_inertia",
         ) from None
     return robot
 
