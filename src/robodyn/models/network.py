@@ -79,25 +79,28 @@ class _SubnetLayout:
         self.size = offset + fan_in + 1
 
 
-def _mlp_forward(theta: np.ndarray, x: np.ndarray, layout: _SubnetLayout, act: Activation):
-    """Evaluate a stack of sub-networks that share the input x.
+def _mlp_forward(theta: np.ndarray, x_t: np.ndarray, layout: _SubnetLayout, act: Activation):
+    """Evaluate a stack of sub-networks that share the input.
 
-    theta : (*G, p) parameters (any leading group shape); x : (N, d) shared inputs.
-    Returns the outputs (*G, N) and the hidden activations [(*G, N, h_l)] for the Jacobian.
+    Arrays are feature-major, samples last and contiguous, so that every elementwise pass
+    runs over long rows of samples.
+
+    theta : (*G, p) parameters (any leading group shape); x_t : (d, N) shared inputs.
+    Returns the outputs (*G, N) and the hidden activations [(*G, h_l, N)] for the Jacobian.
     """
     groups = theta.shape[:-1]
     activations = []
-    a = x
+    a = x_t
     for w_slice, b_slice, shape in layout.layers:
         weights = theta[..., w_slice].reshape(groups + shape)
-        a = act(np.matmul(a, np.swapaxes(weights, -1, -2)) + theta[..., None, b_slice])
+        a = act(np.matmul(weights, a) + theta[..., b_slice, None])
         activations.append(a)
-    out = np.matmul(a, theta[..., layout.out_w, None])[..., 0] + theta[..., layout.out_b]
+    out = np.matmul(theta[..., None, layout.out_w], a)[..., 0, :] + theta[..., layout.out_b]
     return out, activations
 
 
-def _mlp_jacobian_into(dest: np.ndarray, theta, x, layout, act, activations, gain=None) -> None:
-    """Fill ``dest`` (*G, N, p), possibly a strided view, with gain·∂(output)/∂theta.
+def _mlp_jacobian_into(dest: np.ndarray, theta, x_t, layout, act, activations, gain=None) -> None:
+    """Fill ``dest`` (*G, p, N), possibly a strided view, with gain·∂(output)/∂theta.
 
     Back-propagation of each sub-network's scalar output; ``gain`` (*G, N) multiplies the
     whole Jacobian (the u_j of the structured sum), folded into the deltas so that no extra
@@ -106,23 +109,24 @@ def _mlp_jacobian_into(dest: np.ndarray, theta, x, layout, act, activations, gai
     groups = theta.shape[:-1]
     top = activations[-1]
     if gain is None:
-        dest[..., layout.out_w] = top
-        dest[..., layout.out_b] = 1.0
-        delta = theta[..., None, layout.out_w] * act.derivative_from_output(top)
+        dest[..., layout.out_w, :] = top
+        dest[..., layout.out_b, :] = 1.0
+        delta = theta[..., layout.out_w, None] * act.derivative_from_output(top)
     else:
-        np.multiply(top, gain[..., None], out=dest[..., layout.out_w])
-        dest[..., layout.out_b] = gain[..., None]
-        delta = (theta[..., None, layout.out_w] * gain[..., None]) * act.derivative_from_output(top)
-    # delta: gain·∂out/∂(pre-activation) of the current layer, (*G, N, h_l)
+        np.multiply(top, gain[..., None, :], out=dest[..., layout.out_w, :])
+        dest[..., layout.out_b, :] = gain[..., None, :]
+        delta = theta[..., layout.out_w, None] * act.derivative_from_output(top)
+        delta *= gain[..., None, :]
+    # delta: gain·∂out/∂(pre-activation) of the current layer, (*G, h_l, N)
     for index in range(len(layout.layers) - 1, -1, -1):
         w_slice, b_slice, shape = layout.layers[index]
-        below = activations[index - 1] if index > 0 else x
-        target = dest[..., w_slice].reshape(dest.shape[:-1] + shape)
-        np.multiply(delta[..., :, None], below[..., None, :], out=target)
-        dest[..., b_slice] = delta
+        below = activations[index - 1] if index > 0 else x_t
+        target = dest[..., w_slice, :].reshape(dest.shape[:-2] + shape + dest.shape[-1:])
+        np.multiply(delta[..., :, None, :], below[..., None, :, :], out=target)
+        dest[..., b_slice, :] = delta
         if index > 0:
             weights = theta[..., w_slice].reshape(groups + shape)
-            delta = np.matmul(delta, weights) * act.derivative_from_output(activations[index - 1])
+            delta = np.matmul(np.swapaxes(weights, -1, -2), delta) * act.derivative_from_output(activations[index - 1])
 
 
 class StructuredNetwork:
@@ -180,37 +184,39 @@ class StructuredNetwork:
             ``g[k, i] = g_i(z(k))``.
         """
         theta_f, theta_g = self._split(w)
-        f_out, _ = _mlp_forward(theta_f, x, self.f_layout, self.activation)  # (B, n_u, N)
-        g_out, _ = _mlp_forward(theta_g, z, self.g_layout, self.activation)  # (B, N)
+        f_out, _ = _mlp_forward(theta_f, np.ascontiguousarray(x.T), self.f_layout, self.activation)
+        g_out, _ = _mlp_forward(theta_g, np.ascontiguousarray(z.T), self.g_layout, self.activation)
         return f_out.transpose(2, 0, 1), g_out.T
 
     def forward(self, w: np.ndarray, x: np.ndarray, z: np.ndarray, u: np.ndarray) -> np.ndarray:
         """Network outputs y (B, N) for inputs x (N, n_x), z (N, n_z), u (N, n_u)."""
         theta_f, theta_g = self._split(w)
-        f_out, _ = _mlp_forward(theta_f, x, self.f_layout, self.activation)
-        g_out, _ = _mlp_forward(theta_g, z, self.g_layout, self.activation)
-        return np.einsum("ijk,kj->ik", f_out, u) + g_out
+        f_out, _ = _mlp_forward(theta_f, np.ascontiguousarray(x.T), self.f_layout, self.activation)
+        g_out, _ = _mlp_forward(theta_g, np.ascontiguousarray(z.T), self.g_layout, self.activation)
+        return np.einsum("ijk,jk->ik", f_out, np.ascontiguousarray(u.T)) + g_out
 
     def forward_and_jacobian(self, w, x, z, u, out: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """Outputs y (B, N) and their Jacobian ∂y/∂w (B, N, P), analytic.
 
-        ``out``, if given, is a (B, N, P) float64 array to write the Jacobian into (reused
-        across calls to save allocations).
+        The Jacobian is returned as a transposed view of a (B, P, N) array whose rows are
+        contiguous in samples: ``jac.transpose(0, 2, 1)`` is that contiguous array, which is
+        what the normal equations want. ``out``, if given, is a C-contiguous (B, P, N)
+        float64 array to write into (reused across calls to save allocations).
         """
         theta_f, theta_g = self._split(w)
         n_samples = x.shape[0]
-        f_out, f_acts = _mlp_forward(theta_f, x, self.f_layout, self.activation)  # (B, n_u, N)
-        g_out, g_acts = _mlp_forward(theta_g, z, self.g_layout, self.activation)  # (B, N)
-        y = np.einsum("ijk,kj->ik", f_out, u) + g_out
-        shape = (self.n_out, n_samples, self.n_params)
-        jac = np.empty(shape) if out is None or out.shape != shape else out
+        x_t, z_t, u_t = (np.ascontiguousarray(a.T) for a in (x, z, u))
+        f_out, f_acts = _mlp_forward(theta_f, x_t, self.f_layout, self.activation)  # (B, n_u, N)
+        g_out, g_acts = _mlp_forward(theta_g, z_t, self.g_layout, self.activation)  # (B, N)
+        y = np.einsum("ijk,jk->ik", f_out, u_t) + g_out
+        shape = (self.n_out, self.n_params, n_samples)
+        jac_t = out if out is not None and out.shape == shape else np.empty(shape)
         n_f = self.n_u * self.f_size
-        # the f block of each joint's row, seen as (B, n_u, N, p_f): a strided view, no copy
-        f_view = jac[:, :, :n_f].reshape(self.n_out, n_samples, self.n_u, self.f_size).transpose(0, 2, 1, 3)
-        _mlp_jacobian_into(f_view, theta_f, x, self.f_layout, self.activation, f_acts,
-                           gain=np.broadcast_to(u.T, (self.n_out,) + u.T.shape))
-        _mlp_jacobian_into(jac[:, :, n_f:], theta_g, z, self.g_layout, self.activation, g_acts)
-        return y, jac
+        # the f rows of each joint, seen as (B, n_u, p_f, N): a view, no copy
+        f_view = jac_t[:, :n_f].reshape(self.n_out, self.n_u, self.f_size, n_samples)
+        _mlp_jacobian_into(f_view, theta_f, x_t, self.f_layout, self.activation, f_acts, gain=u_t)
+        _mlp_jacobian_into(jac_t[:, n_f:], theta_g, z_t, self.g_layout, self.activation, g_acts)
+        return y, jac_t.transpose(0, 2, 1)
 
     # -- initialisation -------------------------------------------------------------------
     def initial_weights(self, rng: np.random.Generator) -> np.ndarray:
