@@ -20,6 +20,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..parallel import map_parallel, split_rows
+
 __all__ = ["ACTIVATIONS", "Activation", "StructuredNetwork", "subnet_param_count"]
 
 
@@ -164,11 +166,13 @@ class StructuredNetwork:
         self.n_params = n_u * self.f_size + self.g_layout.size
 
     # -- parameter views ------------------------------------------------------------------
-    def _split(self, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """f parameters as (B, n_u, p_f) and g parameters as (B, p_g) (views where possible)."""
+    def _split(self, w: np.ndarray, rows: slice = slice(None)) -> tuple[np.ndarray, np.ndarray]:
+        """f parameters as (b, n_u, p_f) and g parameters as (b, p_g) of networks ``rows``
+        (views where possible)."""
         if w.shape != (self.n_out, self.n_params):
             raise ValueError(f"weights must have shape ({self.n_out}, {self.n_params}), got {w.shape}")
-        theta_f = w[:, : self.n_u * self.f_size].reshape(self.n_out, self.n_u, self.f_size)
+        w = w[rows]
+        theta_f = w[:, : self.n_u * self.f_size].reshape(w.shape[0], self.n_u, self.f_size)
         theta_g = w[:, self.n_u * self.f_size:]
         return theta_f, theta_g
 
@@ -190,10 +194,17 @@ class StructuredNetwork:
 
     def forward(self, w: np.ndarray, x: np.ndarray, z: np.ndarray, u: np.ndarray) -> np.ndarray:
         """Network outputs y (B, N) for inputs x (N, n_x), z (N, n_z), u (N, n_u)."""
-        theta_f, theta_g = self._split(w)
-        f_out, _ = _mlp_forward(theta_f, np.ascontiguousarray(x.T), self.f_layout, self.activation)
-        g_out, _ = _mlp_forward(theta_g, np.ascontiguousarray(z.T), self.g_layout, self.activation)
-        return np.einsum("ijk,jk->ik", f_out, np.ascontiguousarray(u.T)) + g_out
+        x_t, z_t, u_t = (np.ascontiguousarray(a.T) for a in (x, z, u))
+        y = np.empty((self.n_out, x.shape[0]))
+
+        def rows_forward(rows: slice) -> None:
+            theta_f, theta_g = self._split(w, rows)
+            f_out, _ = _mlp_forward(theta_f, x_t, self.f_layout, self.activation)
+            g_out, _ = _mlp_forward(theta_g, z_t, self.g_layout, self.activation)
+            y[rows] = np.einsum("ijk,jk->ik", f_out, u_t) + g_out
+
+        map_parallel(rows_forward, split_rows(self.n_out))
+        return y
 
     def forward_and_jacobian(self, w, x, z, u, out: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """Outputs y (B, N) and their Jacobian ∂y/∂w (B, N, P), analytic.
@@ -201,21 +212,28 @@ class StructuredNetwork:
         The Jacobian is returned as a transposed view of a (B, P, N) array whose rows are
         contiguous in samples: ``jac.transpose(0, 2, 1)`` is that contiguous array, which is
         what the normal equations want. ``out``, if given, is a C-contiguous (B, P, N)
-        float64 array to write into (reused across calls to save allocations).
+        float64 array to write into (reused across calls to save allocations). Groups of
+        networks are computed on the worker threads of :mod:`robodyn.parallel`.
         """
-        theta_f, theta_g = self._split(w)
         n_samples = x.shape[0]
         x_t, z_t, u_t = (np.ascontiguousarray(a.T) for a in (x, z, u))
-        f_out, f_acts = _mlp_forward(theta_f, x_t, self.f_layout, self.activation)  # (B, n_u, N)
-        g_out, g_acts = _mlp_forward(theta_g, z_t, self.g_layout, self.activation)  # (B, N)
-        y = np.einsum("ijk,jk->ik", f_out, u_t) + g_out
         shape = (self.n_out, self.n_params, n_samples)
         jac_t = out if out is not None and out.shape == shape else np.empty(shape)
+        y = np.empty((self.n_out, n_samples))
         n_f = self.n_u * self.f_size
-        # the f rows of each joint, seen as (B, n_u, p_f, N): a view, no copy
-        f_view = jac_t[:, :n_f].reshape(self.n_out, self.n_u, self.f_size, n_samples)
-        _mlp_jacobian_into(f_view, theta_f, x_t, self.f_layout, self.activation, f_acts, gain=u_t)
-        _mlp_jacobian_into(jac_t[:, n_f:], theta_g, z_t, self.g_layout, self.activation, g_acts)
+
+        def rows_jacobian(rows: slice) -> None:
+            theta_f, theta_g = self._split(w, rows)
+            f_out, f_acts = _mlp_forward(theta_f, x_t, self.f_layout, self.activation)  # (b, n_u, N)
+            g_out, g_acts = _mlp_forward(theta_g, z_t, self.g_layout, self.activation)  # (b, N)
+            y[rows] = np.einsum("ijk,jk->ik", f_out, u_t) + g_out
+            block = jac_t[rows]
+            # the f rows of each joint, seen as (b, n_u, p_f, N): a view, no copy
+            f_view = block[:, :n_f].reshape(block.shape[0], self.n_u, self.f_size, n_samples)
+            _mlp_jacobian_into(f_view, theta_f, x_t, self.f_layout, self.activation, f_acts, gain=u_t)
+            _mlp_jacobian_into(block[:, n_f:], theta_g, z_t, self.g_layout, self.activation, g_acts)
+
+        map_parallel(rows_jacobian, split_rows(self.n_out))
         return y, jac_t.transpose(0, 2, 1)
 
     # -- initialisation -------------------------------------------------------------------

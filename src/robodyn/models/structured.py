@@ -26,11 +26,12 @@ import time
 import warnings
 
 import numpy as np
+from scipy.linalg import blas
 
 from .. import __version__
 from ..data import Dataset
-from ..errors import ModelFileError
 from ..lm import LMSettings, levenberg_marquardt
+from ..parallel import map_parallel, single_threaded_blas
 from .network import StructuredNetwork
 
 __all__ = ["NIIM", "IIM", "StructuredModel", "SingularInertiaWarning", "TP_RTOL"]
@@ -92,8 +93,15 @@ class _NetworkProblem:
         for part in self._chunks():
             y, jac = self.network.forward_and_jacobian(w, self.x[part], self.z[part], self.u[part])
             e = y - self.target[:, part]
-            jtj += np.matmul(jac.transpose(0, 2, 1), jac)
-            jte += np.einsum("bnp,bn->bp", jac, e)
+            jac_t = jac.transpose(0, 2, 1)  # (B, P, N), contiguous in samples
+
+            def accumulate(b: int) -> None:
+                # JᵀJ by the symmetric rank-k update: half the flops of a general product
+                upper = blas.dsyrk(1.0, jac_t[b].T, trans=1)
+                jtj[b] += upper + np.triu(upper, 1).T
+                jte[b] += jac_t[b] @ e[b]
+
+            map_parallel(accumulate, range(self.n_problems))
             sse += np.sum(e * e, axis=1)
         return jtj, jte, sse / self.n_samples
 
@@ -209,7 +217,7 @@ class StructuredModel:
 
         w0 = network.initial_weights(np.random.default_rng(self.seed))
         started = time.perf_counter()
-        with _JointProgress(n, settings.epochs, self.kind, self.progress) as progress:
+        with _JointProgress(n, settings.epochs, self.kind, self.progress) as progress, single_threaded_blas():
             result = levenberg_marquardt(problem, w0, settings, validation=val_loss, callback=progress.update)
         elapsed = time.perf_counter() - started
 
