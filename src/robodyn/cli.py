@@ -28,17 +28,34 @@ class _Parser(argparse.ArgumentParser):
 
 
 def _positive_int(text: str) -> int:
-    value = int(text)
+    # Non-numbers get the same message: argparse would otherwise name this function.
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
     if value < 1:
-        raise argparse.ArgumentTypeError(f"must be a positive integer, got {text}")
+        raise argparse.ArgumentTypeError(f"must be a positive integer, got {text!r}")
     return value
 
 
 def _nonnegative_float(text: str) -> float:
-    value = float(text)
+    try:
+        value = float(text)
+    except ValueError:
+        value = float("nan")
     if not (np.isfinite(value) and value >= 0):
-        raise argparse.ArgumentTypeError(f"must be a non-negative number, got {text}")
+        raise argparse.ArgumentTypeError(f"must be a non-negative number, got {text!r}")
     return value
+
+
+def _robot(name: str, **kwargs):
+    from . import robots
+
+    try:
+        return robots.get(name, **kwargs)
+    except TypeError as exc:  # e.g. 'urdf' needs a path, which no option here passes
+        raise ValueError(f"robot {name!r} cannot be built from the command line ({exc}); "
+                         "use the Python API (robodyn.robots.get) for it") from None
 
 
 def _build_parser() -> argparse.ArgumentParser:
@@ -96,7 +113,6 @@ def _build_parser() -> argparse.ArgumentParser:
 
 
 def _cmd_simulate(args) -> None:
-    from . import robots
     from .control import controller_from_name
     from .data import check_output_path
     from .paper import DURATION, TP, preset_trajectory
@@ -105,12 +121,14 @@ def _cmd_simulate(args) -> None:
     check_output_path(args.out)
     if args.plot:
         _check_png(args.plot)
-    robot = robots.get(args.robot, friction=True) if args.friction else robots.get(args.robot)
+    robot = _robot(args.robot, friction=True) if args.friction else _robot(args.robot)
     trajectory = preset_trajectory(args.preset)
     if trajectory.n != robot.n:
         raise ValueError(f"preset {args.preset!r} is for a {trajectory.n}-joint robot; "
                          f"robot {args.robot!r} has {robot.n} joints")
-    controller = controller_from_name(args.controller, robots.get(args.robot))
+    # The controller's model is the plant's, friction included: without its friction the
+    # PUMA's Coulomb torques (~25 N·m at joint 1) stall it far from the reference.
+    controller = controller_from_name(args.controller, robot)
     measurement = None
     if args.noise_deg or args.quantum_deg:
         measurement = Measurement(noise_std=np.deg2rad(args.noise_deg), quantum=np.deg2rad(args.quantum_deg),
@@ -218,7 +236,12 @@ def main(argv: list[str] | None = None) -> int:
     from .errors import RobodynError
 
     parser = _build_parser()
-    args = parser.parse_args(argv)
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # usage errors (2), --help and --version (0): return, as documented
+        if exc.code is None:
+            return EXIT_OK
+        return exc.code if isinstance(exc.code, int) else EXIT_USAGE
     try:
         COMMANDS[args.command](args)
     except (RobodynError, ValueError) as exc:

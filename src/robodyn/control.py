@@ -63,11 +63,14 @@ class SlidingMode:
 
     With ``e = q − q_d``, ``s = ė + Λ e``, ``q̇_r = q̇_d − Λ e`` and ``q̈_r = q̈_d − Λ ė``::
 
-        τ = M̂(q) q̈_r + Ĉ(q, q̇) q̇_r + Ĝ(q) − K sw(s)
+        τ = M̂(q) q̈_r + Ĉ(q, q̇) q̇_r + Ĝ(q) − F̂(q̇_r) − K sw(s)
 
     where the hatted terms come from ``model`` (the controller's model of the robot, which
     may differ from the plant) and ``sw`` is ``sign`` (classic, chattering SMC) or the
-    boundary-layer saturation ``clip(s/φ, −1, 1)`` (smooth).
+    boundary-layer saturation ``clip(s/φ, −1, 1)`` (smooth). ``F̂`` is the model's friction
+    torque (``model.friction``; zero for a frictionless model), evaluated at ``q̇_r`` rather
+    than the measured ``q̇``: Coulomb friction switches with the velocity's sign, and the
+    measured sign at a sampling instant is wrong for the held torque near every reversal.
 
     Parameters
     ----------
@@ -91,6 +94,11 @@ class SlidingMode:
         self.model = model
         self.switching = switching
         self.lam = _per_joint(_default_gain(model, _PUMA_LAMBDA, 10.0) if lam is None else lam, n, "lam")
+        if np.any(self.lam <= 0):
+            # Λ = 0 leaves s = ė: on the sliding surface the position error would not decay.
+            raise ValueError(
+                f"lam must be positive (the error decays as exp(-lam t) on s = 0), got {self.lam.tolist()}"
+            )
         self.K = _per_joint(_default_gain(model, _PUMA_K, 1.0) if K is None else K, n, "K")
         self.boundary = _per_joint(
             _default_gain(model, _PUMA_BOUNDARY, 0.05) if boundary is None else boundary, n, "boundary"
@@ -111,6 +119,9 @@ class SlidingMode:
         qdd_r = qdd_d - self.lam * e_dot
         model = self.model
         equivalent = model.inertia(q) @ qdd_r + model.coriolis(q, qd) @ qd_r + model.gravity(q)
+        friction = getattr(model, "friction", None)
+        if friction is not None:
+            equivalent = equivalent - friction(qd_r)
         return equivalent - self.K * self._switch(s)
 
     def describe(self) -> dict:
@@ -127,7 +138,9 @@ class SlidingMode:
 class ComputedTorque:
     """Computed-torque control: model feed-forward plus PD on the tracking error.
 
-    ``τ = M̂(q) (q̈_d − Kd ė − Kp e) + Ĥ(q, q̇)`` with ``Ĥ = Ĉ q̇ + Ĝ`` from ``model``.
+    ``τ = M̂(q) (q̈_d − Kd ė − Kp e) + Ĥ(q, q̇) − F̂(q̇_d)`` with ``Ĥ = Ĉ q̇ + Ĝ`` from
+    ``model`` and ``F̂`` its friction (``model.friction`` if it has one, fed forward at the
+    reference velocity; zero for a frictionless model).
 
     Parameters
     ----------
@@ -141,8 +154,8 @@ class ComputedTorque:
     """
 
     def __init__(self, model, *, omega_n: float = 20.0, zeta: float = 1.0):
-        if not (omega_n > 0 and zeta > 0):
-            raise ValueError(f"omega_n and zeta must be positive, got {omega_n}, {zeta}")
+        if not (np.isfinite(omega_n) and np.isfinite(zeta) and omega_n > 0 and zeta > 0):
+            raise ValueError(f"omega_n and zeta must be finite and positive, got {omega_n}, {zeta}")
         self.model = model
         self.omega_n = float(omega_n)
         self.zeta = float(zeta)
@@ -151,7 +164,9 @@ class ComputedTorque:
         kp = self.omega_n**2
         kd = 2.0 * self.zeta * self.omega_n
         qdd_cmd = qdd_d - kd * (qd - qd_d) - kp * (q - q_d)
-        return self.model.inertia(q) @ qdd_cmd + self.model.bias(q, qd)
+        tau = self.model.inertia(q) @ qdd_cmd + self.model.bias(q, qd)
+        friction = getattr(self.model, "friction", None)
+        return tau - friction(qd_d) if friction is not None else tau
 
     def describe(self) -> dict:
         describe = getattr(self.model, "describe", None)

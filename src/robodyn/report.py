@@ -14,8 +14,18 @@ from .io_utils import atomic_path
 __all__ = ["format_scores", "format_table", "plot_dataset", "plot_predictions"]
 
 
+def _fmt_value(v: float, width: int, digits: int) -> str:
+    # Fixed point would show fewer than 2 significant digits (the floors are often 1e-5 deg
+    # and would read 0.0000): give those in exponent form instead.
+    if v != 0 and np.isfinite(v) and abs(v) < 10.0 ** (1 - digits):
+        text = f"{v:>{width}.1e}"
+    else:
+        text = f"{v:>{width}.{digits}f}"
+    return text if text.startswith(" ") else " " + text  # wide values must not run together
+
+
 def _fmt_row(label: str, values, width: int = 9, digits: int = 4) -> str:
-    return f"{label:<28}" + "".join(f"{v:>{width}.{digits}f}" for v in values)
+    return f"{label:<28}" + "".join(_fmt_value(float(v), width, digits) for v in values)
 
 
 def _header(n: int, width: int = 9) -> str:

@@ -62,9 +62,27 @@ class Measurement:
         return measured
 
 
-def _rk4_hold(robot, q: np.ndarray, qd: np.ndarray, tau: np.ndarray, dt: float, steps: int):
-    """Integrate q̈ = FD(q, q̇, τ) with τ held, ``steps`` RK4 steps of ``dt``."""
-    fd = robot.forward_dynamics
+class _NonFinite(ArithmeticError):
+    """An RK4 stage reached a non-finite state (raised only when diagnosing a failed step)."""
+
+
+def _checked(fd):
+    def checked_fd(q, qd, tau):
+        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qd))):
+            raise _NonFinite
+        return fd(q, qd, tau)
+
+    return checked_fd
+
+
+def _rk4_hold(robot, q: np.ndarray, qd: np.ndarray, tau: np.ndarray, dt: float, steps: int,
+              check: bool = False):
+    """Integrate q̈ = FD(q, q̇, τ) with τ held, ``steps`` RK4 steps of ``dt``.
+
+    With ``check`` every stage state is tested for finiteness first (raising ``_NonFinite``);
+    that costs time, so it is used only to diagnose a step that failed.
+    """
+    fd = _checked(robot.forward_dynamics) if check else robot.forward_dynamics
     for _ in range(steps):
         a1 = fd(q, qd, tau)
         q2, qd2 = q + 0.5 * dt * qd, qd + 0.5 * dt * a1
@@ -151,16 +169,29 @@ def simulate(
     dt = Tp / substeps
     bar = tqdm(range(n_samples), desc="simulate", unit="sample", leave=False,
                disable=None if progress is None else not progress)
-    for k in bar:
-        tau = np.asarray(controller.torque(t[k], q, qd, q_ref[k], qd_ref[k], qdd_ref[k]), dtype=float)
-        if not np.all(np.isfinite(tau)) or not np.all(np.isfinite(q)):
-            raise SimulationError(
-                f"the closed loop diverged at t = {t[k]:.3f} s (non-finite state or torque); "
-                "lower the controller gains or Tp"
-            )
-        q_log[k] = q
-        tau_log[k] = tau
-        q, qd = _rk4_hold(robot, q, qd, tau, dt, substeps)
+    diverged = ("the closed loop diverged at t = {:.3f} s (non-finite state or torque); "
+                "lower the controller gains or Tp")
+    # Overflow on the way to divergence is detected and reported below, not warned about.
+    with np.errstate(over="ignore", invalid="ignore"):
+        for k in bar:
+            tau = np.asarray(controller.torque(t[k], q, qd, q_ref[k], qd_ref[k], qdd_ref[k]), dtype=float)
+            if tau.shape != (robot.n,):
+                raise ValueError(f"the controller returned a torque of shape {tau.shape}; expected ({robot.n},)")
+            if not np.all(np.isfinite(tau)) or not np.all(np.isfinite(q)):
+                raise SimulationError(diverged.format(t[k]))
+            q_log[k] = q
+            tau_log[k] = tau
+            try:
+                q_next, qd_next = _rk4_hold(robot, q, qd, tau, dt, substeps)
+            except (ValueError, ArithmeticError) as exc:
+                # A plant in scalar arithmetic (math.cos(inf)) raises where NumPy gives NaN:
+                # redo the step checking every stage to tell divergence from a real error.
+                try:
+                    _rk4_hold(robot, q, qd, tau, dt, substeps, check=True)
+                except _NonFinite:
+                    raise SimulationError(diverged.format(t[k])) from exc
+                raise
+            q, qd = q_next, qd_next
 
     if measurement is not None:
         q_log = measurement.apply(q_log)
