@@ -345,3 +345,17 @@ def test_degrees_option_with_npz_is_refused(ws, capsys, tmp_path):
     out = tmp_path / "m.npz"
     run_bad(capsys, ["train", "--model", "niim", "--data", ws["data"], "--degrees", "--out", out],
             untouched=[out], token="degrees")
+
+
+@pytest.mark.usefixtures("no_long_work")
+def test_output_that_would_overwrite_an_input_is_refused(ws, capsys, tmp_path):
+    data_copy = tmp_path / "data.npz"
+    data_copy.write_bytes(Path(ws["data"]).read_bytes())
+    before = data_copy.read_bytes()
+    code = main(["train", "--model", "niim", "--data", str(data_copy), "--out", str(data_copy)])
+    err = capsys.readouterr().err
+    assert code == 2 and "overwrite the input" in err and len(err.splitlines()) == 1
+    assert data_copy.read_bytes() == before
+    txt = tmp_path / "scores.txt"
+    run_bad(capsys, ["evaluate", "--model", ws["niim"], "--data", ws["data"], "--json", txt],
+            absent=[txt], token=".json")

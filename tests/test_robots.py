@@ -288,3 +288,8 @@ def test_get_unknown_names_the_known_robots() -> None:
     assert "puma560" in str(info.value) and "planar2" in str(info.value)
     with pytest.raises(ValueError, match="motor_inertia"):
         robots.get("puma560", motor_inertial=True)
+
+
+def test_get_without_a_required_setting_is_a_robot_error() -> None:
+    with pytest.raises(robots.RobotError, match="missing setting.*path"):
+        robots.get("urdf")

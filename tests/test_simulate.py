@@ -350,3 +350,8 @@ def test_preset_unknown_name_lists_known():
 def test_simulated_dataset_is_a_dataset(planar):
     data = simulate(planar, planar_trajectory(), SlidingMode(planar), Tp=TP, T=0.1)
     assert isinstance(data, Dataset) and data.q.shape == (10, 2) and data.tau.shape == (10, 2)
+
+
+def test_cosine_trajectory_refuses_bounds_in_the_wrong_order():
+    with pytest.raises(ValueError, match="q_max must not be below q_min"):
+        CosineTrajectory(q_min=(0.0, 1.0), q_max=(1.0, 0.5), omega=(1.0, 1.0), phi=(0.0, 0.0))

@@ -151,6 +151,14 @@ def _check_png(path) -> None:
     check_writable(path)
 
 
+def _refuse_overwriting_inputs(out, *inputs) -> None:
+    """An output that would replace one of the command's own inputs is bad usage."""
+    target = Path(out).resolve()
+    for source in inputs:
+        if source and Path(source).resolve() == target:
+            raise ValueError(f"{out}: the output would overwrite the input {source}; choose another output path")
+
+
 def _cmd_train(args) -> None:
     from .data import load_dataset
     from .io_utils import check_writable
@@ -158,6 +166,7 @@ def _cmd_train(args) -> None:
 
     if Path(args.out).suffix != ".npz":
         raise ValueError(f"{args.out}: model files are .npz; name the output with a .npz extension")
+    _refuse_overwriting_inputs(args.out, args.data, args.val)
     check_writable(args.out)
     data = load_dataset(args.data, degrees=args.degrees)
     validation = load_dataset(args.val, degrees=args.degrees) if args.val else None
@@ -184,6 +193,9 @@ def _cmd_evaluate(args) -> None:
     from .report import format_scores
 
     if args.json:
+        if Path(args.json).suffix.lower() != ".json":
+            raise ValueError(f"{args.json}: scores are written as JSON; name the file with a .json extension")
+        _refuse_overwriting_inputs(args.json, args.model, args.data)
         check_writable(args.json)
     model, data = _load_model_and_data(args)
     scores = evaluate(model, data)
@@ -198,6 +210,7 @@ def _cmd_predict(args) -> None:
 
     if Path(args.out).suffix.lower() != ".csv":
         raise ValueError(f"{args.out}: predictions are written as CSV; name the output with a .csv extension")
+    _refuse_overwriting_inputs(args.out, args.model, args.data)
     check_writable(args.out)
     model, data = _load_model_and_data(args)
     q_next = model.predict(data)

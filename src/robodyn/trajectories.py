@@ -76,6 +76,11 @@ class CosineTrajectory(Trajectory):
                               ("omega", self.omega), ("phi", self.phi)):
             if not np.all(np.isfinite(values)):
                 raise ValueError(f"CosineTrajectory: {label} must be finite, got {values}")
+        if np.any(np.asarray(self.q_max) < np.asarray(self.q_min)):
+            raise ValueError(
+                f"CosineTrajectory: q_max must not be below q_min (eq. 14 moves between them), "
+                f"got q_min={list(self.q_min)}, q_max={list(self.q_max)}"
+            )
         # Store plain floats so the dataclass stays hashable and JSON-friendly.
         for label in ("q_min", "q_max", "omega", "phi"):
             object.__setattr__(self, label, tuple(float(v) for v in getattr(self, label)))

@@ -180,7 +180,10 @@ class StructuredModel:
         if dataset.N < 3:
             raise ValueError("training needs at least 3 samples")
         if validation is not None:
-            self._check_compatible(validation, n=dataset.n, Tp=dataset.Tp)
+            try:
+                self._check_compatible(validation, n=dataset.n, Tp=dataset.Tp)
+            except ValueError as exc:
+                raise ValueError(f"validation data do not match the training data: {exc}") from None
         settings = dataclasses.replace(self.lm or LMSettings(), epochs=int(self.epochs))
         n = dataset.n
         q_k, q_prev, gamma, tau = self._signals(dataset)

@@ -77,4 +77,11 @@ def get(name: str, **kwargs: Any) -> Robot:
     if unknown:
         accepted = ", ".join(params)
         raise RobotError(f"<robot>: {name} has no setting(s) {unknown}; fix: use {accepted}")
+    missing = sorted(
+        key for key, p in params.items()
+        if p.default is inspect.Parameter.empty and p.kind in (p.KEYWORD_ONLY, p.POSITIONAL_OR_KEYWORD)
+        and key not in kwargs
+    )
+    if missing:
+        raise RobotError(f"robot {name!r}: missing setting(s) {missing}; pass them, e.g. {missing[0]}=...")
     return factory(**kwargs)
