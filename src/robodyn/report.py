@@ -111,6 +111,10 @@ def plot_dataset(dataset, trajectory, path, *, title: str = "") -> None:
     plt.close(fig)
 
 
+#: Smallest error drawn on the log axis of :func:`plot_predictions`, degrees.
+_ERROR_FLOOR_DEG = 1e-7
+
+
 def plot_predictions(dataset, predictions: dict, path, *, title: str = "") -> None:
     """Per joint, measured q (deg) and the one-step prediction error of each model (deg).
 
@@ -118,7 +122,7 @@ def plot_predictions(dataset, predictions: dict, path, *, title: str = "") -> No
     ----------
     dataset : Dataset
     predictions : dict
-        label -> (N−2, n) predicted q(k+1), rad; the naive floor is drawn when labelled so.
+        label -> (N−2, n) predicted q(k+1), rad (models and floors alike).
     path : str or Path
         PNG file, written atomically.
     """
@@ -132,16 +136,18 @@ def plot_predictions(dataset, predictions: dict, path, *, title: str = "") -> No
         ax_q.plot(t, np.rad2deg(q_true[:, j]), color="0.5", lw=2.5, label="measured")
         for index, (label, q_pred) in enumerate(predictions.items()):
             ax_q.plot(t, np.rad2deg(q_pred[:, j]), lw=0.8, color=f"C{index}", label=label)
-            ax_e.plot(t, np.rad2deg(q_pred[:, j] - q_true[:, j]), lw=0.6, color=f"C{index}", label=label)
+            error = np.abs(np.rad2deg(q_pred[:, j] - q_true[:, j]))
+            # exact zeros cannot be drawn on a log axis: show them at the axis floor
+            ax_e.plot(t, np.maximum(error, _ERROR_FLOOR_DEG), lw=0.6, color=f"C{index}", label=label)
         ax_q.set_ylabel(f"q{j + 1} (deg)")
-        ax_e.set_ylabel(f"e{j + 1} (deg)")
-        ax_e.set_yscale("symlog", linthresh=1e-3)
+        ax_e.set_ylabel(f"|e{j + 1}| (deg)")
+        ax_e.set_yscale("log")
         for ax in (ax_q, ax_e):
             ax.grid(alpha=0.3)
     axes[0, 0].legend(loc="best", fontsize=7)
     axes[0, 1].legend(loc="best", fontsize=7)
     axes[0, 0].set_title("measured and predicted q(k+1)")
-    axes[0, 1].set_title("one-step error (symlog)")
+    axes[0, 1].set_title("one-step absolute error (log scale)")
     axes[-1, 0].set_xlabel("t (s)")
     axes[-1, 1].set_xlabel("t (s)")
     if title:

@@ -160,6 +160,7 @@ def reproduce(settings: ReproductionSettings, out_dir, *, progress: bool | None 
     for split in SPLITS:
         predictions = {f"{kind} (seed 0)": model.predict(data[split]) for kind, model in fitted.items()}
         predictions["naive floor"] = naive_prediction(data[split])
+        predictions["oracle floor"] = oracle_prediction(data[split], robot)
         plot_predictions(data[split], predictions, out / f"predictions_{split}.png",
                          title=f"one-step prediction, paper-{split}")
     text = json.dumps(results, indent=2)
