@@ -101,3 +101,26 @@ def test_bad_configuration_is_refused():
     net = StructuredNetwork(2, 2, 2, 4)
     with pytest.raises(ValueError, match="shape"):
         net.forward(np.zeros((2, 3)), np.zeros((1, 2)), np.zeros((1, 4)), np.zeros((1, 2)))
+
+
+def test_row_selection_equals_slicing_the_full_batch():
+    from robodyn.models.structured import _NetworkProblem
+
+    rng = np.random.default_rng(5)
+    net = StructuredNetwork(4, 4, 4, 8)
+    w = net.initial_weights(rng)
+    x, z, u = _inputs(rng, 23, 4, 8, 4)
+    rows = np.array([3, 1])
+    y_full, jac_full = net.forward_and_jacobian(w, x, z, u)
+    y_rows, jac_rows = net.forward_and_jacobian(w, x, z, u, rows=rows)
+    np.testing.assert_array_equal(y_rows, y_full[rows])
+    np.testing.assert_array_equal(jac_rows, jac_full[rows])
+    np.testing.assert_array_equal(net.forward(w, x, z, u, rows=rows), net.forward(w, x, z, u)[rows])
+    problem = _NetworkProblem(net, x, z, u, rng.normal(size=(4, 23)), chunk_size=10)
+    full = problem.normal_equations(w)
+    some = problem.normal_equations(w, rows=rows)
+    for a, b in zip(full, some):
+        np.testing.assert_array_equal(a[rows], b)
+    np.testing.assert_array_equal(problem.loss(w, rows=rows), problem.loss(w)[rows])
+    with pytest.raises(ValueError, match="rows"):
+        net.forward(w, x, z, u, rows=[4])

@@ -146,6 +146,11 @@ class LeastSquaresProblem(Protocol):
 
     Row ``b`` of every array belongs to problem ``b`` alone: changing ``w[b]`` must not
     change any other row of the outputs.
+
+    Optional: a problem that sets ``supports_rows = True`` accepts a keyword ``rows``
+    (int array) in ``loss`` and ``normal_equations``, evaluates only those rows and
+    returns them compactly, in that order. The solver uses it to skip problems that have
+    already accepted their step or have stopped.
     """
 
     n_problems: int
@@ -458,20 +463,35 @@ def levenberg_marquardt(
     s = settings
     E = s.epochs
 
-    def normal_equations(w: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
-        JtJ, Jte, loss = (
-            np.asarray(a, dtype=np.float64) for a in problem.normal_equations(_readonly(w))
-        )
+    row_selection = bool(getattr(problem, "supports_rows", False))
+
+    def normal_equations(
+        w: FloatArray, rows: np.ndarray | None = None
+    ) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """At ``w``, for ``rows`` (default all): compact arrays of len(rows)."""
+        if rows is not None and row_selection:
+            out = problem.normal_equations(_readonly(w), rows=rows)
+        else:
+            out = problem.normal_equations(_readonly(w))
+        JtJ, Jte, loss = (np.asarray(a, dtype=np.float64) for a in out)
+        K = B if rows is None or not row_selection else len(rows)
         _check_outputs(
             "problem.normal_equations",
-            {"JtJ": (JtJ, (B, P, P)), "Jte": (Jte, (B, P)), "loss": (loss, (B,))},
+            {"JtJ": (JtJ, (K, P, P)), "Jte": (Jte, (K, P)), "loss": (loss, (K,))},
         )
+        if rows is not None and not row_selection:
+            return JtJ[rows], Jte[rows], loss[rows]
         return JtJ, Jte, loss
 
-    def loss_at(w: FloatArray) -> FloatArray:
+    def loss_at(w: FloatArray, rows: np.ndarray | None = None) -> FloatArray:
+        """Loss at ``w`` for ``rows`` (default all), compact."""
+        if rows is not None and row_selection:
+            loss = np.asarray(problem.loss(_readonly(w), rows=rows), dtype=np.float64)
+            _check_outputs("problem.loss", {"loss": (loss, (len(rows),))})
+            return loss
         loss = np.asarray(problem.loss(_readonly(w)), dtype=np.float64)
         _check_outputs("problem.loss", {"loss": (loss, (B,))})
-        return loss
+        return loss if rows is None else loss[rows]
 
     def val_at(w: FloatArray) -> FloatArray:
         assert validation is not None
@@ -533,9 +553,10 @@ def levenberg_marquardt(
             if ok.any():
                 trial_w = w.copy()
                 trial_w[idx[ok]] += dw[ok]
-                # All B rows are evaluated in one call; only the searching rows are used.
-                trial_loss = loss_at(trial_w)
-                better = ok & (trial_loss[idx] < loss[idx])
+                # Only the searching rows are evaluated (or used, for problems that
+                # cannot select rows).
+                trial_loss = loss_at(trial_w, idx)
+                better = ok & (trial_loss < loss[idx])
                 acc = idx[better]
                 w[acc] = trial_w[acc]
                 accepted[acc] = True
@@ -546,11 +567,9 @@ def levenberg_marquardt(
             searching[rej[mu[rej] > s.mu_max]] = False
 
         if accepted.any():
-            # Evaluated for all rows; only the problems whose w moved take the new values.
-            JtJ_new, Jte_new, loss_new = normal_equations(w)
-            JtJ[accepted] = JtJ_new[accepted]
-            Jte[accepted] = Jte_new[accepted]
-            loss[accepted] = loss_new[accepted]
+            # Only the problems whose w moved take new values.
+            moved = np.flatnonzero(accepted)
+            JtJ[moved], Jte[moved], loss[moved] = normal_equations(w, moved)
 
         n_epochs[active] += 1
         loss_history[active, epoch + 1] = loss[active]

@@ -166,15 +166,23 @@ class StructuredNetwork:
         self.n_params = n_u * self.f_size + self.g_layout.size
 
     # -- parameter views ------------------------------------------------------------------
-    def _split(self, w: np.ndarray, rows: slice = slice(None)) -> tuple[np.ndarray, np.ndarray]:
+    def _split(self, w: np.ndarray, rows=slice(None)) -> tuple[np.ndarray, np.ndarray]:
         """f parameters as (b, n_u, p_f) and g parameters as (b, p_g) of networks ``rows``
-        (views where possible)."""
+        (a slice or index array)."""
         if w.shape != (self.n_out, self.n_params):
             raise ValueError(f"weights must have shape ({self.n_out}, {self.n_params}), got {w.shape}")
         w = w[rows]
         theta_f = w[:, : self.n_u * self.f_size].reshape(w.shape[0], self.n_u, self.f_size)
         theta_g = w[:, self.n_u * self.f_size:]
         return theta_f, theta_g
+
+    def _rows(self, rows) -> np.ndarray:
+        if rows is None:
+            return np.arange(self.n_out)
+        rows = np.asarray(rows, dtype=np.intp)
+        if rows.ndim != 1 or (rows.size and (rows.min() < 0 or rows.max() >= self.n_out)):
+            raise ValueError(f"rows must be indices of networks 0..{self.n_out - 1}, got {rows}")
+        return rows
 
     # -- evaluation -----------------------------------------------------------------------
     def components(self, w: np.ndarray, x: np.ndarray, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -192,48 +200,52 @@ class StructuredNetwork:
         g_out, _ = _mlp_forward(theta_g, np.ascontiguousarray(z.T), self.g_layout, self.activation)
         return f_out.transpose(2, 0, 1), g_out.T
 
-    def forward(self, w: np.ndarray, x: np.ndarray, z: np.ndarray, u: np.ndarray) -> np.ndarray:
-        """Network outputs y (B, N) for inputs x (N, n_x), z (N, n_z), u (N, n_u)."""
-        x_t, z_t, u_t = (np.ascontiguousarray(a.T) for a in (x, z, u))
-        y = np.empty((self.n_out, x.shape[0]))
+    def forward(self, w: np.ndarray, x: np.ndarray, z: np.ndarray, u: np.ndarray, rows=None) -> np.ndarray:
+        """Network outputs y (B, N) for inputs x (N, n_x), z (N, n_z), u (N, n_u).
 
-        def rows_forward(rows: slice) -> None:
-            theta_f, theta_g = self._split(w, rows)
+        ``rows`` (indices, optional) evaluates only those networks: y is (len(rows), N).
+        """
+        rows = self._rows(rows)
+        x_t, z_t, u_t = (np.ascontiguousarray(a.T) for a in (x, z, u))
+        y = np.empty((rows.size, x.shape[0]))
+
+        def part_forward(part: slice) -> None:
+            theta_f, theta_g = self._split(w, rows[part])
             f_out, _ = _mlp_forward(theta_f, x_t, self.f_layout, self.activation)
             g_out, _ = _mlp_forward(theta_g, z_t, self.g_layout, self.activation)
-            y[rows] = np.einsum("ijk,jk->ik", f_out, u_t) + g_out
+            y[part] = np.einsum("ijk,jk->ik", f_out, u_t) + g_out
 
-        map_parallel(rows_forward, split_rows(self.n_out))
+        map_parallel(part_forward, split_rows(rows.size))
         return y
 
-    def forward_and_jacobian(self, w, x, z, u, out: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    def forward_and_jacobian(self, w, x, z, u, rows=None) -> tuple[np.ndarray, np.ndarray]:
         """Outputs y (B, N) and their Jacobian ∂y/∂w (B, N, P), analytic.
 
         The Jacobian is returned as a transposed view of a (B, P, N) array whose rows are
         contiguous in samples: ``jac.transpose(0, 2, 1)`` is that contiguous array, which is
-        what the normal equations want. ``out``, if given, is a C-contiguous (B, P, N)
-        float64 array to write into (reused across calls to save allocations). Groups of
-        networks are computed on the worker threads of :mod:`robodyn.parallel`.
+        what the normal equations want. ``rows`` (indices, optional) evaluates only those
+        networks (B becomes len(rows)). Groups of networks are computed on the worker
+        threads of :mod:`robodyn.parallel`.
         """
+        rows = self._rows(rows)
         n_samples = x.shape[0]
         x_t, z_t, u_t = (np.ascontiguousarray(a.T) for a in (x, z, u))
-        shape = (self.n_out, self.n_params, n_samples)
-        jac_t = out if out is not None and out.shape == shape else np.empty(shape)
-        y = np.empty((self.n_out, n_samples))
+        jac_t = np.empty((rows.size, self.n_params, n_samples))
+        y = np.empty((rows.size, n_samples))
         n_f = self.n_u * self.f_size
 
-        def rows_jacobian(rows: slice) -> None:
-            theta_f, theta_g = self._split(w, rows)
+        def part_jacobian(part: slice) -> None:
+            theta_f, theta_g = self._split(w, rows[part])
             f_out, f_acts = _mlp_forward(theta_f, x_t, self.f_layout, self.activation)  # (b, n_u, N)
             g_out, g_acts = _mlp_forward(theta_g, z_t, self.g_layout, self.activation)  # (b, N)
-            y[rows] = np.einsum("ijk,jk->ik", f_out, u_t) + g_out
-            block = jac_t[rows]
+            y[part] = np.einsum("ijk,jk->ik", f_out, u_t) + g_out
+            block = jac_t[part]
             # the f rows of each joint, seen as (b, n_u, p_f, N): a view, no copy
             f_view = block[:, :n_f].reshape(block.shape[0], self.n_u, self.f_size, n_samples)
             _mlp_jacobian_into(f_view, theta_f, x_t, self.f_layout, self.activation, f_acts, gain=u_t)
             _mlp_jacobian_into(block[:, n_f:], theta_g, z_t, self.g_layout, self.activation, g_acts)
 
-        map_parallel(rows_jacobian, split_rows(self.n_out))
+        map_parallel(part_jacobian, split_rows(rows.size))
         return y, jac_t.transpose(0, 2, 1)
 
     # -- initialisation -------------------------------------------------------------------

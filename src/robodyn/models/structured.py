@@ -79,21 +79,26 @@ class _NetworkProblem:
         for start in range(0, self.n_samples, self.chunk_size):
             yield slice(start, min(start + self.chunk_size, self.n_samples))
 
-    def loss(self, w: np.ndarray) -> np.ndarray:
-        sse = np.zeros(self.n_problems)
+    #: loss and normal_equations accept ``rows`` (see robodyn.lm.LeastSquaresProblem)
+    supports_rows = True
+
+    def loss(self, w: np.ndarray, rows: np.ndarray | None = None) -> np.ndarray:
+        rows = np.arange(self.n_problems) if rows is None else np.asarray(rows)
+        sse = np.zeros(rows.size)
         for part in self._chunks():
-            y = self.network.forward(w, self.x[part], self.z[part], self.u[part])
-            sse += np.sum((y - self.target[:, part]) ** 2, axis=1)
+            y = self.network.forward(w, self.x[part], self.z[part], self.u[part], rows=rows)
+            sse += np.sum((y - self.target[rows, part]) ** 2, axis=1)
         return sse / self.n_samples
 
-    def normal_equations(self, w: np.ndarray):
-        jtj = np.zeros((self.n_problems, self.n_params, self.n_params))
-        jte = np.zeros((self.n_problems, self.n_params))
-        sse = np.zeros(self.n_problems)
+    def normal_equations(self, w: np.ndarray, rows: np.ndarray | None = None):
+        rows = np.arange(self.n_problems) if rows is None else np.asarray(rows)
+        jtj = np.zeros((rows.size, self.n_params, self.n_params))
+        jte = np.zeros((rows.size, self.n_params))
+        sse = np.zeros(rows.size)
         for part in self._chunks():
-            y, jac = self.network.forward_and_jacobian(w, self.x[part], self.z[part], self.u[part])
-            e = y - self.target[:, part]
-            jac_t = jac.transpose(0, 2, 1)  # (B, P, N), contiguous in samples
+            y, jac = self.network.forward_and_jacobian(w, self.x[part], self.z[part], self.u[part], rows=rows)
+            e = y - self.target[rows, part]
+            jac_t = jac.transpose(0, 2, 1)  # (b, P, N), contiguous in samples
 
             def accumulate(b: int) -> None:
                 # JᵀJ by the symmetric rank-k update: half the flops of a general product
@@ -101,7 +106,7 @@ class _NetworkProblem:
                 jtj[b] += upper + np.triu(upper, 1).T
                 jte[b] += jac_t[b] @ e[b]
 
-            map_parallel(accumulate, range(self.n_problems))
+            map_parallel(accumulate, range(rows.size))
             sse += np.sum(e * e, axis=1)
         return jtj, jte, sse / self.n_samples
 
