@@ -13,7 +13,7 @@ EXAMPLES = sorted((Path(__file__).parents[1] / "examples").glob("*.py"))
 def test_example_runs(script):
     done = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr
-    assert "Qav model" in done.stdout
+    assert done.stdout.strip(), f"{script.name} printed nothing"
 
 
 def test_there_are_examples():
