@@ -11,16 +11,19 @@ import numpy as np
 
 from .io_utils import atomic_path
 
-__all__ = ["format_scores", "format_table", "plot_dataset", "plot_predictions"]
+__all__ = ["format_number", "format_scores", "format_table", "plot_dataset", "plot_predictions"]
+
+
+def format_number(v: float, digits: int = 4) -> str:
+    """Fixed point with ``digits`` decimals, or 2 significant digits in exponent form where
+    fixed point would show fewer (floors of 1e-5 deg must not read 0.0000)."""
+    if v != 0 and np.isfinite(v) and abs(v) < 10.0 ** (1 - digits):
+        return f"{v:.1e}"
+    return f"{v:.{digits}f}"
 
 
 def _fmt_value(v: float, width: int, digits: int) -> str:
-    # Fixed point would show fewer than 2 significant digits (the floors are often 1e-5 deg
-    # and would read 0.0000): give those in exponent form instead.
-    if v != 0 and np.isfinite(v) and abs(v) < 10.0 ** (1 - digits):
-        text = f"{v:>{width}.1e}"
-    else:
-        text = f"{v:>{width}.{digits}f}"
+    text = f"{format_number(v, digits):>{width}}"
     return text if text.startswith(" ") else " " + text  # wide values must not run together
 
 

@@ -23,7 +23,7 @@ from .evaluate import evaluate, lagged_prediction, naive_prediction, oracle_pred
 from .io_utils import atomic_write
 from .models import IIM, NIIM
 from .paper import DURATION, TABLE2, TP, test_trajectory, train_trajectory
-from .report import format_table, plot_dataset, plot_predictions
+from .report import format_number, format_table, plot_dataset, plot_predictions
 from .simulate import simulate
 
 __all__ = ["ReproductionSettings", "reproduce"]
@@ -187,7 +187,7 @@ def _lag_check(lagged: dict) -> dict:
 
 
 def _range_row(stats: dict, index: str) -> list[str]:
-    return [f"{m:.4f} [{lo:.4f}–{hi:.4f}]" for m, lo, hi in
+    return [f"{format_number(m)} [{format_number(lo)}–{format_number(hi)}]" for m, lo, hi in
             zip(stats[index], stats[f"{index}_min"], stats[f"{index}_max"])]
 
 
@@ -235,7 +235,7 @@ def _report_markdown(results: dict, table: str) -> str:
                 rows.append([f"{kind} robodyn"] + _range_row(results["robodyn"][kind][split], index))
             for floor, label in (("naive", "naive floor 2q(k)−q(k−1)"), ("oracle", "oracle floor (true M, H)"),
                                  ("lagged", "error of predicting q(k−1)")):
-                rows.append([label] + [f"{v:.4f}" for v in results["floors"][floor][split][index]])
+                rows.append([label] + [format_number(v) for v in results["floors"][floor][split][index]])
             sections += [f"## {index.split('_')[0]}, {split}", "", _markdown_table(header, rows), ""]
     lag = results["findings"]["iim_rows_equal_lagged_error"]
     ref, measured = lag["reference"], lag["measured"]
@@ -253,10 +253,13 @@ def _report_markdown(results: dict, table: str) -> str:
     for kind in ("NIIM", "IIM"):
         for split in SPLITS:
             runs = results["robodyn"][kind][split]["seeds"]
-            beats = sum(all(run["beats_naive_Qav"]) for run in runs)
+            beats_all = sum(all(run["beats_naive_Qav"]) for run in runs)
+            beats_pairs = sum(sum(run["beats_naive_Qav"]) for run in runs)
+            pairs = sum(len(run["beats_naive_Qav"]) for run in runs)
             worst_cond = max(run["condition_number"]["max"] for run in runs)
             sections.append(
-                f"- {kind} on {split}: {beats} of {len(runs)} seeds beat the naive floor's Qav on every joint; "
+                f"- {kind} on {split}: Qav below the naive floor's for {beats_pairs} of {pairs} "
+                f"(seed, joint) pairs, on every joint for {beats_all} of {len(runs)} seeds; "
                 f"largest condition number of the identified matrix {worst_cond:.3g}.")
     sections += ["", "Plain-text table:", "", "```", table, "```", ""]
     return "\n".join(sections)
