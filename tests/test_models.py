@@ -161,3 +161,14 @@ def test_singular_identified_inertia_is_flagged_not_fatal(planar_data, fitted):
         warnings.simplefilter("always")
         scores = rd.evaluate(broken, test)
     assert scores["warnings"] and scores["condition_number"]["max"] > 1e12
+
+
+def test_training_result_does_not_depend_on_the_number_of_worker_processes(planar_data, monkeypatch):
+    _, train, _ = planar_data
+    fits = {}
+    for workers in ("1", "2"):
+        monkeypatch.setenv("ROBODYN_WORKERS", workers)
+        fits[workers] = rd.NIIM(seed=1, epochs=20, progress=False).fit(train, validation=train.slice(0, 500))
+    np.testing.assert_array_equal(fits["1"].weights_, fits["2"].weights_)
+    np.testing.assert_array_equal(fits["1"].loss_history_, fits["2"].loss_history_)
+    assert fits["1"].stop_reason_ == fits["2"].stop_reason_

@@ -71,6 +71,14 @@ def _pyplot():
     return plt
 
 
+def _layout(fig) -> None:
+    # Fixed margins for the n×2 panel grids: tight_layout measured ~0.7 s per figure (it
+    # draws the figure once more just to measure it), most of a figure's cost.
+    height = fig.get_figheight()
+    fig.subplots_adjust(left=0.08, right=0.985, bottom=0.55 / height, top=1 - 0.75 / height,
+                        wspace=0.22, hspace=0.18)
+
+
 def _save(fig, path) -> None:
     with atomic_path(path) as tmp:
         fig.savefig(tmp, dpi=110, format="png")
@@ -109,7 +117,7 @@ def plot_dataset(dataset, trajectory, path, *, title: str = "") -> None:
     axes[-1, 1].set_xlabel("t (s)")
     if title:
         fig.suptitle(title)
-    fig.tight_layout()
+    _layout(fig)
     _save(fig, path)
     plt.close(fig)
 
@@ -155,6 +163,6 @@ def plot_predictions(dataset, predictions: dict, path, *, title: str = "") -> No
     axes[-1, 1].set_xlabel("t (s)")
     if title:
         fig.suptitle(title)
-    fig.tight_layout()
+    _layout(fig)
     _save(fig, Path(path))
     plt.close(fig)

@@ -22,6 +22,7 @@ from .control import controller_from_name
 from .evaluate import evaluate, lagged_prediction, naive_prediction, oracle_prediction, quality_indexes
 from .io_utils import atomic_write
 from .models import IIM, NIIM
+from .parallel import fork_map
 from .paper import DURATION, TABLE2, TP, test_trajectory, train_trajectory
 from .report import format_number, format_table, plot_dataset, plot_predictions
 from .simulate import simulate
@@ -88,14 +89,19 @@ def reproduce(settings: ReproductionSettings, out_dir, *, progress: bool | None 
     started = time.perf_counter()
     robot = robots.get(settings.robot)
     trajectories = {"train": train_trajectory(), "test": test_trajectory()}
-    data = {}
-    for split, trajectory in trajectories.items():
+
+    def simulate_split(split: str):
+        trajectory = trajectories[split]
         controller = controller_from_name(settings.controller, robot)
-        data[split] = simulate(robot, trajectory, controller, Tp=TP, T=DURATION, progress=progress,
-                               meta={"preset": f"paper-{split}", "controller_name": settings.controller})
-        data[split].save(out / f"{split}.npz")
-        plot_dataset(data[split], trajectory, out / f"fig2_{split}.png",
+        dataset = simulate(robot, trajectory, controller, Tp=TP, T=DURATION, progress=progress,
+                           meta={"preset": f"paper-{split}", "controller_name": settings.controller})
+        dataset.save(out / f"{split}.npz")
+        plot_dataset(dataset, trajectory, out / f"fig2_{split}.png",
                      title=f"paper-{split}, {settings.controller} (cf. the paper's Fig. 2)")
+        return dataset
+
+    # the two simulations are independent: one process each where there are two cores
+    data = dict(zip(SPLITS, fork_map(simulate_split, SPLITS)))
     simulated = time.perf_counter()
 
     floors = {"naive": {}, "oracle": {}, "lagged": {}}
@@ -109,30 +115,44 @@ def reproduce(settings: ReproductionSettings, out_dir, *, progress: bool | None 
         q_ref = trajectories[split].evaluate(dataset.t)[0]
         lagged_reference[split] = quality_indexes(q_ref[:-2], q_ref[2:])
 
+    def fit_and_score(task: tuple) -> tuple:
+        cls, seed = task
+        model = cls(hidden=settings.hidden, epochs=settings.epochs, seed=seed, progress=False)
+        model.fit(data["train"])
+        runs = {}
+        for split in SPLITS:
+            scores = evaluate(model, data[split], robot=robot)
+            runs[split] = {
+                "seed": seed,
+                "Qav_deg": scores["Qav_deg"],
+                "Qmax_deg": scores["Qmax_deg"],
+                "target_error": scores["target_error"],
+                "condition_number": scores["condition_number"],
+                "beats_naive_Qav": scores["beats_naive_Qav"],
+                "fit_time_s": model.fit_time_,
+                "n_epochs": model.n_iter_.tolist(),
+                "stop_reason": list(model.stop_reason_),
+                "warnings": scores["warnings"],
+            }
+        return model, runs
+
+    # Every (model, seed) fit is independent: one per worker process. Whole fits in
+    # parallel measured faster than splitting each fit's joints over the cores.
+    tasks = [(cls, seed) for cls in (NIIM, IIM) for seed in range(settings.seeds)]
+    from tqdm.auto import tqdm
+
+    with tqdm(total=len(tasks), desc="train NIIM and IIM", unit="fit", leave=False,
+              disable=None if progress is None else not progress) as bar:
+        outcomes = fork_map(fit_and_score, tasks, poll=lambda finished: bar.update(finished - bar.n))
     ours: dict = {}
     fitted: dict = {}
-    for cls in (NIIM, IIM):
-        per_split: dict = {split: [] for split in SPLITS}
-        for seed in range(settings.seeds):
-            model = cls(hidden=settings.hidden, epochs=settings.epochs, seed=seed, progress=progress)
-            model.fit(data["train"])
-            if seed == 0:
-                fitted[cls.kind] = model
-            for split in SPLITS:
-                scores = evaluate(model, data[split], robot=robot)
-                per_split[split].append({
-                    "seed": seed,
-                    "Qav_deg": scores["Qav_deg"],
-                    "Qmax_deg": scores["Qmax_deg"],
-                    "target_error": scores["target_error"],
-                    "condition_number": scores["condition_number"],
-                    "beats_naive_Qav": scores["beats_naive_Qav"],
-                    "fit_time_s": model.fit_time_,
-                    "n_epochs": model.n_iter_.tolist(),
-                    "stop_reason": list(model.stop_reason_),
-                    "warnings": scores["warnings"],
-                })
-        ours[cls.kind] = {split: _median_and_runs(per_split[split]) for split in SPLITS}
+    for (cls, seed), (model, runs) in zip(tasks, outcomes):
+        if seed == 0:
+            fitted[cls.kind] = model
+        for split in SPLITS:
+            ours.setdefault(cls.kind, {s: [] for s in SPLITS})[split].append(runs[split])
+    ours = {kind: {split: _median_and_runs(per_split[split]) for split in SPLITS}
+            for kind, per_split in ours.items()}
     trained = time.perf_counter()
 
     lag_check = {"reference": _lag_check(lagged_reference), "measured": _lag_check(floors["lagged"]),
@@ -157,12 +177,15 @@ def reproduce(settings: ReproductionSettings, out_dir, *, progress: bool | None 
         "timing_s": {"simulate": simulated - started, "train_and_evaluate": trained - simulated},
     }
     table = _table2_text(results)
-    for split in SPLITS:
+
+    def plot_split(split: str) -> None:
         predictions = {f"{kind} (seed 0)": model.predict(data[split]) for kind, model in fitted.items()}
         predictions["naive floor"] = naive_prediction(data[split])
         predictions["oracle floor"] = oracle_prediction(data[split], robot)
         plot_predictions(data[split], predictions, out / f"predictions_{split}.png",
                          title=f"one-step prediction, paper-{split}")
+
+    fork_map(plot_split, SPLITS)
     text = json.dumps(results, indent=2)
     atomic_write(out / "results.json", lambda f: f.write(text), text=True)
     report = _report_markdown(results, table)

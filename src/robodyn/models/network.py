@@ -20,8 +20,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..parallel import map_parallel, split_rows
-
 __all__ = ["ACTIVATIONS", "Activation", "StructuredNetwork", "subnet_param_count"]
 
 
@@ -205,18 +203,11 @@ class StructuredNetwork:
 
         ``rows`` (indices, optional) evaluates only those networks: y is (len(rows), N).
         """
-        rows = self._rows(rows)
+        theta_f, theta_g = self._split(w, self._rows(rows))
         x_t, z_t, u_t = (np.ascontiguousarray(a.T) for a in (x, z, u))
-        y = np.empty((rows.size, x.shape[0]))
-
-        def part_forward(part: slice) -> None:
-            theta_f, theta_g = self._split(w, rows[part])
-            f_out, _ = _mlp_forward(theta_f, x_t, self.f_layout, self.activation)
-            g_out, _ = _mlp_forward(theta_g, z_t, self.g_layout, self.activation)
-            y[part] = np.einsum("ijk,jk->ik", f_out, u_t) + g_out
-
-        map_parallel(part_forward, split_rows(rows.size))
-        return y
+        f_out, _ = _mlp_forward(theta_f, x_t, self.f_layout, self.activation)
+        g_out, _ = _mlp_forward(theta_g, z_t, self.g_layout, self.activation)
+        return np.einsum("ijk,jk->ik", f_out, u_t) + g_out
 
     def forward_and_jacobian(self, w, x, z, u, rows=None) -> tuple[np.ndarray, np.ndarray]:
         """Outputs y (B, N) and their Jacobian ∂y/∂w (B, N, P), analytic.
@@ -224,28 +215,20 @@ class StructuredNetwork:
         The Jacobian is returned as a transposed view of a (B, P, N) array whose rows are
         contiguous in samples: ``jac.transpose(0, 2, 1)`` is that contiguous array, which is
         what the normal equations want. ``rows`` (indices, optional) evaluates only those
-        networks (B becomes len(rows)). Groups of networks are computed on the worker
-        threads of :mod:`robodyn.parallel`.
+        networks (B becomes len(rows)).
         """
-        rows = self._rows(rows)
-        n_samples = x.shape[0]
+        theta_f, theta_g = self._split(w, self._rows(rows))
+        n_rows, n_samples = theta_g.shape[0], x.shape[0]
         x_t, z_t, u_t = (np.ascontiguousarray(a.T) for a in (x, z, u))
-        jac_t = np.empty((rows.size, self.n_params, n_samples))
-        y = np.empty((rows.size, n_samples))
+        f_out, f_acts = _mlp_forward(theta_f, x_t, self.f_layout, self.activation)  # (b, n_u, N)
+        g_out, g_acts = _mlp_forward(theta_g, z_t, self.g_layout, self.activation)  # (b, N)
+        y = np.einsum("ijk,jk->ik", f_out, u_t) + g_out
+        jac_t = np.empty((n_rows, self.n_params, n_samples))
         n_f = self.n_u * self.f_size
-
-        def part_jacobian(part: slice) -> None:
-            theta_f, theta_g = self._split(w, rows[part])
-            f_out, f_acts = _mlp_forward(theta_f, x_t, self.f_layout, self.activation)  # (b, n_u, N)
-            g_out, g_acts = _mlp_forward(theta_g, z_t, self.g_layout, self.activation)  # (b, N)
-            y[part] = np.einsum("ijk,jk->ik", f_out, u_t) + g_out
-            block = jac_t[part]
-            # the f rows of each joint, seen as (b, n_u, p_f, N): a view, no copy
-            f_view = block[:, :n_f].reshape(block.shape[0], self.n_u, self.f_size, n_samples)
-            _mlp_jacobian_into(f_view, theta_f, x_t, self.f_layout, self.activation, f_acts, gain=u_t)
-            _mlp_jacobian_into(block[:, n_f:], theta_g, z_t, self.g_layout, self.activation, g_acts)
-
-        map_parallel(part_jacobian, split_rows(rows.size))
+        # the f rows of each joint, seen as (b, n_u, p_f, N): a view, no copy
+        f_view = jac_t[:, :n_f].reshape(n_rows, self.n_u, self.f_size, n_samples)
+        _mlp_jacobian_into(f_view, theta_f, x_t, self.f_layout, self.activation, f_acts, gain=u_t)
+        _mlp_jacobian_into(jac_t[:, n_f:], theta_g, z_t, self.g_layout, self.activation, g_acts)
         return y, jac_t.transpose(0, 2, 1)
 
     # -- initialisation -------------------------------------------------------------------

@@ -22,16 +22,16 @@ signals (:meth:`StructuredNetwork.fold_scaling`); the fitted model keeps the SI 
 from __future__ import annotations
 
 import dataclasses
+import multiprocessing
 import time
 import warnings
 
 import numpy as np
-from scipy.linalg import blas
 
 from .. import __version__
 from ..data import Dataset
-from ..lm import LMSettings, levenberg_marquardt
-from ..parallel import map_parallel, single_threaded_blas
+from ..lm import LMResult, LMSettings, levenberg_marquardt
+from ..parallel import fork_map, single_threaded_blas, split_rows
 from .network import StructuredNetwork
 
 __all__ = ["NIIM", "IIM", "StructuredModel", "SingularInertiaWarning", "TP_RTOL"]
@@ -63,9 +63,12 @@ def _magnitude_scaling(values: np.ndarray) -> np.ndarray:
 class _NetworkProblem:
     """The n per-joint least-squares problems, for :func:`robodyn.lm.levenberg_marquardt`.
 
-    Residual e = y_network − y_target on scaled signals; JᵀJ and Jᵀe are accumulated over
-    chunks of samples so that memory stays bounded for long recordings.
+    Residual e = y_network − y_target on scaled signals. JᵀJ and Jᵀe are accumulated over
+    chunks of samples, so memory stays bounded for long recordings.
     """
+
+    #: loss and normal_equations accept ``rows`` (see robodyn.lm.LeastSquaresProblem)
+    supports_rows = True
 
     def __init__(self, network: StructuredNetwork, x, z, u, target, chunk_size: int):
         self.network = network
@@ -79,36 +82,103 @@ class _NetworkProblem:
         for start in range(0, self.n_samples, self.chunk_size):
             yield slice(start, min(start + self.chunk_size, self.n_samples))
 
-    #: loss and normal_equations accept ``rows`` (see robodyn.lm.LeastSquaresProblem)
-    supports_rows = True
+    def subset(self, rows: slice) -> "_NetworkProblem":
+        """The same problem restricted to the networks ``rows`` (a contiguous slice)."""
+        count = len(range(*rows.indices(self.n_problems)))
+        network = StructuredNetwork(count, self.network.n_u, self.network.n_x, self.network.n_z,
+                                    self.network.hidden, self.network.activation.name)
+        return _NetworkProblem(network, self.x, self.z, self.u, self.target[rows], self.chunk_size)
 
     def loss(self, w: np.ndarray, rows: np.ndarray | None = None) -> np.ndarray:
-        rows = np.arange(self.n_problems) if rows is None else np.asarray(rows)
+        rows = np.arange(self.n_problems) if rows is None else np.asarray(rows, dtype=np.intp)
         sse = np.zeros(rows.size)
-        for part in self._chunks():
-            y = self.network.forward(w, self.x[part], self.z[part], self.u[part], rows=rows)
-            sse += np.sum((y - self.target[rows, part]) ** 2, axis=1)
+        for chunk in self._chunks():
+            y = self.network.forward(w, self.x[chunk], self.z[chunk], self.u[chunk], rows=rows)
+            sse += np.sum((y - self.target[rows, chunk]) ** 2, axis=1)
         return sse / self.n_samples
 
     def normal_equations(self, w: np.ndarray, rows: np.ndarray | None = None):
-        rows = np.arange(self.n_problems) if rows is None else np.asarray(rows)
+        rows = np.arange(self.n_problems) if rows is None else np.asarray(rows, dtype=np.intp)
         jtj = np.zeros((rows.size, self.n_params, self.n_params))
         jte = np.zeros((rows.size, self.n_params))
         sse = np.zeros(rows.size)
-        for part in self._chunks():
-            y, jac = self.network.forward_and_jacobian(w, self.x[part], self.z[part], self.u[part], rows=rows)
-            e = y - self.target[rows, part]
+        for chunk in self._chunks():
+            y, jac = self.network.forward_and_jacobian(w, self.x[chunk], self.z[chunk], self.u[chunk], rows=rows)
+            e = y - self.target[rows, chunk]
             jac_t = jac.transpose(0, 2, 1)  # (b, P, N), contiguous in samples
-
-            def accumulate(b: int) -> None:
-                # JᵀJ by the symmetric rank-k update: half the flops of a general product
-                upper = blas.dsyrk(1.0, jac_t[b].T, trans=1)
-                jtj[b] += upper + np.triu(upper, 1).T
-                jte[b] += jac_t[b] @ e[b]
-
-            map_parallel(accumulate, range(rows.size))
+            # A general product: dgemm runs near the core's peak here, where the symmetric
+            # rank-k update (half the flops) measured no faster.
+            jtj += np.matmul(jac_t, jac)
+            jte += np.matmul(jac_t, e[:, :, None])[:, :, 0]
             sse += np.sum(e * e, axis=1)
+            del y, jac, jac_t, e  # keep at most one chunk's Jacobian alive
         return jtj, jte, sse / self.n_samples
+
+
+def train_problems(problem: _NetworkProblem, w0: np.ndarray, settings: LMSettings,
+                   validation: _NetworkProblem | None = None, progress=None) -> LMResult:
+    """Levenberg–Marquardt on every network of ``problem``, the joints split into groups
+    solved in parallel processes (:func:`robodyn.parallel.fork_map`), then merged.
+
+    Each joint's problem is independent, and its result does not depend on which group it
+    is solved in: the answer is the same for any number of workers.
+
+    Parameters
+    ----------
+    problem : _NetworkProblem
+        B networks' training problems.
+    w0 : ndarray, shape (B, P)
+    settings : LMSettings
+    validation : _NetworkProblem, optional
+        The same networks on validation data (early stopping).
+    progress : callable, optional
+        ``progress(epochs (B,) int array)`` with each joint's epochs done so far, called
+        from time to time in the calling process.
+    """
+    groups = split_rows(problem.n_problems)
+    counters = np.zeros(problem.n_problems, dtype=np.int64)
+    shared = None
+    if len(groups) > 1:
+        shared = multiprocessing.get_context("fork").RawArray("q", problem.n_problems) \
+            if "fork" in multiprocessing.get_all_start_methods() else None
+
+    def solve(rows: slice) -> LMResult:
+        sub = problem.subset(rows)
+        sub_val = validation.subset(rows).loss if validation is not None else None
+        offset = rows.start
+
+        def callback(epoch, loss, active):
+            for b in np.flatnonzero(active):
+                if shared is not None:
+                    shared[offset + b] = epoch + 1
+                counters[offset + b] = epoch + 1
+            if progress is not None and shared is None:
+                progress(counters)
+
+        with single_threaded_blas():
+            return levenberg_marquardt(sub, w0[rows], settings, validation=sub_val, callback=callback)
+
+    def poll(_finished: int) -> None:
+        if progress is not None and shared is not None:
+            progress(np.frombuffer(shared, dtype=np.int64))
+
+    parts = fork_map(solve, groups, poll=poll)
+    return _merge_results(parts)
+
+
+def _merge_results(parts: list[LMResult]) -> LMResult:
+    if len(parts) == 1:
+        return parts[0]
+    val = None if parts[0].val_history is None else np.vstack([p.val_history for p in parts])
+    return LMResult(
+        w=np.vstack([p.w for p in parts]),
+        loss=np.concatenate([p.loss for p in parts]),
+        n_epochs=np.concatenate([p.n_epochs for p in parts]),
+        stop_reason=tuple(r for p in parts for r in p.stop_reason),
+        loss_history=np.vstack([p.loss_history for p in parts]),
+        val_history=val,
+        mu=np.concatenate([p.mu for p in parts]),
+    )
 
 
 class StructuredModel:
@@ -215,18 +285,17 @@ class StructuredModel:
         xs, zs, us = scaled(q_k, q_prev, u)
         problem = _NetworkProblem(network, xs, zs, us, ((y - y_offset) / y_scale).T, self.chunk_size)
 
-        val_loss = None
+        vproblem = None
         if validation is not None:
             vq_k, vq_prev, vgamma, vtau = self._signals(validation)
             vu, vy = self._roles(vgamma, vtau)
             vproblem = _NetworkProblem(network, *scaled(vq_k, vq_prev, vu),
                                        ((vy - y_offset) / y_scale).T, self.chunk_size)
-            val_loss = vproblem.loss
 
         w0 = network.initial_weights(np.random.default_rng(self.seed))
         started = time.perf_counter()
-        with _JointProgress(n, settings.epochs, self.kind, self.progress) as progress, single_threaded_blas():
-            result = levenberg_marquardt(problem, w0, settings, validation=val_loss, callback=progress.update)
+        with _JointProgress(n, settings.epochs, self.kind, self.progress) as progress:
+            result = train_problems(problem, w0, settings, vproblem, progress=progress.update)
         elapsed = time.perf_counter() - started
 
         self.network_ = network
@@ -433,12 +502,11 @@ class _JointProgress:
                           unit="epoch", leave=False, disable=disable) for i in range(self.n)]
         return self
 
-    def update(self, epoch: int, loss: np.ndarray, active: np.ndarray) -> None:
-        for i, bar in enumerate(self.bars):
-            if active[i]:
-                bar.update(1)
-                if epoch % 20 == 0:
-                    bar.set_postfix_str(f"loss {loss[i]:.3g}", refresh=False)
+    def update(self, epochs: np.ndarray) -> None:
+        """Move each joint's bar to its epochs done."""
+        for bar, done in zip(self.bars, epochs):
+            if done > bar.n:
+                bar.update(int(done) - bar.n)
 
     def __exit__(self, *exc):
         for bar in self.bars:
