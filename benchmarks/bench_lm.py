@@ -9,7 +9,7 @@ P = 131 weights per joint, N = 998 patterns) from the same initial weights (Nguy
 seed 0):
 
 1. robodyn's LM (``levenberg_marquardt`` on ``_NetworkProblem``), all joints as one batch,
-   run as ``StructuredModel.fit`` runs it (single-threaded BLAS, joints on the worker pool);
+   run as ``StructuredModel.fit`` runs it (single-threaded BLAS, joints split over worker processes);
 2. ``scipy.optimize.least_squares(method="lm")`` (MINPACK lmder) per joint with the same
    analytic Jacobian; "per epoch" is time per Jacobian evaluation (njev);
 3. ``naive_lm`` (benchmarks/naive_lm.py): one joint at a time, ``J.T @ J``,
@@ -45,8 +45,8 @@ import robodyn as rd  # noqa: E402
 from naive_lm import joint_functions, naive_lm, niim_problem  # noqa: E402
 from robodyn.lm import LMSettings, levenberg_marquardt  # noqa: E402
 from robodyn.models.network import StructuredNetwork  # noqa: E402
-from robodyn.models.structured import _NetworkProblem  # noqa: E402
-from robodyn.parallel import map_parallel, n_workers, single_threaded_blas  # noqa: E402
+from robodyn.models.structured import _NetworkProblem, train_problems  # noqa: E402
+from robodyn.parallel import n_workers, single_threaded_blas  # noqa: E402
 
 EPS = float(np.finfo(np.float64).eps)
 
@@ -87,7 +87,7 @@ def print_environment() -> None:
     print(f"python         {platform.python_version()}  numpy {np.__version__}  "
           f"scipy {scipy.__version__}  robodyn {rd.__version__}")
     print(f"ROBODYN_WORKERS={os.environ.get('ROBODYN_WORKERS', '(unset)')} -> "
-          f"{n_workers()} worker threads")
+          f"{n_workers()} worker processes")
     for lib in threadpool_info():
         print(f"threadpool     {lib['user_api']:6s} {lib['internal_api']:8s} "
               f"{lib.get('version') or '':14s} threads={lib['num_threads']:<3d} "
@@ -147,8 +147,8 @@ class TimedProblem:
 
 
 def run_robodyn(problem, w0, epochs: int):
-    with single_threaded_blas():  # as StructuredModel.fit runs it
-        return levenberg_marquardt(problem, w0, LMSettings(epochs=epochs, min_grad=0))
+    # StructuredModel.fit's path: the joints split over worker processes, single-threaded BLAS
+    return train_problems(problem, w0, LMSettings(epochs=epochs, min_grad=0))
 
 
 def minpack_budgets(functions, w0, epochs: int) -> list[int]:
@@ -209,7 +209,7 @@ def compare_methods(args) -> None:
     if fd_error > 1e-6:
         raise SystemExit("the analytic Jacobian disagrees with finite differences: not timing it")
 
-    run_robodyn(problem, w0, 2)  # warm-up: worker pool, BLAS buffers, first-call costs
+    run_robodyn(problem, w0, 2)  # warm-up: BLAS buffers, first-call costs
     t_rd, res_rd = median_time(lambda: run_robodyn(problem, w0, E), repeats)
     epochs_rd = int(res_rd.n_epochs.max())
     per_epoch_rd = t_rd / max(epochs_rd, 1)
@@ -221,8 +221,7 @@ def compare_methods(args) -> None:
     rows = [(f"robodyn LM (batched), {n_workers()} workers", per_epoch_rd, res_rd.loss,
              epochs_label(res_rd))]
     if n_workers() > 1:
-        # The same, with the worker pool off: on a loaded machine its dispatch can cost more
-        # than it gives (robodyn.parallel reads ROBODYN_WORKERS on every call).
+        # The same in one process (robodyn.parallel reads ROBODYN_WORKERS on every call).
         saved = os.environ.get("ROBODYN_WORKERS")
         os.environ["ROBODYN_WORKERS"] = "1"
         try:
@@ -275,11 +274,12 @@ def compare_methods(args) -> None:
           f"(max-norm), losses by {l_diff:.1e} relative")
     timed = TimedProblem(problem)
     started = time.perf_counter()
-    run_robodyn(timed, w0, E)
+    with single_threaded_blas():  # in this process, so that the timers see every call
+        levenberg_marquardt(timed, w0, LMSettings(epochs=E, min_grad=0))
     t_total = time.perf_counter() - started
     t_rest = t_total - timed.t_normal_equations - timed.t_loss
     print(f"robodyn LM total {1e3 * t_rd:.0f} ms for {epochs_rd} epochs (includes the normal "
-          f"equations at w0). In one more, instrumented run of {1e3 * t_total:.0f} ms: "
+          f"equations at w0). In one more, instrumented run in one process of {1e3 * t_total:.0f} ms: "
           f"{timed.n_normal_equations} x normal_equations = {1e3 * timed.t_normal_equations:.0f} ms, "
           f"{timed.n_loss} x loss (damping trials) = {1e3 * timed.t_loss:.0f} ms, the rest "
           f"(Cholesky solves, LM bookkeeping) = {1e3 * t_rest:.0f} ms")
@@ -304,7 +304,7 @@ def matmul_rates(repeats: int) -> dict[str, float]:
             t_sp, _ = median_time(lambda: blas.dgemm(1.0, A, Bm), repeats)
         rates[label] = flops / t_np
         print(f"{label:18s} numpy A @ B {flops / t_np / 1e9:7.1f} GFLOP/s   "
-              f"scipy dgemm {flops / t_sp / 1e9:7.1f} GFLOP/s (the library robodyn's dsyrk uses)")
+              f"scipy dgemm {flops / t_sp / 1e9:7.1f} GFLOP/s")
     print()
     return rates
 
@@ -338,12 +338,8 @@ def jtj_rate(network, problem, w0, rates, repeats: int) -> None:
 
         def jtj_only() -> None:
             # What _NetworkProblem.normal_equations does for JtJ at the time of writing:
-            # dsyrk per joint on the worker pool, then the lower triangle filled in.
-            def one(b: int) -> None:
-                upper = blas.dsyrk(1.0, jac_t[b].T, trans=1)
-                out[b] = upper + np.triu(upper, 1).T
-
-            map_parallel(one, range(B))
+            # one stacked dgemm of (B, P, N) by its transpose, in this process.
+            np.matmul(jac_t, jac_t.transpose(0, 2, 1), out=out)
 
         jtj_only()
         t_jtj, _ = median_time(jtj_only, repeats)
@@ -352,7 +348,7 @@ def jtj_rate(network, problem, w0, rates, repeats: int) -> None:
     best = max(rates.values())
     print(f"normal_equations (forward+Jacobian, JtJ, Jte, loss) {1e3 * t_ne:8.2f} ms")
     print(f"  forward_and_jacobian alone                        {1e3 * t_fj:8.2f} ms")
-    print(f"  JtJ alone (dsyrk per joint, {n_workers()} workers, replica) "
+    print(f"  JtJ alone (stacked dgemm, one process, replica)   "
           f"{1e3 * t_jtj:8.2f} ms = {flops / t_jtj / 1e9:6.1f} GFLOP/s")
     print(f"  normal_equations - forward_and_jacobian          {1e3 * t_rest:8.2f} ms = "
           f"{flops / t_rest / 1e9:6.1f} GFLOP/s (JtJ + Jte + overhead)")
