@@ -79,6 +79,18 @@ def _layout(fig) -> None:
                         wspace=0.22, hspace=0.18)
 
 
+def _finish(plt, fig, axes, column_titles: tuple[str, str], title: str, path) -> None:
+    """Column titles, time labels, the figure title, margins; write the PNG and close."""
+    for column, text in enumerate(column_titles):
+        axes[0, column].set_title(text)
+        axes[-1, column].set_xlabel("t (s)")
+    if title:
+        fig.suptitle(title)
+    _layout(fig)
+    _save(fig, Path(path))
+    plt.close(fig)
+
+
 def _save(fig, path) -> None:
     with atomic_path(path) as tmp:
         fig.savefig(tmp, dpi=110, format="png")
@@ -111,15 +123,7 @@ def plot_dataset(dataset, trajectory, path, *, title: str = "") -> None:
         for ax in (ax_q, ax_tau):
             ax.grid(alpha=0.3)
     axes[0, 0].legend(loc="best", fontsize=8)
-    axes[0, 0].set_title("joint positions")
-    axes[0, 1].set_title("control signals")
-    axes[-1, 0].set_xlabel("t (s)")
-    axes[-1, 1].set_xlabel("t (s)")
-    if title:
-        fig.suptitle(title)
-    _layout(fig)
-    _save(fig, path)
-    plt.close(fig)
+    _finish(plt, fig, axes, ("joint positions", "control signals"), title, path)
 
 
 #: Smallest error drawn on the log axis of :func:`plot_predictions`, degrees.
@@ -157,12 +161,5 @@ def plot_predictions(dataset, predictions: dict, path, *, title: str = "") -> No
             ax.grid(alpha=0.3)
     axes[0, 0].legend(loc="best", fontsize=7)
     axes[0, 1].legend(loc="best", fontsize=7)
-    axes[0, 0].set_title("measured and predicted q(k+1)")
-    axes[0, 1].set_title("one-step absolute error (log scale)")
-    axes[-1, 0].set_xlabel("t (s)")
-    axes[-1, 1].set_xlabel("t (s)")
-    if title:
-        fig.suptitle(title)
-    _layout(fig)
-    _save(fig, Path(path))
-    plt.close(fig)
+    _finish(plt, fig, axes, ("measured and predicted q(k+1)", "one-step absolute error (log scale)"),
+            title, path)
