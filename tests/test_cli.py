@@ -359,3 +359,12 @@ def test_output_that_would_overwrite_an_input_is_refused(ws, capsys, tmp_path):
     txt = tmp_path / "scores.txt"
     run_bad(capsys, ["evaluate", "--model", ws["niim"], "--data", ws["data"], "--json", txt],
             absent=[txt], token=".json")
+
+
+def test_reproduce_into_a_file_is_refused(capsys, tmp_path):
+    target = tmp_path / "results"
+    target.write_text("not a directory")
+    code = main(["reproduce", "--out", str(target), "--seeds", "1", "--epochs", "1"])
+    err = capsys.readouterr().err
+    assert code == 2 and "not a directory" in err and len(err.splitlines()) == 1
+    assert target.read_text() == "not a directory"

@@ -20,7 +20,8 @@ import numpy as np
 from . import __version__, robots
 from .control import controller_from_name
 from .evaluate import evaluate, lagged_prediction, naive_prediction, oracle_prediction, quality_indexes
-from .io_utils import atomic_write
+from .errors import OutputError
+from .io_utils import atomic_write, check_writable
 from .models import IIM, NIIM
 from .parallel import fork_map
 from .paper import DURATION, TABLE2, TP, test_trajectory, train_trajectory
@@ -85,7 +86,14 @@ def reproduce(settings: ReproductionSettings, out_dir, *, progress: bool | None 
         ``{"results": <results.json content>, "table": <text table>}``.
     """
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    if out.exists() and not out.is_dir():
+        raise OutputError(f"{out}: exists and is not a directory; pass a directory for the results")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise OutputError(f"{out}: cannot create the results directory ({exc.strerror}); "
+                          "choose a writable place") from None
+    check_writable(out / "results.json")
     started = time.perf_counter()
     robot = robots.get(settings.robot)
     trajectories = {"train": train_trajectory(), "test": test_trajectory()}
@@ -93,7 +101,8 @@ def reproduce(settings: ReproductionSettings, out_dir, *, progress: bool | None 
     def simulate_split(split: str):
         trajectory = trajectories[split]
         controller = controller_from_name(settings.controller, robot)
-        dataset = simulate(robot, trajectory, controller, Tp=TP, T=DURATION, progress=progress,
+        # half a second each, run side by side: no progress bars to interleave
+        dataset = simulate(robot, trajectory, controller, Tp=TP, T=DURATION, progress=False,
                            meta={"preset": f"paper-{split}", "controller_name": settings.controller})
         dataset.save(out / f"{split}.npz")
         plot_dataset(dataset, trajectory, out / f"fig2_{split}.png",
