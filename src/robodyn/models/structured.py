@@ -509,6 +509,6 @@ class _JointProgress:
                 bar.update(int(done) - bar.n)
 
     def __exit__(self, *exc):
-        for bar in self.bars:
+        for bar in reversed(self.bars):  # bottom first, so the cursor ends where it began
             bar.close()
         return False
