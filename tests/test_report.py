@@ -103,7 +103,8 @@ def test_format_scores_contains_every_joint(with_oracle):
         rows["Qav oracle floor"] = scores["oracle"]["Qav_deg"]
         rows["Qmax oracle floor"] = scores["oracle"]["Qmax_deg"]
     else:
-        assert "oracle" not in text
+        assert not [ln for ln in lines if ln.startswith(("Qav oracle", "Qmax oracle"))]
+        assert "oracle floor: not available" in text
     for label, expected in rows.items():
         (line,) = [ln for ln in lines if ln.startswith(label + " ")]
         shown = numbers(line)

@@ -52,6 +52,10 @@ def format_scores(scores: dict) -> str:
     if cond:
         lines.append(f"condition number of the identified matrix: max {cond['max']:.3g}, "
                      f"median {cond['median']:.3g}")
+    if "oracle" not in scores:
+        lines.append("oracle floor: not available (the data name no robot robodyn can rebuild)")
+    if scores.get("protocol"):
+        lines.append(f"protocol: {scores['protocol']}")
     for message in scores.get("warnings", []):
         lines.append(f"warning: {message}")
     return "\n".join(lines)
