@@ -157,8 +157,8 @@ def test_singular_identified_inertia_is_flagged_not_fatal(planar_data, fitted):
     with pytest.warns(SingularInertiaWarning, match="singular"):
         prediction = broken.predict(test)
     assert np.all(np.isfinite(prediction))
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # evaluate reports the warning instead of raising it
         scores = rd.evaluate(broken, test)
     assert scores["warnings"] and scores["condition_number"]["max"] > 1e12
 

@@ -28,7 +28,6 @@ import warnings
 
 import numpy as np
 
-from .. import __version__
 from ..data import Dataset
 from ..lm import LMResult, LMSettings, levenberg_marquardt
 from ..parallel import fork_map, single_threaded_blas, split_rows
