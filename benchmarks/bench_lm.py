@@ -427,7 +427,7 @@ def scaling(network, args) -> None:
 
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--epochs", type=int, default=50,
+    parser.add_argument("--epochs", type=int, default=200,
                         help="LM epochs of the method comparison (default 50)")
     parser.add_argument("--quick", action="store_true",
                         help="skip N = 1e6 in the scaling and use fewer repeats")
