@@ -30,22 +30,21 @@ class Activation:
 
     name: str
     active_range: float
+    #: y = tanh(input_gain · x): 1/2 for the bipolar sigmoid 2/(1 + e^-x) − 1 = tanh(x/2)
+    input_gain: float = 1.0
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
-        if self.name == "bipolar":
-            # 2/(1 + e^-x) - 1 == tanh(x/2): the paper's eq. (15) with its lost "2" restored.
-            return np.tanh(0.5 * x)
-        return np.tanh(x)
+        # the paper's eq. (15) with its lost "2" restored is tanh(x/2)
+        return np.tanh(self.input_gain * x)
 
     def derivative_from_output(self, y: np.ndarray) -> np.ndarray:
-        if self.name == "bipolar":
-            return 0.5 * (1.0 - y * y)
-        return 1.0 - y * y
+        """dy/dx = input_gain · (1 − y²)."""
+        return self.input_gain * (1.0 - y * y)
 
 
 ACTIVATIONS = {
-    "bipolar": Activation("bipolar", active_range=4.0),
-    "tanh": Activation("tanh", active_range=2.0),
+    "bipolar": Activation("bipolar", active_range=4.0, input_gain=0.5),
+    "tanh": Activation("tanh", active_range=2.0, input_gain=1.0),
 }
 
 
@@ -91,9 +90,15 @@ def _mlp_forward(theta: np.ndarray, x_t: np.ndarray, layout: _SubnetLayout, act:
     groups = theta.shape[:-1]
     activations = []
     a = x_t
-    for w_slice, b_slice, shape in layout.layers:
-        weights = theta[..., w_slice].reshape(groups + shape)
-        a = act(np.matmul(weights, a) + theta[..., b_slice, None])
+    for w_slice, b_slice, (width, fan_in) in layout.layers:
+        # [W | b] @ [a; 1] as one product, the activation's input gain folded into the
+        # (small) weights and tanh taken in place: two passes over (*G, h, N), not four.
+        weights = np.concatenate([theta[..., w_slice].reshape(groups + (width, fan_in)),
+                                  theta[..., b_slice, None]], axis=-1)
+        weights *= act.input_gain
+        ones = np.ones(a.shape[:-2] + (1, a.shape[-1]))
+        pre = np.matmul(weights, np.concatenate([a, ones], axis=-2))
+        a = np.tanh(pre, out=pre)
         activations.append(a)
     out = np.matmul(theta[..., None, layout.out_w], a)[..., 0, :] + theta[..., layout.out_b]
     return out, activations
@@ -111,13 +116,13 @@ def _mlp_jacobian_into(dest: np.ndarray, theta, x_t, layout, act, activations, g
     if gain is None:
         dest[..., layout.out_w, :] = top
         dest[..., layout.out_b, :] = 1.0
-        delta = theta[..., layout.out_w, None] * act.derivative_from_output(top)
     else:
         np.multiply(top, gain[..., None, :], out=dest[..., layout.out_w, :])
         dest[..., layout.out_b, :] = gain[..., None, :]
-        delta = theta[..., layout.out_w, None] * act.derivative_from_output(top)
-        delta *= gain[..., None, :]
     # delta: gain·∂out/∂(pre-activation) of the current layer, (*G, h_l, N)
+    delta = _scaled_derivative(top, act, theta[..., layout.out_w])
+    if gain is not None:
+        delta *= gain[..., None, :]
     for index in range(len(layout.layers) - 1, -1, -1):
         w_slice, b_slice, shape = layout.layers[index]
         below = activations[index - 1] if index > 0 else x_t
@@ -126,7 +131,17 @@ def _mlp_jacobian_into(dest: np.ndarray, theta, x_t, layout, act, activations, g
         dest[..., b_slice, :] = delta
         if index > 0:
             weights = theta[..., w_slice].reshape(groups + shape)
-            delta = np.matmul(np.swapaxes(weights, -1, -2), delta) * act.derivative_from_output(activations[index - 1])
+            back = np.matmul(np.swapaxes(weights, -1, -2), delta)
+            delta = back * _scaled_derivative(activations[index - 1], act, 1.0)
+
+
+def _scaled_derivative(y: np.ndarray, act: Activation, coefficient) -> np.ndarray:
+    """``coefficient · dy/dx`` from the activation's output y (*G, h, N), in three passes;
+    ``coefficient`` is a scalar or (*G, h) (the output weights)."""
+    d = np.multiply(y, y)
+    np.subtract(1.0, d, out=d)
+    d *= act.input_gain * np.asarray(coefficient)[..., None] if np.ndim(coefficient) else act.input_gain
+    return d
 
 
 class StructuredNetwork:
