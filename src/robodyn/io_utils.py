@@ -175,29 +175,14 @@ def atomic_write(
         Whatever `write_fn` raises, unchanged (``OSError`` becomes :class:`OutputError`),
         after the same clean-up.
     """
-    target = check_writable(path)
-    fd, tmp = _create_temp(target)
-    try:
-        try:
-            if text:
-                f = os.fdopen(fd, "w", encoding="utf-8", newline="\n")
-            else:
-                f = os.fdopen(fd, "wb")
-        except BaseException:
-            os.close(fd)
-            raise
+    with atomic_path(path) as tmp:
+        if text:
+            f = open(tmp, "w", encoding="utf-8", newline="\n")
+        else:
+            f = open(tmp, "wb")
         with f:
             write_fn(f)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, target)
-    except BaseException as exc:
-        err = _fail(tmp, target, exc)
-        if err is exc:
-            raise
-        raise err from exc
-    _fsync_dir(target.parent)
-    return target
+    return Path(path)
 
 
 @contextmanager
