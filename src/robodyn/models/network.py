@@ -224,13 +224,15 @@ class StructuredNetwork:
         g_out, _ = _mlp_forward(theta_g, z_t, self.g_layout, self.activation)
         return np.einsum("ijk,jk->ik", f_out, u_t) + g_out
 
-    def forward_and_jacobian(self, w, x, z, u, rows=None) -> tuple[np.ndarray, np.ndarray]:
+    def forward_and_jacobian(self, w, x, z, u, rows=None, spare_rows: int = 0) -> tuple[np.ndarray, np.ndarray]:
         """Outputs y (B, N) and their Jacobian ∂y/∂w (B, N, P), analytic.
 
-        The Jacobian is returned as a transposed view of a (B, P, N) array whose rows are
-        contiguous in samples: ``jac.transpose(0, 2, 1)`` is that contiguous array, which is
-        what the normal equations want. ``rows`` (indices, optional) evaluates only those
-        networks (B becomes len(rows)).
+        The Jacobian is returned as a transposed view of a (B, P + spare_rows, N) array
+        whose rows are contiguous in samples: ``jac.transpose(0, 2, 1)`` is that contiguous
+        array, which is what the normal equations want. ``spare_rows`` extra rows after the
+        P parameter rows are left for the caller to fill (the residual, so that one matrix
+        product gives JᵀJ, Jᵀe and eᵀe together). ``rows`` (indices, optional) evaluates
+        only those networks (B becomes len(rows)).
         """
         theta_f, theta_g = self._split(w, self._rows(rows))
         n_rows, n_samples = theta_g.shape[0], x.shape[0]
@@ -238,12 +240,12 @@ class StructuredNetwork:
         f_out, f_acts = _mlp_forward(theta_f, x_t, self.f_layout, self.activation)  # (b, n_u, N)
         g_out, g_acts = _mlp_forward(theta_g, z_t, self.g_layout, self.activation)  # (b, N)
         y = np.einsum("ijk,jk->ik", f_out, u_t) + g_out
-        jac_t = np.empty((n_rows, self.n_params, n_samples))
+        jac_t = np.empty((n_rows, self.n_params + spare_rows, n_samples))
         n_f = self.n_u * self.f_size
         # the f rows of each joint, seen as (b, n_u, p_f, N): a view, no copy
         f_view = jac_t[:, :n_f].reshape(n_rows, self.n_u, self.f_size, n_samples)
         _mlp_jacobian_into(f_view, theta_f, x_t, self.f_layout, self.activation, f_acts, gain=u_t)
-        _mlp_jacobian_into(jac_t[:, n_f:], theta_g, z_t, self.g_layout, self.activation, g_acts)
+        _mlp_jacobian_into(jac_t[:, n_f:self.n_params], theta_g, z_t, self.g_layout, self.activation, g_acts)
         return y, jac_t.transpose(0, 2, 1)
 
     # -- initialisation -------------------------------------------------------------------

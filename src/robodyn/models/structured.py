@@ -101,16 +101,21 @@ class _NetworkProblem:
         jtj = np.zeros((rows.size, self.n_params, self.n_params))
         jte = np.zeros((rows.size, self.n_params))
         sse = np.zeros(rows.size)
+        P = self.n_params
         for chunk in self._chunks():
-            y, jac = self.network.forward_and_jacobian(w, self.x[chunk], self.z[chunk], self.u[chunk], rows=rows)
-            e = y - self.target[rows, chunk]
-            jac_t = jac.transpose(0, 2, 1)  # (b, P, N), contiguous in samples
-            # A general product: dgemm runs near the core's peak here, where the symmetric
-            # rank-k update (half the flops) measured no faster.
-            jtj += np.matmul(jac_t, jac)
-            jte += np.matmul(jac_t, e[:, :, None])[:, :, 0]
+            y, jac = self.network.forward_and_jacobian(w, self.x[chunk], self.z[chunk], self.u[chunk],
+                                                       rows=rows, spare_rows=1)
+            augmented = jac.transpose(0, 2, 1)  # (b, P + 1, N), contiguous in samples
+            e = augmented[:, P]
+            np.subtract(y, self.target[rows, chunk], out=e)  # the residual, in the spare row
+            # One general product [J e]ᵀ[J e] gives JᵀJ and Jᵀe; dgemm runs near the core's
+            # peak here, where the symmetric rank-k update (half the flops) did not.
+            gram = np.matmul(augmented, augmented.transpose(0, 2, 1))
+            jtj += gram[:, :P, :P]
+            jte += gram[:, :P, P]
+            # the loss summed exactly as loss() sums it, so the accept test compares like with like
             sse += np.sum(e * e, axis=1)
-            del y, jac, jac_t, e  # keep at most one chunk's Jacobian alive
+            del y, jac, augmented, gram, e  # keep at most one chunk's Jacobian alive
         return jtj, jte, sse / self.n_samples
 
 
