@@ -344,25 +344,16 @@ def _damped_steps(
     A = JtJ.copy()
     A.reshape(K, P * P)[:, :: P + 1] += mu[:, None]  # add mu to the diagonals in place
     ok = np.ones(K, dtype=bool)
-    try:
-        # One stacked factorisation for the whole batch: for P ~ 100 it measured about
-        # twice as fast as a Python loop of LAPACK dpotrf calls, whose wrappers also hold
-        # the GIL (so a thread pool does not help them).
-        L = np.linalg.cholesky(A)
-    except np.linalg.LinAlgError:
-        # Rare: the stacked call fails as a whole, so find the failing members one by one.
-        L = np.empty_like(A)
-        for k in range(K):
-            try:
-                L[k] = np.linalg.cholesky(A[k])
-            except np.linalg.LinAlgError:
-                ok[k] = False
     dw = np.zeros((K, P))
-    # NumPy has no stacked triangular solve; LAPACK potrs per problem (K <= B calls of
-    # O(P^2)) measured ~5x faster than np.linalg.solve on the stacked factors.
-    for k in np.flatnonzero(ok):
-        # L[k].T is the upper factor U = L^T, already Fortran-ordered for LAPACK.
-        x, info = lapack.dpotrs(L[k].T, Jte[k], lower=0)
+    for k in range(K):
+        # LAPACK on A[k].T: the Fortran-ordered view of a symmetric matrix is the matrix
+        # itself, so potrf factorises in place with no copy (measured 2-3x faster than
+        # np.linalg.cholesky on the stack, which copies to and from Fortran order).
+        factor, info = lapack.dpotrf(A[k].T, lower=1, overwrite_a=1, clean=0)
+        if info != 0:
+            ok[k] = False  # not numerically positive definite: a rejected trial
+            continue
+        x, info = lapack.dpotrs(factor, Jte[k], lower=1)
         if info != 0 or not np.all(np.isfinite(x)):
             ok[k] = False
         else:
