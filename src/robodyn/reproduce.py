@@ -115,10 +115,13 @@ def reproduce(settings: ReproductionSettings, out_dir, *, progress: bool | None 
 
     floors = {"naive": {}, "oracle": {}, "lagged": {}}
     lagged_reference = {}
+    floor_predictions: dict = {}
     for split, dataset in data.items():
         q_true = dataset.q[2:]
-        floors["naive"][split] = quality_indexes(naive_prediction(dataset), q_true)
-        floors["oracle"][split] = quality_indexes(oracle_prediction(dataset, robot), q_true)
+        floor_predictions[split] = {"naive floor": naive_prediction(dataset),
+                                    "oracle floor": oracle_prediction(dataset, robot)}
+        floors["naive"][split] = quality_indexes(floor_predictions[split]["naive floor"], q_true)
+        floors["oracle"][split] = quality_indexes(floor_predictions[split]["oracle floor"], q_true)
         floors["lagged"][split] = quality_indexes(lagged_prediction(dataset), q_true)
         # the same misalignment on the reference trajectory itself (no tracking error)
         q_ref = trajectories[split].evaluate(dataset.t)[0]
@@ -189,8 +192,7 @@ def reproduce(settings: ReproductionSettings, out_dir, *, progress: bool | None 
 
     def plot_split(split: str) -> None:
         predictions = {f"{kind} (seed 0)": model.predict(data[split]) for kind, model in fitted.items()}
-        predictions["naive floor"] = naive_prediction(data[split])
-        predictions["oracle floor"] = oracle_prediction(data[split], robot)
+        predictions.update(floor_predictions[split])
         plot_predictions(data[split], predictions, out / f"predictions_{split}.png",
                          title=f"one-step prediction, paper-{split}")
 

@@ -37,9 +37,14 @@ class Activation:
         # the paper's eq. (15) with its lost "2" restored is tanh(x/2)
         return np.tanh(self.input_gain * x)
 
-    def derivative_from_output(self, y: np.ndarray) -> np.ndarray:
-        """dy/dx = input_gain · (1 − y²)."""
-        return self.input_gain * (1.0 - y * y)
+    def derivative_from_output(self, y: np.ndarray, coefficient=1.0) -> np.ndarray:
+        """``coefficient · dy/dx = coefficient · input_gain · (1 − y²)`` from the output y
+        (*G, h, N), in three passes; ``coefficient`` is a scalar or (*G, h) (the next
+        layer's weights, folded in here to save a pass)."""
+        d = np.multiply(y, y)
+        np.subtract(1.0, d, out=d)
+        d *= self.input_gain * (np.asarray(coefficient)[..., None] if np.ndim(coefficient) else coefficient)
+        return d
 
 
 ACTIVATIONS = {
@@ -120,7 +125,7 @@ def _mlp_jacobian_into(dest: np.ndarray, theta, x_t, layout, act, activations, g
         np.multiply(top, gain[..., None, :], out=dest[..., layout.out_w, :])
         dest[..., layout.out_b, :] = gain[..., None, :]
     # delta: gain·∂out/∂(pre-activation) of the current layer, (*G, h_l, N)
-    delta = _scaled_derivative(top, act, theta[..., layout.out_w])
+    delta = act.derivative_from_output(top, theta[..., layout.out_w])
     if gain is not None:
         delta *= gain[..., None, :]
     for index in range(len(layout.layers) - 1, -1, -1):
@@ -132,16 +137,7 @@ def _mlp_jacobian_into(dest: np.ndarray, theta, x_t, layout, act, activations, g
         if index > 0:
             weights = theta[..., w_slice].reshape(groups + shape)
             back = np.matmul(np.swapaxes(weights, -1, -2), delta)
-            delta = back * _scaled_derivative(activations[index - 1], act, 1.0)
-
-
-def _scaled_derivative(y: np.ndarray, act: Activation, coefficient) -> np.ndarray:
-    """``coefficient · dy/dx`` from the activation's output y (*G, h, N), in three passes;
-    ``coefficient`` is a scalar or (*G, h) (the output weights)."""
-    d = np.multiply(y, y)
-    np.subtract(1.0, d, out=d)
-    d *= act.input_gain * np.asarray(coefficient)[..., None] if np.ndim(coefficient) else act.input_gain
-    return d
+            delta = back * act.derivative_from_output(activations[index - 1])
 
 
 class StructuredNetwork:

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import dataclasses
 import multiprocessing
+import os
 import time
 import warnings
 
@@ -140,31 +141,25 @@ def train_problems(problem: _NetworkProblem, w0: np.ndarray, settings: LMSetting
         from time to time in the calling process.
     """
     groups = split_rows(problem.n_problems)
-    counters = np.zeros(problem.n_problems, dtype=np.int64)
-    shared = None
-    if len(groups) > 1:
-        shared = multiprocessing.get_context("fork").RawArray("q", problem.n_problems) \
-            if "fork" in multiprocessing.get_all_start_methods() else None
+    # Epochs done per joint, in memory that forked workers share with this process.
+    done = np.frombuffer(multiprocessing.get_context().RawArray("q", problem.n_problems), dtype=np.int64)
+    caller = os.getpid()
 
     def solve(rows: slice) -> LMResult:
         sub = problem.subset(rows)
         sub_val = validation.subset(rows).loss if validation is not None else None
-        offset = rows.start
 
         def callback(epoch, loss, active):
-            for b in np.flatnonzero(active):
-                if shared is not None:
-                    shared[offset + b] = epoch + 1
-                counters[offset + b] = epoch + 1
-            if progress is not None and shared is None:
-                progress(counters)
+            done[rows][active] = epoch + 1
+            if progress is not None and os.getpid() == caller:  # solved inline: report now
+                progress(done)
 
         with single_threaded_blas():
             return levenberg_marquardt(sub, w0[rows], settings, validation=sub_val, callback=callback)
 
     def poll(_finished: int) -> None:
-        if progress is not None and shared is not None:
-            progress(np.frombuffer(shared, dtype=np.int64))
+        if progress is not None:
+            progress(done)
 
     parts = fork_map(solve, groups, poll=poll)
     return _merge_results(parts)
