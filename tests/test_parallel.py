@@ -1,6 +1,7 @@
 """fork_map: order, nesting, errors, and the worker count setting."""
 
 import os
+import time
 
 import pytest
 
@@ -11,11 +12,48 @@ def _square_with_pid(x):
     return x * x, os.getpid()
 
 
-def test_results_come_back_in_order_from_other_processes(monkeypatch):
+def _slow_square_with_pid(x):
+    time.sleep(0.05)  # long enough that the forked worker takes some of the items
+    return _square_with_pid(x)
+
+
+def test_results_come_back_in_order_from_two_processes(monkeypatch):
     monkeypatch.setenv("ROBODYN_WORKERS", "2")
-    out = parallel.fork_map(_square_with_pid, range(5))
-    assert [value for value, _ in out] == [0, 1, 4, 9, 16]
-    assert os.getpid() not in {pid for _, pid in out}
+    out = parallel.fork_map(_slow_square_with_pid, range(6))
+    assert [value for value, _ in out] == [0, 1, 4, 9, 16, 25]
+    pids = {pid for _, pid in out}
+    # the calling process works too, beside one forked worker
+    assert len(pids) == 2 and os.getpid() in pids
+
+
+def test_children_inherit_single_threaded_blas_and_the_caller_gets_its_setting_back(monkeypatch):
+    from threadpoolctl import threadpool_info, threadpool_limits
+
+    monkeypatch.setenv("ROBODYN_WORKERS", "2")
+
+    def blas_threads(_):
+        time.sleep(0.05)
+        return os.getpid(), {d["num_threads"] for d in threadpool_info() if d["user_api"] == "blas"}
+
+    with threadpool_limits(limits=2, user_api="blas"):
+        out = parallel.fork_map(blas_threads, range(4))
+        assert len({pid for pid, _ in out}) == 2
+        assert all(threads == {1} for _, threads in out)
+        assert {d["num_threads"] for d in threadpool_info() if d["user_api"] == "blas"} == {2}
+
+
+def test_a_worker_that_dies_is_reported_not_waited_for(monkeypatch):
+    monkeypatch.setenv("ROBODYN_WORKERS", "2")
+    caller = os.getpid()
+
+    def die_in_the_child(x):
+        time.sleep(0.05)
+        if os.getpid() != caller:
+            os._exit(3)  # as if killed: no result, no error message
+        return x
+
+    with pytest.raises(RuntimeError, match="ended without returning"):
+        parallel.fork_map(die_in_the_child, range(4))
 
 
 def test_nested_calls_run_inline_in_the_worker(monkeypatch):
@@ -39,6 +77,22 @@ def test_an_error_in_a_worker_reaches_the_caller(monkeypatch):
 
     with pytest.raises(ValueError, match="two is bad"):
         parallel.fork_map(fail_on_two, [1, 2, 3])
+
+
+def test_an_error_in_a_forked_worker_carries_its_traceback(monkeypatch):
+    monkeypatch.setenv("ROBODYN_WORKERS", "2")
+    caller = os.getpid()
+
+    def fail_in_the_child(x):
+        time.sleep(0.05)
+        if os.getpid() != caller:
+            raise KeyError("bad item in the child")
+        return x
+
+    with pytest.raises(KeyError, match="bad item") as caught:
+        parallel.fork_map(fail_in_the_child, range(4))
+    notes = "\n".join(getattr(caught.value, "__notes__", []))
+    assert "worker process" in notes and "fail_in_the_child" in notes
 
 
 def test_one_worker_runs_inline(monkeypatch):

@@ -8,8 +8,13 @@ machines this project runs on:
   thread (:func:`single_threaded_blas`).
 - Python threads do not help either: one LM epoch is hundreds of NumPy calls of 10–500 µs,
   and the GIL hand-offs between them serialise two threads almost completely.
-- Independent processes, each solving its own group of joints from start to end, do
+- Independent processes, each solving its own share of the problems from start to end, do
   scale (they share nothing but the input arrays, inherited by ``fork``).
+
+:func:`fork_map` forks one process fewer than it uses: the calling process takes items
+too. Its BLAS is limited to one thread before the fork, so the children inherit that
+setting instead of each changing it themselves (which, measured, cost 10–20 ms a child and
+left OpenBLAS threads spinning beside the work).
 
 Set ``ROBODYN_WORKERS`` to choose the number of processes (default: the usable cores;
 1 runs everything in the calling process).
@@ -19,8 +24,13 @@ from __future__ import annotations
 
 import multiprocessing
 import os
+import pickle
+import selectors
+import signal
+import sys
+import threading
+import traceback
 from collections.abc import Callable, Sequence
-from concurrent.futures import FIRST_EXCEPTION, ProcessPoolExecutor, wait
 from contextlib import contextmanager
 from typing import Iterator
 
@@ -29,7 +39,7 @@ __all__ = ["n_workers", "split_rows", "single_threaded_blas", "fork_map"]
 
 def n_workers() -> int:
     """Worker processes for independent problems: ``ROBODYN_WORKERS`` or the usable cores;
-    1 inside a worker process (no nested forking)."""
+    1 inside a worker (no nested forking)."""
     if _IN_WORKER:
         return 1
     configured = os.environ.get("ROBODYN_WORKERS")
@@ -57,60 +67,221 @@ def split_rows(count: int, parts: int | None = None) -> list[slice]:
 
 @contextmanager
 def single_threaded_blas() -> Iterator[None]:
-    """Limit BLAS/LAPACK to one thread inside the block (threadpoolctl)."""
+    """Limit BLAS/LAPACK to one thread inside the block (threadpoolctl).
+
+    Nested blocks, and blocks in processes forked inside one, find the limit already set
+    and leave it alone.
+    """
+    global _BLAS_LIMITED
+    if _BLAS_LIMITED:
+        yield
+        return
     from threadpoolctl import threadpool_limits
 
     with threadpool_limits(limits=1, user_api="blas"):
-        yield
+        _BLAS_LIMITED = True
+        try:
+            yield
+        finally:
+            _BLAS_LIMITED = False
 
 
 def fork_map(function: Callable, items: Sequence, *, poll: Callable[[int], None] | None = None,
              poll_interval: float = 0.2) -> list:
-    """``[function(item) for item in items]`` on :func:`n_workers` forked processes.
+    """``[function(item) for item in items]`` on :func:`n_workers` processes.
 
-    Children inherit the parent's memory (``fork``), so ``function`` may be a closure
-    over large arrays; only the items' indices go out and the results come back
-    (pickled). Inside a child, :func:`n_workers` is 1, so nested calls run inline. Runs
-    inline when there is one item, one worker, or no ``fork`` on this platform. ``poll``
-    is called with the number of finished items every ``poll_interval`` seconds while
-    waiting (progress bars).
+    The calling process is one of them; the others are forked from it, so ``function`` may
+    be a closure over large arrays: only the results travel (pickled). Items are handed out
+    one at a time to whichever process is free. While any process works on an item,
+    :func:`n_workers` is 1 in it, so nested calls run inline, and BLAS runs on one thread.
+    Runs inline when there is one item, one worker, or no ``fork`` on this platform.
+
+    ``poll`` is called with the number of finished items after each item the calling
+    process finishes, and every ``poll_interval`` seconds while it waits for the others
+    (progress bars). The first error raised by ``function`` in any process is raised here,
+    with the worker's traceback as a note; the remaining items are then not started.
     """
     items = list(items)
     workers = min(len(items), n_workers())
-    if workers <= 1 or "fork" not in multiprocessing.get_all_start_methods():
+    if workers <= 1 or not hasattr(os, "fork"):
         results = []
         for item in items:
             results.append(function(item))
             if poll is not None:
                 poll(len(results))
         return results
-    global _FORKED
-    _FORKED = (function, items)  # inherited by the children, which look items up by index
-    try:
-        context = multiprocessing.get_context("fork")
-        with ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
-            futures = [pool.submit(_call_forked, index) for index in range(len(items))]
-            pending = set(futures)
-            while pending:
-                done, pending = wait(pending, timeout=poll_interval, return_when=FIRST_EXCEPTION)
-                if poll is not None:
-                    poll(len(futures) - len(pending))
-                if any(f.exception() is not None for f in done):
-                    for future in pending:
-                        future.cancel()
-                    break
-            return [future.result() for future in futures]
-    finally:
-        _FORKED = None
+    with single_threaded_blas():  # before the fork: the children inherit it
+        return _ForkedMap(function, items).run(workers - 1, poll, poll_interval)
 
 
-_FORKED: tuple[Callable, list] | None = None
 _IN_WORKER = False
+_BLAS_LIMITED = False
 
 
-def _call_forked(index: int):
+@contextmanager
+def _as_worker() -> Iterator[None]:
     global _IN_WORKER
-    _IN_WORKER = True
-    assert _FORKED is not None, "fork_map's function was not inherited"
-    function, items = _FORKED
-    return function(items[index])
+    previous, _IN_WORKER = _IN_WORKER, True
+    try:
+        yield
+    finally:
+        _IN_WORKER = previous
+
+
+class _ForkedMap:
+    """One :func:`fork_map` call: a shared item counter, the children, their result pipes."""
+
+    def __init__(self, function: Callable, items: list):
+        self.function, self.items = function, items
+        context = multiprocessing.get_context("fork")
+        self._next = context.RawValue("q", 0)
+        self._lock = context.Lock()
+        self.results: dict[int, tuple[bool, object]] = {}  # index -> (ok, value or error)
+        self._results_lock = threading.Lock()
+
+    def _take(self) -> int:
+        """The next item's index (len(items) or more: none left)."""
+        with self._lock:
+            index = self._next.value
+            self._next.value = index + 1
+        return index
+
+    def _stop(self) -> None:
+        with self._lock:
+            self._next.value = len(self.items)
+
+    def _record(self, index: int, ok: bool, value: object) -> None:
+        with self._results_lock:
+            self.results[index] = (ok, value)
+
+    def _finished(self) -> int:
+        with self._results_lock:
+            return len(self.results)
+
+    def _compute(self, index: int, *, in_child: bool) -> tuple[bool, object]:
+        """Run one item; an Exception is returned (and stops the hand-out), not raised.
+        A KeyboardInterrupt or SystemExit goes through: the caller then stops everything."""
+        try:
+            with _as_worker():
+                return True, self.function(self.items[index])
+        except Exception as error:  # noqa: BLE001 - carried to the caller, re-raised there
+            self._stop()
+            if in_child:  # the traceback does not survive pickling: keep it as text
+                error.add_note(f"in fork_map's worker process {os.getpid()}, item {index}:\n"
+                               + traceback.format_exc().rstrip())
+            return False, error
+
+    def run(self, children: int, poll, poll_interval: float) -> list:
+        pids: list[int] = []
+        reader = None
+        try:
+            pipes = []
+            for _ in range(children):
+                read_end, write_end = os.pipe()
+                pid = os.fork()
+                if pid == 0:
+                    os.close(read_end)
+                    self._child(write_end)  # never returns
+                os.close(write_end)
+                pids.append(pid)
+                pipes.append(read_end)
+            reader = threading.Thread(target=self._read_results, args=(pipes,), daemon=True)
+            reader.start()
+            while True:
+                index = self._take()
+                if index >= len(self.items):
+                    break
+                ok, value = self._compute(index, in_child=False)
+                self._record(index, ok, value)
+                if poll is not None:
+                    poll(self._finished())
+                if not ok:
+                    break
+            while reader.is_alive():
+                reader.join(poll_interval)
+                if poll is not None:
+                    poll(self._finished())
+            return self._collect()
+        finally:
+            if reader is None or reader.is_alive():  # interrupted: do not leave children behind
+                self._stop()
+                for pid in pids:
+                    try:
+                        os.kill(pid, signal.SIGTERM)
+                    except ProcessLookupError:
+                        pass
+            for pid in pids:
+                try:
+                    os.waitpid(pid, 0)
+                except ChildProcessError:
+                    pass
+
+    def _collect(self) -> list:
+        errors = [value for index, (ok, value) in sorted(self.results.items()) if not ok]
+        if errors:
+            raise errors[0]
+        missing = [i for i in range(len(self.items)) if i not in self.results]
+        if missing:
+            raise RuntimeError(f"fork_map: a worker process ended without returning the results of "
+                               f"items {missing} (killed by a signal, or out of memory?)")
+        return [self.results[i][1] for i in range(len(self.items))]
+
+    def _child(self, write_end: int) -> None:
+        """A forked worker: take items until none are left, send each result, exit."""
+        status = 0
+        try:
+            signal.signal(signal.SIGTERM, signal.SIG_DFL)
+            with os.fdopen(write_end, "wb") as out:
+                while True:
+                    index = self._take()
+                    if index >= len(self.items):
+                        break
+                    ok, value = self._compute(index, in_child=True)
+                    try:
+                        payload = pickle.dumps((index, ok, value), protocol=pickle.HIGHEST_PROTOCOL)
+                    except Exception as error:  # noqa: BLE001 - an unpicklable result or error
+                        self._stop()
+                        ok = False
+                        payload = pickle.dumps((index, False, RuntimeError(
+                            f"fork_map: the result of item {index} could not be sent back from the "
+                            f"worker process: {error!r}")))
+                    out.write(len(payload).to_bytes(8, "little"))
+                    out.write(payload)
+                    out.flush()
+                    if not ok:
+                        break
+        except BaseException:  # noqa: BLE001 - the parent reports the missing results
+            status = 1
+        finally:
+            try:
+                sys.stdout.flush()
+                sys.stderr.flush()
+            finally:
+                os._exit(status)
+
+    def _read_results(self, pipes: list[int]) -> None:
+        """Reader thread of the calling process: decode the children's messages until every
+        pipe is closed (a child that ends closes its pipe)."""
+        buffers = {fd: bytearray() for fd in pipes}
+        with selectors.DefaultSelector() as selector:
+            for fd in pipes:
+                selector.register(fd, selectors.EVENT_READ)
+            open_pipes = len(pipes)
+            while open_pipes:
+                for key, _ in selector.select():
+                    fd = key.fd
+                    chunk = os.read(fd, 1 << 20)
+                    if not chunk:
+                        selector.unregister(fd)
+                        os.close(fd)
+                        open_pipes -= 1
+                        continue
+                    buffer = buffers[fd]
+                    buffer += chunk
+                    while len(buffer) >= 8:
+                        size = int.from_bytes(buffer[:8], "little")
+                        if len(buffer) < 8 + size:
+                            break
+                        index, ok, value = pickle.loads(bytes(buffer[8:8 + size]))
+                        del buffer[:8 + size]
+                        self._record(index, ok, value)
