@@ -101,3 +101,39 @@ def test_chunked_accumulation_equals_one_chunk(planar_problem):
     np.testing.assert_allclose(loss_c, loss_w, rtol=1e-12, atol=0)
     np.testing.assert_allclose(loss_only_c, loss_w, rtol=1e-12, atol=0)
     np.testing.assert_allclose(loss_only_w, loss_w, rtol=1e-12, atol=0)
+
+
+def test_reused_forward_pass_gives_the_normal_equations_of_a_fresh_evaluation(planar_problem):
+    """normal_equations reuses loss()'s forward pass only where the weights are the same."""
+    network, _, (x, z, u, target) = planar_problem
+    rng = np.random.default_rng(7)
+    w_a, w_b, w_c = (network.initial_weights(rng) for _ in range(3))
+    B = network.n_out
+    assert B >= 2
+
+    def fresh(w, rows=None):
+        return _NetworkProblem(network, x, z, u, target, chunk_size=10**6).normal_equations(w, rows)
+
+    with single_threaded_blas():
+        # evaluated at w_a for every row: reused, and exactly what a fresh problem gives
+        problem = _NetworkProblem(network, x, z, u, target, chunk_size=10**6)
+        problem.loss(w_a)
+        assert problem._cached_state(w_a, np.arange(B)) is not None
+        for reused, computed in zip(problem.normal_equations(w_a), fresh(w_a)):
+            np.testing.assert_array_equal(reused, computed)
+        # rows evaluated in different calls, as when joints accept their steps in
+        # different damping trials: row 0 at w_a, the others at w_b
+        problem.loss(w_b, rows=np.arange(1, B))
+        mixed = w_b.copy()
+        mixed[0] = w_a[0]
+        assert problem._cached_state(mixed, np.arange(B)) is not None
+        for reused, computed in zip(problem.normal_equations(mixed), fresh(mixed)):
+            np.testing.assert_array_equal(reused, computed)
+        # other weights than any evaluated: no reuse, and still the right answer
+        assert problem._cached_state(w_c, np.arange(B)) is None
+        for got, computed in zip(problem.normal_equations(w_c, np.array([1, 0])), fresh(w_c, [1, 0])):
+            np.testing.assert_array_equal(got, computed)
+        # more than one chunk: loss keeps nothing
+        chunked = _NetworkProblem(network, x, z, u, target, chunk_size=37)
+        chunked.loss(w_a)
+        assert chunked._cached_state(w_a, np.arange(B)) is None

@@ -332,32 +332,34 @@ def _check_outputs(name: str, arrays: dict[str, tuple[np.ndarray, tuple[int, ...
 
 
 def _damped_steps(
-    JtJ: FloatArray, Jte: FloatArray, mu: FloatArray
+    JtJ: FloatArray, Jte: FloatArray, mu: FloatArray, rows: np.ndarray | None = None
 ) -> tuple[FloatArray, BoolArray]:
-    """``dw[k] = -(JtJ[k] + mu[k] I)^-1 Jte[k]`` by Cholesky, for K stacked problems.
+    """``dw[k] = -(JtJ[r] + mu[k] I)^-1 Jte[r]`` by Cholesky, for the problems ``r = rows[k]``
+    (default: all K stacked problems).
 
     Returns ``dw`` (K, P) and ``ok`` (K,): False where the damped matrix is not numerically
     positive definite (or the step is not finite); the caller treats such a trial as
     rejected, so ``mu`` grows until the factorisation succeeds, which is the fallback.
+    ``JtJ`` and ``Jte`` are not modified.
     """
-    K, P, _ = JtJ.shape
-    A = JtJ.copy()
+    A = JtJ.copy() if rows is None else JtJ[rows]  # the one copy: fancy indexing copies
+    b = Jte if rows is None else Jte[rows]
+    K, P, _ = A.shape
     A.reshape(K, P * P)[:, :: P + 1] += mu[:, None]  # add mu to the diagonals in place
     ok = np.ones(K, dtype=bool)
     dw = np.zeros((K, P))
     for k in range(K):
-        # LAPACK on A[k].T: the Fortran-ordered view of a symmetric matrix is the matrix
-        # itself, so potrf factorises in place with no copy (measured 2-3x faster than
-        # np.linalg.cholesky on the stack, which copies to and from Fortran order).
-        factor, info = lapack.dpotrf(A[k].T, lower=1, overwrite_a=1, clean=0)
+        # LAPACK posv (potrf + potrs in one call) on A[k].T: the Fortran-ordered view of a
+        # symmetric matrix is the matrix itself, so it factorises in place with no copy
+        # (measured 2-3x faster than np.linalg.cholesky on the stack, which copies).
+        _, x, info = lapack.dposv(A[k].T, b[k], lower=1, overwrite_a=1)
         if info != 0:
             ok[k] = False  # not numerically positive definite: a rejected trial
-            continue
-        x, info = lapack.dpotrs(factor, Jte[k], lower=1)
-        if info != 0 or not np.all(np.isfinite(x)):
-            ok[k] = False
         else:
-            dw[k] = -x
+            dw[k] = x
+    ok &= np.isfinite(dw).all(axis=1)
+    dw[~ok] = 0.0
+    np.negative(dw, out=dw)
     return dw, ok
 
 
@@ -544,7 +546,7 @@ def levenberg_marquardt(
         accepted = np.zeros(B, dtype=bool)
         while searching.any():
             idx = np.flatnonzero(searching)
-            dw, ok = _damped_steps(JtJ[idx], Jte[idx], mu[idx])
+            dw, ok = _damped_steps(JtJ, Jte, mu[idx], idx)
             better = np.zeros(idx.size, dtype=bool)
             if ok.any():
                 trial_w = w.copy()

@@ -20,7 +20,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["ACTIVATIONS", "Activation", "StructuredNetwork", "subnet_param_count"]
+__all__ = ["ACTIVATIONS", "Activation", "ForwardState", "NetworkInputs", "StructuredNetwork",
+           "subnet_param_count"]
 
 
 @dataclass(frozen=True)
@@ -83,29 +84,31 @@ class _SubnetLayout:
         self.size = offset + fan_in + 1
 
 
-def _mlp_forward(theta: np.ndarray, x_t: np.ndarray, layout: _SubnetLayout, act: Activation):
+def _mlp_forward(theta: np.ndarray, x1: np.ndarray, layout: _SubnetLayout, act: Activation):
     """Evaluate a stack of sub-networks that share the input.
 
     Arrays are feature-major, samples last and contiguous, so that every elementwise pass
     runs over long rows of samples.
 
-    theta : (*G, p) parameters (any leading group shape); x_t : (d, N) shared inputs.
+    theta : (*G, p) parameters (any leading group shape); x1 : (d + 1, N) shared inputs
+    with a last row of ones (the bias input).
     Returns the outputs (*G, N) and the hidden activations [(*G, h_l, N)] for the Jacobian.
     """
     groups = theta.shape[:-1]
     activations = []
-    a = x_t
-    for w_slice, b_slice, (width, fan_in) in layout.layers:
+    a1 = x1
+    for index, (w_slice, b_slice, (width, fan_in)) in enumerate(layout.layers):
         # [W | b] @ [a; 1] as one product, the activation's input gain folded into the
         # (small) weights and tanh taken in place: two passes over (*G, h, N), not four.
         weights = np.concatenate([theta[..., w_slice].reshape(groups + (width, fan_in)),
                                   theta[..., b_slice, None]], axis=-1)
         weights *= act.input_gain
-        ones = np.ones(a.shape[:-2] + (1, a.shape[-1]))
-        pre = np.matmul(weights, np.concatenate([a, ones], axis=-2))
-        a = np.tanh(pre, out=pre)
-        activations.append(a)
-    out = np.matmul(theta[..., None, layout.out_w], a)[..., 0, :] + theta[..., layout.out_b]
+        if index > 0:
+            a1 = np.concatenate([a1, np.ones(a1.shape[:-2] + (1, a1.shape[-1]))], axis=-2)
+        pre = np.matmul(weights, a1)
+        a1 = np.tanh(pre, out=pre)
+        activations.append(a1)
+    out = np.matmul(theta[..., None, layout.out_w], a1)[..., 0, :] + theta[..., layout.out_b]
     return out, activations
 
 
@@ -138,6 +141,45 @@ def _mlp_jacobian_into(dest: np.ndarray, theta, x_t, layout, act, activations, g
             weights = theta[..., w_slice].reshape(groups + shape)
             back = np.matmul(np.swapaxes(weights, -1, -2), delta)
             delta = back * act.derivative_from_output(activations[index - 1])
+
+
+@dataclass(frozen=True)
+class NetworkInputs:
+    """A network's inputs, feature-major (samples last and contiguous), prepared once.
+
+    x1 : (n_x + 1, N), xᵀ with a last row of ones; z1 : (n_z + 1, N) likewise; u : (n_u, N).
+    """
+
+    x1: np.ndarray
+    z1: np.ndarray
+    u: np.ndarray
+
+    @classmethod
+    def from_samples(cls, x: np.ndarray, z: np.ndarray, u: np.ndarray) -> "NetworkInputs":
+        """From sample-major x (N, n_x), z (N, n_z), u (N, n_u)."""
+        def with_ones(a: np.ndarray) -> np.ndarray:
+            out = np.ones((a.shape[1] + 1, a.shape[0]))
+            out[:-1] = a.T
+            return out
+
+        return cls(with_ones(np.asarray(x, dtype=float)), with_ones(np.asarray(z, dtype=float)),
+                   np.ascontiguousarray(np.asarray(u, dtype=float).T))
+
+
+@dataclass(frozen=True)
+class ForwardState:
+    """One evaluation of networks ``rows``: outputs y (b, N) and the hidden activations of
+    the f sub-networks [(b, n_u, h_l, N)] and of g [(b, h_l, N)], per layer."""
+
+    rows: np.ndarray
+    y: np.ndarray
+    f_acts: list
+    g_acts: list
+
+    def select(self, positions: np.ndarray) -> "ForwardState":
+        """The state of the networks at ``positions`` of ``rows`` (copies)."""
+        return ForwardState(self.rows[positions], self.y[positions],
+                            [a[positions] for a in self.f_acts], [a[positions] for a in self.g_acts])
 
 
 class StructuredNetwork:
@@ -205,44 +247,65 @@ class StructuredNetwork:
             ``g[k, i] = g_i(z(k))``.
         """
         theta_f, theta_g = self._split(w)
-        f_out, _ = _mlp_forward(theta_f, np.ascontiguousarray(x.T), self.f_layout, self.activation)
-        g_out, _ = _mlp_forward(theta_g, np.ascontiguousarray(z.T), self.g_layout, self.activation)
+        inputs = NetworkInputs.from_samples(x, z, np.zeros((x.shape[0], 0)))
+        f_out, _ = _mlp_forward(theta_f, inputs.x1, self.f_layout, self.activation)
+        g_out, _ = _mlp_forward(theta_g, inputs.z1, self.g_layout, self.activation)
         return f_out.transpose(2, 0, 1), g_out.T
+
+    def inputs(self, x: np.ndarray, z: np.ndarray, u: np.ndarray) -> "NetworkInputs":
+        """x (N, n_x), z (N, n_z), u (N, n_u) laid out once as the kernels want them."""
+        return NetworkInputs.from_samples(x, z, u)
+
+    def evaluate(self, w: np.ndarray, inputs: "NetworkInputs", rows=None) -> "ForwardState":
+        """The outputs of networks ``rows`` (default all) and the hidden activations a
+        Jacobian at the same weights can reuse (:meth:`jacobian`)."""
+        rows = self._rows(rows)
+        theta_f, theta_g = self._split(w, rows)
+        f_out, f_acts = _mlp_forward(theta_f, inputs.x1, self.f_layout, self.activation)  # (b, n_u, N)
+        g_out, g_acts = _mlp_forward(theta_g, inputs.z1, self.g_layout, self.activation)  # (b, N)
+        y = np.einsum("ijk,jk->ik", f_out, inputs.u)  # Σ_j f_ij u_j
+        y += g_out
+        return ForwardState(rows, y, f_acts, g_acts)
 
     def forward(self, w: np.ndarray, x: np.ndarray, z: np.ndarray, u: np.ndarray, rows=None) -> np.ndarray:
         """Network outputs y (B, N) for inputs x (N, n_x), z (N, n_z), u (N, n_u).
 
         ``rows`` (indices, optional) evaluates only those networks: y is (len(rows), N).
         """
-        theta_f, theta_g = self._split(w, self._rows(rows))
-        x_t, z_t, u_t = (np.ascontiguousarray(a.T) for a in (x, z, u))
-        f_out, _ = _mlp_forward(theta_f, x_t, self.f_layout, self.activation)
-        g_out, _ = _mlp_forward(theta_g, z_t, self.g_layout, self.activation)
-        return np.einsum("ijk,jk->ik", f_out, u_t) + g_out
+        return self.evaluate(w, self.inputs(x, z, u), rows).y
 
-    def forward_and_jacobian(self, w, x, z, u, rows=None, spare_rows: int = 0) -> tuple[np.ndarray, np.ndarray]:
-        """Outputs y (B, N) and their Jacobian ∂y/∂w (B, N, P), analytic.
+    def jacobian(self, w: np.ndarray, inputs: "NetworkInputs", state: "ForwardState",
+                 spare_rows: int = 0) -> np.ndarray:
+        """∂y/∂w of the networks ``state.rows`` at ``w``, analytic, from the activations of
+        :meth:`evaluate` at the same ``w``.
 
-        The Jacobian is returned as a transposed view of a (B, P + spare_rows, N) array
-        whose rows are contiguous in samples: ``jac.transpose(0, 2, 1)`` is that contiguous
-        array, which is what the normal equations want. ``spare_rows`` extra rows after the
-        P parameter rows are left for the caller to fill (the residual, so that one matrix
-        product gives JᵀJ, Jᵀe and eᵀe together). ``rows`` (indices, optional) evaluates
-        only those networks (B becomes len(rows)).
+        Returns a (b, P + spare_rows, N) array, contiguous in samples (what the normal
+        equations want); ``spare_rows`` extra rows after the P parameter rows are left for
+        the caller to fill (the residual, so that one matrix product gives JᵀJ, Jᵀe and eᵀe
+        together).
         """
-        theta_f, theta_g = self._split(w, self._rows(rows))
-        n_rows, n_samples = theta_g.shape[0], x.shape[0]
-        x_t, z_t, u_t = (np.ascontiguousarray(a.T) for a in (x, z, u))
-        f_out, f_acts = _mlp_forward(theta_f, x_t, self.f_layout, self.activation)  # (b, n_u, N)
-        g_out, g_acts = _mlp_forward(theta_g, z_t, self.g_layout, self.activation)  # (b, N)
-        y = np.einsum("ijk,jk->ik", f_out, u_t) + g_out
+        theta_f, theta_g = self._split(w, state.rows)
+        n_rows, n_samples = theta_g.shape[0], inputs.u.shape[1]
         jac_t = np.empty((n_rows, self.n_params + spare_rows, n_samples))
         n_f = self.n_u * self.f_size
         # the f rows of each joint, seen as (b, n_u, p_f, N): a view, no copy
         f_view = jac_t[:, :n_f].reshape(n_rows, self.n_u, self.f_size, n_samples)
-        _mlp_jacobian_into(f_view, theta_f, x_t, self.f_layout, self.activation, f_acts, gain=u_t)
-        _mlp_jacobian_into(jac_t[:, n_f:self.n_params], theta_g, z_t, self.g_layout, self.activation, g_acts)
-        return y, jac_t.transpose(0, 2, 1)
+        _mlp_jacobian_into(f_view, theta_f, inputs.x1[:-1], self.f_layout, self.activation,
+                           state.f_acts, gain=inputs.u)
+        _mlp_jacobian_into(jac_t[:, n_f:self.n_params], theta_g, inputs.z1[:-1], self.g_layout,
+                           self.activation, state.g_acts)
+        return jac_t
+
+    def forward_and_jacobian(self, w, x, z, u, rows=None, spare_rows: int = 0) -> tuple[np.ndarray, np.ndarray]:
+        """Outputs y (B, N) and their Jacobian ∂y/∂w (B, N, P), analytic.
+
+        The Jacobian is returned as a transposed view of the (B, P + spare_rows, N) array
+        of :meth:`jacobian`: ``jac.transpose(0, 2, 1)`` is that contiguous array. ``rows``
+        (indices, optional) evaluates only those networks (B becomes len(rows)).
+        """
+        inputs = self.inputs(x, z, u)
+        state = self.evaluate(w, inputs, rows)
+        return state.y, self.jacobian(w, inputs, state, spare_rows).transpose(0, 2, 1)
 
     # -- initialisation -------------------------------------------------------------------
     def initial_weights(self, rng: np.random.Generator) -> np.ndarray:

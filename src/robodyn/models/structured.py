@@ -65,6 +65,10 @@ class _NetworkProblem:
 
     Residual e = y_network − y_target on scaled signals. JᵀJ and Jᵀe are accumulated over
     chunks of samples, so memory stays bounded for long recordings.
+
+    When the samples fit in one chunk, :meth:`loss` keeps each network's forward pass, and
+    :meth:`normal_equations` at the same weights reuses it instead of evaluating the
+    network again (LM forms the normal equations exactly where a trial was accepted).
     """
 
     #: loss and normal_equations accept ``rows`` (see robodyn.lm.LeastSquaresProblem)
@@ -77,10 +81,12 @@ class _NetworkProblem:
         self.n_params = network.n_params
         self.chunk_size = max(1, int(chunk_size))
         self.n_samples = x.shape[0]
-
-    def _chunks(self):
-        for start in range(0, self.n_samples, self.chunk_size):
-            yield slice(start, min(start + self.chunk_size, self.n_samples))
+        chunks = [slice(start, min(start + self.chunk_size, self.n_samples))
+                  for start in range(0, self.n_samples, self.chunk_size)]
+        # inputs laid out for the kernels once, not at every call
+        self._chunks = [(chunk, network.inputs(x[chunk], z[chunk], u[chunk])) for chunk in chunks]
+        # row -> (its weights, the ForwardState holding it, its position there); one chunk only
+        self._forward_cache: dict[int, tuple[np.ndarray, object, int]] = {}
 
     def subset(self, rows: slice) -> "_NetworkProblem":
         """The same problem restricted to the networks ``rows`` (a contiguous slice)."""
@@ -89,34 +95,57 @@ class _NetworkProblem:
                                     self.network.hidden, self.network.activation.name)
         return _NetworkProblem(network, self.x, self.z, self.u, self.target[rows], self.chunk_size)
 
+    def _rows(self, rows) -> np.ndarray:
+        return np.arange(self.n_problems) if rows is None else np.asarray(rows, dtype=np.intp)
+
     def loss(self, w: np.ndarray, rows: np.ndarray | None = None) -> np.ndarray:
-        rows = np.arange(self.n_problems) if rows is None else np.asarray(rows, dtype=np.intp)
+        rows = self._rows(rows)
         sse = np.zeros(rows.size)
-        for chunk in self._chunks():
-            y = self.network.forward(w, self.x[chunk], self.z[chunk], self.u[chunk], rows=rows)
-            sse += np.sum((y - self.target[rows, chunk]) ** 2, axis=1)
+        for chunk, inputs in self._chunks:
+            state = self.network.evaluate(w, inputs, rows)
+            sse += np.sum((state.y - self.target[rows, chunk]) ** 2, axis=1)
+        if len(self._chunks) == 1:
+            for position, row in enumerate(rows):
+                self._forward_cache[int(row)] = (w[row].copy(), state, position)
         return sse / self.n_samples
 
+    def _cached_state(self, w: np.ndarray, rows: np.ndarray):
+        """The forward state of ``rows`` at ``w`` from earlier :meth:`loss` calls, or None
+        unless every row was evaluated there at exactly these weights."""
+        entries = [self._forward_cache.get(int(row)) for row in rows]
+        if any(e is None or not np.array_equal(e[0], w[row]) for e, row in zip(entries, rows)):
+            return None
+        states = {id(e[1]): e[1] for e in entries}
+        if len(states) == 1:  # all accepted in the same trial
+            return entries[0][1].select(np.array([e[2] for e in entries]))
+        parts = [e[1].select(np.array([e[2]])) for e in entries]
+        return type(parts[0])(rows, np.concatenate([p.y for p in parts]),
+                              [np.concatenate(layer) for layer in zip(*(p.f_acts for p in parts))],
+                              [np.concatenate(layer) for layer in zip(*(p.g_acts for p in parts))])
+
     def normal_equations(self, w: np.ndarray, rows: np.ndarray | None = None):
-        rows = np.arange(self.n_problems) if rows is None else np.asarray(rows, dtype=np.intp)
-        jtj = np.zeros((rows.size, self.n_params, self.n_params))
-        jte = np.zeros((rows.size, self.n_params))
-        sse = np.zeros(rows.size)
+        rows = self._rows(rows)
         P = self.n_params
-        for chunk in self._chunks():
-            y, jac = self.network.forward_and_jacobian(w, self.x[chunk], self.z[chunk], self.u[chunk],
-                                                       rows=rows, spare_rows=1)
-            augmented = jac.transpose(0, 2, 1)  # (b, P + 1, N), contiguous in samples
+        jtj = jte = None
+        sse = np.zeros(rows.size)
+        for chunk, inputs in self._chunks:
+            state = self._cached_state(w, rows) if len(self._chunks) == 1 else None
+            if state is None:
+                state = self.network.evaluate(w, inputs, rows)
+            augmented = self.network.jacobian(w, inputs, state, spare_rows=1)  # (b, P + 1, N)
             e = augmented[:, P]
-            np.subtract(y, self.target[rows, chunk], out=e)  # the residual, in the spare row
-            # One general product [J e]ᵀ[J e] gives JᵀJ and Jᵀe; dgemm runs near the core's
-            # peak here, where the symmetric rank-k update (half the flops) did not.
+            np.subtract(state.y, self.target[rows, chunk], out=e)  # the residual, in the spare row
+            # One product [J e]·[J e]ᵀ gives JᵀJ and Jᵀe; NumPy hands a product of an array with
+            # its own transpose to BLAS syrk, which computes one triangle.
             gram = np.matmul(augmented, augmented.transpose(0, 2, 1))
-            jtj += gram[:, :P, :P]
-            jte += gram[:, :P, P]
+            if jtj is None:  # the first (often the only) chunk: views, no copies
+                jtj, jte = gram[:, :P, :P], gram[:, :P, P]
+            else:
+                jtj += gram[:, :P, :P]
+                jte += gram[:, :P, P]
             # the loss summed exactly as loss() sums it, so the accept test compares like with like
             sse += np.sum(e * e, axis=1)
-            del y, jac, augmented, gram, e  # keep at most one chunk's Jacobian alive
+            del state, augmented, gram, e  # keep at most one chunk's Jacobian alive
         return jtj, jte, sse / self.n_samples
 
 
