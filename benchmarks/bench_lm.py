@@ -46,7 +46,7 @@ from naive_lm import joint_functions, naive_lm, niim_problem  # noqa: E402
 from robodyn.lm import LMSettings, levenberg_marquardt  # noqa: E402
 from robodyn.models.network import StructuredNetwork  # noqa: E402
 from robodyn.models.structured import _NetworkProblem, train_problems  # noqa: E402
-from robodyn.parallel import n_workers, single_threaded_blas  # noqa: E402
+from robodyn.parallel import fork_map, n_workers, single_threaded_blas, split_rows  # noqa: E402
 
 EPS = float(np.finfo(np.float64).eps)
 
@@ -131,16 +131,21 @@ class TimedProblem:
         self.n_loss = self.n_normal_equations = 0
         self.t_loss = self.t_normal_equations = 0.0
 
-    def loss(self, w):
+    @property
+    def supports_rows(self):
+        return getattr(self.problem, "supports_rows", False)
+
+    def loss(self, w, rows=None):
         started = time.perf_counter()
-        value = self.problem.loss(w)
+        value = self.problem.loss(w, rows=rows) if rows is not None else self.problem.loss(w)
         self.t_loss += time.perf_counter() - started
         self.n_loss += 1
         return value
 
-    def normal_equations(self, w):
+    def normal_equations(self, w, rows=None):
         started = time.perf_counter()
-        value = self.problem.normal_equations(w)
+        value = (self.problem.normal_equations(w, rows=rows) if rows is not None
+                 else self.problem.normal_equations(w))
         self.t_normal_equations += time.perf_counter() - started
         self.n_normal_equations += 1
         return value
@@ -192,7 +197,8 @@ def run_naive(functions, w0, epochs: int):
 
 def compare_methods(args) -> None:
     E = args.epochs
-    repeats = 1 if args.quick else 3
+    repeats = 1 if args.quick else 3  # MINPACK (slow; its ratio is large)
+    close_repeats = 1 if args.quick else 5  # robodyn and the straightforward LM, in turns
     robot = rd.robots.puma560()
     train = rd.simulate(robot, rd.paper.train_trajectory(), rd.SlidingMode(robot), progress=False)
     chunk = rd.NIIM().chunk_size
@@ -209,29 +215,55 @@ def compare_methods(args) -> None:
     if fd_error > 1e-6:
         raise SystemExit("the analytic Jacobian disagrees with finite differences: not timing it")
 
-    run_robodyn(problem, w0, 2)  # warm-up: BLAS buffers, first-call costs
-    t_rd, res_rd = median_time(lambda: run_robodyn(problem, w0, E), repeats)
-    epochs_rd = int(res_rd.n_epochs.max())
-    per_epoch_rd = t_rd / max(epochs_rd, 1)
-
     def epochs_label(result) -> str:
         lo, hi = int(result.n_epochs.min()), int(result.n_epochs.max())
         return f"{hi}" if lo == hi else f"{lo}-{hi}"
 
-    rows = [(f"robodyn LM (batched), {n_workers()} workers", per_epoch_rd, res_rd.loss,
-             epochs_label(res_rd))]
-    if n_workers() > 1:
-        # The same in one process (robodyn.parallel reads ROBODYN_WORKERS on every call).
+    def one_worker(function):
+        # robodyn.parallel reads ROBODYN_WORKERS on every call
         saved = os.environ.get("ROBODYN_WORKERS")
         os.environ["ROBODYN_WORKERS"] = "1"
         try:
-            t_one, res_one = median_time(lambda: run_robodyn(problem, w0, E), repeats)
+            return function()
         finally:
             if saved is None:
                 del os.environ["ROBODYN_WORKERS"]
             else:
                 os.environ["ROBODYN_WORKERS"] = saved
-        rows.append(("robodyn LM (batched), 1 worker", t_one / max(int(res_one.n_epochs.max()), 1),
+
+    def timed(function):
+        started = time.perf_counter()
+        value = function()
+        return time.perf_counter() - started, value
+
+    def naive_per_epoch(runs) -> float:
+        return sum(seconds / max(result.n_epochs, 1) for seconds, result in runs)
+
+    naive_labels = (f"naive NumPy LM, per joint, BLAS {blas_threads()} threads", None), \
+                   ("naive NumPy LM, per joint, BLAS 1 thread", 1)
+    # The methods that are compared closely take turns within each repeat, so that a change
+    # of load on the machine falls on all of them alike; the ratios are per repeat.
+    run_robodyn(problem, w0, 2)  # warm-up: BLAS buffers, first-call costs
+    samples: dict[str, list] = {"rd": [], "rd1": [], **{label: [] for label, _ in naive_labels}}
+    for _ in range(close_repeats):
+        samples["rd"].append(timed(lambda: run_robodyn(problem, w0, E)))
+        if n_workers() > 1:
+            samples["rd1"].append(one_worker(lambda: timed(lambda: run_robodyn(problem, w0, E))))
+        for label, limit in naive_labels:
+            with threadpool_limits(limits=limit, user_api="blas"):
+                samples[label].append(run_naive(functions, w0, E))
+    res_rd = samples["rd"][-1][1]
+    epochs_rd = int(res_rd.n_epochs.max())
+    per_epoch = [seconds / max(epochs_rd, 1) for seconds, _ in samples["rd"]]
+    per_epoch_rd = statistics.median(per_epoch)
+    t_rd = per_epoch_rd * max(epochs_rd, 1)
+
+    rows = [(f"robodyn LM (batched), {n_workers()} workers", per_epoch_rd, res_rd.loss,
+             epochs_label(res_rd))]
+    if samples["rd1"]:
+        res_one = samples["rd1"][-1][1]
+        rows.append(("robodyn LM (batched), 1 worker",
+                     statistics.median(t / max(int(res_one.n_epochs.max()), 1) for t, _ in samples["rd1"]),
                      res_one.loss, epochs_label(res_one)))
 
     # MINPACK: its own trust-region LM, so its losses differ; time per Jacobian evaluation.
@@ -246,26 +278,27 @@ def compare_methods(args) -> None:
                  np.array([2 * r.cost / N for _, r in last]),
                  f"njev {min(njev)}-{max(njev)}, nfev {min(nfev)}-{max(nfev)}"))
 
-    naive_rows = []
-    for label, limit in ((f"naive NumPy LM, per joint, BLAS {blas_threads()} threads", None),
-                         ("naive NumPy LM, per joint, BLAS 1 thread", 1)):
-        with threadpool_limits(limits=limit, user_api="blas"):
-            runs = [run_naive(functions, w0, E) for _ in range(repeats)]
-        per_joint = [statistics.median(run[b][0] / max(run[b][1].n_epochs, 1) for run in runs)
-                     for b in range(B)]
+    naive_rows, ratios = [], []
+    for label, _ in naive_labels:
+        runs = samples[label]
         results = [r for _, r in runs[-1]]
-        rows.append((label, sum(per_joint), np.array([r.loss for r in results]),
-                     f"{min(r.n_epochs for r in results)}"))
+        rows.append((label, statistics.median(naive_per_epoch(run) for run in runs),
+                     np.array([r.loss for r in results]), f"{min(r.n_epochs for r in results)}"))
         naive_rows.append(results)
+        ratios.append((label, [naive_per_epoch(run) / rd for run, rd in zip(runs, per_epoch)]))
 
     print(f"time per epoch = one epoch of all {B} joints (per-joint methods: sum over joints of "
-          f"time / epochs, MINPACK: time / njev); median of {repeats}")
+          f"time / epochs, MINPACK: time / njev); median of {close_repeats} repeats taken in turns "
+          f"(MINPACK: of {repeats})")
     header = f"{'method':46s} {'ms/epoch':>9s} {'x robodyn':>9s} {'loss mean':>10s} {'loss max':>10s}  epochs"
     print(header)
     print("-" * len(header))
     for label, seconds, loss, epochs in rows:
-        print(f"{label:46s} {1e3 * seconds:9.2f} {seconds / per_epoch_rd:9.1f} "
+        print(f"{label:46s} {1e3 * seconds:9.2f} {seconds / per_epoch_rd:9.2f} "
               f"{np.mean(loss):10.4g} {np.max(loss):10.4g}  {epochs}")
+    for label, values in ratios:
+        print(f"robodyn ({n_workers()} workers) vs {label}, repeat by repeat: "
+              + " ".join(f"{v:.2f}x" for v in values))
     naive = naive_rows[0]
     w_diff = max(np.max(np.abs(res_rd.w[b] - naive[b].w)) / np.max(np.abs(naive[b].w))
                  for b in range(B))
@@ -324,40 +357,59 @@ def damped_step_time(problem, w0, repeats: int):
 
 def jtj_rate(network, problem, w0, rates, repeats: int) -> None:
     B, P, N = network.n_out, network.n_params, problem.n_samples
-    flops = 2 * N * P * P * B
-    print(f"== Rate of robodyn's JtJ (B={B}, N={N}, P={P}); counted as 2*N*P^2 flops per joint, "
-          f"the count of a general product (a symmetric rank-k update does half of them)")
+    K = P + 1  # robodyn forms [J e]ᵀ[J e]: JᵀJ, Jᵀe and eᵀe in one product
+    flops = B * N * K * (K + 1)  # what a symmetric rank-k update computes: one triangle
+    flops_general = 2 * B * N * K * K  # the count of a general product of the same shape
+    print(f"== Rate of robodyn's JtJ (B={B}, N={N}, P={P}): [J e] (P+1 rows) by its transpose; "
+          f"NumPy hands A @ A.T to BLAS syrk, which computes one triangle, N*(P+1)*(P+2) flops "
+          f"per joint (a general product would do 2*N*(P+1)^2)")
     with single_threaded_blas():
         problem.normal_equations(w0)
         t_ne, _ = median_time(lambda: problem.normal_equations(w0), repeats)
         t_loss, _ = median_time(lambda: problem.loss(w0), repeats)
         t_fj, (_, jac) = median_time(
-            lambda: network.forward_and_jacobian(w0, problem.x, problem.z, problem.u), repeats)
-        jac_t = np.ascontiguousarray(jac.transpose(0, 2, 1))  # (B, P, N), as robodyn holds it
-        out = np.empty((B, P, P))
+            lambda: network.forward_and_jacobian(w0, problem.x, problem.z, problem.u, spare_rows=1),
+            repeats)
+        jac_t = np.ascontiguousarray(jac.transpose(0, 2, 1))  # (B, P + 1, N), as robodyn holds it
+        out = np.empty((B, K, K))
 
-        def jtj_only() -> None:
+        def jtj_only(rows=slice(None)) -> None:
             # What _NetworkProblem.normal_equations does for JtJ at the time of writing:
-            # one stacked dgemm of (B, P, N) by its transpose, in this process.
-            np.matmul(jac_t, jac_t.transpose(0, 2, 1), out=out)
+            # one stacked product of (b, P + 1, N) by its transpose, in this process.
+            a = jac_t[rows]
+            np.matmul(a, a.transpose(0, 2, 1), out=out[rows])
 
         jtj_only()
         t_jtj, _ = median_time(jtj_only, repeats)
         t_solve = damped_step_time(problem, w0, repeats)
+
+        # As fit runs it: every process forms the JtJ of its own share of the joints at once.
+        shares = split_rows(B)
+        loops = 50
+
+        def share_loop(rows) -> None:
+            for _ in range(loops):
+                jtj_only(rows)
+
+        fork_map(share_loop, shares)  # warm-up
+        t_all, _ = median_time(lambda: fork_map(share_loop, shares), 3)
     t_rest = max(t_ne - t_fj, 1e-12)
-    best = max(rates.values())
+    one, every = rates["1 thread"], max(rates.values())
+    rate_one, rate_all = flops / t_jtj, loops * flops / t_all
     print(f"normal_equations (forward+Jacobian, JtJ, Jte, loss) {1e3 * t_ne:8.2f} ms")
     print(f"  forward_and_jacobian alone                        {1e3 * t_fj:8.2f} ms")
-    print(f"  JtJ alone (stacked dgemm, one process, replica)   "
-          f"{1e3 * t_jtj:8.2f} ms = {flops / t_jtj / 1e9:6.1f} GFLOP/s")
-    print(f"  normal_equations - forward_and_jacobian          {1e3 * t_rest:8.2f} ms = "
-          f"{flops / t_rest / 1e9:6.1f} GFLOP/s (JtJ + Jte + overhead)")
+    print(f"  JtJ alone (one process, replica)                  {1e3 * t_jtj:8.2f} ms = "
+          f"{rate_one / 1e9:6.1f} GFLOP/s ({flops_general / t_jtj / 1e9:.1f} in general-product flops)")
+    print(f"  normal_equations - forward_and_jacobian          {1e3 * t_rest:8.2f} ms "
+          f"(JtJ + Jte + loss + overhead)")
+    print(f"  JtJ on {len(shares)} processes at once, each its share of the joints: "
+          f"{1e3 * t_all / loops:.2f} ms per JtJ of all joints = {rate_all / 1e9:.1f} GFLOP/s")
     print(f"loss alone (one damping trial)                      {1e3 * t_loss:8.2f} ms")
     if t_solve is not None:
-        print(f"damped step (robodyn.lm._damped_steps, 6 Cholesky)  {1e3 * t_solve:8.2f} ms")
-    print(f"JtJ at {100 * flops / t_jtj / best:.0f}% of the measured matmul rate "
-          f"(the better of 1 thread and all threads, {best / 1e9:.1f} GFLOP/s); "
-          f"normal_equations minus the Jacobian at {100 * flops / t_rest / best:.0f}%")
+        print(f"damped step (robodyn.lm._damped_steps, {B} Cholesky)  {1e3 * t_solve:8.2f} ms")
+    print(f"JtJ at {100 * rate_one / one:.0f}% of the 1-thread matmul rate ({one / 1e9:.1f} GFLOP/s) "
+          f"in one process, and at {100 * rate_all / every:.0f}% of the all-threads rate "
+          f"({every / 1e9:.1f} GFLOP/s) on {len(shares)} processes (flops as computed)")
     print(f"so of a normal_equations call, {100 * t_fj / t_ne:.0f}% is forward_and_jacobian and "
           f"{100 * t_jtj / t_ne:.0f}% the JtJ kernel (timed separately; noisy machines may not add up)")
     print()
@@ -428,7 +480,7 @@ def scaling(network, args) -> None:
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--epochs", type=int, default=200,
-                        help="LM epochs of the method comparison (default 50)")
+                        help="LM epochs of the method comparison (default 200)")
     parser.add_argument("--quick", action="store_true",
                         help="skip N = 1e6 in the scaling and use fewer repeats")
     args = parser.parse_args(argv)

@@ -103,9 +103,11 @@ def _mlp_forward(theta: np.ndarray, x1: np.ndarray, layout: _SubnetLayout, act: 
         weights = np.concatenate([theta[..., w_slice].reshape(groups + (width, fan_in)),
                                   theta[..., b_slice, None]], axis=-1)
         weights *= act.input_gain
-        if index > 0:
+        if index == 0:  # the input is shared by every group: one 2-D product for all of them
+            pre = (weights.reshape(-1, fan_in + 1) @ a1).reshape(groups + (width, a1.shape[-1]))
+        else:
             a1 = np.concatenate([a1, np.ones(a1.shape[:-2] + (1, a1.shape[-1]))], axis=-2)
-        pre = np.matmul(weights, a1)
+            pre = np.matmul(weights, a1)
         a1 = np.tanh(pre, out=pre)
         activations.append(a1)
     out = np.matmul(theta[..., None, layout.out_w], a1)[..., 0, :] + theta[..., layout.out_b]

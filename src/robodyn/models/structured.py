@@ -117,7 +117,10 @@ class _NetworkProblem:
             return None
         states = {id(e[1]): e[1] for e in entries}
         if len(states) == 1:  # all accepted in the same trial
-            return entries[0][1].select(np.array([e[2] for e in entries]))
+            state, positions = entries[0][1], np.array([e[2] for e in entries])
+            if np.array_equal(state.rows, rows):
+                return state  # evaluated for exactly these rows: use it as it is
+            return state.select(positions)
         parts = [e[1].select(np.array([e[2]])) for e in entries]
         return type(parts[0])(rows, np.concatenate([p.y for p in parts]),
                               [np.concatenate(layer) for layer in zip(*(p.f_acts for p in parts))],
