@@ -49,6 +49,7 @@ from robodyn.models.structured import _NetworkProblem, train_problems  # noqa: E
 from robodyn.parallel import fork_map, n_workers, single_threaded_blas, split_rows  # noqa: E402
 
 EPS = float(np.finfo(np.float64).eps)
+PAPER_EPOCHS = 1000
 
 
 # ----------------------------------------------------------------------------- helpers
@@ -311,6 +312,10 @@ def compare_methods(args) -> None:
         levenberg_marquardt(timed, w0, LMSettings(epochs=E, min_grad=0))
     t_total = time.perf_counter() - started
     t_rest = t_total - timed.t_normal_equations - timed.t_loss
+    t_paper, res_paper = timed(lambda: run_robodyn(problem, w0, PAPER_EPOCHS))
+    print(f"robodyn LM at the paper's {PAPER_EPOCHS} epochs (what fit runs by default): "
+          f"{1e3 * t_paper / max(int(res_paper.n_epochs.max()), 1):.2f} ms/epoch, {t_paper:.2f} s in all "
+          f"(the fixed costs, forking and the normal equations at w0, spread over more epochs)")
     print(f"robodyn LM total {1e3 * t_rd:.0f} ms for {epochs_rd} epochs (includes the normal "
           f"equations at w0). In one more, instrumented run in one process of {1e3 * t_total:.0f} ms: "
           f"{timed.n_normal_equations} x normal_equations = {1e3 * timed.t_normal_equations:.0f} ms, "
@@ -477,6 +482,26 @@ def scaling(network, args) -> None:
 # ----------------------------------------------------------------------------- main
 
 
+def reproduce_time() -> None:
+    """Wall time of ``robodyn reproduce --seeds 1`` end to end, as a user runs it."""
+    import subprocess
+    import tempfile
+
+    print("== End to end: robodyn reproduce --seeds 1 (a new process: imports, 2 simulations, "
+          "2 fits, evaluation, figures, files)")
+    with tempfile.TemporaryDirectory() as tmp:
+        command = [sys.executable, "-m", "robodyn", "reproduce", "--seeds", "1", "--out",
+                   str(Path(tmp) / "out")]
+        started = time.perf_counter()
+        done = subprocess.run(command, capture_output=True, text=True)
+        seconds = time.perf_counter() - started
+    if done.returncode != 0:
+        print(f"failed with exit status {done.returncode}: {done.stderr.strip()[-500:]}")
+    else:
+        print(f"wall time {seconds:.1f} s (target: 10 s or less)")
+    print()
+
+
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--epochs", type=int, default=200,
@@ -488,6 +513,7 @@ def main(argv=None) -> None:
         parser.error("--epochs must be >= 1")
     started = time.perf_counter()
     print_environment()
+    reproduce_time()
     network, problem, w0, _ = compare_methods(args)
     cheap = 3 if args.quick else 7
     rates = matmul_rates(cheap)

@@ -187,6 +187,15 @@ def test_console_script_runs(ws, tmp_path):
     assert len(json.loads(out.read_text())["Qmax_deg"]) == 6
 
 
+def test_python_dash_m_robodyn_is_the_command():
+    ok = subprocess.run([sys.executable, "-m", "robodyn", "--version"], capture_output=True, text=True,
+                        timeout=120)
+    assert ok.returncode == 0 and rd.__version__ in ok.stdout
+    bad = subprocess.run([sys.executable, "-m", "robodyn", "simulate", "--preset", "nope", "--out", "x.npz"],
+                         capture_output=True, text=True, timeout=120)
+    assert bad.returncode == 2 and "nope" in bad.stderr
+
+
 def test_help_and_version_return_zero(capsys):
     assert main(["--version"]) == 0
     assert rd.__version__ in capsys.readouterr().out

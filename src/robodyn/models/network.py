@@ -233,7 +233,8 @@ class StructuredNetwork:
         if rows is None:
             return np.arange(self.n_out)
         rows = np.asarray(rows, dtype=np.intp)
-        if rows.ndim != 1 or (rows.size and (rows.min() < 0 or rows.max() >= self.n_out)):
+        listed = rows.tolist() if rows.ndim == 1 else None  # a few indices: Python's min/max are quicker
+        if listed is None or (listed and (min(listed) < 0 or max(listed) >= self.n_out)):
             raise ValueError(f"rows must be indices of networks 0..{self.n_out - 1}, got {rows}")
         return rows
 

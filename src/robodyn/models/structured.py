@@ -85,8 +85,8 @@ class _NetworkProblem:
                   for start in range(0, self.n_samples, self.chunk_size)]
         # inputs laid out for the kernels once, not at every call
         self._chunks = [(chunk, network.inputs(x[chunk], z[chunk], u[chunk])) for chunk in chunks]
-        # row -> (its weights, the ForwardState holding it, its position there); one chunk only
-        self._forward_cache: dict[int, tuple[np.ndarray, object, int]] = {}
+        # row -> (its weights' bytes, the ForwardState holding it, its position there); one chunk only
+        self._forward_cache: dict[int, tuple[bytes, object, int]] = {}
 
     def subset(self, rows: slice) -> "_NetworkProblem":
         """The same problem restricted to the networks ``rows`` (a contiguous slice)."""
@@ -103,17 +103,21 @@ class _NetworkProblem:
         sse = np.zeros(rows.size)
         for chunk, inputs in self._chunks:
             state = self.network.evaluate(w, inputs, rows)
-            sse += np.sum((state.y - self.target[rows, chunk]) ** 2, axis=1)
+            e = state.y - self.target[rows, chunk]
+            e *= e
+            sse += e.sum(axis=1)
         if len(self._chunks) == 1:
-            for position, row in enumerate(rows):
-                self._forward_cache[int(row)] = (w[row].copy(), state, position)
+            for position, row in enumerate(rows.tolist()):
+                self._forward_cache[row] = (w[row].tobytes(), state, position)
         return sse / self.n_samples
 
     def _cached_state(self, w: np.ndarray, rows: np.ndarray):
         """The forward state of ``rows`` at ``w`` from earlier :meth:`loss` calls, or None
         unless every row was evaluated there at exactly these weights."""
-        entries = [self._forward_cache.get(int(row)) for row in rows]
-        if any(e is None or not np.array_equal(e[0], w[row]) for e, row in zip(entries, rows)):
+        rows_listed = rows.tolist()
+        entries = [self._forward_cache.get(row) for row in rows_listed]
+        # bit for bit the same weights (their bytes): the state is exactly what evaluate gives
+        if any(e is None or e[0] != w[row].tobytes() for e, row in zip(entries, rows_listed)):
             return None
         states = {id(e[1]): e[1] for e in entries}
         if len(states) == 1:  # all accepted in the same trial

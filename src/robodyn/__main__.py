@@ -1,0 +1,7 @@
+"""``python -m robodyn``: the same as the ``robodyn`` command."""
+
+import sys
+
+from .cli import main
+
+sys.exit(main())
