@@ -306,23 +306,23 @@ def compare_methods(args) -> None:
     l_diff = max(abs(res_rd.loss[b] - naive[b].loss) / naive[b].loss for b in range(B))
     print(f"robodyn vs naive after {E} epochs: weights differ by {w_diff:.1e} relative "
           f"(max-norm), losses by {l_diff:.1e} relative")
-    timed = TimedProblem(problem)
+    instrumented = TimedProblem(problem)
     started = time.perf_counter()
     with single_threaded_blas():  # in this process, so that the timers see every call
-        levenberg_marquardt(timed, w0, LMSettings(epochs=E, min_grad=0))
+        levenberg_marquardt(instrumented, w0, LMSettings(epochs=E, min_grad=0))
     t_total = time.perf_counter() - started
-    t_rest = t_total - timed.t_normal_equations - timed.t_loss
+    t_rest = t_total - instrumented.t_normal_equations - instrumented.t_loss
     t_paper, res_paper = timed(lambda: run_robodyn(problem, w0, PAPER_EPOCHS))
     print(f"robodyn LM at the paper's {PAPER_EPOCHS} epochs (what fit runs by default): "
           f"{1e3 * t_paper / max(int(res_paper.n_epochs.max()), 1):.2f} ms/epoch, {t_paper:.2f} s in all "
           f"(the fixed costs, forking and the normal equations at w0, spread over more epochs)")
     print(f"robodyn LM total {1e3 * t_rd:.0f} ms for {epochs_rd} epochs (includes the normal "
           f"equations at w0). In one more, instrumented run in one process of {1e3 * t_total:.0f} ms: "
-          f"{timed.n_normal_equations} x normal_equations = {1e3 * timed.t_normal_equations:.0f} ms, "
-          f"{timed.n_loss} x loss (damping trials) = {1e3 * timed.t_loss:.0f} ms, the rest "
+          f"{instrumented.n_normal_equations} x normal_equations = {1e3 * instrumented.t_normal_equations:.0f} ms, "
+          f"{instrumented.n_loss} x loss (damping trials) = {1e3 * instrumented.t_loss:.0f} ms, the rest "
           f"(Cholesky solves, LM bookkeeping) = {1e3 * t_rest:.0f} ms")
     print()
-    return network, problem, w0, dict(per_epoch=per_epoch_rd, n_ne=timed.n_normal_equations)
+    return network, problem, w0, dict(per_epoch=per_epoch_rd, n_ne=instrumented.n_normal_equations)
 
 
 # ----------------------------------------------------------------------------- rates
