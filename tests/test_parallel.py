@@ -112,3 +112,41 @@ def test_split_rows_covers_everything_once():
             slices = parallel.split_rows(count, parts)
             covered = [i for s in slices for i in range(count)[s]]
             assert covered == list(range(count)) and len(slices) == min(count, parts)
+
+
+@pytest.mark.skipif(not os.sys.platform.startswith("linux"), reason="PR_SET_PDEATHSIG is Linux's")
+def test_a_killed_caller_leaves_no_worker_behind(tmp_path):
+    """kill -9 of the calling process ends its forked worker too (no orphan left computing)."""
+    import signal
+    import subprocess
+    import sys
+
+    script = tmp_path / "caller.py"
+    script.write_text(
+        "import os, sys, time\n"
+        "os.environ['ROBODYN_WORKERS'] = '2'\n"
+        "from robodyn import parallel\n"
+        "def work(i):\n"
+        "    print('worker', os.getpid(), flush=True)\n"
+        "    time.sleep(60)\n"
+        "parallel.fork_map(work, [0, 1])\n")
+    proc = subprocess.Popen([sys.executable, str(script)], stdout=subprocess.PIPE, text=True)
+    pids = {int(proc.stdout.readline().split()[1]) for _ in range(2)}
+    assert proc.pid in pids and len(pids) == 2  # the caller and one forked worker
+    child = (pids - {proc.pid}).pop()
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait(timeout=10)
+    deadline = time.monotonic() + 10
+    while time.monotonic() < deadline:
+        try:
+            os.kill(child, 0)
+        except ProcessLookupError:
+            break
+        try:  # reap it if it is ours (it is not: it was the killed caller's child)
+            os.waitpid(child, os.WNOHANG)
+        except ChildProcessError:
+            pass
+        time.sleep(0.05)
+    else:
+        os.kill(child, signal.SIGKILL)
+        pytest.fail("the forked worker outlived its killed caller")

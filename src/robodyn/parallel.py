@@ -118,6 +118,24 @@ _IN_WORKER = False
 _BLAS_LIMITED = False
 
 
+def _end_with(parent: int) -> None:
+    """Have the kernel end this (forked) process when ``parent`` ends, however it ends, so
+    that a killed caller leaves no worker computing (Linux ``PR_SET_PDEATHSIG``; elsewhere
+    nothing is done)."""
+    if not sys.platform.startswith("linux"):
+        return
+    try:
+        import ctypes
+
+        libc = ctypes.CDLL(None, use_errno=True)
+        PR_SET_PDEATHSIG = 1
+        libc.prctl(PR_SET_PDEATHSIG, int(signal.SIGKILL), 0, 0, 0)
+    except (OSError, AttributeError):
+        return
+    if os.getppid() != parent:  # the parent ended before the request was made
+        os._exit(1)
+
+
 @contextmanager
 def _as_worker() -> Iterator[None]:
     global _IN_WORKER
@@ -178,10 +196,11 @@ class _ForkedMap:
             pipes = []
             for _ in range(children):
                 read_end, write_end = os.pipe()
+                parent = os.getpid()
                 pid = os.fork()
                 if pid == 0:
                     os.close(read_end)
-                    self._child(write_end)  # never returns
+                    self._child(write_end, parent)  # never returns
                 os.close(write_end)
                 pids.append(pid)
                 pipes.append(read_end)
@@ -226,11 +245,12 @@ class _ForkedMap:
                                f"items {missing} (killed by a signal, or out of memory?)")
         return [self.results[i][1] for i in range(len(self.items))]
 
-    def _child(self, write_end: int) -> None:
+    def _child(self, write_end: int, parent: int) -> None:
         """A forked worker: take items until none are left, send each result, exit."""
         status = 0
         try:
             signal.signal(signal.SIGTERM, signal.SIG_DFL)
+            _end_with(parent)
             with os.fdopen(write_end, "wb") as out:
                 while True:
                     index = self._take()
