@@ -1,5 +1,6 @@
 """fork_map: order, nesting, errors, and the worker count setting."""
 
+import multiprocessing
 import os
 import time
 
@@ -12,14 +13,25 @@ def _square_with_pid(x):
     return x * x, os.getpid()
 
 
-def _slow_square_with_pid(x):
-    time.sleep(0.05)  # long enough that the forked worker takes some of the items
-    return _square_with_pid(x)
+def both_processes(function):
+    """``function`` wrapped so that the first item each of two processes takes waits for the
+    other process to take one too: both are then sure to work, however slowly the forked
+    one starts on a loaded machine."""
+    barrier = multiprocessing.get_context("fork").Barrier(2)
+    started = {"here": False}  # each process has its own copy after the fork
+
+    def wrapped(x):
+        if not started["here"]:
+            started["here"] = True
+            barrier.wait(timeout=60)
+        return function(x)
+
+    return wrapped
 
 
 def test_results_come_back_in_order_from_two_processes(monkeypatch):
     monkeypatch.setenv("ROBODYN_WORKERS", "2")
-    out = parallel.fork_map(_slow_square_with_pid, range(6))
+    out = parallel.fork_map(both_processes(_square_with_pid), range(6))
     assert [value for value, _ in out] == [0, 1, 4, 9, 16, 25]
     pids = {pid for _, pid in out}
     # the calling process works too, beside one forked worker
@@ -32,11 +44,10 @@ def test_children_inherit_single_threaded_blas_and_the_caller_gets_its_setting_b
     monkeypatch.setenv("ROBODYN_WORKERS", "2")
 
     def blas_threads(_):
-        time.sleep(0.05)
         return os.getpid(), {d["num_threads"] for d in threadpool_info() if d["user_api"] == "blas"}
 
     with threadpool_limits(limits=2, user_api="blas"):
-        out = parallel.fork_map(blas_threads, range(4))
+        out = parallel.fork_map(both_processes(blas_threads), range(4))
         assert len({pid for pid, _ in out}) == 2
         assert all(threads == {1} for _, threads in out)
         assert {d["num_threads"] for d in threadpool_info() if d["user_api"] == "blas"} == {2}
@@ -47,13 +58,12 @@ def test_a_worker_that_dies_is_reported_not_waited_for(monkeypatch):
     caller = os.getpid()
 
     def die_in_the_child(x):
-        time.sleep(0.05)
         if os.getpid() != caller:
             os._exit(3)  # as if killed: no result, no error message
         return x
 
     with pytest.raises(RuntimeError, match="ended without returning"):
-        parallel.fork_map(die_in_the_child, range(4))
+        parallel.fork_map(both_processes(die_in_the_child), range(4))
 
 
 def test_nested_calls_run_inline_in_the_worker(monkeypatch):
@@ -84,13 +94,12 @@ def test_an_error_in_a_forked_worker_carries_its_traceback(monkeypatch):
     caller = os.getpid()
 
     def fail_in_the_child(x):
-        time.sleep(0.05)
         if os.getpid() != caller:
             raise KeyError("bad item in the child")
         return x
 
     with pytest.raises(KeyError, match="bad item") as caught:
-        parallel.fork_map(fail_in_the_child, range(4))
+        parallel.fork_map(both_processes(fail_in_the_child), range(4))
     notes = "\n".join(getattr(caught.value, "__notes__", []))
     assert "worker process" in notes and "fail_in_the_child" in notes
 
@@ -127,7 +136,7 @@ def test_a_killed_caller_leaves_no_worker_behind(tmp_path):
         "os.environ['ROBODYN_WORKERS'] = '2'\n"
         "from robodyn import parallel\n"
         "def work(i):\n"
-        "    print('worker', os.getpid(), flush=True)\n"
+        "    os.write(1, f'worker {os.getpid()}\\n'.encode())  # one write: lines cannot interleave\n"
         "    time.sleep(60)\n"
         "parallel.fork_map(work, [0, 1])\n")
     proc = subprocess.Popen([sys.executable, str(script)], stdout=subprocess.PIPE, text=True)
