@@ -591,3 +591,22 @@ def test_w0_is_not_modified():
     w0 = np.array([[-1.2, 1.0]])
     solve(rosenbrock_r, rosenbrock_J, w0)
     np.testing.assert_array_equal(w0, [[-1.2, 1.0]])
+
+
+def test_damped_step_does_not_depend_on_the_memory_layout_of_jtj():
+    """A problem may return JᵀJ in Fortran order: the damping must still be added."""
+    from robodyn.lm import _damped_steps
+
+    rng = np.random.default_rng(3)
+    J = rng.normal(size=(3, 40, 5))
+    jtj = np.einsum("bnp,bnq->bpq", J, J)
+    jte = rng.normal(size=(3, 5))
+    mu = np.array([1e-3, 1.0, 10.0])
+    expected = np.stack([-np.linalg.solve(jtj[k] + mu[k] * np.eye(5), jte[k]) for k in range(3)])
+    fortran = np.asfortranarray(jtj)
+    for rows in (None, np.array([0, 1, 2])):
+        for layout in (jtj, fortran, jtj.transpose(0, 2, 1)):  # JᵀJ is symmetric
+            dw, ok = _damped_steps(layout, jte, mu, rows)
+            assert ok.all()
+            np.testing.assert_allclose(dw, expected, rtol=1e-10, atol=0)
+    np.testing.assert_array_equal(fortran, jtj)  # the input is left as it was

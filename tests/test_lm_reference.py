@@ -137,3 +137,18 @@ def test_reused_forward_pass_gives_the_normal_equations_of_a_fresh_evaluation(pl
         chunked = _NetworkProblem(network, x, z, u, target, chunk_size=37)
         chunked.loss(w_a)
         assert chunked._cached_state(w_a, np.arange(B)) is None
+
+
+def test_forward_reuse_is_not_fooled_by_a_rows_array_changed_afterwards(planar_problem):
+    network, _, (x, z, u, target) = planar_problem
+    w = network.initial_weights(np.random.default_rng(8))
+    with single_threaded_blas():
+        problem = _NetworkProblem(network, x, z, u, target, chunk_size=10**6)
+        rows = np.array([0, 1])
+        problem.loss(w, rows)
+        rows[:] = [1, 0]  # the caller reuses its array
+        got = problem.normal_equations(w, rows)
+        expected = _NetworkProblem(network, x, z, u, target, chunk_size=10**6).normal_equations(w, [1, 0])
+        for a, b in zip(got, expected):
+            np.testing.assert_array_equal(a, b)
+        assert problem._cached_state(w, np.array([], dtype=np.intp)) is None

@@ -159,3 +159,103 @@ def test_a_killed_caller_leaves_no_worker_behind(tmp_path):
     else:
         os.kill(child, signal.SIGKILL)
         pytest.fail("the forked worker outlived its killed caller")
+
+
+class _FitError(Exception):
+    """Pickles, but cannot be rebuilt from its pickle (a custom __init__)."""
+
+    def __init__(self, joint, why):
+        super().__init__(f"joint {joint}: {why}")
+
+
+def test_an_error_that_cannot_be_sent_back_is_reported_not_hung(monkeypatch):
+    monkeypatch.setenv("ROBODYN_WORKERS", "2")
+    caller = os.getpid()
+
+    def fail_in_the_child(x):
+        if os.getpid() != caller:
+            raise _FitError(3, "diverged")
+        return x
+
+    started = time.monotonic()
+    with pytest.raises(RuntimeError, match="diverged"):
+        parallel.fork_map(both_processes(fail_in_the_child), range(4))
+    assert time.monotonic() - started < 30
+
+
+def test_a_failure_stops_the_other_workers_instead_of_waiting_for_them(monkeypatch):
+    monkeypatch.setenv("ROBODYN_WORKERS", "2")
+    caller = os.getpid()
+
+    def fail_here_sleep_there(x):
+        if os.getpid() == caller:
+            raise ValueError("failed in the caller")
+        time.sleep(60)  # the forked worker's long item: stopped, not waited for
+
+    started = time.monotonic()
+    with pytest.raises(ValueError, match="failed in the caller"):
+        parallel.fork_map(both_processes(fail_here_sleep_there), range(2))
+    assert time.monotonic() - started < 20
+
+
+def test_poll_sees_every_item_finished_at_the_end(monkeypatch):
+    monkeypatch.setenv("ROBODYN_WORKERS", "2")
+    seen = []
+
+    def slow_poll(finished):
+        seen.append(finished)
+        time.sleep(0.3)  # the other worker finishes meanwhile
+
+    parallel.fork_map(both_processes(_square_with_pid), range(2), poll=slow_poll)
+    assert seen[-1] == 2
+
+
+def test_output_printed_before_the_fork_is_written_once(tmp_path):
+    import subprocess
+    import sys
+
+    script = tmp_path / "caller.py"
+    script.write_text(
+        "import os\n"
+        "os.environ['ROBODYN_WORKERS'] = '2'\n"
+        "from robodyn import parallel\n"
+        "print('before the fork')\n"  # still in the buffer: stdout is a file, not a terminal
+        "parallel.fork_map(abs, [-1, -2, -3, -4])\n")
+    out = tmp_path / "out.txt"
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONUNBUFFERED"}
+    with open(out, "w") as f:
+        subprocess.run([sys.executable, str(script)], stdout=f, env=env, check=True, timeout=120)
+    assert out.read_text().count("before the fork") == 1
+
+
+def test_fork_map_from_two_threads_leaves_the_settings_as_they_were(monkeypatch):
+    import threading
+
+    from threadpoolctl import threadpool_info, threadpool_limits
+
+    monkeypatch.setenv("ROBODYN_WORKERS", "2")
+
+    def blas_threads():
+        return {d["num_threads"] for d in threadpool_info() if d["user_api"] == "blas"}
+
+    def slow(x):
+        time.sleep(0.1 * (x + 1))
+        return x
+
+    with threadpool_limits(limits=2, user_api="blas"):
+        errors = []
+
+        def call(n):
+            try:
+                assert parallel.fork_map(slow, range(n)) == list(range(n))
+            except BaseException as error:  # noqa: BLE001
+                errors.append(error)
+
+        threads = [threading.Thread(target=call, args=(n,)) for n in (3, 4)]
+        for t in threads:
+            t.start()
+        for t in threads:
+            t.join(60)
+        assert not errors
+        assert parallel.n_workers() == 2  # not stuck at a worker's 1
+        assert blas_threads() == {2}  # the limit was lifted once both calls ended

@@ -343,6 +343,8 @@ def _damped_steps(
     ``JtJ`` and ``Jte`` are not modified.
     """
     A = JtJ.copy() if rows is None else JtJ[rows]  # the one copy: fancy indexing copies
+    if not A.flags.c_contiguous:  # (a problem may return JtJ in any layout)
+        A = np.ascontiguousarray(A)  # the reshape below must be a view, and A[k].T Fortran
     b = Jte if rows is None else Jte[rows]
     K, P, _ = A.shape
     A.reshape(K, P * P)[:, :: P + 1] += mu[:, None]  # add mu to the diagonals in place

@@ -39,8 +39,8 @@ __all__ = ["n_workers", "split_rows", "single_threaded_blas", "fork_map"]
 
 def n_workers() -> int:
     """Worker processes for independent problems: ``ROBODYN_WORKERS`` or the usable cores;
-    1 inside a worker (no nested forking)."""
-    if _IN_WORKER:
+    1 while this thread works on an item of :func:`fork_map` (no nested forking)."""
+    if getattr(_WORKER, "active", False):
         return 1
     configured = os.environ.get("ROBODYN_WORKERS")
     if configured:
@@ -69,21 +69,25 @@ def split_rows(count: int, parts: int | None = None) -> list[slice]:
 def single_threaded_blas() -> Iterator[None]:
     """Limit BLAS/LAPACK to one thread inside the block (threadpoolctl).
 
-    Nested blocks, and blocks in processes forked inside one, find the limit already set
-    and leave it alone.
+    The limit is process-wide: the first block to enter sets it and the last to leave
+    restores the previous setting, so nested blocks and blocks in other threads share one
+    limit. Processes forked inside a block inherit it and leave it alone.
     """
-    global _BLAS_LIMITED
-    if _BLAS_LIMITED:
-        yield
-        return
-    from threadpoolctl import threadpool_limits
+    global _BLAS_DEPTH, _BLAS_LIMITER
+    with _BLAS_LOCK:
+        if _BLAS_DEPTH == 0:
+            from threadpoolctl import threadpool_limits
 
-    with threadpool_limits(limits=1, user_api="blas"):
-        _BLAS_LIMITED = True
-        try:
-            yield
-        finally:
-            _BLAS_LIMITED = False
+            _BLAS_LIMITER = threadpool_limits(limits=1, user_api="blas")
+        _BLAS_DEPTH += 1
+    try:
+        yield
+    finally:
+        with _BLAS_LOCK:
+            _BLAS_DEPTH -= 1
+            if _BLAS_DEPTH == 0 and _BLAS_LIMITER is not None:
+                _BLAS_LIMITER.restore_original_limits()
+                _BLAS_LIMITER = None
 
 
 def fork_map(function: Callable, items: Sequence, *, poll: Callable[[int], None] | None = None,
@@ -91,15 +95,17 @@ def fork_map(function: Callable, items: Sequence, *, poll: Callable[[int], None]
     """``[function(item) for item in items]`` on :func:`n_workers` processes.
 
     The calling process is one of them; the others are forked from it, so ``function`` may
-    be a closure over large arrays: only the results travel (pickled). Items are handed out
-    one at a time to whichever process is free. While any process works on an item,
-    :func:`n_workers` is 1 in it, so nested calls run inline, and BLAS runs on one thread.
-    Runs inline when there is one item, one worker, or no ``fork`` on this platform.
+    be a closure over large arrays: only the results travel (pickled, so they must be
+    picklable). Items are handed out one at a time to whichever process is free. While a
+    process works on an item beside the others, :func:`n_workers` is 1 there, so nested
+    calls run inline, and BLAS runs on one thread. Runs inline, with neither of those
+    settings, when there is one item, one worker, or no ``fork`` on this platform.
 
     ``poll`` is called with the number of finished items after each item the calling
-    process finishes, and every ``poll_interval`` seconds while it waits for the others
-    (progress bars). The first error raised by ``function`` in any process is raised here,
-    with the worker's traceback as a note; the remaining items are then not started.
+    process finishes, every ``poll_interval`` seconds while it waits for the others, and
+    once at the end (progress bars). If ``function`` raises, no further items are started,
+    the other workers are stopped, and the error of the lowest-numbered failed item is
+    raised here (a forked worker's traceback comes with it as a note).
     """
     items = list(items)
     workers = min(len(items), n_workers())
@@ -114,8 +120,10 @@ def fork_map(function: Callable, items: Sequence, *, poll: Callable[[int], None]
         return _ForkedMap(function, items).run(workers - 1, poll, poll_interval)
 
 
-_IN_WORKER = False
-_BLAS_LIMITED = False
+_WORKER = threading.local()  # .active: this thread works on a fork_map item
+_BLAS_LOCK = threading.Lock()
+_BLAS_DEPTH = 0
+_BLAS_LIMITER = None  # a forked worker inherits the limit and a depth of 1 or more
 
 
 def _end_with(parent: int) -> None:
@@ -138,12 +146,31 @@ def _end_with(parent: int) -> None:
 
 @contextmanager
 def _as_worker() -> Iterator[None]:
-    global _IN_WORKER
-    previous, _IN_WORKER = _IN_WORKER, True
+    previous = getattr(_WORKER, "active", False)
+    _WORKER.active = True
     try:
         yield
     finally:
-        _IN_WORKER = previous
+        _WORKER.active = previous
+
+
+def _sendable(index: int, ok: bool, value: object) -> bytes:
+    """The pickled message (index, ok, value), or an error message the parent can read when
+    the value cannot make the round trip (an unpicklable result, or an exception class
+    that cannot be rebuilt from its pickle)."""
+    try:
+        payload = pickle.dumps((index, ok, value), protocol=pickle.HIGHEST_PROTOCOL)
+        if not ok:
+            pickle.loads(payload)  # exceptions with custom __init__ may not unpickle
+        return payload
+    except Exception as problem:  # noqa: BLE001 - reported to the caller instead
+        if ok:
+            text = f"fork_map: the result of item {index} could not be sent back: {problem!r}"
+        else:
+            notes = "\n".join(getattr(value, "__notes__", []))
+            text = (f"fork_map: item {index} failed with {value!r}, which could not be sent back "
+                    f"({problem!r})" + (f"\n{notes}" if notes else ""))
+        return pickle.dumps((index, False, RuntimeError(text)), protocol=pickle.HIGHEST_PROTOCOL)
 
 
 class _ForkedMap:
@@ -156,6 +183,7 @@ class _ForkedMap:
         self._lock = context.Lock()
         self.results: dict[int, tuple[bool, object]] = {}  # index -> (ok, value or error)
         self._results_lock = threading.Lock()
+        self._reader_error: BaseException | None = None
 
     def _take(self) -> int:
         """The next item's index (len(items) or more: none left)."""
@@ -165,8 +193,13 @@ class _ForkedMap:
         return index
 
     def _stop(self) -> None:
-        with self._lock:
+        # a timeout: a worker stopped by a signal while holding the lock must not hang us
+        locked = self._lock.acquire(timeout=1.0)
+        try:
             self._next.value = len(self.items)
+        finally:
+            if locked:
+                self._lock.release()
 
     def _record(self, index: int, ok: bool, value: object) -> None:
         with self._results_lock:
@@ -175,6 +208,10 @@ class _ForkedMap:
     def _finished(self) -> int:
         with self._results_lock:
             return len(self.results)
+
+    def _failed(self) -> bool:
+        with self._results_lock:
+            return self._reader_error is not None or any(not ok for ok, _ in self.results.values())
 
     def _compute(self, index: int, *, in_child: bool) -> tuple[bool, object]:
         """Run one item; an Exception is returned (and stops the hand-out), not raised.
@@ -191,21 +228,26 @@ class _ForkedMap:
 
     def run(self, children: int, poll, poll_interval: float) -> list:
         pids: list[int] = []
+        unread: list[int] = []  # pipe ends no reader thread owns yet: closed here if need be
         reader = None
+        completed = False
         try:
-            pipes = []
             for _ in range(children):
+                sys.stdout.flush()  # or the children would write the pending output again
+                sys.stderr.flush()
                 read_end, write_end = os.pipe()
+                unread += [read_end, write_end]
                 parent = os.getpid()
                 pid = os.fork()
                 if pid == 0:
                     os.close(read_end)
                     self._child(write_end, parent)  # never returns
-                os.close(write_end)
                 pids.append(pid)
-                pipes.append(read_end)
-            reader = threading.Thread(target=self._read_results, args=(pipes,), daemon=True)
+                os.close(write_end)
+                unread.remove(write_end)
+            reader = threading.Thread(target=self._read_results, args=(list(unread),), daemon=True)
             reader.start()
+            unread = []  # the reader closes them from now on
             while True:
                 index = self._take()
                 if index >= len(self.items):
@@ -216,29 +258,43 @@ class _ForkedMap:
                     poll(self._finished())
                 if not ok:
                     break
+            terminated = False
             while reader.is_alive():
+                if not terminated and self._failed():  # no need to wait for the others' results
+                    self._terminate(pids)
+                    terminated = True
                 reader.join(poll_interval)
                 if poll is not None:
                     poll(self._finished())
-            return self._collect()
+            if poll is not None:
+                poll(self._finished())
+            completed = True
         finally:
-            if reader is None or reader.is_alive():  # interrupted: do not leave children behind
+            if not completed:  # interrupted or broken: stop the children, do not wait for them
                 self._stop()
-                for pid in pids:
-                    try:
-                        os.kill(pid, signal.SIGTERM)
-                    except ProcessLookupError:
-                        pass
+                self._terminate(pids)
+            for fd in unread:
+                os.close(fd)
             for pid in pids:
                 try:
                     os.waitpid(pid, 0)
                 except ChildProcessError:
                     pass
+        return self._collect()
+
+    def _terminate(self, pids: list[int]) -> None:
+        for pid in pids:
+            try:
+                os.kill(pid, signal.SIGTERM)
+            except ProcessLookupError:
+                pass
 
     def _collect(self) -> list:
         errors = [value for index, (ok, value) in sorted(self.results.items()) if not ok]
         if errors:
             raise errors[0]
+        if self._reader_error is not None:
+            raise RuntimeError("fork_map: a worker's message could not be read") from self._reader_error
         missing = [i for i in range(len(self.items)) if i not in self.results]
         if missing:
             raise RuntimeError(f"fork_map: a worker process ended without returning the results of "
@@ -247,24 +303,19 @@ class _ForkedMap:
 
     def _child(self, write_end: int, parent: int) -> None:
         """A forked worker: take items until none are left, send each result, exit."""
+        global _BLAS_LOCK
         status = 0
         try:
             signal.signal(signal.SIGTERM, signal.SIG_DFL)
             _end_with(parent)
+            _BLAS_LOCK = threading.Lock()  # another thread of the parent may have held it
             with os.fdopen(write_end, "wb") as out:
                 while True:
                     index = self._take()
                     if index >= len(self.items):
                         break
                     ok, value = self._compute(index, in_child=True)
-                    try:
-                        payload = pickle.dumps((index, ok, value), protocol=pickle.HIGHEST_PROTOCOL)
-                    except Exception as error:  # noqa: BLE001 - an unpicklable result or error
-                        self._stop()
-                        ok = False
-                        payload = pickle.dumps((index, False, RuntimeError(
-                            f"fork_map: the result of item {index} could not be sent back from the "
-                            f"worker process: {error!r}")))
+                    payload = _sendable(index, ok, value)
                     out.write(len(payload).to_bytes(8, "little"))
                     out.write(payload)
                     out.flush()
@@ -281,27 +332,41 @@ class _ForkedMap:
 
     def _read_results(self, pipes: list[int]) -> None:
         """Reader thread of the calling process: decode the children's messages until every
-        pipe is closed (a child that ends closes its pipe)."""
+        pipe is closed (a child that ends closes its pipe). A message that cannot be decoded
+        stops the hand-out and is reported by :meth:`_collect`; the pipes are read to their
+        end all the same, so that no child blocks writing."""
         buffers = {fd: bytearray() for fd in pipes}
-        with selectors.DefaultSelector() as selector:
+        try:
+            with selectors.DefaultSelector() as selector:
+                for fd in pipes:
+                    selector.register(fd, selectors.EVENT_READ)
+                open_pipes = set(pipes)
+                while open_pipes:
+                    for key, _ in selector.select():
+                        fd = key.fd
+                        chunk = os.read(fd, 1 << 20)
+                        if not chunk:
+                            selector.unregister(fd)
+                            open_pipes.discard(fd)
+                            continue
+                        if self._reader_error is not None:
+                            continue  # read to the end so that no child blocks, keep nothing
+                        buffer = buffers[fd]
+                        buffer += chunk
+                        while len(buffer) >= 8 and self._reader_error is None:
+                            size = int.from_bytes(buffer[:8], "little")
+                            if len(buffer) < 8 + size:
+                                break
+                            try:
+                                with memoryview(buffer) as view:
+                                    index, ok, value = pickle.loads(view[8:8 + size])
+                            except Exception as error:  # noqa: BLE001 - reported by _collect
+                                with self._results_lock:
+                                    self._reader_error = error
+                                self._stop()
+                                break
+                            del buffer[:8 + size]
+                            self._record(index, ok, value)
+        finally:
             for fd in pipes:
-                selector.register(fd, selectors.EVENT_READ)
-            open_pipes = len(pipes)
-            while open_pipes:
-                for key, _ in selector.select():
-                    fd = key.fd
-                    chunk = os.read(fd, 1 << 20)
-                    if not chunk:
-                        selector.unregister(fd)
-                        os.close(fd)
-                        open_pipes -= 1
-                        continue
-                    buffer = buffers[fd]
-                    buffer += chunk
-                    while len(buffer) >= 8:
-                        size = int.from_bytes(buffer[:8], "little")
-                        if len(buffer) < 8 + size:
-                            break
-                        index, ok, value = pickle.loads(bytes(buffer[8:8 + size]))
-                        del buffer[:8 + size]
-                        self._record(index, ok, value)
+                os.close(fd)

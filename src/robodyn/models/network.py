@@ -232,7 +232,7 @@ class StructuredNetwork:
     def _rows(self, rows) -> np.ndarray:
         if rows is None:
             return np.arange(self.n_out)
-        rows = np.asarray(rows, dtype=np.intp)
+        rows = np.array(rows, dtype=np.intp)  # a copy: a ForwardState must not see later changes
         listed = rows.tolist() if rows.ndim == 1 else None  # a few indices: Python's min/max are quicker
         if listed is None or (listed and (min(listed) < 0 or max(listed) >= self.n_out)):
             raise ValueError(f"rows must be indices of networks 0..{self.n_out - 1}, got {rows}")

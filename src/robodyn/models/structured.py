@@ -32,7 +32,7 @@ import numpy as np
 from ..data import Dataset
 from ..lm import LMResult, LMSettings, levenberg_marquardt
 from ..parallel import fork_map, single_threaded_blas, split_rows
-from .network import StructuredNetwork
+from .network import ForwardState, StructuredNetwork
 
 __all__ = ["NIIM", "IIM", "StructuredModel", "SingularInertiaWarning", "TP_RTOL"]
 
@@ -74,8 +74,10 @@ class _NetworkProblem:
     #: loss and normal_equations accept ``rows`` (see robodyn.lm.LeastSquaresProblem)
     supports_rows = True
 
-    def __init__(self, network: StructuredNetwork, x, z, u, target, chunk_size: int):
+    def __init__(self, network: StructuredNetwork, x, z, u, target, chunk_size: int,
+                 keep_forward: bool = True):
         self.network = network
+        self.keep_forward = keep_forward  # off for problems whose normal equations are never asked
         self.x, self.z, self.u, self.target = x, z, u, target  # target (B, N)
         self.n_problems = network.n_out
         self.n_params = network.n_params
@@ -88,12 +90,13 @@ class _NetworkProblem:
         # row -> (its weights' bytes, the ForwardState holding it, its position there); one chunk only
         self._forward_cache: dict[int, tuple[bytes, object, int]] = {}
 
-    def subset(self, rows: slice) -> "_NetworkProblem":
+    def subset(self, rows: slice, keep_forward: bool | None = None) -> "_NetworkProblem":
         """The same problem restricted to the networks ``rows`` (a contiguous slice)."""
         count = len(range(*rows.indices(self.n_problems)))
         network = StructuredNetwork(count, self.network.n_u, self.network.n_x, self.network.n_z,
                                     self.network.hidden, self.network.activation.name)
-        return _NetworkProblem(network, self.x, self.z, self.u, self.target[rows], self.chunk_size)
+        return _NetworkProblem(network, self.x, self.z, self.u, self.target[rows], self.chunk_size,
+                               self.keep_forward if keep_forward is None else keep_forward)
 
     def _rows(self, rows) -> np.ndarray:
         return np.arange(self.n_problems) if rows is None else np.asarray(rows, dtype=np.intp)
@@ -106,7 +109,8 @@ class _NetworkProblem:
             e = state.y - self.target[rows, chunk]
             e *= e
             sse += e.sum(axis=1)
-        if len(self._chunks) == 1:
+        if self.keep_forward and len(self._chunks) == 1:
+            # at most one state per row stays alive (the activations of the rows evaluated with it)
             for position, row in enumerate(rows.tolist()):
                 self._forward_cache[row] = (w[row].tobytes(), state, position)
         return sse / self.n_samples
@@ -115,20 +119,22 @@ class _NetworkProblem:
         """The forward state of ``rows`` at ``w`` from earlier :meth:`loss` calls, or None
         unless every row was evaluated there at exactly these weights."""
         rows_listed = rows.tolist()
+        if not rows_listed:
+            return None
         entries = [self._forward_cache.get(row) for row in rows_listed]
         # bit for bit the same weights (their bytes): the state is exactly what evaluate gives
         if any(e is None or e[0] != w[row].tobytes() for e, row in zip(entries, rows_listed)):
             return None
         states = {id(e[1]): e[1] for e in entries}
         if len(states) == 1:  # all accepted in the same trial
-            state, positions = entries[0][1], np.array([e[2] for e in entries])
-            if np.array_equal(state.rows, rows):
-                return state  # evaluated for exactly these rows: use it as it is
-            return state.select(positions)
+            state, positions = entries[0][1], [e[2] for e in entries]
+            if positions == list(range(len(state.rows))):
+                return state  # evaluated for exactly these rows, in this order: use it as it is
+            return state.select(np.array(positions))
         parts = [e[1].select(np.array([e[2]])) for e in entries]
-        return type(parts[0])(rows, np.concatenate([p.y for p in parts]),
-                              [np.concatenate(layer) for layer in zip(*(p.f_acts for p in parts))],
-                              [np.concatenate(layer) for layer in zip(*(p.g_acts for p in parts))])
+        return ForwardState(rows, np.concatenate([p.y for p in parts]),
+                            [np.concatenate(layer) for layer in zip(*(p.f_acts for p in parts))],
+                            [np.concatenate(layer) for layer in zip(*(p.g_acts for p in parts))])
 
     def normal_equations(self, w: np.ndarray, rows: np.ndarray | None = None):
         rows = self._rows(rows)
@@ -183,7 +189,7 @@ def train_problems(problem: _NetworkProblem, w0: np.ndarray, settings: LMSetting
 
     def solve(rows: slice) -> LMResult:
         sub = problem.subset(rows)
-        sub_val = validation.subset(rows).loss if validation is not None else None
+        sub_val = validation.subset(rows, keep_forward=False).loss if validation is not None else None
 
         def callback(epoch, loss, active):
             done[rows][active] = epoch + 1
