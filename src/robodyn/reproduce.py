@@ -24,6 +24,7 @@ from .errors import OutputError
 from .io_utils import atomic_write, check_writable
 from .models import IIM, NIIM
 from .parallel import fork_map
+from .progress import progress_bar
 from .paper import DURATION, TABLE2, TP, test_trajectory, train_trajectory
 from .report import format_number, format_table, plot_dataset, plot_predictions
 from .simulate import simulate
@@ -151,9 +152,7 @@ def reproduce(settings: ReproductionSettings, out_dir, *, progress: bool | None 
     # Every (model, seed) fit is independent: one per worker process. Whole fits in
     # parallel measured faster than splitting each fit's joints over the cores.
     tasks = [(cls, seed) for cls in (NIIM, IIM) for seed in range(settings.seeds)]
-    from tqdm.auto import tqdm
-
-    with tqdm(total=len(tasks), desc="train NIIM and IIM", unit="fit", leave=False,
+    with progress_bar(total=len(tasks), desc="train NIIM and IIM", unit="fit", leave=False,
               disable=None if progress is None else not progress) as bar:
         outcomes = fork_map(fit_and_score, tasks, poll=lambda finished: bar.update(finished - bar.n))
     ours: dict = {}

@@ -13,7 +13,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from tqdm.auto import tqdm
+from .progress import progress_bar
 
 from . import __version__
 from .data import Dataset
@@ -167,7 +167,7 @@ def simulate(
     q_log = np.empty((n_samples, robot.n))
     tau_log = np.empty((n_samples, robot.n))
     dt = Tp / substeps
-    bar = tqdm(range(n_samples), desc="simulate", unit="sample", leave=False,
+    bar = progress_bar(range(n_samples), desc="simulate", unit="sample", leave=False,
                disable=None if progress is None else not progress)
     diverged = ("the closed loop diverged at t = {:.3f} s (non-finite state or torque); "
                 "lower the controller gains or Tp")

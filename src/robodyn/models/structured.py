@@ -536,10 +536,10 @@ class _JointProgress:
         self.bars: list = []
 
     def __enter__(self):
-        from tqdm.auto import tqdm
+        from ..progress import progress_bar
 
         disable = None if self.enabled is None else not self.enabled
-        self.bars = [tqdm(total=self.epochs, desc=f"{self.label} joint {i + 1}", position=i,
+        self.bars = [progress_bar(total=self.epochs, desc=f"{self.label} joint {i + 1}", position=i,
                           unit="epoch", leave=False, disable=disable) for i in range(self.n)]
         return self
 
