@@ -240,7 +240,9 @@ class _ForkedMap:
                 parent = os.getpid()
                 pid = os.fork()
                 if pid == 0:
-                    os.close(read_end)
+                    for fd in unread:  # its own read end, and the read ends of earlier children
+                        if fd != write_end:
+                            os.close(fd)
                     self._child(write_end, parent)  # never returns
                 pids.append(pid)
                 os.close(write_end)
