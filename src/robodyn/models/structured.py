@@ -122,7 +122,7 @@ class _NetworkProblem:
         if not rows_listed:
             return None
         entries = [self._forward_cache.get(row) for row in rows_listed]
-        # bit for bit the same weights (their bytes): the state is exactly what evaluate gives
+        # bit for bit the same weights (their bytes): the state is what evaluate gives there
         if any(e is None or e[0] != w[row].tobytes() for e, row in zip(entries, rows_listed)):
             return None
         states = {id(e[1]): e[1] for e in entries}
