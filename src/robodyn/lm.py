@@ -525,19 +525,21 @@ def levenberg_marquardt(
         n_fail = np.zeros(B, dtype=np.int64)
 
     for epoch in range(E + 1):
-        grad_norm = np.linalg.norm(Jte, axis=1)
+        grad_norm = np.sqrt(np.add.reduce(Jte * Jte, axis=1))  # np.linalg.norm's sum, fewer calls
         tests = [
             ("goal", loss <= s.goal),
             ("mu_max", mu > s.mu_max),
             ("min_grad", grad_norm < s.min_grad),
-            ("epochs", np.full(B, epoch == E)),
+            ("epochs", epoch == E),
         ]
         if validation is not None:
             tests.append(("max_fail", n_fail >= s.max_fail))
         for reason, holds in tests:
-            for b in np.flatnonzero(active & holds):
-                reasons[b] = reason
-            active &= ~holds
+            stopping = active & holds
+            if stopping.any():
+                for b in np.flatnonzero(stopping):
+                    reasons[b] = reason
+                active &= ~stopping
         if callback is not None:
             callback(epoch, loss.copy(), active.copy())
         if not active.any():
