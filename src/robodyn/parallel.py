@@ -231,13 +231,13 @@ class _ForkedMap:
         unread: list[int] = []  # pipe ends no reader thread owns yet: closed here if need be
         reader = None
         completed = False
+        parent = os.getpid()
         try:
             for _ in range(children):
                 sys.stdout.flush()  # or the children would write the pending output again
                 sys.stderr.flush()
                 read_end, write_end = os.pipe()
                 unread += [read_end, write_end]
-                parent = os.getpid()
                 pid = os.fork()
                 if pid == 0:
                     for fd in unread:  # its own read end, and the read ends of earlier children

@@ -250,7 +250,7 @@ class StructuredNetwork:
             ``g[k, i] = g_i(z(k))``.
         """
         theta_f, theta_g = self._split(w)
-        inputs = NetworkInputs.from_samples(x, z, np.zeros((x.shape[0], 0)))
+        inputs = self.inputs(x, z, np.zeros((x.shape[0], 0)))
         f_out, _ = _mlp_forward(theta_f, inputs.x1, self.f_layout, self.activation)
         g_out, _ = _mlp_forward(theta_g, inputs.z1, self.g_layout, self.activation)
         return f_out.transpose(2, 0, 1), g_out.T
