@@ -118,7 +118,7 @@ def test_reused_forward_pass_gives_the_normal_equations_of_a_fresh_evaluation(pl
         # evaluated at w_a for every row: reused, and exactly what a fresh problem gives
         problem = _NetworkProblem(network, x, z, u, target, chunk_size=10**6)
         problem.loss(w_a)
-        assert problem._cached_state(w_a, np.arange(B)) is not None
+        assert problem._cached_forward(w_a, np.arange(B)) is not None
         for reused, computed in zip(problem.normal_equations(w_a), fresh(w_a)):
             np.testing.assert_array_equal(reused, computed)
         # rows evaluated in different calls, as when joints accept their steps in
@@ -126,17 +126,17 @@ def test_reused_forward_pass_gives_the_normal_equations_of_a_fresh_evaluation(pl
         problem.loss(w_b, rows=np.arange(1, B))
         mixed = w_b.copy()
         mixed[0] = w_a[0]
-        assert problem._cached_state(mixed, np.arange(B)) is not None
+        assert problem._cached_forward(mixed, np.arange(B)) is not None
         for reused, computed in zip(problem.normal_equations(mixed), fresh(mixed)):
             np.testing.assert_array_equal(reused, computed)
         # other weights than any evaluated: no reuse, and still the right answer
-        assert problem._cached_state(w_c, np.arange(B)) is None
+        assert problem._cached_forward(w_c, np.arange(B)) is None
         for got, computed in zip(problem.normal_equations(w_c, np.array([1, 0])), fresh(w_c, [1, 0])):
             np.testing.assert_array_equal(got, computed)
         # more than one chunk: loss keeps nothing
         chunked = _NetworkProblem(network, x, z, u, target, chunk_size=37)
         chunked.loss(w_a)
-        assert chunked._cached_state(w_a, np.arange(B)) is None
+        assert chunked._cached_forward(w_a, np.arange(B)) is None
 
 
 def test_forward_reuse_is_not_fooled_by_a_rows_array_changed_afterwards(planar_problem):
@@ -151,4 +151,4 @@ def test_forward_reuse_is_not_fooled_by_a_rows_array_changed_afterwards(planar_p
         expected = _NetworkProblem(network, x, z, u, target, chunk_size=10**6).normal_equations(w, [1, 0])
         for a, b in zip(got, expected):
             np.testing.assert_array_equal(a, b)
-        assert problem._cached_state(w, np.array([], dtype=np.intp)) is None
+        assert problem._cached_forward(w, np.array([], dtype=np.intp)) is None

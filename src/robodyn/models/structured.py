@@ -87,8 +87,9 @@ class _NetworkProblem:
                   for start in range(0, self.n_samples, self.chunk_size)]
         # inputs laid out for the kernels once, not at every call
         self._chunks = [(chunk, network.inputs(x[chunk], z[chunk], u[chunk])) for chunk in chunks]
-        # row -> (its weights' bytes, the ForwardState holding it, its position there); one chunk only
-        self._forward_cache: dict[int, tuple[bytes, object, int]] = {}
+        # row -> (its weights' bytes, the ForwardState holding it, its position there, its sum of
+        # squared residuals); one chunk only
+        self._forward_cache: dict[int, tuple[bytes, ForwardState, int, float]] = {}
 
     def subset(self, rows: slice, keep_forward: bool | None = None) -> "_NetworkProblem":
         """The same problem restricted to the networks ``rows`` (a contiguous slice)."""
@@ -111,13 +112,14 @@ class _NetworkProblem:
             sse += e.sum(axis=1)
         if self.keep_forward and len(self._chunks) == 1:
             # at most one state per row stays alive (the activations of the rows evaluated with it)
-            for position, row in enumerate(rows.tolist()):
-                self._forward_cache[row] = (w[row].tobytes(), state, position)
+            for position, (row, row_sse) in enumerate(zip(rows.tolist(), sse.tolist())):
+                self._forward_cache[row] = (w[row].tobytes(), state, position, row_sse)
         return sse / self.n_samples
 
-    def _cached_state(self, w: np.ndarray, rows: np.ndarray):
-        """The forward state of ``rows`` at ``w`` from earlier :meth:`loss` calls, or None
-        unless every row was evaluated there at exactly these weights."""
+    def _cached_forward(self, w: np.ndarray, rows: np.ndarray) -> tuple[ForwardState, np.ndarray] | None:
+        """The forward state of ``rows`` at ``w`` and their sums of squared residuals (b,),
+        from earlier :meth:`loss` calls; None unless every row was evaluated there at exactly
+        these weights."""
         rows_listed = rows.tolist()
         if not rows_listed:
             return None
@@ -125,16 +127,17 @@ class _NetworkProblem:
         # bit for bit the same weights (their bytes): the state is what evaluate gives there
         if any(e is None or e[0] != w[row].tobytes() for e, row in zip(entries, rows_listed)):
             return None
+        sse = np.array([e[3] for e in entries])
         states = {id(e[1]): e[1] for e in entries}
         if len(states) == 1:  # all accepted in the same trial
             state, positions = entries[0][1], [e[2] for e in entries]
             if positions == list(range(len(state.rows))):
-                return state  # evaluated for exactly these rows, in this order: use it as it is
-            return state.select(np.array(positions))
+                return state, sse  # evaluated for exactly these rows, in this order: as it is
+            return state.select(np.array(positions)), sse
         parts = [e[1].select(np.array([e[2]])) for e in entries]
         return ForwardState(rows, np.concatenate([p.y for p in parts]),
                             [np.concatenate(layer) for layer in zip(*(p.f_acts for p in parts))],
-                            [np.concatenate(layer) for layer in zip(*(p.g_acts for p in parts))])
+                            [np.concatenate(layer) for layer in zip(*(p.g_acts for p in parts))]), sse
 
     def normal_equations(self, w: np.ndarray, rows: np.ndarray | None = None):
         rows = self._rows(rows)
@@ -142,9 +145,8 @@ class _NetworkProblem:
         jtj = jte = None
         sse = np.zeros(rows.size)
         for chunk, inputs in self._chunks:
-            state = self._cached_state(w, rows) if len(self._chunks) == 1 else None
-            if state is None:
-                state = self.network.evaluate(w, inputs, rows)
+            cached = self._cached_forward(w, rows) if len(self._chunks) == 1 else None
+            state = self.network.evaluate(w, inputs, rows) if cached is None else cached[0]
             augmented = self.network.jacobian(w, inputs, state, spare_rows=1)  # (b, P + 1, N)
             e = augmented[:, P]
             np.subtract(state.y, self.target[rows, chunk], out=e)  # the residual, in the spare row
@@ -156,9 +158,12 @@ class _NetworkProblem:
             else:
                 jtj += gram[:, :P, :P]
                 jte += gram[:, :P, P]
-            # the loss summed exactly as loss() sums it, so the accept test compares like with like
-            sse += np.sum(e * e, axis=1)
-            del state, augmented, gram, e  # keep at most one chunk's Jacobian alive
+            if cached is None:
+                # the loss summed exactly as loss() sums it, so the accept test compares like with like
+                sse += np.sum(e * e, axis=1)
+            else:
+                sse = cached[1]  # loss() summed it at these weights: the value LM compared
+            del state, cached, augmented, gram, e  # keep at most one chunk's Jacobian alive
         return jtj, jte, sse / self.n_samples
 
 
