@@ -295,6 +295,35 @@ def test_stopped_problems_are_never_read_back():
         np.testing.assert_array_equal(res.loss[:3], clean.loss[:3])
 
 
+class BufferedProblem(DenseProblem):
+    """Returns its normal equations in buffers it owns and overwrites on every call, made
+    read-only (as a problem may, to guard its state): the solver must copy what it keeps."""
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self.buffers = None
+
+    def normal_equations(self, w):
+        JtJ, Jte, loss = super().normal_equations(w)
+        if self.buffers is None:
+            self.buffers = tuple(np.empty_like(a) for a in (JtJ, Jte, loss))
+        for buffer, value in zip(self.buffers, (JtJ, Jte, loss)):
+            buffer.flags.writeable = True
+            buffer[...] = value
+            buffer.flags.writeable = False
+        return self.buffers
+
+
+def test_arrays_returned_by_the_problem_are_neither_written_nor_kept():
+    starts = np.array([[-1.2, 1.0], [2.0, -2.0], [0.5, 0.5]])
+    clean = levenberg_marquardt(DenseProblem(rosenbrock_r, rosenbrock_J), starts)
+    buffered = levenberg_marquardt(BufferedProblem(rosenbrock_r, rosenbrock_J), starts)
+    # the starts converge in different epochs, so later calls return fewer moved rows
+    assert len(set(clean.n_epochs.tolist())) > 1
+    np.testing.assert_array_equal(buffered.w, clean.w)
+    np.testing.assert_array_equal(buffered.loss_history, clean.loss_history)
+
+
 class IndefiniteProblem:
     """e = w (N = P = 1) with a wrong, negative JtJ = -0.3 for problem 0 (a protocol
     implementation need not be a DenseProblem). JtJ + mu I is not positive definite

@@ -499,7 +499,9 @@ def levenberg_marquardt(
         _check_outputs("validation", {"validation loss": (v, (B,))})
         return v
 
-    JtJ, Jte, loss = normal_equations(w)
+    # the solver's own copies, updated row by row: never written into the problem's arrays,
+    # which may be read-only or buffers it reuses
+    JtJ, Jte, loss = (np.array(a, dtype=np.float64) for a in normal_equations(w))
     bad = ~(np.isfinite(loss) & np.isfinite(Jte).all(1) & np.isfinite(JtJ).all((1, 2)))
     if bad.any():
         raise ValueError(
