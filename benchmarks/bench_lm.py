@@ -44,6 +44,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import robodyn as rd  # noqa: E402
 from naive_lm import joint_functions, naive_lm, niim_problem  # noqa: E402
 from robodyn.lm import LMSettings, levenberg_marquardt  # noqa: E402
+from robodyn.models._kernels import one_layer_jacobian  # noqa: E402
 from robodyn.models.network import StructuredNetwork  # noqa: E402
 from robodyn.models.structured import _NetworkProblem, train_problems  # noqa: E402
 from robodyn.parallel import fork_map, n_workers, single_threaded_blas, split_rows  # noqa: E402
@@ -89,6 +90,11 @@ def print_environment() -> None:
           f"scipy {scipy.__version__}  robodyn {rd.__version__}")
     print(f"ROBODYN_WORKERS={os.environ.get('ROBODYN_WORKERS', '(unset)')} -> "
           f"{n_workers()} worker processes")
+    if one_layer_jacobian() is None:
+        print("compiled J     off (numba not installed, or ROBODYN_NUMBA=0): NumPy kernels only")
+    else:
+        import numba
+        print(f"compiled J     numba {numba.__version__} (robodyn.models._kernels; ROBODYN_NUMBA=0 turns it off)")
     for lib in threadpool_info():
         print(f"threadpool     {lib['user_api']:6s} {lib['internal_api']:8s} "
               f"{lib.get('version') or '':14s} threads={lib['num_threads']:<3d} "
@@ -220,17 +226,19 @@ def compare_methods(args) -> None:
         lo, hi = int(result.n_epochs.min()), int(result.n_epochs.max())
         return f"{hi}" if lo == hi else f"{lo}-{hi}"
 
-    def one_worker(function):
-        # robodyn.parallel reads ROBODYN_WORKERS on every call
-        saved = os.environ.get("ROBODYN_WORKERS")
-        os.environ["ROBODYN_WORKERS"] = "1"
+    def with_environment(function, **variables):
+        # robodyn.parallel reads ROBODYN_WORKERS, and robodyn.models._kernels ROBODYN_NUMBA,
+        # on every call
+        saved = {name: os.environ.get(name) for name in variables}
+        os.environ.update(variables)
         try:
             return function()
         finally:
-            if saved is None:
-                del os.environ["ROBODYN_WORKERS"]
-            else:
-                os.environ["ROBODYN_WORKERS"] = saved
+            for name, value in saved.items():
+                if value is None:
+                    del os.environ[name]
+                else:
+                    os.environ[name] = value
 
     def timed(function):
         started = time.perf_counter()
@@ -240,19 +248,30 @@ def compare_methods(args) -> None:
     def naive_per_epoch(runs) -> float:
         return sum(seconds / max(result.n_epochs, 1) for seconds, result in runs)
 
-    naive_labels = (f"naive NumPy LM, per joint, BLAS {blas_threads()} threads", None), \
-                   ("naive NumPy LM, per joint, BLAS 1 thread", 1)
+    # The straightforward LM builds J with NumPy (ROBODYN_NUMBA=0) as the issue defines it;
+    # a third run gives it robodyn's compiled Jacobian kernel too, where numba is installed.
+    naive_labels = [(f"naive NumPy LM, per joint, BLAS {blas_threads()} threads", None, "0"),
+                    ("naive NumPy LM, per joint, BLAS 1 thread", 1, "0")]
+    compiled = one_layer_jacobian() is not None
+    if compiled:
+        naive_labels.append((f"naive LM + compiled J, per joint, BLAS {blas_threads()} thr.", None, "1"))
     # The methods that are compared closely take turns within each repeat, so that a change
     # of load on the machine falls on all of them alike; the ratios are per repeat.
     run_robodyn(problem, w0, 2)  # warm-up: BLAS buffers, first-call costs
-    samples: dict[str, list] = {"rd": [], "rd1": [], **{label: [] for label, _ in naive_labels}}
+    samples: dict[str, list] = {"rd": [], "rd1": [], "rd_np": [],
+                                **{label: [] for label, _, _ in naive_labels}}
     for _ in range(close_repeats):
         samples["rd"].append(timed(lambda: run_robodyn(problem, w0, E)))
         if n_workers() > 1:
-            samples["rd1"].append(one_worker(lambda: timed(lambda: run_robodyn(problem, w0, E))))
-        for label, limit in naive_labels:
+            samples["rd1"].append(with_environment(lambda: timed(lambda: run_robodyn(problem, w0, E)),
+                                                   ROBODYN_WORKERS="1"))
+        if compiled:
+            samples["rd_np"].append(with_environment(lambda: timed(lambda: run_robodyn(problem, w0, E)),
+                                                     ROBODYN_NUMBA="0"))
+        for label, limit, numba_flag in naive_labels:
             with threadpool_limits(limits=limit, user_api="blas"):
-                samples[label].append(run_naive(functions, w0, E))
+                samples[label].append(with_environment(lambda: run_naive(functions, w0, E),
+                                                       ROBODYN_NUMBA=numba_flag))
     res_rd = samples["rd"][-1][1]
     epochs_rd = int(res_rd.n_epochs.max())
     per_epoch = [seconds / max(epochs_rd, 1) for seconds, _ in samples["rd"]]
@@ -261,11 +280,13 @@ def compare_methods(args) -> None:
 
     rows = [(f"robodyn LM (batched), {n_workers()} workers", per_epoch_rd, res_rd.loss,
              epochs_label(res_rd))]
-    if samples["rd1"]:
-        res_one = samples["rd1"][-1][1]
-        rows.append(("robodyn LM (batched), 1 worker",
-                     statistics.median(t / max(int(res_one.n_epochs.max()), 1) for t, _ in samples["rd1"]),
-                     res_one.loss, epochs_label(res_one)))
+    for key, label in (("rd1", "robodyn LM (batched), 1 worker"),
+                       ("rd_np", f"robodyn LM, {n_workers()} workers, NumPy J only")):
+        if samples[key]:
+            res_other = samples[key][-1][1]
+            rows.append((label, statistics.median(t / max(int(res_other.n_epochs.max()), 1)
+                                                  for t, _ in samples[key]),
+                         res_other.loss, epochs_label(res_other)))
 
     # MINPACK: its own trust-region LM, so its losses differ; time per Jacobian evaluation.
     budgets = minpack_budgets(functions, w0, E)
@@ -280,7 +301,7 @@ def compare_methods(args) -> None:
                  f"njev {min(njev)}-{max(njev)}, nfev {min(nfev)}-{max(nfev)}"))
 
     naive_rows, ratios = [], []
-    for label, _ in naive_labels:
+    for label, _, _ in naive_labels:
         runs = samples[label]
         results = [r for _, r in runs[-1]]
         rows.append((label, statistics.median(naive_per_epoch(run) for run in runs),
@@ -299,7 +320,12 @@ def compare_methods(args) -> None:
               f"{np.mean(loss):10.4g} {np.max(loss):10.4g}  {epochs}")
     for label, values in ratios:
         print(f"robodyn ({n_workers()} workers) vs {label}, repeat by repeat: "
-              + " ".join(f"{v:.2f}x" for v in values))
+              + " ".join(f"{v:.2f}x" for v in values) + f"; median {statistics.median(values):.2f}x")
+    if samples["rd_np"]:
+        values = [naive_per_epoch(run) / (t / max(epochs_rd, 1))
+                  for run, (t, _) in zip(samples[naive_labels[0][0]], samples["rd_np"])]
+        print(f"robodyn with NumPy J only vs {naive_labels[0][0]}, repeat by repeat: "
+              + " ".join(f"{v:.2f}x" for v in values) + f"; median {statistics.median(values):.2f}x")
     naive = naive_rows[0]
     w_diff = max(np.max(np.abs(res_rd.w[b] - naive[b].w)) / np.max(np.abs(naive[b].w))
                  for b in range(B))

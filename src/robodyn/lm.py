@@ -345,23 +345,22 @@ def _damped_steps(
     A = JtJ.copy() if rows is None else JtJ[rows]  # the one copy: fancy indexing copies
     if not A.flags.c_contiguous:  # (a problem may return JtJ in any layout)
         A = np.ascontiguousarray(A)  # the reshape below must be a view, and A[k].T Fortran
-    b = Jte if rows is None else Jte[rows]
     K, P, _ = A.shape
     A.reshape(K, P * P)[:, :: P + 1] += mu[:, None]  # add mu to the diagonals in place
-    ok = np.ones(K, dtype=bool)
-    dw = np.zeros((K, P))
+    # the right-hand sides -Jte, a new C-ordered array that posv overwrites row by row with
+    # the steps (solving for -b gives exactly the negated solution: no pass to negate after)
+    dw = np.negative(Jte if rows is None else Jte[rows])
+    failed = []
     for k in range(K):
         # LAPACK posv (potrf + potrs in one call) on A[k].T: the Fortran-ordered view of a
         # symmetric matrix is the matrix itself, so it factorises in place with no copy
         # (measured 2-3x faster than np.linalg.cholesky on the stack, which copies).
-        _, x, info = lapack.dposv(A[k].T, b[k], lower=1, overwrite_a=1)
+        info = lapack.dposv(A[k].T, dw[k], lower=1, overwrite_a=1, overwrite_b=1)[2]
         if info != 0:
-            ok[k] = False  # not numerically positive definite: a rejected trial
-        else:
-            dw[k] = x
-    ok &= np.isfinite(dw).all(axis=1)
+            failed.append(k)  # not numerically positive definite: a rejected trial
+    ok = np.isfinite(dw).all(axis=1)
+    ok[failed] = False
     dw[~ok] = 0.0
-    np.negative(dw, out=dw)
     return dw, ok
 
 

@@ -20,6 +20,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ._kernels import one_layer_jacobian
+
 __all__ = ["ACTIVATIONS", "Activation", "ForwardState", "NetworkInputs", "StructuredNetwork",
            "subnet_param_count"]
 
@@ -290,6 +292,12 @@ class StructuredNetwork:
         theta_f, theta_g = self._split(w, state.rows)
         n_rows, n_samples = theta_g.shape[0], inputs.u.shape[1]
         jac_t = np.empty((n_rows, self.n_params + spare_rows, n_samples))
+        kernel = one_layer_jacobian() if len(self.hidden) == 1 else None
+        if kernel is not None:  # compiled (numba), equal bit for bit to the NumPy code below
+            c = np.ascontiguousarray
+            kernel(jac_t, c(theta_f), c(theta_g), c(inputs.x1[:-1]), c(inputs.z1[:-1]), c(inputs.u),
+                   c(state.f_acts[0]), c(state.g_acts[0]), float(self.activation.input_gain))
+            return jac_t
         n_f = self.n_u * self.f_size
         # the f rows of each joint, seen as (b, n_u, p_f, N): a view, no copy
         f_view = jac_t[:, :n_f].reshape(n_rows, self.n_u, self.f_size, n_samples)

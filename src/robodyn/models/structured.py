@@ -32,6 +32,7 @@ import numpy as np
 from ..data import Dataset
 from ..lm import LMResult, LMSettings, levenberg_marquardt
 from ..parallel import fork_map, single_threaded_blas, split_rows
+from ._kernels import one_layer_jacobian
 from .network import ForwardState, StructuredNetwork
 
 __all__ = ["NIIM", "IIM", "StructuredModel", "SingularInertiaWarning", "TP_RTOL"]
@@ -208,6 +209,8 @@ def train_problems(problem: _NetworkProblem, w0: np.ndarray, settings: LMSetting
         if progress is not None:
             progress(done)
 
+    if len(problem.network.hidden) == 1:
+        one_layer_jacobian()  # compiled or loaded from numba's cache here, once, not in every worker
     parts = fork_map(solve, groups, poll=poll)
     return _merge_results(parts)
 
