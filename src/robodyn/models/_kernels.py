@@ -5,7 +5,7 @@ of the rest, forming the Jacobian is the largest part. In NumPy it takes about a
 passes over arrays of the Jacobian's size; the kernel here writes every entry once, with
 the same floating-point operations in the same order, so its Jacobian is equal bit for
 bit to the NumPy code's (``tests/test_kernels.py``). Measured on the paper's NIIM (3
-joints, P = 131, N = 998): 160 µs against 330 µs, about 7% of an LM epoch.
+joints, P = 131, N = 998): 160 µs against 330 µs, and an LM epoch about 10% shorter.
 
 numba is optional (``pip install 'robodyn[fast]'``): without it, or with the environment
 variable ``ROBODYN_NUMBA=0``, the NumPy code runs. numba is imported, and the kernel
@@ -28,13 +28,7 @@ def _compile():
     except ImportError:
         return False
 
-    @numba.njit(
-        "void(f8[:, :, ::1], f8[:, :, ::1], f8[:, ::1], f8[:, ::1], f8[:, ::1], f8[:, ::1],"
-        " f8[:, :, :, ::1], f8[:, :, ::1], f8)",
-        cache=True,
-        # no fastmath: LLVM must not contract a*b + c into an FMA (the NumPy code rounds twice)
-    )
-    def jacobian(dest, theta_f, theta_g, x, z, u, f_act, g_act, gain):  # pragma: no cover (compiled)
+    def jacobian(dest, theta_f, theta_g, x, z, u, f_act, g_act, gain):
         b, n_u, p_f = theta_f.shape
         h = f_act.shape[2]
         n_x, n_samples = x.shape
@@ -70,7 +64,13 @@ def _compile():
             for n in range(n_samples):
                 dest[i, row_d, n] = 1.0
 
-    return jacobian
+    signature = ("void(f8[:, :, ::1], f8[:, :, ::1], f8[:, ::1], f8[:, ::1], f8[:, ::1], f8[:, ::1],"
+                 " f8[:, :, :, ::1], f8[:, :, ::1], f8)")
+    # no fastmath: LLVM must not contract a*b + c into an FMA (the NumPy code rounds twice)
+    try:
+        return numba.njit(signature, cache=True)(jacobian)
+    except Exception:  # no writable cache folder anywhere: compile for this process only
+        return numba.njit(signature, cache=False)(jacobian)
 
 
 def one_layer_jacobian():
