@@ -28,6 +28,8 @@ def _compile():
     except ImportError:
         return False
 
+    # The offsets below are robodyn.models.network._SubnetLayout's for one hidden layer
+    # (W, b, c, d per sub-network); tests/test_kernels.py compares the whole J with NumPy's.
     def jacobian(dest, theta_f, theta_g, x, z, u, f_act, g_act, gain):
         b, n_u, p_f = theta_f.shape
         h = f_act.shape[2]
