@@ -314,7 +314,7 @@ def test_model_data_mismatch(ws, capsys, tmp_path):
 @pytest.fixture
 def no_long_work(monkeypatch):
     """Output paths must be checked before simulating or training, not after the work."""
-    simulate_module = sys.modules["robodyn.simulate"]  # rd.simulate is the function, not the module
+    simulate_module = sys.modules["robodyn.simulation"]  # rd.simulate is the function, not the module
 
     def refuse(*args, **kwargs):
         raise AssertionError("long work started before the output path was checked")

@@ -1,4 +1,4 @@
-"""Tests of robodyn.data (Dataset, files, validation, γ), robodyn.io_utils and robodyn.errors.
+"""Tests of robodyn.data (Dataset, files, validation, γ), robodyn.io.atomic and robodyn.errors.
 
 Units: t in s, q in rad, tau in N·m, γ in rad/s².
 """
@@ -30,7 +30,7 @@ from robodyn.errors import (
     RobodynError,
     UsageError,
 )
-from robodyn.io_utils import atomic_path, atomic_write, check_writable
+from robodyn.io.atomic import atomic_path, atomic_write, check_writable
 
 TP = 0.01  # s
 N = 10

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 import robodyn as rd
-from robodyn.evaluate import (lagged_prediction, naive_prediction, oracle_prediction, quality_indexes,
+from robodyn.evaluation import (lagged_prediction, naive_prediction, oracle_prediction, quality_indexes,
                               robot_from_meta)
 from robodyn.trajectories import CosineTrajectory
 

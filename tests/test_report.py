@@ -14,7 +14,7 @@ import pytest
 from robodyn.control import SlidingMode
 from robodyn.errors import OutputError
 from robodyn.report import format_scores, format_table, plot_dataset, plot_predictions
-from robodyn.simulate import simulate
+from robodyn.simulation import simulate
 from robodyn.trajectories import CosineTrajectory
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"

@@ -1,4 +1,4 @@
-"""Tests of robodyn.simulate (integration, zero-order hold, metadata, measurement) and of
+"""Tests of robodyn.simulation (integration, zero-order hold, metadata, measurement) and of
 robodyn.trajectories / robodyn.paper (eq. 14, Table 1).
 
 Units: t in s, q in rad, q̇ in rad/s, τ in N·m; degrees only where Table 1 is quoted.
@@ -16,7 +16,7 @@ from scipy.integrate import solve_ivp
 from robodyn import paper
 from robodyn.control import ComputedTorque, SlidingMode
 from robodyn.data import Dataset, load_dataset
-from robodyn.simulate import Measurement, SimulationError, simulate
+from robodyn.simulation import Measurement, SimulationError, simulate
 from robodyn.trajectories import CosineTrajectory, trajectory_from_description
 
 TP = 0.01

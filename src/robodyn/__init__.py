@@ -14,10 +14,10 @@ from . import paper, robots  # noqa: E402
 from .control import ComputedTorque, SlidingMode  # noqa: E402
 from .data import Dataset, load_dataset  # noqa: E402
 from .errors import DataError, ModelFileError, RobodynError  # noqa: E402
-from .evaluate import evaluate  # noqa: E402
+from .evaluation import evaluate  # noqa: E402
 from .lm import LMSettings, levenberg_marquardt  # noqa: E402
 from .models import IIM, NIIM, load_model  # noqa: E402
-from .simulate import Measurement, simulate  # noqa: E402
+from .simulation import Measurement, simulate  # noqa: E402
 from .trajectories import CosineTrajectory  # noqa: E402
 
 __all__ = [

@@ -15,6 +15,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .errors import RobodynError, SettingsError
+
 __all__ = ["main"]
 
 EXIT_OK, EXIT_INTERNAL, EXIT_USAGE = 0, 1, 2
@@ -54,7 +56,7 @@ def _robot(name: str, **kwargs):
     try:
         return robots.get(name, **kwargs)
     except TypeError as exc:  # e.g. 'urdf' needs a path, which no option here passes
-        raise ValueError(f"robot {name!r} cannot be built from the command line ({exc}); "
+        raise SettingsError(f"robot {name!r} cannot be built from the command line ({exc}); "
                          "use the Python API (robodyn.robots.get) for it") from None
 
 
@@ -116,7 +118,7 @@ def _cmd_simulate(args) -> None:
     from .control import controller_from_name
     from .data import check_output_path
     from .paper import DURATION, TP, preset_trajectory
-    from .simulate import Measurement, simulate
+    from .simulation import Measurement, simulate
 
     check_output_path(args.out)
     if args.plot:
@@ -124,7 +126,7 @@ def _cmd_simulate(args) -> None:
     robot = _robot(args.robot, friction=True) if args.friction else _robot(args.robot)
     trajectory = preset_trajectory(args.preset)
     if trajectory.n != robot.n:
-        raise ValueError(f"preset {args.preset!r} is for a {trajectory.n}-joint robot; "
+        raise SettingsError(f"preset {args.preset!r} is for a {trajectory.n}-joint robot; "
                          f"robot {args.robot!r} has {robot.n} joints")
     # The controller's model is the plant's, friction included: without its friction the
     # PUMA's Coulomb torques (~25 N·m at joint 1) stall it far from the reference.
@@ -144,10 +146,10 @@ def _cmd_simulate(args) -> None:
 
 
 def _check_png(path) -> None:
-    from .io_utils import check_writable
+    from .io.atomic import check_writable
 
     if Path(path).suffix.lower() != ".png":
-        raise ValueError(f"{path}: figures are written as PNG; name it with a .png extension")
+        raise SettingsError(f"{path}: figures are written as PNG; name it with a .png extension")
     check_writable(path)
 
 
@@ -156,16 +158,16 @@ def _refuse_overwriting_inputs(out, *inputs) -> None:
     target = Path(out).resolve()
     for source in inputs:
         if source and Path(source).resolve() == target:
-            raise ValueError(f"{out}: the output would overwrite the input {source}; choose another output path")
+            raise SettingsError(f"{out}: the output would overwrite the input {source}; choose another output path")
 
 
 def _cmd_train(args) -> None:
     from .data import load_dataset
-    from .io_utils import check_writable
+    from .io.atomic import check_writable
     from .models import IIM, NIIM
 
     if Path(args.out).suffix != ".npz":
-        raise ValueError(f"{args.out}: model files are .npz; name the output with a .npz extension")
+        raise SettingsError(f"{args.out}: model files are .npz; name the output with a .npz extension")
     _refuse_overwriting_inputs(args.out, args.data, args.val)
     check_writable(args.out)
     data = load_dataset(args.data, degrees=args.degrees)
@@ -188,13 +190,13 @@ def _load_model_and_data(args):
 
 
 def _cmd_evaluate(args) -> None:
-    from .evaluate import evaluate
-    from .io_utils import atomic_write, check_writable
+    from .evaluation import evaluate
+    from .io.atomic import atomic_write, check_writable
     from .report import format_scores
 
     if args.json:
         if Path(args.json).suffix.lower() != ".json":
-            raise ValueError(f"{args.json}: scores are written as JSON; name the file with a .json extension")
+            raise SettingsError(f"{args.json}: scores are written as JSON; name the file with a .json extension")
         _refuse_overwriting_inputs(args.json, args.model, args.data)
         check_writable(args.json)
     model, data = _load_model_and_data(args)
@@ -206,10 +208,10 @@ def _cmd_evaluate(args) -> None:
 
 
 def _cmd_predict(args) -> None:
-    from .io_utils import atomic_write, check_writable
+    from .io.atomic import atomic_write, check_writable
 
     if Path(args.out).suffix.lower() != ".csv":
-        raise ValueError(f"{args.out}: predictions are written as CSV; name the output with a .csv extension")
+        raise SettingsError(f"{args.out}: predictions are written as CSV; name the output with a .csv extension")
     _refuse_overwriting_inputs(args.out, args.model, args.data)
     check_writable(args.out)
     model, data = _load_model_and_data(args)
@@ -246,8 +248,6 @@ COMMANDS = {
 
 def main(argv: list[str] | None = None) -> int:
     """Run the CLI; returns the exit status (also used as the console script)."""
-    from .errors import RobodynError
-
     parser = _build_parser()
     try:
         args = parser.parse_args(argv)
@@ -257,7 +257,7 @@ def main(argv: list[str] | None = None) -> int:
         return exc.code if isinstance(exc.code, int) else EXIT_USAGE
     try:
         COMMANDS[args.command](args)
-    except (RobodynError, ValueError) as exc:
+    except RobodynError as exc:
         message = " ".join(str(exc).split())
         print(f"robodyn: error: {message}", file=sys.stderr)
         return EXIT_USAGE

@@ -13,6 +13,7 @@ from typing import Protocol
 
 import numpy as np
 
+from .errors import SettingsError
 __all__ = ["Controller", "SlidingMode", "ComputedTorque", "controller_from_name", "CONTROLLERS"]
 
 # Defaults sized for the PUMA 560 along the paper's Table 1 trajectories; per-joint values
@@ -48,9 +49,9 @@ def _per_joint(value, n: int, label: str) -> np.ndarray:
     if arr.ndim == 0:
         arr = np.full(n, float(arr))
     if arr.shape != (n,):
-        raise ValueError(f"{label} must be a scalar or have {n} entries (one per joint), got shape {arr.shape}")
+        raise SettingsError(f"{label} must be a scalar or have {n} entries (one per joint), got shape {arr.shape}")
     if not np.all(np.isfinite(arr)) or np.any(arr < 0):
-        raise ValueError(f"{label} must be finite and non-negative, got {arr.tolist()}")
+        raise SettingsError(f"{label} must be finite and non-negative, got {arr.tolist()}")
     return arr
 
 
@@ -89,14 +90,14 @@ class SlidingMode:
 
     def __init__(self, model, *, switching: str = "sign", lam=None, K=None, boundary=None):
         if switching not in ("sign", "saturation"):
-            raise ValueError(f"switching must be 'sign' or 'saturation', got {switching!r}")
+            raise SettingsError(f"switching must be 'sign' or 'saturation', got {switching!r}")
         n = model.n
         self.model = model
         self.switching = switching
         self.lam = _per_joint(_default_gain(model, _PUMA_LAMBDA, 10.0) if lam is None else lam, n, "lam")
         if np.any(self.lam <= 0):
             # Λ = 0 leaves s = ė: on the sliding surface the position error would not decay.
-            raise ValueError(
+            raise SettingsError(
                 f"lam must be positive (the error decays as exp(-lam t) on s = 0), got {self.lam.tolist()}"
             )
         self.K = _per_joint(_default_gain(model, _PUMA_K, 1.0) if K is None else K, n, "K")
@@ -104,7 +105,7 @@ class SlidingMode:
             _default_gain(model, _PUMA_BOUNDARY, 0.05) if boundary is None else boundary, n, "boundary"
         )
         if switching == "saturation" and np.any(self.boundary <= 0):
-            raise ValueError("boundary must be positive for switching='saturation'")
+            raise SettingsError("boundary must be positive for switching='saturation'")
 
     def _switch(self, s: np.ndarray) -> np.ndarray:
         if self.switching == "sign":
@@ -155,7 +156,7 @@ class ComputedTorque:
 
     def __init__(self, model, *, omega_n: float = 20.0, zeta: float = 1.0):
         if not (np.isfinite(omega_n) and np.isfinite(zeta) and omega_n > 0 and zeta > 0):
-            raise ValueError(f"omega_n and zeta must be finite and positive, got {omega_n}, {zeta}")
+            raise SettingsError(f"omega_n and zeta must be finite and positive, got {omega_n}, {zeta}")
         self.model = model
         self.omega_n = float(omega_n)
         self.zeta = float(zeta)
@@ -191,7 +192,7 @@ def controller_from_name(name: str, model):
     try:
         factory = CONTROLLERS[name]
     except KeyError:
-        raise ValueError(
+        raise SettingsError(
             f"unknown controller {name!r}; choose one of: {', '.join(CONTROLLERS)}"
         ) from None
     return factory(model)

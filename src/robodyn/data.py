@@ -41,7 +41,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from robodyn.errors import DataError, UsageError
-from robodyn.io_utils import atomic_write, check_writable
+from robodyn.io.atomic import atomic_write, check_writable
 
 __all__ = [
     "Dataset",
@@ -435,7 +435,7 @@ def check_output_path(path: str | os.PathLike[str]) -> Path:
     DataError
         If the extension is not ``.npz`` or ``.csv``.
     OutputError
-        If the file could not be written (see :func:`robodyn.io_utils.check_writable`).
+        If the file could not be written (see :func:`robodyn.io.atomic.check_writable`).
     """
     _suffix(path, action="save")
     return check_writable(path)

@@ -1,29 +1,47 @@
-"""Typed exceptions of robodyn.
+"""Typed exceptions of robodyn: one family, one line each.
 
-Every exception robodyn raises on purpose derives from :class:`RobodynError`, and its message
-is one line that names the file (or ``<array>`` for in-memory input), the key or column at
-fault, and the fix, in the form ``"<source>: <problem>; fix: <what to do>"``.
+Every exception robodyn raises on purpose derives from :class:`RobodynError`, and its
+message is one line that names the source (a file, an option, ``<array>`` for in-memory
+input), what is wrong and the fix, in the form ``"<source>: <problem>; fix: <what to do>"``.
 
-The command line maps :class:`RobodynError` (and :class:`ValueError`) to exit status 2 and
-prints that one line, so these messages are what a user sees.
+The command line maps :class:`RobodynError` to exit status 2 and prints that one line;
+anything else that escapes is an internal error (exit status 1), so a bug in robodyn is
+never reported as the user's mistake.
 
 Hierarchy
 ---------
 - :class:`RobodynError` (``Exception``): base class.
-- :class:`DataError` (also ``ValueError``): bad dataset input (arrays, ``.npz``/``.csv`` files,
-  dataset ``meta``).
-- :class:`ModelFileError` (also ``ValueError``): bad model file.
-- :class:`UsageError` (also ``ValueError``): an option or argument that cannot be used as given
-  (e.g. ``degrees=True`` for an ``.npz`` dataset).
-- :class:`OutputError` (also ``OSError``): an output path that cannot be written (missing or
-  read-only directory, target is a directory, disk full). It is an ``OSError`` because the
-  cause is the file system, not the values; it is still a :class:`RobodynError`, so the CLI
-  reports it as bad input (exit 2).
+- :class:`DataError` (also ``ValueError``): bad dataset input (arrays, ``.npz``/``.csv``
+  files, dataset ``meta``, trajectory files).
+- :class:`ModelFileError` (also ``ValueError``): bad model file, or a model that does not
+  fit the data (n, Tp).
+- :class:`SettingsError` (also ``ValueError``): a setting, option or argument that cannot
+  be used as given (an estimator's hyperparameter, a CLI option, ``degrees=True`` for an
+  ``.npz``). :data:`UsageError` is its older name.
+- :class:`NotFittedError` (also ``ValueError`` and ``AttributeError``, as scikit-learn's):
+  a model used before ``fit`` or ``load_model``.
+- :class:`SimulationError` (also ``RuntimeError``): a simulation that cannot go on (the
+  closed loop diverged).
+- :class:`RobotError` (also ``ValueError``): bad input to a robot (array shapes, unknown
+  robot, unusable robot file).
+- :class:`OutputError` (also ``OSError``): an output path that cannot be written (missing
+  or read-only directory, name too long, disk full). It is an ``OSError`` because the cause
+  is the file system, not the values.
 """
 
 from __future__ import annotations
 
-__all__ = ["RobodynError", "DataError", "ModelFileError", "UsageError", "OutputError"]
+__all__ = [
+    "RobodynError",
+    "DataError",
+    "ModelFileError",
+    "SettingsError",
+    "UsageError",
+    "NotFittedError",
+    "SimulationError",
+    "RobotError",
+    "OutputError",
+]
 
 
 class RobodynError(Exception):
@@ -38,8 +56,24 @@ class ModelFileError(RobodynError, ValueError):
     """Bad model file: missing weights, unknown format version, mismatch with the data."""
 
 
-class UsageError(RobodynError, ValueError):
-    """An option or argument that cannot be used as given."""
+class SettingsError(RobodynError, ValueError):
+    """A setting, option or argument that cannot be used as given."""
+
+
+#: The older name of :class:`SettingsError` (kept: user code catches it).
+UsageError = SettingsError
+
+
+class NotFittedError(RobodynError, ValueError, AttributeError):
+    """A model was asked for predictions or identified quantities before it was fitted."""
+
+
+class SimulationError(RobodynError, RuntimeError):
+    """A simulation could not go on: the simulated state left the finite numbers."""
+
+
+class RobotError(RobodynError, ValueError):
+    """Bad input to a robot: wrong array shape, unknown robot, unusable robot file."""
 
 
 class OutputError(RobodynError, OSError):

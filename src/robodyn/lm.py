@@ -30,6 +30,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.linalg import lapack
 
+from .errors import SettingsError
 __all__ = [
     "DenseProblem",
     "LMResult",
@@ -56,19 +57,19 @@ def _validate_settings(s: LMSettings) -> None:
     def real(name: str) -> float:
         value = getattr(s, name)
         if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-            raise ValueError(f"LMSettings.{name} must be a real number, got {value!r}")
+            raise SettingsError(f"LMSettings.{name} must be a real number, got {value!r}")
         if not math.isfinite(value):
-            raise ValueError(f"LMSettings.{name} must be finite, got {value!r}")
+            raise SettingsError(f"LMSettings.{name} must be finite, got {value!r}")
         return float(value)
 
     def integer(name: str, minimum: int) -> int:
         value = getattr(s, name)
         if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
-            raise ValueError(
+            raise SettingsError(
                 f"LMSettings.{name} must be an int, got {value!r}; pass e.g. {name}={minimum}"
             )
         if value < minimum:
-            raise ValueError(f"LMSettings.{name} must be >= {minimum}, got {value}")
+            raise SettingsError(f"LMSettings.{name} must be >= {minimum}, got {value}")
         return int(value)
 
     integer("epochs", 0)
@@ -76,22 +77,22 @@ def _validate_settings(s: LMSettings) -> None:
     mu, mu_dec, mu_inc, mu_max = real("mu"), real("mu_dec"), real("mu_inc"), real("mu_max")
     min_grad, goal = real("min_grad"), real("goal")
     if mu <= 0:
-        raise ValueError(f"LMSettings.mu must be > 0 (MATLAB's default is 1e-3), got {mu!r}")
+        raise SettingsError(f"LMSettings.mu must be > 0 (MATLAB's default is 1e-3), got {mu!r}")
     if not 0 < mu_dec < 1:
-        raise ValueError(
+        raise SettingsError(
             f"LMSettings.mu_dec must satisfy 0 < mu_dec < 1 (default 0.1), got {mu_dec!r}"
         )
     if not mu_inc > 1:
-        raise ValueError(f"LMSettings.mu_inc must be > 1 (default 10), got {mu_inc!r}")
+        raise SettingsError(f"LMSettings.mu_inc must be > 1 (default 10), got {mu_inc!r}")
     if mu_max < mu:
-        raise ValueError(
+        raise SettingsError(
             f"LMSettings.mu_max ({mu_max!r}) must be >= the initial mu ({mu!r}); "
             "raise mu_max (default 1e10) or lower mu"
         )
     if min_grad < 0:
-        raise ValueError(f"LMSettings.min_grad must be >= 0 (0 disables it), got {min_grad!r}")
+        raise SettingsError(f"LMSettings.min_grad must be >= 0 (0 disables it), got {min_grad!r}")
     if goal < 0:
-        raise ValueError(
+        raise SettingsError(
             f"LMSettings.goal must be >= 0 (the loss is a mean square), got {goal!r}"
         )
 
@@ -203,9 +204,9 @@ class DenseProblem:
         n_params: int | None = None,
     ) -> None:
         if not callable(residual_fn):
-            raise ValueError("DenseProblem: residual_fn must be callable w (B, P) -> e (B, N)")
+            raise SettingsError("DenseProblem: residual_fn must be callable w (B, P) -> e (B, N)")
         if jacobian_fn is not None and not callable(jacobian_fn):
-            raise ValueError(
+            raise SettingsError(
                 "DenseProblem: jacobian_fn must be callable w (B, P) -> J (B, N, P), or None "
                 "for forward differences"
             )
@@ -217,12 +218,12 @@ class DenseProblem:
     def _check_w(self, w: FloatArray) -> FloatArray:
         w = np.asarray(w, dtype=np.float64)
         if w.ndim != 2:
-            raise ValueError(f"DenseProblem: w must have shape (B, P), got shape {w.shape}")
+            raise SettingsError(f"DenseProblem: w must have shape (B, P), got shape {w.shape}")
         B, P = w.shape
         if (self.n_problems is not None and B != self.n_problems) or (
             self.n_params is not None and P != self.n_params
         ):
-            raise ValueError(
+            raise SettingsError(
                 f"DenseProblem: w has shape {w.shape}, expected "
                 f"({self.n_problems}, {self.n_params})"
             )
@@ -233,7 +234,7 @@ class DenseProblem:
         w = self._check_w(w)
         e = np.asarray(self.residual_fn(w), dtype=np.float64)
         if e.ndim != 2 or e.shape[0] != w.shape[0] or e.shape[1] < 1:
-            raise ValueError(
+            raise SettingsError(
                 f"DenseProblem: residual_fn returned shape {e.shape}; it must return "
                 f"(B, N) = ({w.shape[0]}, N) with N >= 1 for w of shape {w.shape}"
             )
@@ -250,7 +251,7 @@ class DenseProblem:
             return self._forward_differences(w, e)
         J = np.asarray(self.jacobian_fn(w), dtype=np.float64)
         if J.shape != (B, e.shape[1], P):
-            raise ValueError(
+            raise SettingsError(
                 f"DenseProblem: jacobian_fn returned shape {J.shape}; it must return "
                 f"(B, N, P) = {(B, e.shape[1], P)}"
             )
@@ -328,7 +329,7 @@ def _readonly(a: np.ndarray) -> np.ndarray:
 def _check_outputs(name: str, arrays: dict[str, tuple[np.ndarray, tuple[int, ...]]]) -> None:
     for what, (a, shape) in arrays.items():
         if a.shape != shape:
-            raise ValueError(f"{name} returned {what} of shape {a.shape}, expected {shape}")
+            raise SettingsError(f"{name} returned {what} of shape {a.shape}, expected {shape}")
 
 
 def _damped_steps(
@@ -438,26 +439,26 @@ def levenberg_marquardt(
         not finite.
     """
     if not isinstance(settings, LMSettings):
-        raise ValueError(f"settings must be an LMSettings, got {type(settings).__name__}")
+        raise SettingsError(f"settings must be an LMSettings, got {type(settings).__name__}")
     w = np.array(w0, dtype=np.float64, copy=True)
     if w.ndim != 2 or w.shape[0] < 1 or w.shape[1] < 1:
-        raise ValueError(
+        raise SettingsError(
             f"w0 must have shape (B, P) with B, P >= 1, got shape {w.shape}; "
             "for a single problem pass w0[None, :]"
         )
     B, P = w.shape
     nb, npar = getattr(problem, "n_problems", None), getattr(problem, "n_params", None)
     if (nb is not None and nb != B) or (npar is not None and npar != P):
-        raise ValueError(
+        raise SettingsError(
             f"w0 has shape {w.shape} but the problem has n_problems={nb}, n_params={npar}"
         )
     if not np.all(np.isfinite(w)):
         bad_rows = np.flatnonzero(~np.isfinite(w).all(axis=1)).tolist()
-        raise ValueError(f"w0 has non-finite entries in problems {bad_rows}")
+        raise SettingsError(f"w0 has non-finite entries in problems {bad_rows}")
     if validation is not None and not callable(validation):
-        raise ValueError("validation must be callable w (B, P) -> (B,) or None")
+        raise SettingsError("validation must be callable w (B, P) -> (B,) or None")
     if callback is not None and not callable(callback):
-        raise ValueError("callback must be callable (epoch, loss, active) or None")
+        raise SettingsError("callback must be callable (epoch, loss, active) or None")
 
     s = settings
     E = s.epochs
@@ -503,7 +504,7 @@ def levenberg_marquardt(
     JtJ, Jte, loss = (np.array(a, dtype=np.float64) for a in normal_equations(w))
     bad = ~(np.isfinite(loss) & np.isfinite(Jte).all(1) & np.isfinite(JtJ).all((1, 2)))
     if bad.any():
-        raise ValueError(
+        raise SettingsError(
             f"the loss or normal equations at w0 are not finite for problems "
             f"{np.flatnonzero(bad).tolist()}; check w0, the targets and the model"
         )

@@ -11,6 +11,7 @@ Table 2 is kept exactly as printed, in degrees, including its inconsistent entri
 
 from __future__ import annotations
 
+from .errors import SettingsError
 from .trajectories import CosineTrajectory
 
 __all__ = [
@@ -93,6 +94,6 @@ def preset_trajectory(name: str) -> CosineTrajectory:
     try:
         return PRESETS[name]()
     except KeyError:
-        raise ValueError(
+        raise SettingsError(
             f"unknown preset {name!r}; choose one of: {', '.join(sorted(PRESETS))}"
         ) from None

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .io_utils import atomic_path
+from .io.atomic import atomic_path
 
 __all__ = ["format_number", "format_scores", "format_table", "plot_dataset", "plot_predictions"]
 
@@ -36,7 +36,7 @@ def _header(n: int, width: int = 9) -> str:
 
 
 def format_scores(scores: dict) -> str:
-    """The per-joint Qav/Qmax of :func:`robodyn.evaluate.evaluate` beside its floors, as text."""
+    """The per-joint Qav/Qmax of :func:`robodyn.evaluation.evaluate` beside its floors, as text."""
     n = len(scores["Qav_deg"])
     lines = [f"{scores.get('model', 'model')} one-step quality on {scores.get('N', '?')} samples", _header(n)]
     for index in ("Qav_deg", "Qmax_deg"):

@@ -19,15 +19,15 @@ import numpy as np
 
 from . import __version__, robots
 from .control import controller_from_name
-from .evaluate import evaluate, lagged_prediction, naive_prediction, oracle_prediction, quality_indexes
-from .errors import OutputError
-from .io_utils import atomic_write, check_writable
+from .evaluation import evaluate, lagged_prediction, naive_prediction, oracle_prediction, quality_indexes
+from .errors import OutputError, SettingsError
+from .io.atomic import atomic_write, check_writable
 from .models import IIM, NIIM
 from .parallel import fork_map
 from .progress import progress_bar
 from .paper import DURATION, TABLE2, TP, test_trajectory, train_trajectory
 from .report import format_number, format_table, plot_dataset, plot_predictions
-from .simulate import simulate
+from .simulation import simulate
 
 __all__ = ["ReproductionSettings", "reproduce"]
 
@@ -64,7 +64,7 @@ class ReproductionSettings:
 
     def __post_init__(self) -> None:
         if self.seeds < 1 or self.epochs < 1:
-            raise ValueError(f"seeds and epochs must be positive, got {self.seeds}, {self.epochs}")
+            raise SettingsError(f"seeds and epochs must be positive, got {self.seeds}, {self.epochs}")
 
 
 def _median_and_runs(per_seed: list[dict]) -> dict:

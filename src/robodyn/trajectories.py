@@ -10,6 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .errors import SettingsError
 __all__ = ["CosineTrajectory", "Trajectory"]
 
 
@@ -67,7 +68,7 @@ class CosineTrajectory(Trajectory):
     def __post_init__(self) -> None:
         lengths = {len(self.q_min), len(self.q_max), len(self.omega), len(self.phi)}
         if len(lengths) != 1 or 0 in lengths:
-            raise ValueError(
+            raise SettingsError(
                 "CosineTrajectory: q_min, q_max, omega and phi must be non-empty and of one "
                 f"length, got lengths {len(self.q_min)}, {len(self.q_max)}, "
                 f"{len(self.omega)}, {len(self.phi)}"
@@ -75,9 +76,9 @@ class CosineTrajectory(Trajectory):
         for label, values in (("q_min", self.q_min), ("q_max", self.q_max),
                               ("omega", self.omega), ("phi", self.phi)):
             if not np.all(np.isfinite(values)):
-                raise ValueError(f"CosineTrajectory: {label} must be finite, got {values}")
+                raise SettingsError(f"CosineTrajectory: {label} must be finite, got {values}")
         if np.any(np.asarray(self.q_max) < np.asarray(self.q_min)):
-            raise ValueError(
+            raise SettingsError(
                 f"CosineTrajectory: q_max must not be below q_min (eq. 14 moves between them), "
                 f"got q_min={list(self.q_min)}, q_max={list(self.q_max)}"
             )
@@ -136,7 +137,7 @@ class CosineTrajectory(Trajectory):
 def trajectory_from_description(description: dict) -> Trajectory:
     """Rebuild a trajectory from :meth:`Trajectory.describe` output (dataset metadata)."""
     if description.get("kind") != "cosine":
-        raise ValueError(f"unknown trajectory kind {description.get('kind')!r}; known: 'cosine'")
+        raise SettingsError(f"unknown trajectory kind {description.get('kind')!r}; known: 'cosine'")
     return CosineTrajectory(
         q_min=tuple(description["q_min"]),
         q_max=tuple(description["q_max"]),

@@ -20,7 +20,7 @@ import numpy as np
 
 from .. import __version__
 from ..errors import ModelFileError
-from ..io_utils import atomic_write
+from ..io.atomic import atomic_write
 from .network import StructuredNetwork
 from .structured import MODEL_KINDS, StructuredModel
 

@@ -20,6 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..errors import SettingsError
 from ._kernels import one_layer_jacobian
 
 __all__ = ["ACTIVATIONS", "Activation", "ForwardState", "NetworkInputs", "StructuredNetwork",
@@ -208,10 +209,10 @@ class StructuredNetwork:
     def __init__(self, n_out: int, n_u: int, n_x: int, n_z: int,
                  hidden: tuple[int, ...] = (2,), activation: str = "bipolar"):
         if activation not in ACTIVATIONS:
-            raise ValueError(f"unknown activation {activation!r}; choose one of {sorted(ACTIVATIONS)}")
+            raise SettingsError(f"unknown activation {activation!r}; choose one of {sorted(ACTIVATIONS)}")
         hidden = tuple(int(h) for h in hidden)
         if not hidden or min(hidden) < 1:
-            raise ValueError(f"hidden must list at least one positive layer width, got {hidden}")
+            raise SettingsError(f"hidden must list at least one positive layer width, got {hidden}")
         self.n_out, self.n_u, self.n_x, self.n_z = n_out, n_u, n_x, n_z
         self.hidden = hidden
         self.activation = ACTIVATIONS[activation]
@@ -225,7 +226,7 @@ class StructuredNetwork:
         """f parameters as (b, n_u, p_f) and g parameters as (b, p_g) of networks ``rows``
         (a slice or index array)."""
         if w.shape != (self.n_out, self.n_params):
-            raise ValueError(f"weights must have shape ({self.n_out}, {self.n_params}), got {w.shape}")
+            raise SettingsError(f"weights must have shape ({self.n_out}, {self.n_params}), got {w.shape}")
         w = w[rows]
         theta_f = w[:, : self.n_u * self.f_size].reshape(w.shape[0], self.n_u, self.f_size)
         theta_g = w[:, self.n_u * self.f_size:]
@@ -237,7 +238,7 @@ class StructuredNetwork:
         rows = np.array(rows, dtype=np.intp)  # a copy: a ForwardState must not see later changes
         listed = rows.tolist() if rows.ndim == 1 else None  # a few indices: Python's min/max are quicker
         if listed is None or (listed and (min(listed) < 0 or max(listed) >= self.n_out)):
-            raise ValueError(f"rows must be indices of networks 0..{self.n_out - 1}, got {rows}")
+            raise SettingsError(f"rows must be indices of networks 0..{self.n_out - 1}, got {rows}")
         return rows
 
     # -- evaluation -----------------------------------------------------------------------

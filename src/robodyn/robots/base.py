@@ -26,16 +26,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..errors import RobodynError
+from ..errors import RobotError
 
 __all__ = ["Robot", "RobotError"]
-
-
-class RobotError(RobodynError, ValueError):
-    """Bad input to a robot: wrong array shape, unknown robot, unusable robot file.
-
-    Messages follow ``robodyn.errors``: ``"<source>: <problem>; fix: <what to do>"``.
-    """
 
 
 class Robot(abc.ABC):

@@ -17,12 +17,9 @@ from .progress import progress_bar
 
 from . import __version__
 from .data import Dataset
+from .errors import SettingsError, SimulationError
 
 __all__ = ["Measurement", "SimulationError", "simulate"]
-
-
-class SimulationError(RuntimeError):
-    """The simulated state left the finite numbers (the closed loop diverged)."""
 
 
 @dataclass(frozen=True)
@@ -48,9 +45,9 @@ class Measurement:
 
     def __post_init__(self) -> None:
         if not (np.isfinite(self.noise_std) and self.noise_std >= 0):
-            raise ValueError(f"noise_std must be a non-negative number of rad, got {self.noise_std}")
+            raise SettingsError(f"noise_std must be a non-negative number of rad, got {self.noise_std}")
         if not (np.isfinite(self.quantum) and self.quantum >= 0):
-            raise ValueError(f"quantum must be a non-negative number of rad, got {self.quantum}")
+            raise SettingsError(f"quantum must be a non-negative number of rad, got {self.quantum}")
 
     def apply(self, q: np.ndarray) -> np.ndarray:
         """Return the measured copy of q (N, n)."""
@@ -148,21 +145,21 @@ def simulate(
         If the closed loop diverges.
     """
     if not (Tp > 0 and T > 0):
-        raise ValueError(f"Tp and T must be positive, got Tp={Tp}, T={T}")
+        raise SettingsError(f"Tp and T must be positive, got Tp={Tp}, T={T}")
     if int(substeps) < 1:
-        raise ValueError(f"substeps must be at least 1, got {substeps}")
+        raise SettingsError(f"substeps must be at least 1, got {substeps}")
     n_samples = int(round(T / Tp))
     if n_samples < 3:
-        raise ValueError(f"T/Tp gives {n_samples} samples; at least 3 are needed (raise T or lower Tp)")
+        raise SettingsError(f"T/Tp gives {n_samples} samples; at least 3 are needed (raise T or lower Tp)")
     if trajectory.n != robot.n:
-        raise ValueError(f"the trajectory has {trajectory.n} joints but the robot has {robot.n}")
+        raise SettingsError(f"the trajectory has {trajectory.n} joints but the robot has {robot.n}")
     substeps = int(substeps)
     t = np.arange(n_samples) * Tp
     q_ref, qd_ref, qdd_ref = trajectory.evaluate(t)
     q = np.array(q_ref[0] if q0 is None else q0, dtype=float)
     qd = np.array(qd_ref[0] if qd0 is None else qd0, dtype=float)
     if q.shape != (robot.n,) or qd.shape != (robot.n,):
-        raise ValueError(f"q0 and qd0 must have shape ({robot.n},)")
+        raise SettingsError(f"q0 and qd0 must have shape ({robot.n},)")
 
     q_log = np.empty((n_samples, robot.n))
     tau_log = np.empty((n_samples, robot.n))
@@ -176,7 +173,7 @@ def simulate(
         for k in bar:
             tau = np.asarray(controller.torque(t[k], q, qd, q_ref[k], qd_ref[k], qdd_ref[k]), dtype=float)
             if tau.shape != (robot.n,):
-                raise ValueError(f"the controller returned a torque of shape {tau.shape}; expected ({robot.n},)")
+                raise SettingsError(f"the controller returned a torque of shape {tau.shape}; expected ({robot.n},)")
             if not np.all(np.isfinite(tau)) or not np.all(np.isfinite(q)):
                 raise SimulationError(diverged.format(t[k]))
             q_log[k] = q

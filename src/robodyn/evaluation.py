@@ -18,6 +18,7 @@ import warnings
 import numpy as np
 
 from .data import Dataset
+from .errors import SettingsError
 
 __all__ = [
     "quality_indexes",
@@ -44,7 +45,7 @@ def quality_indexes(q_pred: np.ndarray, q_true: np.ndarray) -> dict:
     """
     q_pred, q_true = np.asarray(q_pred, dtype=float), np.asarray(q_true, dtype=float)
     if q_pred.shape != q_true.shape or q_pred.ndim != 2:
-        raise ValueError(f"q_pred and q_true must be equal (K, n) arrays, got {q_pred.shape} and {q_true.shape}")
+        raise SettingsError(f"q_pred and q_true must be equal (K, n) arrays, got {q_pred.shape} and {q_true.shape}")
     error = np.rad2deg(np.abs(q_pred - q_true))
     return {"Qav_deg": error.mean(axis=0).tolist(), "Qmax_deg": error.max(axis=0).tolist()}
 
@@ -68,7 +69,7 @@ def oracle_gamma(dataset: Dataset, robot) -> np.ndarray:
     """γ(k) by the true robot's forward dynamics at q(k), backward-difference q̇, τ(k)."""
     q, tau = dataset.q, dataset.tau
     if robot.n != dataset.n:
-        raise ValueError(f"the robot has {robot.n} joints but the data have {dataset.n}")
+        raise SettingsError(f"the robot has {robot.n} joints but the data have {dataset.n}")
     qd = (q[1:-1] - q[:-2]) / dataset.Tp
     return np.asarray(robot.forward_dynamics(q[1:-1], qd, tau[1:-1]))
 
