@@ -8,7 +8,7 @@ One run measures, on the paper's NIIM problem (PUMA 560 ``paper-train``, 6 joint
 P = 131 weights per joint, N = 998 patterns) from the same initial weights (Nguyen-Widrow,
 seed 0):
 
-1. robodyn's LM (``levenberg_marquardt`` on ``_NetworkProblem``), all joints as one batch,
+1. robodyn's LM (``levenberg_marquardt`` on ``NetworkProblem``), all joints as one batch,
    run as ``StructuredModel.fit`` runs it (single-threaded BLAS, joints split over worker processes);
 2. ``scipy.optimize.least_squares(method="lm")`` (MINPACK lmder) per joint with the same
    analytic Jacobian; "per epoch" is time per Jacobian evaluation (njev);
@@ -46,8 +46,14 @@ from naive_lm import joint_functions, naive_lm, niim_problem  # noqa: E402
 from robodyn.lm import LMSettings, levenberg_marquardt  # noqa: E402
 from robodyn.models._kernels import one_layer_jacobian  # noqa: E402
 from robodyn.models.network import StructuredNetwork  # noqa: E402
-from robodyn.models.structured import _NetworkProblem, train_problems  # noqa: E402
-from robodyn.parallel import fork_map, n_workers, single_threaded_blas, split_rows  # noqa: E402
+from robodyn.models.problem import NetworkProblem  # noqa: E402
+from robodyn.models.training import train_problems  # noqa: E402
+from robodyn.parallel import cli_n_jobs, effective_n_jobs, parallel_map, single_threaded_blas, split_rows  # noqa: E402
+
+
+def n_workers() -> int:
+    """Worker processes robodyn's CLI uses here (ROBODYN_WORKERS or all cores)."""
+    return effective_n_jobs(cli_n_jobs())
 
 EPS = float(np.finfo(np.float64).eps)
 PAPER_EPOCHS = 1000
@@ -160,7 +166,7 @@ class TimedProblem:
 
 def run_robodyn(problem, w0, epochs: int):
     # StructuredModel.fit's path: the joints split over worker processes, single-threaded BLAS
-    return train_problems(problem, w0, LMSettings(epochs=epochs, min_grad=0))
+    return train_problems(problem, w0, LMSettings(epochs=epochs, min_grad=0), n_jobs=n_workers())
 
 
 def minpack_budgets(functions, w0, epochs: int) -> list[int]:
@@ -405,7 +411,7 @@ def jtj_rate(network, problem, w0, rates, repeats: int) -> None:
         out = np.empty((B, K, K))
 
         def jtj_only(rows=slice(None)) -> None:
-            # What _NetworkProblem.normal_equations does for JtJ at the time of writing:
+            # What NetworkProblem.normal_equations does for JtJ at the time of writing:
             # one stacked product of (b, P + 1, N) by its transpose, in this process.
             a = jac_t[rows]
             np.matmul(a, a.transpose(0, 2, 1), out=out[rows])
@@ -415,15 +421,15 @@ def jtj_rate(network, problem, w0, rates, repeats: int) -> None:
         t_solve = damped_step_time(problem, w0, repeats)
 
         # As fit runs it: every process forms the JtJ of its own share of the joints at once.
-        shares = split_rows(B)
+        shares = split_rows(B, n_workers())
         loops = 50
 
         def share_loop(rows) -> None:
             for _ in range(loops):
                 jtj_only(rows)
 
-        fork_map(share_loop, shares)  # warm-up
-        t_all, _ = median_time(lambda: fork_map(share_loop, shares), 3)
+        parallel_map(share_loop, shares, n_jobs=n_workers())  # warm-up
+        t_all, _ = median_time(lambda: parallel_map(share_loop, shares, n_jobs=n_workers()), 3)
     t_rest = max(t_ne - t_fj, 1e-12)
     one, every = rates["1 thread"], max(rates.values())
     rate_one, rate_all = flops / t_jtj, loops * flops / t_all
@@ -455,7 +461,7 @@ def synthetic_problem(network, N: int, chunk: int, rng):
     z = np.hstack([x, rng.uniform(-1, 1, (N, n))])
     u = rng.uniform(-1, 1, (N, n))
     target = rng.uniform(-1, 1, (n, N))
-    return _NetworkProblem(network, x, z, u, target, chunk), x.nbytes + z.nbytes + u.nbytes + target.nbytes
+    return NetworkProblem(network, x, z, u, target, chunk), x.nbytes + z.nbytes + u.nbytes + target.nbytes
 
 
 def scaling(network, args) -> None:

@@ -116,7 +116,7 @@ def joint_functions(network, joint: int, x, z, u, target):
     ``network`` is a :class:`robodyn.models.network.StructuredNetwork` with ``n_out`` joints;
     joint ``joint`` alone is evaluated through a one-joint network of the same structure
     (the joints share x, z, u and differ only in their weights and target), with the
-    network's own analytic Jacobian. ``target`` is (B, N) as in ``_NetworkProblem``.
+    network's own analytic Jacobian. ``target`` is (B, N) as in ``NetworkProblem``.
     """
     from robodyn.models.network import StructuredNetwork
 
@@ -135,32 +135,16 @@ def joint_functions(network, joint: int, x, z, u, target):
 
 
 def niim_problem(dataset, *, hidden=(2,), activation="bipolar", chunk_size=20000):
-    """The NIIM training problem on ``dataset``, built as ``StructuredModel.fit`` builds it.
-
-    The few lines of ``fit`` that scale the signals are copied here (samples k = 1 … N−2;
-    q to [−1, 1] per joint, γ by its peak, τ to [−1, 1]), so that the benchmark and the
-    test run robodyn's LM on exactly the problem ``NIIM().fit`` solves.
+    """The NIIM training problem on ``dataset``: exactly what ``NIIM().fit`` solves, built by
+    the same function (:func:`robodyn.models.problem.build_problem`).
 
     Returns ``(network, problem, (x, z, u, target))``: the
     :class:`~robodyn.models.network.StructuredNetwork`, the
-    ``robodyn.models.structured._NetworkProblem`` and its scaled inputs x (N, n),
+    :class:`~robodyn.models.problem.NetworkProblem` and its scaled inputs x (N, n),
     z (N, 2n), u (N, n) and target (n, N).
     """
-    from robodyn.models.network import StructuredNetwork
-    from robodyn.models.structured import (_magnitude_scaling, _NetworkProblem,
-                                           _range_scaling)
+    from robodyn.models.problem import build_problem
 
-    n = dataset.n
-    q = dataset.q
-    q_k, q_prev, gamma, tau = q[1:-1], q[:-2], dataset.gamma(), dataset.tau[1:-1]
-    u, y = gamma, tau  # NIIM: the multiplied input is γ, the target τ
-    x_offset, x_scale = _range_scaling(np.vstack([q_k, q_prev]))
-    u_scale = _magnitude_scaling(u)
-    y_offset, y_scale = _range_scaling(y)
-    xs = (q_k - x_offset) / x_scale
-    zs = np.hstack([xs, (q_prev - x_offset) / x_scale])
-    us = u / u_scale
-    target = ((y - y_offset) / y_scale).T
-    network = StructuredNetwork(n, n, n, 2 * n, tuple(hidden), activation)
-    problem = _NetworkProblem(network, xs, zs, us, target, chunk_size)
-    return network, problem, (xs, zs, us, target)
+    setup = build_problem(dataset, target="tau", hidden=tuple(hidden), activation=activation,
+                          chunk_size=chunk_size)
+    return setup.network, setup.problem, setup.arrays

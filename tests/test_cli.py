@@ -260,7 +260,12 @@ def test_unknown_controller_and_bad_options(capsys, tmp_path):
                    untouched=[out], token="non-negative number")
     assert "_" not in line.split("--noise-deg")[1]
     run_bad(capsys, ["train", "--model", "niim", "--data", "X.npz", "--epochs", "1.5", "--out", out],
-            untouched=[out], token="positive integer")
+            untouched=[out], token="integer from 1 to")
+    # options that size the work are bounded before anything is allocated
+    run_bad(capsys, ["train", "--model", "niim", "--data", "X.npz", "--epochs", "1000000000", "--out", out],
+            untouched=[out], token="integer from 1 to 10000000")
+    run_bad(capsys, ["train", "--model", "niim", "--data", "X.npz", "--hidden", "1001", "--out", out],
+            untouched=[out], token="hidden")
     run_bad(capsys, ["simulate", "--preset", "paper-train"], token="--out")
     run_bad(capsys, [], token="command")
 

@@ -297,9 +297,17 @@ ARRAY_CASES = {
 }
 
 
+#: In a file, shape mismatches are found from the .npy headers, before any array is read.
+NPZ_HEADER_TOKENS = {
+    "n_mismatch": ["with n the same", "key 'tau' has shape (10, 1)", "from key 'q'"],
+    "length_mismatch": ["with N the same", "key 'q' has shape (9, 2)", "from key 't'"],
+}
+
+
 @pytest.mark.parametrize("case", sorted(ARRAY_CASES))
 def test_npz_validation_failures(tmp_path: Path, case: str) -> None:
     transform, tokens = ARRAY_CASES[case]
+    tokens = NPZ_HEADER_TOKENS.get(case, tokens)
     path = tmp_path / f"bad_{case}.npz"
     np.savez(path, **transform(arrays()))
     with pytest.raises(DataError) as info:
@@ -332,11 +340,11 @@ NPZ_ONLY_CASES = {
     "missing_t": (_drop("t"), ["key 't' is missing", "'q'", "'tau'"]),
     "missing_q": (_drop("q"), ["key 'q' is missing"]),
     "missing_tau": (_drop("tau"), ["key 'tau' is missing", "N·m"]),
-    "object_q": (_set("q", lambda q: np.array(list(q), dtype=object)), ["key 'q'", "object array"]),
+    "object_q": (_set("q", lambda q: np.array(list(q), dtype=object)), ["key 'q'", "pickled data"]),
     "meta_not_json": (lambda a: {**a, "meta": np.array("{robot: puma}")}, ["key 'meta'", "not valid JSON"]),
     "meta_list": (lambda a: {**a, "meta": np.array("[1, 2]")}, ["key 'meta'", "not an object"]),
-    "meta_array": (lambda a: {**a, "meta": np.array(["{}", "{}"])}, ["key 'meta'", "0-d"]),
-    "meta_number": (lambda a: {**a, "meta": np.array(3.0)}, ["key 'meta'", "JSON string"]),
+    "meta_array": (lambda a: {**a, "meta": np.array(["{}", "{}"])}, ["key 'meta'", "0-D"]),
+    "meta_number": (lambda a: {**a, "meta": np.array(3.0)}, ["key 'meta'", "must be text"]),
 }
 
 
@@ -355,7 +363,7 @@ def test_npz_not_an_archive(tmp_path: Path) -> None:
     path.write_bytes(b"hello, not a zip")
     with pytest.raises(DataError) as info:
         load_dataset(path)
-    assert_one_line_message(info.value, str(path), "not a readable .npz")
+    assert_one_line_message(info.value, str(path), "not an .npz")
     np.save(tmp_path / "single.npy", np.zeros(3))
     os.replace(tmp_path / "single.npy", tmp_path / "single.npz")
     with pytest.raises(DataError) as info:

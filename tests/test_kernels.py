@@ -6,7 +6,7 @@ import pytest
 from robodyn.lm import LMSettings, levenberg_marquardt
 from robodyn.models import _kernels
 from robodyn.models.network import StructuredNetwork
-from robodyn.models.structured import _NetworkProblem
+from robodyn.models.problem import NetworkProblem
 from robodyn.parallel import single_threaded_blas
 
 
@@ -55,7 +55,7 @@ def test_training_is_the_same_with_and_without_the_kernel(monkeypatch):
     results = []
     for numba_on in ("1", "0"):
         monkeypatch.setenv("ROBODYN_NUMBA", numba_on)
-        problem = _NetworkProblem(net, x, z, u, target, chunk_size=10**6)
+        problem = NetworkProblem(net, x, z, u, target, chunk_size=10**6)
         with single_threaded_blas():
             results.append(levenberg_marquardt(problem, w0, LMSettings(epochs=30)))
     compiled, reference = results

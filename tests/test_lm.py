@@ -232,9 +232,12 @@ def test_batch_members_keep_their_own_state_and_match_solving_alone():
         assert alone.mu[0] == batch.mu[b]
         np.testing.assert_allclose(alone.w[0], batch.w[b], rtol=0, atol=1e-12)
         np.testing.assert_allclose(alone.loss[0], batch.loss[b], rtol=1e-12, atol=1e-300)
+        # the history grows with the epochs run: alone it ends where this member stopped
+        width = alone.loss_history.shape[1]
         np.testing.assert_allclose(
-            alone.loss_history[0], batch.loss_history[b], rtol=1e-12, atol=1e-300
+            alone.loss_history[0], batch.loss_history[b, :width], rtol=1e-12, atol=1e-300
         )
+        assert np.isnan(batch.loss_history[b, width:]).all()
     # A member that stopped early has NaN history afterwards and was never touched again.
     n0 = batch.n_epochs[0]
     assert n0 < 60

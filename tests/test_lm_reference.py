@@ -20,7 +20,7 @@ import pytest
 
 import robodyn as rd
 from robodyn.lm import LMSettings, levenberg_marquardt
-from robodyn.models.structured import _NetworkProblem
+from robodyn.models.problem import NetworkProblem
 from robodyn.parallel import single_threaded_blas
 
 NAIVE_LM_PATH = Path(__file__).resolve().parents[1] / "benchmarks" / "naive_lm.py"
@@ -77,8 +77,8 @@ def test_chunked_accumulation_equals_one_chunk(planar_problem):
     network, problem, (x, z, u, target) = planar_problem
     w = network.initial_weights(np.random.default_rng(1))
     # 200 samples in chunks of 37: five full chunks and a partial one of 15.
-    chunked = _NetworkProblem(network, x, z, u, target, chunk_size=37)
-    whole = _NetworkProblem(network, x, z, u, target, chunk_size=10**6)
+    chunked = NetworkProblem(network, x, z, u, target, chunk_size=37)
+    whole = NetworkProblem(network, x, z, u, target, chunk_size=10**6)
     with single_threaded_blas():
         jtj_c, jte_c, loss_c = chunked.normal_equations(w)
         jtj_w, jte_w, loss_w = whole.normal_equations(w)
@@ -112,11 +112,11 @@ def test_reused_forward_pass_gives_the_normal_equations_of_a_fresh_evaluation(pl
     assert B >= 2
 
     def fresh(w, rows=None):
-        return _NetworkProblem(network, x, z, u, target, chunk_size=10**6).normal_equations(w, rows)
+        return NetworkProblem(network, x, z, u, target, chunk_size=10**6).normal_equations(w, rows)
 
     with single_threaded_blas():
         # evaluated at w_a for every row: reused, and exactly what a fresh problem gives
-        problem = _NetworkProblem(network, x, z, u, target, chunk_size=10**6)
+        problem = NetworkProblem(network, x, z, u, target, chunk_size=10**6)
         problem.loss(w_a)
         assert problem._cached_forward(w_a, np.arange(B)) is not None
         for reused, computed in zip(problem.normal_equations(w_a), fresh(w_a)):
@@ -134,7 +134,7 @@ def test_reused_forward_pass_gives_the_normal_equations_of_a_fresh_evaluation(pl
         for got, computed in zip(problem.normal_equations(w_c, np.array([1, 0])), fresh(w_c, [1, 0])):
             np.testing.assert_array_equal(got, computed)
         # more than one chunk: loss keeps nothing
-        chunked = _NetworkProblem(network, x, z, u, target, chunk_size=37)
+        chunked = NetworkProblem(network, x, z, u, target, chunk_size=37)
         chunked.loss(w_a)
         assert chunked._cached_forward(w_a, np.arange(B)) is None
 
@@ -143,12 +143,12 @@ def test_forward_reuse_is_not_fooled_by_a_rows_array_changed_afterwards(planar_p
     network, _, (x, z, u, target) = planar_problem
     w = network.initial_weights(np.random.default_rng(8))
     with single_threaded_blas():
-        problem = _NetworkProblem(network, x, z, u, target, chunk_size=10**6)
+        problem = NetworkProblem(network, x, z, u, target, chunk_size=10**6)
         rows = np.array([0, 1])
         problem.loss(w, rows)
         rows[:] = [1, 0]  # the caller reuses its array
         got = problem.normal_equations(w, rows)
-        expected = _NetworkProblem(network, x, z, u, target, chunk_size=10**6).normal_equations(w, [1, 0])
+        expected = NetworkProblem(network, x, z, u, target, chunk_size=10**6).normal_equations(w, [1, 0])
         for a, b in zip(got, expected):
             np.testing.assert_array_equal(a, b)
         assert problem._cached_forward(w, np.array([], dtype=np.intp)) is None

@@ -57,7 +57,7 @@ def test_niim_prediction_is_eq7(planar_data, fitted):
     model = fitted["NIIM"]
     q, tau, Tp = test.q, test.tau, test.Tp
     M = model.inertia(q[1:-1])
-    H = model.bias(q[1:-1], q[:-2])
+    H = model.discrete_bias(q[1:-1], q[:-2])
     expected = np.array([Tp**2 * np.linalg.solve(M[k], tau[k + 1] - H[k]) for k in range(len(M))])
     expected += 2 * q[1:-1] - q[:-2]
     np.testing.assert_allclose(model.predict(test), expected, rtol=1e-12, atol=1e-14)
@@ -71,7 +71,7 @@ def test_iim_prediction_is_eq13(planar_data, fitted):
     model = fitted["IIM"]
     q, tau, Tp = test.q, test.tau, test.Tp
     Mbar = model.inverse_inertia(q[1:-1])
-    P = model.bias(q[1:-1], q[:-2])
+    P = model.discrete_bias(q[1:-1], q[:-2])
     gamma = np.einsum("kij,kj->ki", Mbar, tau[1:-1]) + P
     np.testing.assert_allclose(model.predict(test), Tp**2 * gamma + 2 * q[1:-1] - q[:-2], rtol=1e-12, atol=1e-14)
     np.testing.assert_allclose(model.inertia(q[1:-1]) @ Mbar, np.broadcast_to(np.eye(2), Mbar.shape), atol=1e-8)
@@ -103,9 +103,9 @@ def test_save_load_round_trip(planar_data, fitted, tmp_path):
         np.testing.assert_array_equal(loaded.predict(test), model.predict(test))
         with np.load(path, allow_pickle=False) as archive:
             meta = json.loads(str(archive["meta"]))
-        assert meta["format_version"] == 1 and meta["kind"] == kind and meta["n"] == 2
-        assert meta["architecture"]["hidden"] == [2] and abs(meta["Tp"] - 0.01) < 1e-12
-        assert len(meta["training"]["stop_reason"]) == 2 and "robodyn_version" in meta
+        assert meta["format_version"] == 2 and meta["kind"] == kind and meta["n"] == 2
+        assert meta["params"]["hidden"] == [2] and abs(meta["Tp"] - 0.01) < 1e-12
+        assert len(meta["state"]["training"]["stop_reason"]) == 2 and "robodyn_version" in meta
 
 
 def test_damaged_and_foreign_model_files_are_refused(planar_data, fitted, tmp_path):
@@ -116,7 +116,7 @@ def test_damaged_and_foreign_model_files_are_refused(planar_data, fitted, tmp_pa
         rd.load_model(garbage)
     dataset_file = tmp_path / "data.npz"
     train.save(dataset_file)
-    with pytest.raises(ModelFileError, match="weights"):
+    with pytest.raises(ModelFileError, match="format_version"):  # a dataset is no model file
         rd.load_model(dataset_file)
     good = tmp_path / "good.npz"
     fitted["NIIM"].save(good)
@@ -163,12 +163,12 @@ def test_singular_identified_inertia_is_flagged_not_fatal(planar_data, fitted):
     assert scores["warnings"] and scores["condition_number"]["max"] > 1e12
 
 
-def test_training_result_does_not_depend_on_the_number_of_worker_processes(planar_data, monkeypatch):
+def test_training_result_does_not_depend_on_the_number_of_worker_processes(planar_data):
     _, train, _ = planar_data
     fits = {}
-    for workers in ("1", "2"):
-        monkeypatch.setenv("ROBODYN_WORKERS", workers)
-        fits[workers] = rd.NIIM(seed=1, epochs=20, progress=False).fit(train, validation=train.slice(0, 500))
+    for workers in (1, 2):
+        fits[str(workers)] = rd.NIIM(seed=1, epochs=20, progress=False, n_jobs=workers).fit(
+            train, validation=train.slice(0, 500))
     np.testing.assert_array_equal(fits["1"].weights_, fits["2"].weights_)
     np.testing.assert_array_equal(fits["1"].loss_history_, fits["2"].loss_history_)
     assert fits["1"].stop_reason_ == fits["2"].stop_reason_

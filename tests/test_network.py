@@ -104,7 +104,7 @@ def test_bad_configuration_is_refused():
 
 
 def test_row_selection_equals_slicing_the_full_batch():
-    from robodyn.models.structured import _NetworkProblem
+    from robodyn.models.problem import NetworkProblem
 
     rng = np.random.default_rng(5)
     net = StructuredNetwork(4, 4, 4, 8)
@@ -116,7 +116,7 @@ def test_row_selection_equals_slicing_the_full_batch():
     np.testing.assert_array_equal(y_rows, y_full[rows])
     np.testing.assert_array_equal(jac_rows, jac_full[rows])
     np.testing.assert_array_equal(net.forward(w, x, z, u, rows=rows), net.forward(w, x, z, u)[rows])
-    problem = _NetworkProblem(net, x, z, u, rng.normal(size=(4, 23)), chunk_size=10)
+    problem = NetworkProblem(net, x, z, u, rng.normal(size=(4, 23)), chunk_size=10)
     full = problem.normal_equations(w)
     some = problem.normal_equations(w, rows=rows)
     for a, b in zip(full, some):

@@ -1,4 +1,4 @@
-"""robodyn's progress bars start no thread (fork_map forks while they are open)."""
+"""robodyn's progress bars start no thread (so a caller may still fork safely)."""
 
 import subprocess
 import sys

@@ -39,8 +39,9 @@ def test_writes_results_report_and_figures(short_run):
 
 
 def test_paper_iim_rows_equal_the_error_of_predicting_q_k_minus_1(short_run):
-    # READING.md finding 2, computed from our simulation, not typed in: 22 of 24 entries
-    # agree within 0.012 deg; the two that do not are the paper's inconsistent ones.
+    # docs/paper.md, finding 2, computed from our simulation, not typed in: 22 of 24 entries
+    # agree within 0.012 deg; the two that do not are Qav IIM train q5 (the paper's Qav
+    # exceeds its own Qmax there) and Qmax IIM train q6 (1.200 printed, 1.150 computed).
     out, _ = short_run
     results = json.loads((out / "results.json").read_text())
     check = results["findings"]["iim_rows_equal_lagged_error"]["reference"]
@@ -48,13 +49,13 @@ def test_paper_iim_rows_equal_the_error_of_predicting_q_k_minus_1(short_run):
     assert check["entries_within"] >= 22
     diff = check["abs_difference_deg"]
     assert diff["train/Qav_deg"][4] > 0.5      # paper's Qav IIM train q5 = 0.74 > its Qmax 0.25
-    assert diff["train/Qmax_deg"][5] > 0.4     # paper's Qmax IIM train q6 = 0.70 vs 1.15
+    assert 0.03 < diff["train/Qmax_deg"][5] < 0.07  # paper's Qmax IIM train q6 = 1.200 vs 1.150
     report = (out / "report.md").read_text()
     assert f"in {check['entries_within']} of 24 entries" in report
 
 
 def test_naive_floor_is_below_every_table2_entry(short_run):
-    # READING.md finding 1: the trivial predictor already beats every printed figure.
+    # docs/paper.md, finding 1: the trivial predictor already beats every printed figure.
     out, _ = short_run
     results = json.loads((out / "results.json").read_text())
     for split in ("train", "test"):

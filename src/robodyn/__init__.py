@@ -6,23 +6,56 @@ Units: SI and radians everywhere inside the package; degrees only in reports.
 >>> robot = rd.robots.puma560()
 >>> train = rd.simulate(robot, rd.paper.train_trajectory(), rd.SlidingMode(robot))  # doctest: +SKIP
 >>> model = rd.NIIM(seed=0).fit(train)                                              # doctest: +SKIP
+
+The names below are imported on first use (PEP 562), so ``import robodyn`` and the
+command line start quickly and do not load Pinocchio, SciPy or matplotlib before they are
+needed.
 """
 
-__version__ = "0.1.0"
+from __future__ import annotations
 
-from . import paper, robots  # noqa: E402
-from .control import ComputedTorque, SlidingMode  # noqa: E402
-from .data import Dataset, load_dataset  # noqa: E402
-from .errors import DataError, ModelFileError, RobodynError  # noqa: E402
-from .evaluation import evaluate  # noqa: E402
-from .lm import LMSettings, levenberg_marquardt  # noqa: E402
-from .models import IIM, NIIM, load_model  # noqa: E402
-from .simulation import Measurement, simulate  # noqa: E402
-from .trajectories import CosineTrajectory  # noqa: E402
+import importlib
+from typing import Any
 
-__all__ = [
-    "robots", "paper", "SlidingMode", "ComputedTorque", "Dataset", "load_dataset",
-    "DataError", "ModelFileError", "RobodynError", "evaluate", "LMSettings",
-    "levenberg_marquardt", "NIIM", "IIM", "load_model", "Measurement", "simulate",
-    "CosineTrajectory", "__version__",
-]
+__version__ = "0.2.0"
+
+#: public name -> (module, attribute or None for the module itself)
+_EXPORTS: dict[str, tuple[str, str | None]] = {
+    "robots": ("robodyn.robots", None),
+    "paper": ("robodyn.paper", None),
+    "SlidingMode": ("robodyn.control", "SlidingMode"),
+    "ComputedTorque": ("robodyn.control", "ComputedTorque"),
+    "Dataset": ("robodyn.data", "Dataset"),
+    "load_dataset": ("robodyn.data", "load_dataset"),
+    "RobodynError": ("robodyn.errors", "RobodynError"),
+    "DataError": ("robodyn.errors", "DataError"),
+    "ModelFileError": ("robodyn.errors", "ModelFileError"),
+    "SettingsError": ("robodyn.errors", "SettingsError"),
+    "NotFittedError": ("robodyn.errors", "NotFittedError"),
+    "evaluate": ("robodyn.evaluation", "evaluate"),
+    "LMSettings": ("robodyn.lm", "LMSettings"),
+    "levenberg_marquardt": ("robodyn.lm", "levenberg_marquardt"),
+    "NIIM": ("robodyn.models", "NIIM"),
+    "IIM": ("robodyn.models", "IIM"),
+    "load_model": ("robodyn.models", "load_model"),
+    "Measurement": ("robodyn.simulation", "Measurement"),
+    "simulate": ("robodyn.simulation", "simulate"),
+    "CosineTrajectory": ("robodyn.trajectories", "CosineTrajectory"),
+}
+
+__all__ = [*_EXPORTS, "__version__"]
+
+
+def __getattr__(name: str) -> Any:
+    try:
+        module_name, attribute = _EXPORTS[name]
+    except KeyError:
+        raise AttributeError(f"module 'robodyn' has no attribute {name!r}") from None
+    module = importlib.import_module(module_name)
+    value = module if attribute is None else getattr(module, attribute)
+    globals()[name] = value  # later look-ups are plain attribute reads
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))

@@ -5,16 +5,8 @@ Arrays are time-major: ``q[k, j]`` is joint ``j`` at sample ``k``.
 
 Files
 -----
-``.npz``
-    Keys ``t`` (N,), ``q`` (N, n), ``tau`` (N, n), all float64, and ``meta``, a JSON object
-    stored as a 0-d unicode array (optional on reading). Read with ``allow_pickle=False``:
-    object arrays are refused. Other keys are ignored.
-``.csv``
-    UTF-8, comma separated, one row per sample, header exactly ``t,q1,…,qn,tau1,…,taun``,
-    SI units, values written with ``%.17g`` so that a round trip is exact. Lines starting
-    with ``#`` are comments and blank lines are skipped. A comment line ``# meta: {json}``
-    before the header holds ``meta`` (robodyn writes it as the first line). The loader
-    option ``degrees=True`` reads the ``q`` columns in degrees.
+``.npz`` and ``.csv``, described in :mod:`robodyn.io.dataset_files` (which reads them as
+untrusted input); :func:`load_dataset` reads and validates, :meth:`Dataset.save` writes.
 
 Validation
 ----------
@@ -30,18 +22,17 @@ from __future__ import annotations
 
 import json
 import os
-import re
-import zipfile
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import IO, Any
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from robodyn.errors import DataError, UsageError
-from robodyn.io.atomic import atomic_write, check_writable
+from robodyn.io.atomic import check_writable
+from robodyn.io.dataset_files import read_csv, read_npz_dataset, write_csv, write_npz
 
 __all__ = [
     "Dataset",
@@ -228,22 +219,6 @@ def _meta_json(meta: Mapping[str, Any], source: str) -> str:
         ) from None
 
 
-def _meta_from_json(text: str, where: str, source: str) -> dict[str, Any]:
-    try:
-        meta = json.loads(text)
-    except ValueError as exc:
-        raise DataError(
-            f"{source}: {where} is not valid JSON ({_one_line(exc)}); "
-            "fix: store meta as a JSON object, e.g. {\"robot\": \"puma560\"}, or remove it"
-        ) from None
-    if not isinstance(meta, dict):
-        raise DataError(
-            f"{source}: {where} is JSON {type(meta).__name__}, not an object; "
-            "fix: store meta as a JSON object, e.g. {\"robot\": \"puma560\"}, or remove it"
-        )
-    return meta
-
-
 # ------------------------------------------------------------------------------ Dataset
 
 
@@ -381,28 +356,14 @@ class Dataset:
 
         The extension is not checked here: use :meth:`save` for that. Raises as :meth:`save`.
         """
-        meta_json = _meta_json(self.meta, str(path))
-
-        def write(f: IO[bytes]) -> None:
-            np.savez(f, t=self.t, q=self.q, tau=self.tau, meta=np.array(meta_json))
-
-        atomic_write(path, write)
+        write_npz(path, self.t, self.q, self.tau, _meta_json(self.meta, str(path)))
 
     def to_csv(self, path: str | os.PathLike[str]) -> None:
         """Write a ``.csv`` file (``# meta:`` line, header, ``%.17g`` rows) atomically.
 
         The extension is not checked here: use :meth:`save` for that. Raises as :meth:`save`.
         """
-        meta_json = _meta_json(self.meta, str(path))
-        header = ",".join(_csv_header(self.n))
-        table = np.column_stack([self.t, self.q, self.tau])
-
-        def write(f: IO[str]) -> None:
-            f.write(f"# meta: {meta_json}\n")
-            f.write(header + "\n")
-            np.savetxt(f, table, fmt="%.17g", delimiter=",")
-
-        atomic_write(path, write, text=True)
+        write_csv(path, self.t, self.q, self.tau, _meta_json(self.meta, str(path)))
 
 
 # ------------------------------------------------------------------------- file I/O
@@ -441,212 +402,6 @@ def check_output_path(path: str | os.PathLike[str]) -> Path:
     return check_writable(path)
 
 
-def _csv_header(n: int) -> list[str]:
-    return ["t"] + [f"q{j}" for j in range(1, n + 1)] + [f"tau{j}" for j in range(1, n + 1)]
-
-
-_CSV_NAME = re.compile(r"t|q[1-9][0-9]*|tau[1-9][0-9]*")
-
-
-def _check_csv_header(names: list[str], source: str, lineno: int) -> int:
-    """Check the header is exactly ``t,q1..qn,tau1..taun``; return n."""
-    fix = "fix: the header must be exactly t,q1,...,qn,tau1,...,taun (SI units)"
-    where = f"header (line {lineno})"
-    for j, name in enumerate(names):
-        if not name:
-            raise DataError(f"{source}: {where}: column {j + 1} has an empty name; {fix}")
-        if not _CSV_NAME.fullmatch(name):
-            raise DataError(f"{source}: {where}: unknown column '{name}' (column {j + 1}); {fix}")
-    first: dict[str, int] = {}
-    for j, name in enumerate(names):
-        if name in first:
-            raise DataError(
-                f"{source}: {where}: duplicated column '{name}' (columns {first[name] + 1} "
-                f"and {j + 1}); {fix}"
-            )
-        first[name] = j
-    if "t" not in first:
-        raise DataError(f"{source}: {where}: missing column 't'; {fix}")
-    counts = {}
-    for prefix in ("q", "tau"):
-        idx = [int(name[len(prefix):]) for name in names if re.fullmatch(prefix + r"[0-9]+", name)]
-        top = max(idx, default=0)
-        for j in range(1, max(top, 1) + 1):
-            if f"{prefix}{j}" not in first:
-                raise DataError(f"{source}: {where}: missing column '{prefix}{j}'; {fix}")
-        counts[prefix] = top
-    n_q, n_tau = counts["q"], counts["tau"]
-    if n_q != n_tau:
-        short = "tau" if n_tau < n_q else "q"
-        raise DataError(
-            f"{source}: {where}: n mismatch: columns q1..q{n_q} but tau1..tau{n_tau} "
-            f"(missing column '{short}{min(n_q, n_tau) + 1}'); fix: give one torque column "
-            "per joint, header t,q1,...,qn,tau1,...,taun"
-        )
-    for j, (got, want) in enumerate(zip(names, _csv_header(n_q))):
-        if got != want:
-            raise DataError(
-                f"{source}: {where}: column {j + 1} is '{got}' but must be '{want}'; {fix}"
-            )
-    return n_q
-
-
-def _diagnose_csv_rows(
-    rows: list[str], linenos: list[int], names: list[str], source: str
-) -> None:
-    """Find the first bad cell of the data rows and raise a DataError naming it."""
-    for k, (line, lineno) in enumerate(zip(rows, linenos)):
-        cells = line.split(",")
-        if len(cells) != len(names):
-            raise DataError(
-                f"{source}: line {lineno} (sample {k}) has {len(cells)} cells but the header has "
-                f"{len(names)} columns; fix: give every row one value per header column"
-            )
-        for cell, name in zip(cells, names):
-            text = cell.strip()
-            try:
-                if "_" in text:  # float() accepts '1_0'; numpy does not
-                    raise ValueError
-                float(text)
-            except ValueError:
-                shown = "an empty cell" if not text else f"{text!r}"
-                raise DataError(
-                    f"{source}: line {lineno} (sample {k}), column '{name}': cannot read "
-                    f"{shown} as a number; fix: write plain decimal numbers (SI units, '.' as "
-                    "the decimal point)"
-                ) from None
-
-
-def _load_csv(path: Path, source: str, degrees: bool) -> Dataset:
-    try:
-        text = path.read_text(encoding="utf-8-sig")
-    except UnicodeDecodeError as exc:
-        raise DataError(
-            f"{source}: not UTF-8 text ({exc.reason} at byte {exc.start}); "
-            "fix: save the CSV as UTF-8"
-        ) from None
-    except OSError as exc:
-        raise DataError(
-            f"{source}: cannot read the file ({_one_line(exc.strerror or exc)}); "
-            "fix: check the path and its permissions"
-        ) from None
-
-    meta: dict[str, Any] = {}
-    meta_line = 0
-    header: tuple[int, str] | None = None
-    rows: list[str] = []
-    linenos: list[int] = []
-    for lineno, raw in enumerate(text.splitlines(), start=1):
-        line = raw.strip()
-        if not line:
-            continue
-        if line.startswith("#"):
-            body = line[1:].lstrip()
-            if header is None and body.startswith("meta:"):
-                if meta_line:
-                    raise DataError(
-                        f"{source}: second '# meta:' line (lines {meta_line} and {lineno}); "
-                        "fix: keep one meta line before the header"
-                    )
-                meta_line = lineno
-                meta = _meta_from_json(
-                    body[len("meta:"):].strip(), f"meta (line {lineno})", source
-                )
-            continue
-        if header is None:
-            header = (lineno, line)
-        else:
-            rows.append(line)
-            linenos.append(lineno)
-
-    if header is None:
-        raise DataError(
-            f"{source}: no header line; fix: start the file with the header "
-            "t,q1,...,qn,tau1,...,taun followed by one row per sample"
-        )
-    names = [name.strip() for name in header[1].split(",")]
-    n = _check_csv_header(names, source, header[0])
-
-    if rows:
-        try:
-            table = np.loadtxt(rows, delimiter=",", dtype=np.float64, ndmin=2, comments=None)
-        except ValueError as exc:
-            _diagnose_csv_rows(rows, linenos, names, source)
-            raise DataError(
-                f"{source}: cannot read the data rows ({_one_line(exc)}); "
-                "fix: write plain decimal numbers, one value per header column"
-            ) from None
-        if table.shape[1] != len(names):
-            _diagnose_csv_rows(rows, linenos, names, source)
-    else:
-        table = np.empty((0, len(names)))
-
-    t = table[:, 0]
-    q = table[:, 1 : 1 + n]
-    tau = table[:, 1 + n :]
-    if degrees:
-        q = np.deg2rad(q)
-    validate_arrays(t, q, tau, source=source)
-    return Dataset(t, q, tau, meta)
-
-
-def _load_npz(path: Path, source: str) -> Dataset:
-    fix_file = "fix: give an .npz written by numpy.savez with keys t, q, tau (and optional meta)"
-    try:
-        archive = np.load(path, allow_pickle=False)
-    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
-        raise DataError(
-            f"{source}: not a readable .npz archive ({_one_line(exc)}); {fix_file}"
-        ) from None
-    if not hasattr(archive, "files"):
-        raise DataError(f"{source}: holds a single array (.npy), not an .npz archive; {fix_file}")
-    with archive:
-        arrays: dict[str, np.ndarray] = {}
-        for key in ("t", "q", "tau"):
-            if key not in archive.files:
-                found = ", ".join(repr(k) for k in archive.files) or "none"
-                raise DataError(
-                    f"{source}: key '{key}' is missing (found: {found}); "
-                    f"fix: save {_DESCRIPTION[key]} under the key '{key}'"
-                )
-            arrays[key] = _npz_member(archive, key, source)
-        meta: dict[str, Any] = {}
-        if "meta" in archive.files:
-            raw = _npz_member(archive, "meta", source)
-            if raw.ndim != 0 or raw.dtype.kind not in "US":
-                raise DataError(
-                    f"{source}: key 'meta' must be a JSON string (0-d text array), got dtype "
-                    f"{raw.dtype} and shape {raw.shape}; "
-                    "fix: save meta=numpy.array(json.dumps(meta))"
-                )
-            value = raw[()]
-            text = value.decode("utf-8", "replace") if isinstance(value, bytes) else str(value)
-            meta = _meta_from_json(text, "key 'meta'", source)
-    validate_arrays(arrays["t"], arrays["q"], arrays["tau"], source=source)
-    return Dataset(arrays["t"], arrays["q"], arrays["tau"], meta)
-
-
-def _npz_member(archive: Any, key: str, source: str) -> np.ndarray:
-    try:
-        return np.asarray(archive[key])
-    except ValueError as exc:
-        if "pickle" not in str(exc).lower():
-            raise DataError(
-                f"{source}: key '{key}' cannot be read ({_one_line(exc)}); fix: rewrite the file"
-            ) from None
-        what = "meta=numpy.array(json.dumps(meta))" if key == "meta" else (
-            f"{_DESCRIPTION.get(key, 'it')} as a numeric array"
-        )
-        raise DataError(
-            f"{source}: key '{key}' holds an object array (pickled data), refused for safety; "
-            f"fix: save {what}"
-        ) from None
-    except (OSError, EOFError, zipfile.BadZipFile) as exc:
-        raise DataError(
-            f"{source}: key '{key}' cannot be read ({_one_line(exc)}); fix: rewrite the file"
-        ) from None
-
-
 def load_dataset(path: str | os.PathLike[str], *, degrees: bool = False) -> Dataset:
     """Read and validate a dataset file, format by extension (``.npz`` or ``.csv``).
 
@@ -680,11 +435,14 @@ def load_dataset(path: str | os.PathLike[str], *, degrees: bool = False) -> Data
     if not p.is_file():
         raise DataError(f"{source}: not a regular file; fix: give the path of a .npz or .csv file")
     if suffix == ".csv":
-        return _load_csv(p, source, degrees)
-    if degrees:
+        raw = read_csv(p, source, degrees)
+    elif degrees:
         raise UsageError(
             f"{source}: degrees=True applies to CSV files only, and .npz datasets are always in "
             "radians; fix: drop the degrees option (or convert q with numpy.deg2rad and re-save)"
         )
-    return _load_npz(p, source)
+    else:
+        raw = read_npz_dataset(p, source)
+    validate_arrays(raw.t, raw.q, raw.tau, source=source)
+    return Dataset(raw.t, raw.q, raw.tau, raw.meta)
 

@@ -2,32 +2,50 @@
 
 Units: predictions and data in rad; Qav and Qmax reported in degrees (where a person reads).
 
-Every score is reported beside two floors (READING.md, finding 1):
+Every score is reported beside two floors (``docs/paper.md``, finding 1):
 
 - naive: ``q(k+1) = 2q(k) − q(k−1)``, i.e. γ = 0; a model that does not beat it has learnt
   nothing usable for one-step prediction;
 - oracle: the same one-step formula with the true M and H of the robot that made the data
   (velocity estimated by the backward difference ``(q(k) − q(k−1))/Tp``, as the discrete
-  model (1) has it); it shows what the discrete model itself allows (READING.md, finding 4).
+  model (1) has it); it shows what the discrete model itself allows (finding 4).
+
+The oracle's robot is rebuilt from the data's ``meta`` only for robodyn's built-in robots.
+A data file never makes robodyn open another file: a URDF named in ``meta`` is used only
+when the caller allows a folder (the data file's own, from the command line) and the file
+lies inside it, is a regular file under :data:`MAX_URDF_BYTES` and has the SHA-256 the
+meta records; otherwise the oracle floor is "not available", with the reason.
 """
 
 from __future__ import annotations
 
+import hashlib
+import os
+import stat
 import warnings
+from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from .data import Dataset
-from .errors import SettingsError
+from .errors import RobodynError, SettingsError
 
 __all__ = [
-    "quality_indexes",
-    "naive_prediction",
-    "oracle_prediction",
-    "lagged_prediction",
-    "robot_from_meta",
+    "MAX_URDF_BYTES",
     "evaluate",
+    "lagged_prediction",
+    "naive_prediction",
+    "oracle_gamma",
+    "oracle_prediction",
+    "oracle_robot",
+    "quality_indexes",
+    "robot_from_meta",
 ]
+
+#: The largest URDF file the oracle floor reads on a dataset's word, bytes.
+MAX_URDF_BYTES = 4 * 2**20
+_BUILT_IN = ("puma560", "planar2")
 
 
 def quality_indexes(q_pred: np.ndarray, q_true: np.ndarray) -> dict:
@@ -41,13 +59,15 @@ def quality_indexes(q_pred: np.ndarray, q_true: np.ndarray) -> dict:
     Returns
     -------
     dict
-        ``{"Qav_deg": [n], "Qmax_deg": [n]}`` (lists of float).
+        ``{"Qav_deg": [n], "Qmax_deg": [n]}`` (lists of float; inf or nan where the
+        prediction overflowed).
     """
     q_pred, q_true = np.asarray(q_pred, dtype=float), np.asarray(q_true, dtype=float)
     if q_pred.shape != q_true.shape or q_pred.ndim != 2:
         raise SettingsError(f"q_pred and q_true must be equal (K, n) arrays, got {q_pred.shape} and {q_true.shape}")
-    error = np.rad2deg(np.abs(q_pred - q_true))
-    return {"Qav_deg": error.mean(axis=0).tolist(), "Qmax_deg": error.max(axis=0).tolist()}
+    with np.errstate(over="ignore", invalid="ignore"):
+        error = np.rad2deg(np.abs(q_pred - q_true))
+        return {"Qav_deg": error.mean(axis=0).tolist(), "Qmax_deg": error.max(axis=0).tolist()}
 
 
 def naive_prediction(dataset: Dataset) -> np.ndarray:
@@ -60,52 +80,124 @@ def lagged_prediction(dataset: Dataset) -> np.ndarray:
     """``q(k−1)`` offered as a prediction of ``q(k+1)``, (N−2, n) rad.
 
     Not a predictor: the two-sample misalignment that reproduces the paper's IIM rows of
-    Table 2 (READING.md, finding 2). Kept so the report can compute that claim.
+    Table 2 (``docs/paper.md``, finding 2). Kept so the report can compute that claim.
     """
     return dataset.q[:-2]
 
 
-def oracle_gamma(dataset: Dataset, robot) -> np.ndarray:
-    """γ(k) by the true robot's forward dynamics at q(k), backward-difference q̇, τ(k)."""
+def oracle_gamma(dataset: Dataset, robot, discretisation: str = "paper") -> np.ndarray:
+    """γ(k) by the true robot's forward dynamics at q(k), backward-difference q̇ and the
+    discrete model's torque (τ(k), or (τ(k−1) + τ(k))/2 with ``discretisation="zoh"``)."""
     q, tau = dataset.q, dataset.tau
     if robot.n != dataset.n:
-        raise SettingsError(f"the robot has {robot.n} joints but the data have {dataset.n}")
+        raise SettingsError(f"the robot has {robot.n} joints but the data have {dataset.n}; "
+                            "fix: name the robot that recorded the data")
     qd = (q[1:-1] - q[:-2]) / dataset.Tp
-    return np.asarray(robot.forward_dynamics(q[1:-1], qd, tau[1:-1]))
+    torque = tau[1:-1] if discretisation == "paper" else 0.5 * (tau[:-2] + tau[1:-1])
+    return np.asarray(robot.forward_dynamics(q[1:-1], qd, torque))
 
 
-def oracle_prediction(dataset: Dataset, robot) -> np.ndarray:
+def oracle_prediction(dataset: Dataset, robot, discretisation: str = "paper") -> np.ndarray:
     """One-step prediction (7) with the true M and H of ``robot``, (N−2, n) rad."""
     q = dataset.q
-    return dataset.Tp**2 * oracle_gamma(dataset, robot) + 2.0 * q[1:-1] - q[:-2]
+    return dataset.Tp**2 * oracle_gamma(dataset, robot, discretisation) + 2.0 * q[1:-1] - q[:-2]
 
 
-def robot_from_meta(meta: dict):
-    """The robot that made a dataset, rebuilt from its ``meta["robot"]``, or None.
+def _urdf_inside(description: dict, base_dir: Path) -> tuple[dict | None, str]:
+    """The URDF settings of ``description`` if its file may be opened (see the module)."""
+    path, digest = description.get("path"), description.get("sha256")
+    if not isinstance(path, str) or not isinstance(digest, str) or len(path) > 4096:
+        return None, "the data's meta names a URDF without a path and SHA-256"
+    folder = base_dir.resolve()
+    candidate = Path(path) if os.path.isabs(path) else folder / path
+    try:
+        resolved = candidate.resolve(strict=True)
+    except (OSError, RuntimeError):
+        return None, "the URDF the data name does not exist"
+    if folder not in resolved.parents:
+        return None, "the URDF the data name lies outside the data file's folder"
+    try:
+        info = resolved.stat()
+    except OSError:
+        return None, "the URDF the data name cannot be read"
+    if not stat.S_ISREG(info.st_mode) or info.st_size > MAX_URDF_BYTES:
+        return None, f"the URDF the data name is not a regular file under {MAX_URDF_BYTES // 2**20} MiB"
+    with open(resolved, "rb") as f:
+        raw = f.read(MAX_URDF_BYTES + 1)
+    if hashlib.sha256(raw).hexdigest() != digest:
+        return None, "the URDF the data name has changed (its SHA-256 differs from the one in meta)"
+    return {**description, "path": str(resolved)}, ""
 
-    Real logs (no robot in the metadata) and robots robodyn cannot rebuild give None.
+
+def oracle_robot(meta: Any, *, base_dir: str | os.PathLike | None = None) -> tuple[Any, str]:
+    """The robot that made a dataset, rebuilt from ``meta["robot"]``, and why not if not.
+
+    Parameters
+    ----------
+    meta : dict
+        The dataset's metadata (untrusted).
+    base_dir : path, optional
+        A folder whose URDF files may be opened (the data file's own folder); without it a
+        URDF robot in meta is never loaded.
+
+    Returns
+    -------
+    (robot or None, reason)
+        ``reason`` is "" when a robot is returned, else one sentence for the text output.
     """
     from . import robots
 
     description = meta.get("robot") if isinstance(meta, dict) else None
-    if not isinstance(description, dict) or "name" not in description:
-        return None
+    if not isinstance(description, dict) or not isinstance(description.get("name"), str):
+        return None, "the data name no robot"
+    name = description["name"]
+    if name == "urdf":
+        if base_dir is None:
+            return None, "the data name a URDF robot; pass the robot (--robot PATH) to use it"
+        description, reason = _urdf_inside(description, Path(base_dir))
+        if description is None:
+            return None, reason + "; pass the robot (--robot PATH) to use it"
+    elif name not in _BUILT_IN:
+        return None, f"the data name a robot robodyn does not know ({name[:40]!r})"
+    settings = {k: v for k, v in description.items() if k != "name"}
     try:
-        return robots.get(**description)
-    except (ValueError, TypeError, KeyError, OSError):
-        return None
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            return robots.get(name, **settings), ""
+    except (RobodynError, TypeError, ValueError, OSError, MemoryError, RecursionError):
+        return None, "the robot the data name cannot be rebuilt from its settings"
 
 
-def evaluate(model, dataset: Dataset, *, robot=None) -> dict:
+def robot_from_meta(meta: Any):
+    """The built-in robot a dataset's meta names, or None (never opens a file)."""
+    return oracle_robot(meta)[0]
+
+
+def _check_model(model) -> None:
+    if isinstance(model, (str, bytes)) or hasattr(model, "__fspath__"):
+        raise TypeError(f"model must be a fitted robodyn model, got {type(model).__name__}; "
+                        "load a model file first with rd.load_model(path)")
+    if not hasattr(model, "predict") or not hasattr(model, "kind"):
+        raise TypeError(f"model must be a fitted robodyn model (NIIM, IIM, ...), got {type(model).__name__}")
+
+
+def _finite_or_none(values: list) -> list:
+    return [float(v) if np.isfinite(v) else None for v in values]
+
+
+def evaluate(model, dataset: Dataset, *, robot=None, oracle_reason: str = "") -> dict:
     """One-step Qav/Qmax of ``model`` on ``dataset``, beside the naive and oracle floors.
 
     Parameters
     ----------
-    model : NIIM or IIM (fitted)
+    model : a fitted robodyn model (NIIM, IIM, ...)
     dataset : Dataset
     robot : Robot, optional
-        The true robot for the oracle floor; default rebuilt from ``dataset.meta``. Where
-        none is known, ``"oracle"`` is absent from the result.
+        The true robot for the oracle floor; default a built-in robot named in
+        ``dataset.meta``. Where none is known, ``"oracle"`` is absent from the result and
+        ``"oracle_unavailable"`` says why.
+    oracle_reason : str
+        Why no robot is given, when the caller already knows (shown as is).
 
     Returns
     -------
@@ -113,32 +205,52 @@ def evaluate(model, dataset: Dataset, *, robot=None) -> dict:
         ``Qav_deg``, ``Qmax_deg`` (lists, n); ``naive`` and, where known, ``oracle`` in the
         same shape; ``target_error``: RMS and max of the network's own output error (τ in
         N·m for NIIM, γ in rad/s² for IIM); ``condition_number``: max and median of the
-        identified matrix's condition number along the data; ``protocol``, ``N``.
+        identified matrix's condition number along the data; ``warnings``; ``protocol``,
+        ``N``, ``model``. Non-finite numbers (an overflowed prediction) are None.
     """
+    from .models.base import check_dataset
+
+    _check_model(model)
+    dataset = check_dataset(dataset)
+    model.check_compatible(dataset)
     q_true = dataset.q[2:]
-    with warnings.catch_warnings(record=True) as caught:
+    with warnings.catch_warnings(record=True) as caught, np.errstate(all="ignore"):
         warnings.simplefilter("always")
         q_pred = model.predict(dataset)
-    singular_warnings = [str(w.message) for w in caught]
-    result = quality_indexes(q_pred, q_true)
+    messages = [str(w.message) for w in caught]
+    overflowed = not np.all(np.isfinite(q_pred))
+    if overflowed:
+        messages.append("the model's prediction overflowed (non-finite values); its scores are null")
+    result: dict[str, Any] = quality_indexes(q_pred, q_true)
     result["naive"] = quality_indexes(naive_prediction(dataset), q_true)
     if robot is None:
-        robot = robot_from_meta(dataset.meta)
+        robot, reason = oracle_robot(dataset.meta)
+        oracle_reason = oracle_reason or reason
+    discretisation = getattr(model, "discretisation", "paper")
     if robot is not None:
-        result["oracle"] = quality_indexes(oracle_prediction(dataset, robot), q_true)
-    target_error = model.predict_target(dataset) - model.true_target(dataset)
-    result["target_error"] = {
-        "quantity": model.target_name,
-        "unit": model.target_unit,
-        "rms": np.sqrt(np.mean(target_error**2, axis=0)).tolist(),
-        "max": np.abs(target_error).max(axis=0).tolist(),
-    }
-    cond = model.condition_number(dataset.q[1:-1])
-    result["condition_number"] = {"max": float(np.max(cond)), "median": float(np.median(cond))}
-    result["warnings"] = singular_warnings
+        result["oracle"] = quality_indexes(oracle_prediction(dataset, robot, discretisation), q_true)
+        result["oracle"]["discretisation"] = discretisation
+    else:
+        result["oracle_unavailable"] = oracle_reason or "the data name no robot"
+    if hasattr(model, "predict_target"):
+        with np.errstate(all="ignore"):
+            target_error = model.predict_target(dataset) - model.true_target(dataset)
+            result["target_error"] = {
+                "quantity": model.target_name,
+                "unit": model.target_unit,
+                "rms": _finite_or_none(np.sqrt(np.mean(target_error**2, axis=0)).tolist()),
+                "max": _finite_or_none(np.abs(target_error).max(axis=0).tolist()),
+            }
+    if hasattr(model, "condition_number"):
+        with np.errstate(all="ignore"):
+            cond = model.condition_number(dataset.q[1:-1])
+        result["condition_number"] = {"max": float(np.max(cond)), "median": float(np.median(cond))}
+    result["warnings"] = messages
     result["protocol"] = "one-step: q(k+1) predicted from measured q(k), q(k-1), tau(k), k = 1..N-2"
     result["N"] = int(len(q_true))
     result["model"] = model.kind
-    beats = np.asarray(result["Qav_deg"]) < np.asarray(result["naive"]["Qav_deg"])
-    result["beats_naive_Qav"] = beats.tolist()
+    ours = np.asarray(result["Qav_deg"], dtype=float)
+    result["beats_naive_Qav"] = (np.isfinite(ours) & (ours < np.asarray(result["naive"]["Qav_deg"]))).tolist()
+    for key in ("Qav_deg", "Qmax_deg"):
+        result[key] = _finite_or_none(result[key])
     return result

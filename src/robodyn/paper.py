@@ -1,12 +1,12 @@
 """The paper's numbers: Table 1 (trajectories) and Table 2 (results as printed).
 
 Możaryn & Kurek, "Comparison of Neural Network Robot Models with Not Inverted and
-Inverted Inertia Matrix", ICANN 2005, LNCS 3697, pp. 417–422. See
-``shared/paper/READING.md`` for the restored equations.
+Inverted Inertia Matrix", ICANN 2005, LNCS 3697, pp. 417–422. ``docs/paper.md`` gives
+the equations as robodyn implements them.
 
 Table 1 is in degrees (as printed); the trajectory constructors convert to radians.
-Table 2 is kept exactly as printed, in degrees, including its inconsistent entries
-(Qav IIM train q5 exceeds its Qmax): it is a quotation, not a target.
+Table 2 is kept exactly as printed, in degrees, including its inconsistent entry
+(Qav IIM train q5, 0.740, exceeds its Qmax, 0.250): it is a quotation, not a target.
 """
 
 from __future__ import annotations
@@ -57,7 +57,7 @@ TABLE2 = {
     "IIM": {
         "train": {
             "Qav_deg": [0.360, 0.070, 0.820, 0.380, 0.740, 0.740],
-            "Qmax_deg": [0.560, 0.110, 1.270, 0.600, 0.250, 0.700],
+            "Qmax_deg": [0.560, 0.110, 1.270, 0.600, 0.250, 1.200],
         },
         "test": {
             "Qav_deg": [0.210, 0.260, 0.420, 0.120, 0.140, 0.440],

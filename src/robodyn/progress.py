@@ -1,10 +1,9 @@
 """Progress bars (tqdm) that start no thread.
 
-tqdm normally starts a monitor thread with its first bar. robodyn forks worker processes
-while bars are open (:func:`robodyn.parallel.fork_map`), and forking a process that runs
-other threads is a hazard (a lock held by the other thread stays held in the child; Python
-3.12 and later warn about it). These bars do without the monitor, which only refreshes a
-bar that has stopped moving.
+tqdm normally starts a monitor thread with its first bar, which only refreshes a bar that
+has stopped moving. robodyn's bars do without it: a library that starts threads behind its
+caller's back makes forking unsafe for the caller (a lock held by that thread stays held in
+the child; Python 3.12 and later warn about it).
 """
 
 from __future__ import annotations

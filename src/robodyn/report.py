@@ -11,7 +11,8 @@ import numpy as np
 
 from .io.atomic import atomic_path
 
-__all__ = ["format_number", "format_scores", "format_table", "plot_dataset", "plot_predictions"]
+__all__ = ["format_number", "format_scores", "format_table", "plot_dataset", "plot_predictions",
+           "report_markdown", "table2_text"]
 
 
 def format_number(v: float, digits: int = 4) -> str:
@@ -53,7 +54,8 @@ def format_scores(scores: dict) -> str:
         lines.append(f"condition number of the identified matrix: max {cond['max']:.3g}, "
                      f"median {cond['median']:.3g}")
     if "oracle" not in scores:
-        lines.append("oracle floor: not available (the data name no robot robodyn can rebuild)")
+        reason = scores.get("oracle_unavailable") or "the data name no robot robodyn can rebuild"
+        lines.append(f"oracle floor: not available ({reason})")
     if scores.get("protocol"):
         lines.append(f"protocol: {scores['protocol']}")
     for message in scores.get("warnings", []):
@@ -167,3 +169,88 @@ def plot_predictions(dataset, predictions: dict, path, *, title: str = "") -> No
     axes[0, 1].legend(loc="best", fontsize=7)
     _finish(plt, fig, axes, ("measured and predicted q(k+1)", "one-step absolute error (log scale)"),
             title, path)
+
+
+# ------------------------------------------------------------------ the reproduction's report
+
+SPLITS = ("train", "test")
+INDEXES = ("Qav_deg", "Qmax_deg")
+
+
+def _range_row(stats: dict, index: str) -> list[str]:
+    return [f"{format_number(m)} [{format_number(lo)}–{format_number(hi)}]" for m, lo, hi in
+            zip(stats[index], stats[f"{index}_min"], stats[f"{index}_max"])]
+
+
+def table2_text(results: dict) -> str:
+    """Table 2's layout: paper, ours (median over seeds), floors; per split and index."""
+    blocks = []
+    n = len(results["floors"]["naive"]["train"]["Qav_deg"])
+    for index in INDEXES:
+        for split in SPLITS:
+            rows = []
+            for kind in ("NIIM", "IIM"):
+                rows.append((f"{kind} paper", results["paper"][kind][split][index]))
+                rows.append((f"{kind} robodyn median", results["robodyn"][kind][split][index]))
+            rows.append(("naive floor", results["floors"]["naive"][split][index]))
+            rows.append(("oracle floor", results["floors"]["oracle"][split][index]))
+            rows.append(("|q(k+1) - q(k-1)|", results["floors"]["lagged"][split][index]))
+            blocks.append(f"{index.split('_')[0]}, {split}\n" + format_table(rows, n))
+    return "\n\n".join(blocks)
+
+
+def _markdown_table(header: list[str], rows: list[list[str]]) -> str:
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    lines += ["| " + " | ".join(row) + " |" for row in rows]
+    return "\n".join(lines)
+
+
+def report_markdown(results: dict, table: str) -> str:
+    settings = results["settings"]
+    n = len(results["floors"]["naive"]["train"]["Qav_deg"])
+    header = ["row"] + [f"q{j + 1} (deg)" for j in range(n)]
+    sections = [
+        "# Możaryn & Kurek (ICANN 2005), Table 2, reproduced by robodyn",
+        "",
+        f"Protocol: {settings['protocol']}. Plant: {settings['robot']['name']}, controller "
+        f"`{settings['controller']}`, Tp = {settings['Tp']} s, T = {settings['T']} s. "
+        f"Models trained with seeds 0…{settings['seeds'] - 1}, {settings['epochs']} LM epochs; "
+        "our rows are the median over seeds with [min–max].",
+        "",
+    ]
+    for index in INDEXES:
+        for split in SPLITS:
+            rows = []
+            for kind in ("NIIM", "IIM"):
+                rows.append([f"{kind} paper"] + [f"{v:.3f}" for v in results["paper"][kind][split][index]])
+                rows.append([f"{kind} robodyn"] + _range_row(results["robodyn"][kind][split], index))
+            for floor, label in (("naive", "naive floor 2q(k)−q(k−1)"), ("oracle", "oracle floor (true M, H)"),
+                                 ("lagged", "error of predicting q(k−1)")):
+                rows.append([label] + [format_number(v) for v in results["floors"][floor][split][index]])
+            sections += [f"## {index.split('_')[0]}, {split}", "", _markdown_table(header, rows), ""]
+    lag = results["findings"]["iim_rows_equal_lagged_error"]
+    ref, measured = lag["reference"], lag["measured"]
+    sections += [
+        "## What the numbers say",
+        "",
+        f"- The paper's IIM rows match |q(k+1) − q(k−1)|, the error of predicting q(k−1) instead "
+        f"of q(k+1), in {ref['entries_within']} of {ref['entries']} entries within "
+        f"{ref['tolerance_deg']}° on the reference trajectories ({measured['entries_within']} of "
+        f"{measured['entries']} on the measured, chattering q: row 'error of predicting q(k−1)' "
+        "above). That is a two-sample misalignment (docs/paper.md, finding 2), not a model's error.",
+        "- The naive predictor 2q(k) − q(k−1) scores below every entry of the paper's Table 2 "
+        "(docs/paper.md, finding 1): a score means something only beside it.",
+    ]
+    for kind in ("NIIM", "IIM"):
+        for split in SPLITS:
+            runs = results["robodyn"][kind][split]["seeds"]
+            beats_all = sum(all(run["beats_naive_Qav"]) for run in runs)
+            beats_pairs = sum(sum(run["beats_naive_Qav"]) for run in runs)
+            pairs = sum(len(run["beats_naive_Qav"]) for run in runs)
+            worst_cond = max(run["condition_number"]["max"] for run in runs)
+            sections.append(
+                f"- {kind} on {split}: Qav below the naive floor's for {beats_pairs} of {pairs} "
+                f"(seed, joint) pairs, on every joint for {beats_all} of {len(runs)} seeds; "
+                f"largest condition number of the identified matrix {worst_cond:.3g}.")
+    sections += ["", "Plain-text table:", "", "```", table, "```", ""]
+    return "\n".join(sections)

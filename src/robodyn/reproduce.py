@@ -10,6 +10,9 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import os
+import shutil
+import tempfile
 import platform
 import time
 from dataclasses import dataclass
@@ -21,20 +24,18 @@ from . import __version__, robots
 from .control import controller_from_name
 from .evaluation import evaluate, lagged_prediction, naive_prediction, oracle_prediction, quality_indexes
 from .errors import OutputError, SettingsError
-from .io.atomic import atomic_write, check_writable
+from .io.atomic import atomic_write, check_name_length, check_writable
 from .models import IIM, NIIM
-from .parallel import fork_map
+from .parallel import parallel_map
 from .progress import progress_bar
 from .paper import DURATION, TABLE2, TP, test_trajectory, train_trajectory
-from .report import format_number, format_table, plot_dataset, plot_predictions
+from .report import INDEXES, SPLITS, plot_dataset, plot_predictions, report_markdown, table2_text
 from .simulation import simulate
 
 __all__ = ["ReproductionSettings", "reproduce"]
 
-SPLITS = ("train", "test")
-INDEXES = ("Qav_deg", "Qmax_deg")
 #: Agreement threshold, degrees, when the paper's IIM rows are compared with the error of
-#: predicting q(k−1) (READING.md, finding 2).
+#: predicting q(k−1) (docs/paper.md, finding 2).
 LAG_MATCH_TOL_DEG = 0.012
 
 
@@ -78,23 +79,69 @@ def _median_and_runs(per_seed: list[dict]) -> dict:
     return out
 
 
-def reproduce(settings: ReproductionSettings, out_dir, *, progress: bool | None = None) -> dict:
+def _prepare(out_dir) -> tuple[Path, Path]:
+    """The results folder (made if needed) and a fresh staging folder inside it."""
+    out = Path(out_dir)
+    check_name_length(out)
+    if out.exists() and not out.is_dir():
+        raise OutputError(f"{out}: exists and is not a directory; fix: pass a directory for the results")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise OutputError(f"{out}: cannot create the results directory ({exc.strerror}); "
+                          "fix: choose a writable place") from None
+    check_writable(out / "results.json")
+    try:
+        staging = Path(tempfile.mkdtemp(prefix=".incomplete-", dir=out))
+    except OSError as exc:
+        raise OutputError(f"{out}: cannot write into the results directory ({exc.strerror}); "
+                          "fix: choose a writable place") from None
+    return out, staging
+
+
+def _publish(staging: Path, out: Path) -> None:
+    """Move every file of ``staging`` into ``out`` (renames), ``results.json`` last."""
+    names = sorted(p.name for p in staging.iterdir())
+    names.sort(key=lambda name: name == "results.json")
+    for name in names:
+        os.replace(staging / name, out / name)
+    staging.rmdir()
+
+
+def reproduce(settings: ReproductionSettings, out_dir, *, progress: bool | None = None,
+              n_jobs: int | None = None) -> dict:
     """Run the reproduction and write ``results.json``, ``report.md``, datasets and figures.
+
+    Everything is written into a hidden staging folder inside ``out_dir`` first and moved
+    into place at the end, ``results.json`` last: an interrupted run leaves the previous
+    results as they were (and removes its staging folder).
+
+    Parameters
+    ----------
+    settings : ReproductionSettings
+    out_dir : path
+        The results folder (created if needed).
+    progress : bool, optional
+        Progress bar over the fits; default only on a terminal.
+    n_jobs : int, optional
+        Worker processes (scikit-learn's convention); the results do not depend on it.
 
     Returns
     -------
     dict
         ``{"results": <results.json content>, "table": <text table>}``.
     """
-    out = Path(out_dir)
-    if out.exists() and not out.is_dir():
-        raise OutputError(f"{out}: exists and is not a directory; pass a directory for the results")
+    out, staging = _prepare(out_dir)
     try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise OutputError(f"{out}: cannot create the results directory ({exc.strerror}); "
-                          "choose a writable place") from None
-    check_writable(out / "results.json")
+        outcome = _run(settings, staging, progress, n_jobs)
+        _publish(staging, out)
+    finally:
+        if staging.exists():
+            shutil.rmtree(staging, ignore_errors=True)
+    return outcome
+
+
+def _run(settings: ReproductionSettings, out: Path, progress: bool | None, n_jobs: int | None) -> dict:
     started = time.perf_counter()
     robot = robots.get(settings.robot)
     trajectories = {"train": train_trajectory(), "test": test_trajectory()}
@@ -111,7 +158,7 @@ def reproduce(settings: ReproductionSettings, out_dir, *, progress: bool | None 
         return dataset
 
     # the two simulations are independent: one process each where there are two cores
-    data = dict(zip(SPLITS, fork_map(simulate_split, SPLITS)))
+    data = dict(zip(SPLITS, parallel_map(simulate_split, SPLITS, n_jobs=n_jobs)))
     simulated = time.perf_counter()
 
     floors = {"naive": {}, "oracle": {}, "lagged": {}}
@@ -154,7 +201,8 @@ def reproduce(settings: ReproductionSettings, out_dir, *, progress: bool | None 
     tasks = [(cls, seed) for cls in (NIIM, IIM) for seed in range(settings.seeds)]
     with progress_bar(total=len(tasks), desc="train NIIM and IIM", unit="fit", leave=False,
               disable=None if progress is None else not progress) as bar:
-        outcomes = fork_map(fit_and_score, tasks, poll=lambda finished: bar.update(finished - bar.n))
+        outcomes = parallel_map(fit_and_score, tasks, n_jobs=n_jobs,
+                                poll=lambda finished: bar.update(finished - bar.n))
     ours: dict = {}
     fitted: dict = {}
     for (cls, seed), (model, runs) in zip(tasks, outcomes):
@@ -187,7 +235,7 @@ def reproduce(settings: ReproductionSettings, out_dir, *, progress: bool | None 
         },
         "timing_s": {"simulate": simulated - started, "train_and_evaluate": trained - simulated},
     }
-    table = _table2_text(results)
+    table = table2_text(results)
 
     def plot_split(split: str) -> None:
         predictions = {f"{kind} (seed 0)": model.predict(data[split]) for kind, model in fitted.items()}
@@ -195,10 +243,10 @@ def reproduce(settings: ReproductionSettings, out_dir, *, progress: bool | None 
         plot_predictions(data[split], predictions, out / f"predictions_{split}.png",
                          title=f"one-step prediction, paper-{split}")
 
-    fork_map(plot_split, SPLITS)
+    parallel_map(plot_split, SPLITS, n_jobs=n_jobs)
     text = json.dumps(results, indent=2)
     atomic_write(out / "results.json", lambda f: f.write(text), text=True)
-    report = _report_markdown(results, table)
+    report = report_markdown(results, table)
     atomic_write(out / "report.md", lambda f: f.write(report), text=True)
     return {"results": results, "table": table}
 
@@ -217,82 +265,3 @@ def _lag_check(lagged: dict) -> dict:
             total += diff.size
     return {"tolerance_deg": LAG_MATCH_TOL_DEG, "entries_within": within, "entries": total,
             "abs_difference_deg": differences}
-
-
-def _range_row(stats: dict, index: str) -> list[str]:
-    return [f"{format_number(m)} [{format_number(lo)}–{format_number(hi)}]" for m, lo, hi in
-            zip(stats[index], stats[f"{index}_min"], stats[f"{index}_max"])]
-
-
-def _table2_text(results: dict) -> str:
-    """Table 2's layout: paper, ours (median over seeds), floors; per split and index."""
-    blocks = []
-    n = len(results["floors"]["naive"]["train"]["Qav_deg"])
-    for index in INDEXES:
-        for split in SPLITS:
-            rows = []
-            for kind in ("NIIM", "IIM"):
-                rows.append((f"{kind} paper", results["paper"][kind][split][index]))
-                rows.append((f"{kind} robodyn median", results["robodyn"][kind][split][index]))
-            rows.append(("naive floor", results["floors"]["naive"][split][index]))
-            rows.append(("oracle floor", results["floors"]["oracle"][split][index]))
-            rows.append(("|q(k+1) - q(k-1)|", results["floors"]["lagged"][split][index]))
-            blocks.append(f"{index.split('_')[0]}, {split}\n" + format_table(rows, n))
-    return "\n\n".join(blocks)
-
-
-def _markdown_table(header: list[str], rows: list[list[str]]) -> str:
-    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-    lines += ["| " + " | ".join(row) + " |" for row in rows]
-    return "\n".join(lines)
-
-
-def _report_markdown(results: dict, table: str) -> str:
-    settings = results["settings"]
-    n = len(results["floors"]["naive"]["train"]["Qav_deg"])
-    header = ["row"] + [f"q{j + 1} (deg)" for j in range(n)]
-    sections = [
-        "# Możaryn & Kurek (ICANN 2005), Table 2, reproduced by robodyn",
-        "",
-        f"Protocol: {settings['protocol']}. Plant: {settings['robot']['name']}, controller "
-        f"`{settings['controller']}`, Tp = {settings['Tp']} s, T = {settings['T']} s. "
-        f"Models trained with seeds 0…{settings['seeds'] - 1}, {settings['epochs']} LM epochs; "
-        "our rows are the median over seeds with [min–max].",
-        "",
-    ]
-    for index in INDEXES:
-        for split in SPLITS:
-            rows = []
-            for kind in ("NIIM", "IIM"):
-                rows.append([f"{kind} paper"] + [f"{v:.3f}" for v in results["paper"][kind][split][index]])
-                rows.append([f"{kind} robodyn"] + _range_row(results["robodyn"][kind][split], index))
-            for floor, label in (("naive", "naive floor 2q(k)−q(k−1)"), ("oracle", "oracle floor (true M, H)"),
-                                 ("lagged", "error of predicting q(k−1)")):
-                rows.append([label] + [format_number(v) for v in results["floors"][floor][split][index]])
-            sections += [f"## {index.split('_')[0]}, {split}", "", _markdown_table(header, rows), ""]
-    lag = results["findings"]["iim_rows_equal_lagged_error"]
-    ref, measured = lag["reference"], lag["measured"]
-    sections += [
-        "## What the numbers say",
-        "",
-        f"- The paper's IIM rows match |q(k+1) − q(k−1)|, the error of predicting q(k−1) instead "
-        f"of q(k+1), in {ref['entries_within']} of {ref['entries']} entries within "
-        f"{ref['tolerance_deg']}° on the reference trajectories ({measured['entries_within']} of "
-        f"{measured['entries']} on the measured, chattering q: row 'error of predicting q(k−1)' "
-        "above). That is a two-sample misalignment (READING.md finding 2), not a model's error.",
-        "- The naive predictor 2q(k) − q(k−1) scores below every entry of the paper's Table 2 "
-        "(READING.md finding 1): a score means something only beside it.",
-    ]
-    for kind in ("NIIM", "IIM"):
-        for split in SPLITS:
-            runs = results["robodyn"][kind][split]["seeds"]
-            beats_all = sum(all(run["beats_naive_Qav"]) for run in runs)
-            beats_pairs = sum(sum(run["beats_naive_Qav"]) for run in runs)
-            pairs = sum(len(run["beats_naive_Qav"]) for run in runs)
-            worst_cond = max(run["condition_number"]["max"] for run in runs)
-            sections.append(
-                f"- {kind} on {split}: Qav below the naive floor's for {beats_pairs} of {pairs} "
-                f"(seed, joint) pairs, on every joint for {beats_all} of {len(runs)} seeds; "
-                f"largest condition number of the identified matrix {worst_cond:.3g}.")
-    sections += ["", "Plain-text table:", "", "```", table, "```", ""]
-    return "\n".join(sections)

@@ -10,9 +10,11 @@ Failures of the file system are reported as :class:`robodyn.errors.OutputError` 
 ``RobodynError`` and an ``OSError``) with a one-line message naming the path and the fix.
 Call :func:`check_writable` before long work so that it does not run only to fail at the end.
 
-Temporary files are named ``.<stem>.<random>.tmp<suffix>`` beside the target; they keep the
-target's suffix so that writers which append an extension (``numpy.savez`` adds ``.npz``) do
-not rename them.
+Temporary files are named ``.<stem>.<random>.tmp<suffix>`` beside the target (the stem cut
+short where the name would pass the file system's limit); they keep the target's suffix so
+that writers which append an extension (``numpy.savez`` adds ``.npz``) do not rename them.
+A target name longer than the file system allows is refused by :func:`check_writable`,
+before any work.
 """
 
 from __future__ import annotations
@@ -26,7 +28,7 @@ from typing import IO, Any
 
 from robodyn.errors import OutputError, RobodynError
 
-__all__ = ["check_writable", "atomic_write", "atomic_path"]
+__all__ = ["check_writable", "check_name_length", "atomic_write", "atomic_path"]
 
 _FIX_DIR = "create it first (mkdir -p {d!s}) or choose another output path"
 
@@ -52,6 +54,7 @@ def check_writable(path: str | os.PathLike[str]) -> Path:
     """
     target = Path(path)
     parent = target.parent
+    check_name_length(target)
     if target.is_dir():
         raise OutputError(
             f"cannot write '{target}': it is a directory; fix: give a file name, "
@@ -81,12 +84,42 @@ def check_writable(path: str | os.PathLike[str]) -> Path:
     return target
 
 
+def _name_max(directory: Path) -> int:
+    """The longest file name the file system of ``directory`` allows, bytes (255 if unknown)."""
+    try:
+        return int(os.pathconf(directory if directory.exists() else ".", "PC_NAME_MAX"))
+    except (OSError, ValueError, AttributeError):
+        return 255
+
+
+def check_name_length(target: str | os.PathLike[str]) -> None:
+    """Refuse (OutputError) a name or path longer than the file system allows."""
+    target = Path(target)
+    limit = _name_max(target.parent)
+    length = len(os.fsencode(target.name))
+    if length > limit:
+        raise OutputError(
+            f"cannot write '{str(target)[:60]}…': the file name has {length} bytes, more than the "
+            f"{limit} its file system allows; fix: choose a shorter output name")
+    if len(os.fsencode(str(target.absolute()))) >= 4096:
+        raise OutputError(f"cannot write '{str(target)[:60]}…': the path is longer than the system allows; "
+                          "fix: choose a shorter output path")
+
+
+def _temp_name(target: Path, token: str) -> str:
+    """``.<stem>.<token>.tmp<suffix>``, the stem shortened to keep within the name limit."""
+    extra = f"..{token}.tmp{target.suffix}"
+    room = _name_max(target.parent) - len(os.fsencode(extra))
+    stem = os.fsencode(target.stem)[: max(0, room)].decode("utf-8", "ignore")
+    return f".{stem}.{token}.tmp{target.suffix}"
+
+
 def _create_temp(target: Path) -> tuple[int, Path]:
     """Create and open a fresh temporary file beside `target`; return (fd, path)."""
     flags = os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_BINARY", 0)
     last: OSError | None = None
     for _ in range(100):
-        tmp = target.with_name(f".{target.stem}.{secrets.token_hex(4)}.tmp{target.suffix}")
+        tmp = target.with_name(_temp_name(target, secrets.token_hex(4)))
         try:
             # Mode 0o666 so that the umask, not mkstemp's 0o600, decides the permissions.
             return os.open(tmp, flags, 0o666), tmp

@@ -1,8 +1,23 @@
-"""The paper's structured neural robot models (NIIM, IIM) and their files."""
+"""Identified robot models: the paper's structured networks (NIIM, IIM) and their files.
 
-from .files import FORMAT_VERSION, load_model, save_model
+Layout: :mod:`.network` (sub-networks and analytic Jacobians, :mod:`._kernels` compiled),
+:mod:`.problem` (the least-squares problem built from a dataset), :mod:`.training` (LM on
+every joint, in parallel), :mod:`.base` (what every estimator shares), :mod:`.structured`
+(NIIM, IIM), :mod:`.registry` (kinds by name, ``load_model``).
+"""
+
+from ..io.model_files import FORMAT_VERSION
+from .base import IdentifiedModel
 from .network import StructuredNetwork
+from .registry import MODEL_KINDS, load_model, model_class
 from .structured import IIM, NIIM, SingularInertiaWarning, StructuredModel
 
-__all__ = ["NIIM", "IIM", "StructuredModel", "StructuredNetwork", "SingularInertiaWarning",
-           "load_model", "save_model", "FORMAT_VERSION"]
+
+def save_model(model: IdentifiedModel, path) -> None:
+    """Write a fitted model to ``path`` (.npz), atomically: ``model.save(path)``."""
+    model.save(path)
+
+
+__all__ = ["NIIM", "IIM", "IdentifiedModel", "StructuredModel", "StructuredNetwork",
+           "SingularInertiaWarning", "MODEL_KINDS", "load_model", "model_class", "save_model",
+           "FORMAT_VERSION"]

@@ -113,6 +113,43 @@ class Planar2(Robot):
         d["coulomb"] = self.coulomb.tolist()
         return d
 
+    def pinocchio_model(self) -> Any:
+        """The equivalent Pinocchio model, for the tools that need one (e.g. the regressor).
+
+        The arm moves in the base x–z plane: both joints rotate about -y (so that positive
+        angles lift the links, as in the closed form), joint 2 sits at ``(l1, 0, 0)`` in
+        link 1's frame, link i's centre of mass at ``(lci, 0, 0)``, and gravity is
+        ``[0, 0, -g]``. Each link is a thin rod along its x axis: inertia about the centre
+        of mass ``diag(0, Ii, Ii)`` kg·m² (only ``Iyy = Ii`` enters planar motion; the rod
+        keeps the tensor physically consistent). No armature, no friction (those stay on
+        the robot), no joint limits (Pinocchio's "unbounded", ±float max).
+
+        Returns
+        -------
+        model : pinocchio.Model
+            Two revolute joints ``"joint1"``, ``"joint2"`` and body frames ``"link1"``,
+            ``"link2"``; ``pin.rnea`` on it equals ``M qdd + C qd + G`` of this arm.
+        """
+        import pinocchio as pin  # the closed form itself does not need Pinocchio
+
+        model = pin.Model()
+        model.name = self.name
+        model.gravity = pin.Motion(np.array([0.0, 0.0, -self.g]), np.zeros(3))
+        axis = np.array([0.0, -1.0, 0.0])
+        parent, frame = 0, 0
+        placements = (pin.SE3.Identity(), pin.SE3(np.eye(3), np.array([self.l1, 0.0, 0.0])))
+        for i, (m, lc, inertia) in enumerate(
+            ((self.m1, self.lc1, self.I1), (self.m2, self.lc2, self.I2)), start=1
+        ):
+            joint = pin.JointModelRevoluteUnaligned(axis)
+            jid = model.addJoint(parent, joint, placements[i - 1], f"joint{i}")
+            body = pin.Inertia(m, np.array([lc, 0.0, 0.0]), np.diag([0.0, inertia, inertia]))
+            model.appendBodyToJoint(jid, body, pin.SE3.Identity())
+            frame = model.addJointFrame(jid, frame)
+            frame = model.addBodyFrame(f"link{i}", jid, pin.SE3.Identity(), frame)
+            parent = jid
+        return model
+
     # ------------------------------------------------------------------ kernels
     def _inertia(self, q: NDArray[np.float64]) -> NDArray[np.float64]:
         c2 = np.cos(q[:, 1])

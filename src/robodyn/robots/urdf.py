@@ -23,6 +23,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike
 
+from ..io.atomic import atomic_write
 from .base import RobotError
 from .pinocchio_robot import PinocchioRobot
 
@@ -31,6 +32,10 @@ __all__ = ["URDFRobot", "from_urdf", "to_urdf"]
 _MOVING = {"revolute", "prismatic", "continuous"}
 _UNSUPPORTED = {"floating", "planar"}
 _BIG = repr(float(np.finfo(float).max))  # Pinocchio's own "no limit"
+#: The largest URDF file read, bytes (robot descriptions are kilobytes; meshes are separate files).
+MAX_URDF_BYTES = 16 * 2**20
+#: The most moving joints a URDF robot may have.
+MAX_URDF_JOINTS = 64
 
 
 class URDFRobot(PinocchioRobot):
@@ -90,6 +95,13 @@ def from_urdf(
     if not path.is_file():
         raise _fail(path, "no such file", "check the path to the URDF file")
     try:
+        size = path.stat().st_size
+    except OSError as exc:
+        raise _fail(path, f"cannot be read ({exc.strerror})", "check its permissions") from None
+    if size > MAX_URDF_BYTES:
+        raise _fail(path, f"has {size / 2**20:.0f} MiB, more than the {MAX_URDF_BYTES // 2**20} MiB a URDF may have",
+                    "pass the robot's URDF (meshes stay in their own files)")
+    try:
         raw = path.read_bytes()
     except OSError as exc:
         raise _fail(path, f"cannot be read ({exc.strerror})", "check its permissions") from None
@@ -127,6 +139,9 @@ def from_urdf(
             limit.set("lower", "-" + _BIG)
             limit.set("upper", _BIG)
         moving += kind in _MOVING
+    if moving > MAX_URDF_JOINTS:
+        raise _fail(path, f"has {moving} moving joints, more than the {MAX_URDF_JOINTS} robodyn models",
+                    "pass a manipulator's URDF, or lock joints in the file (type fixed)")
     if moving == 0:
         raise _fail(
             path, "has no revolute, prismatic or continuous joint", "describe the robot's moving joints"
@@ -288,8 +303,5 @@ def to_urdf(robot: PinocchioRobot | pin.Model, path: str | os.PathLike[str] | No
     lines.append("</robot>")
     text = "\n".join(lines) + "\n"
     if path is not None:
-        path = Path(path)
-        tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
-        tmp.write_text(text, encoding="utf-8")
-        os.replace(tmp, path)
+        atomic_write(path, lambda f: f.write(text), text=True)
     return text

@@ -1,0 +1,49 @@
+"""Identification: the joint-torque regressor, base parameters and excitation trajectories.
+
+Units: SI and radians (rad, rad/s, rad/s², N·m, s).
+
+The function :func:`robodyn.identification.regressor.regressor` is not re-exported here:
+its name would shadow its own module (the package keeps module and function names apart).
+
+>>> import robodyn as rd
+>>> from robodyn.identification.regressor import regressor
+>>> Y = regressor(rd.robots.puma560(), [0.1] * 6, [0.2] * 6, [0.3] * 6)
+>>> Y.shape                                   # (n, p): 6 joints, 60 rigid + 18 drive columns
+(6, 78)
+"""
+
+from .excitation import (
+    ExcitationInfo,
+    ExcitationLimits,
+    FourierTrajectory,
+    limits_from_robot,
+    load_trajectory,
+    optimise_excitation,
+    paper_box,
+    save_trajectory,
+)
+from .regressor import (
+    BaseParameters,
+    base_parameters,
+    condition_number,
+    parameter_names,
+    parameter_vector,
+    pinocchio_model,
+)
+
+__all__ = [
+    "BaseParameters",
+    "ExcitationInfo",
+    "ExcitationLimits",
+    "FourierTrajectory",
+    "base_parameters",
+    "condition_number",
+    "limits_from_robot",
+    "load_trajectory",
+    "optimise_excitation",
+    "paper_box",
+    "parameter_names",
+    "parameter_vector",
+    "pinocchio_model",
+    "save_trajectory",
+]

@@ -1,0 +1,541 @@
+"""Bounded, safe reading of ``.npz`` archives from untrusted files (sizes in bytes).
+
+``numpy.load`` trusts its input: a 2 MB member declaring 2 GiB is inflated whole before its
+shape is looked at, a header declaring 10¹⁰ samples allocates before the data turns out to
+be missing, and anything that is not a zip is taken for a pickle. Here instead:
+
+1. :func:`inspect_npz` reads the zip directory and only the ``.npy`` header of each member,
+   never its data, and refuses what is not a plain archive of numeric or text arrays: not a
+   zip (saying what the file looks like), non-``.npy``, duplicated, encrypted, overlapping
+   or non-deflate entries, entries running past the archive, damaged headers, object arrays
+   (pickled data: never loaded), structured dtypes, and declared sizes the entry cannot hold
+   (entry size must be header + data, and at most 1032× the compressed size for deflate).
+2. :func:`read_npz` also checks the declared shapes and dtypes against :class:`NpzLimits`
+   and the caller's :class:`ExpectedArray` (symbolic sizes shared across members), and only
+   then streams the wanted members with ``numpy.lib.format.read_array(allow_pickle=False)``:
+   peak memory is about the size of the arrays returned; other members are never inflated.
+
+Every refusal is one line ``"<source>: <problem>; fix: <what to do>"`` in the exception
+class the caller chose (:class:`~robodyn.errors.DataError` by default); names from the file
+are escaped and cut to 40 characters.
+"""
+
+from __future__ import annotations
+
+import ast
+import codecs
+import math
+import os
+import stat
+import struct
+import zipfile
+import zlib
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import IO
+
+import numpy as np
+from numpy.lib import format as npy_format
+
+from robodyn.errors import DataError, SettingsError
+from robodyn.io.meta import clean_source, quote
+
+__all__ = ["NpzMember", "NpzLimits", "ExpectedArray", "inspect_npz", "read_npz"]
+
+_MiB = 1 << 20
+_GiB = 1 << 30
+#: Largest ``.npy`` header read, bytes (NumPy's own ``max_header_size`` default).
+MAX_HEADER_BYTES = 10_000
+#: Most deflate can expand: each 258-byte match costs at least 2 bits (RFC 1951).
+MAX_DEFLATE_RATIO = 1032
+#: Most dimensions of an array (NumPy 1.x's limit; 2.x allows 64).
+MAX_NDIM = 32
+_KIND_NAMES = {"b": "bool", "i": "int", "u": "unsigned int", "f": "float", "c": "complex",
+               "U": "text", "S": "bytes", "M": "datetime", "m": "timedelta"}
+_FIX_DAMAGED = "the file is damaged or was not written by NumPy: copy it again or re-export it"
+_FIX_SAVE = "save plain numeric or text arrays with numpy.savez or numpy.savez_compressed"
+
+
+@dataclass(frozen=True)
+class NpzMember:
+    """What one ``.npy`` member declares (from its header and the zip directory).
+
+    ``name`` is the key (member name without ``.npy``, as ``numpy.load(...).files``);
+    ``nbytes = prod(shape) * dtype.itemsize`` the declared data size; ``compressed_size``
+    and ``file_size`` the zip directory's sizes; ``header_size`` the ``.npy`` magic and
+    header. A sound member has ``file_size == header_size + nbytes``.
+    """
+
+    name: str
+    shape: tuple[int, ...]
+    dtype: np.dtype
+    fortran_order: bool
+    nbytes: int
+    compressed_size: int
+    file_size: int
+    header_size: int = 0
+
+
+@dataclass(frozen=True)
+class NpzLimits:
+    """Limits :func:`read_npz` checks before anything is allocated.
+
+    ``max_array_bytes`` (2 GiB) and ``max_total_bytes`` (4 GiB) bound each array and their
+    sum; ``max_members`` (64) the entries in the archive, read or not; ``max_ndim`` (8) the
+    dimensions of an array; ``max_text_bytes`` (1 MiB) a text (``U``/``S``) array, where
+    ``U`` takes 4 bytes per character; ``allowed_kinds`` ("biufcUS") the dtype kinds read
+    at all. Object and structured dtypes are always refused.
+    """
+
+    max_array_bytes: int = 2 * _GiB
+    max_total_bytes: int = 4 * _GiB
+    max_members: int = 64
+    max_ndim: int = 8
+    max_text_bytes: int = _MiB
+    allowed_kinds: str = "biufcUS"
+
+    def __post_init__(self) -> None:
+        for name in ("max_array_bytes", "max_total_bytes", "max_members", "max_ndim",
+                     "max_text_bytes"):
+            value = getattr(self, name)
+            if not isinstance(value, int) or isinstance(value, bool) or value < 0:
+                raise SettingsError(f"NpzLimits: {name} = {value!r} is not an integer ≥ 0; "
+                                    f"fix: give {name} in bytes (or a count) as an int")
+
+
+@dataclass(frozen=True)
+class ExpectedArray:
+    """What :func:`read_npz` requires of one member, checked before reading.
+
+    ``kinds``: allowed dtype kinds (``"f"`` float, ``"iuf"`` real numbers, ``"US"`` text).
+    ``shape``: None for any shape, else one entry per dimension: an int (fixed size), None
+    (any size) or a str, a symbol that must be the same size in every member using it, e.g.
+    ``t: ("N",)``, ``q: ("N", "n")``, ``tau: ("N", "n")``; ``()`` is a 0-d array.
+    ``required``: refuse the archive without it. ``what``: what it holds, for the fix
+    (``"the joint torques, shape (N, n) in N·m"``).
+    """
+
+    kinds: str = "iuf"
+    shape: tuple[int | str | None, ...] | None = None
+    required: bool = True
+    what: str = ""
+
+
+class _Bad(Exception):
+    """A refusal: the message without its source, and the fix (made one line by the caller)."""
+
+    def __init__(self, problem: str, fix: str = _FIX_DAMAGED) -> None:
+        super().__init__(problem)
+        self.fix = fix
+
+
+def _size(n: int) -> str:
+    for unit, scale in (("GiB", _GiB), ("MiB", _MiB), ("KiB", 1024)):
+        if n >= scale:
+            return f"{n} bytes ({n / scale:.3g} {unit})"
+    return f"{n} bytes"
+
+
+def _shape_text(shape: tuple[int | str | None, ...]) -> str:
+    dims = ["any" if d is None else str(d) for d in shape]
+    text = "(" + ", ".join(dims) + ("," if len(dims) == 1 else "") + ")"
+    return text if len(text) <= 60 else text[:57] + "…)"
+
+
+def _kinds_text(kinds: str) -> str:
+    named = {"f": "float", "iuf": "real numbers (int or float)", "U": "text", "US": "text"}
+    return named.get(kinds) or " or ".join(dict.fromkeys(_KIND_NAMES.get(k, k) for k in kinds))
+
+
+# --------------------------------------------------------------------------- the file
+
+
+def _open_regular(path: str | os.PathLike[str]) -> IO[bytes]:
+    # O_NONBLOCK: opening a FIFO must not hang; regular files ignore the flag.
+    flags = os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_BINARY", 0)
+    try:
+        fd = os.open(path, flags)
+    except FileNotFoundError:
+        raise _Bad("no such file", "check the path") from None
+    except OSError as exc:
+        raise _Bad(f"cannot open the file ({exc.strerror or type(exc).__name__})",
+                   "check the path and its permissions") from None
+    if not stat.S_ISREG(os.fstat(fd).st_mode):
+        os.close(fd)
+        raise _Bad("not a regular file", "give the path of an .npz file")
+    return os.fdopen(fd, "rb")
+
+
+def _looks_like(head: bytes) -> tuple[str, str]:
+    """What a file that is not a zip looks like, and the fix (from its first bytes only)."""
+    unpack, export = "decompress it ({}) if it holds an .npz", "export the arrays with numpy.savez"
+    magics = [(b"\x1f\x8b", "a gzip file", unpack.format("gunzip")),
+              (b"BZh", "a bzip2 file", unpack.format("bunzip2")),
+              (b"\xfd7zXZ\x00", "an xz file", unpack.format("unxz")),
+              (b"\x28\xb5\x2f\xfd", "a zstd file", unpack.format("unzstd")),
+              (b"\x93NUMPY", "a single .npy array", "save the arrays together with numpy.savez"),
+              (b"\x89HDF\r\n\x1a\n", "an HDF5 file", export), (b"PAR1", "a Parquet file", export),
+              (b"PK", "a damaged zip archive", "copy the file again or re-export it")]
+    for magic, what, fix in magics:
+        if head.startswith(magic):
+            return what, fix
+    if len(head) > 1 and head[0] == 0x80 and 2 <= head[1] <= 5:
+        return "a Python pickle", "robodyn never loads pickles (they can run code): " + _FIX_SAVE
+    try:
+        text = codecs.getincrementaldecoder("utf-8")().decode(head, final=False)
+    except UnicodeDecodeError:
+        text = ""
+    if text and all(c.isprintable() or c in "\r\n\t" for c in text):
+        kind = "JSON text" if text.lstrip()[:1] in "{[" else (
+            "text (CSV?)" if "," in text.split("\n", 1)[0] else "text")
+        return kind, "a CSV log must be named .csv; otherwise give the .npz written by numpy.savez"
+    return "an unknown binary format", "give an .npz written by numpy.savez"
+
+
+_EOCD = struct.Struct("<4s4H2LH")  # end of central directory record
+_EOCD64_LOCATOR = struct.Struct("<4sLQL")
+_EOCD64 = struct.Struct("<4sQ2H2L4Q")
+_LOCAL = struct.Struct("<4s5H3L2H")  # local file header
+
+
+def _declared_entries(fh: IO[bytes], size: int) -> int | None:
+    """Entries the end-of-directory record declares (read before zipfile parses them)."""
+    tail_len = min(size, _EOCD.size + 65535)
+    fh.seek(size - tail_len)
+    tail = fh.read(tail_len)
+    at = tail.rfind(b"PK\x05\x06")
+    if at < 0 or len(tail) - at < _EOCD.size:
+        return None
+    entries = _EOCD.unpack_from(tail, at)[4]
+    if entries == 0xFFFF and at >= _EOCD64_LOCATOR.size:  # zip64: the count is elsewhere
+        sig, _, offset, _ = _EOCD64_LOCATOR.unpack_from(tail, at - _EOCD64_LOCATOR.size)
+        if sig == b"PK\x06\x07" and offset + _EOCD64.size <= size:
+            fh.seek(offset)
+            record = fh.read(_EOCD64.size)
+            if record[:4] == b"PK\x06\x06":
+                entries = _EOCD64.unpack(record)[7]
+    return entries
+
+
+def _check_entries(zf: zipfile.ZipFile, fh: IO[bytes]) -> None:
+    """Refuse entries that are not plain .npy data laid out one after the other."""
+    seen: set[str] = set()
+    for info in zf.infolist():
+        name = quote(info.filename)
+        if not info.filename.endswith(".npy"):
+            raise _Bad(f"member {name} is not a .npy array", _FIX_SAVE)
+        if info.filename in seen:
+            raise _Bad(f"member {name} appears twice")
+        seen.add(info.filename)
+        if info.flag_bits & 0x1:
+            raise _Bad(f"member {name} is encrypted")
+        if info.compress_type not in (zipfile.ZIP_STORED, zipfile.ZIP_DEFLATED):
+            raise _Bad(f"member {name} uses zip compression method {info.compress_type}, "
+                       "not stored or deflate as NumPy writes")
+        if info.compress_type == zipfile.ZIP_STORED and info.file_size != info.compress_size:
+            raise _Bad(f"member {name} is stored uncompressed but declares {info.file_size} "
+                       f"bytes in {info.compress_size}")
+        if info.file_size > MAX_DEFLATE_RATIO * info.compress_size + 1024:
+            raise _Bad(f"member {name} declares {_size(info.file_size)} from "
+                       f"{info.compress_size} compressed bytes, more than deflate can expand")
+    previous_end, previous = 0, ""
+    for info in sorted(zf.infolist(), key=lambda i: i.header_offset):
+        name = quote(info.filename)
+        fh.seek(info.header_offset)
+        local = fh.read(_LOCAL.size)
+        if len(local) < _LOCAL.size or local[:4] != b"PK\x03\x04":
+            raise _Bad(f"member {name} has no local zip header where the directory points")
+        name_len, extra_len = _LOCAL.unpack(local)[9:11]
+        if info.header_offset < previous_end:
+            raise _Bad(f"members {quote(previous)} and {name} overlap in the archive")
+        previous_end = info.header_offset + _LOCAL.size + name_len + extra_len + info.compress_size
+        previous = info.filename
+        if previous_end > zf.start_dir:
+            raise _Bad(f"member {name} declares {info.compress_size} bytes, more than the "
+                       "archive holds for it")
+
+
+def _open_zip(fh: IO[bytes], max_members: int) -> zipfile.ZipFile:
+    size = os.fstat(fh.fileno()).st_size
+    head = fh.read(512)
+    if not head:
+        raise _Bad("is empty (0 bytes), not an .npz archive", "give an .npz written by "
+                   "numpy.savez (the file may have been cut off while copying)")
+    if not head.startswith((b"PK\x03\x04", b"PK\x05\x06")):
+        what, fix = _looks_like(head)
+        raise _Bad(f"is {what}, not an .npz (zip) archive", fix)
+    entries = _declared_entries(fh, size)
+    if entries is None:
+        raise _Bad("starts like a zip archive but its directory is missing (truncated?)",
+                   "copy the file again or re-export it")
+    too_many = "keep only the arrays that belong together in one file"
+    if entries > max_members:  # before zipfile builds an object per entry
+        raise _Bad(f"the archive lists {entries} members, more than the limit of {max_members}",
+                   too_many)
+    try:
+        fh.seek(0)
+        zf = zipfile.ZipFile(fh)
+    except (zipfile.BadZipFile, OSError, ValueError, EOFError, NotImplementedError,
+            struct.error, IndexError, KeyError, OverflowError) as exc:
+        raise _Bad(f"starts like a zip archive but is damaged ({type(exc).__name__})",
+                   "copy the file again or re-export it") from None
+    try:
+        if len(zf.infolist()) > max_members:
+            raise _Bad(f"the archive lists {len(zf.infolist())} members, more than the limit "
+                       f"of {max_members}", too_many)
+        _check_entries(zf, fh)
+    except _Bad:
+        zf.close()
+        raise
+    return zf
+
+
+# ---------------------------------------------------------------------- .npy headers
+
+
+def _read_exact(fp: IO[bytes], n: int, what: str) -> bytes:
+    data = b""
+    while len(data) < n:
+        chunk = fp.read(n - len(data))
+        if not chunk:
+            raise _Bad(f"ends inside its .npy {what}")
+        data += chunk
+    return data
+
+
+def _parse_header(fp: IO[bytes]) -> tuple[tuple[int, ...], bool, np.dtype, int]:
+    """Shape, fortran_order, dtype and header size of the .npy stream `fp` (header only)."""
+    magic = _read_exact(fp, 8, "magic")
+    if magic[:6] != b"\x93NUMPY":
+        raise _Bad("does not start with the .npy magic bytes")
+    version = (magic[6], magic[7])
+    if version not in ((1, 0), (2, 0), (3, 0)):
+        raise _Bad(f"uses .npy format version {version[0]}.{version[1]}, which NumPy does not write")
+    length_format = "<H" if version == (1, 0) else "<I"
+    length_size = struct.calcsize(length_format)
+    (length,) = struct.unpack(length_format, _read_exact(fp, length_size, "header length"))
+    if length > MAX_HEADER_BYTES:
+        raise _Bad(f"declares a .npy header of {length} bytes (at most {MAX_HEADER_BYTES})")
+    damaged = "has a damaged .npy header ({})"
+    raw = _read_exact(fp, length, "header")
+    try:
+        header = ast.literal_eval(raw.decode("utf-8" if version == (3, 0) else "latin-1"))
+    except (SyntaxError, ValueError, TypeError, MemoryError, RecursionError, UnicodeDecodeError):
+        raise _Bad(damaged.format("not a Python dict literal")) from None
+    if not isinstance(header, dict) or set(header) != {"descr", "fortran_order", "shape"}:
+        raise _Bad(damaged.format("not the keys descr, fortran_order, shape"))
+    shape, fortran_order = header["shape"], header["fortran_order"]
+    if not (isinstance(shape, tuple) and all(type(d) is int and d >= 0 for d in shape)):
+        raise _Bad(damaged.format("shape is not a tuple of sizes ≥ 0"))
+    if len(shape) > MAX_NDIM:
+        raise _Bad(f"declares {len(shape)} dimensions (at most {MAX_NDIM})")
+    if not isinstance(fortran_order, bool):
+        raise _Bad(damaged.format("fortran_order is not True or False"))
+    try:
+        dtype = npy_format.descr_to_dtype(header["descr"])
+    except Exception:  # noqa: BLE001 - whatever NumPy raises, the descr is not a dtype
+        raise _Bad(damaged.format("descr is not a dtype")) from None
+    if dtype.hasobject:
+        raise _Bad("holds Python objects (pickled data), which robodyn never loads from a "
+                   "file: it could run code", "save numeric arrays (numpy.asarray(x, dtype=float))")
+    if dtype.fields is not None or dtype.subdtype is not None or dtype.kind == "V":
+        raise _Bad(f"has a structured dtype ({quote(str(dtype))}), not plain numbers or text",
+                   _FIX_SAVE)
+    if dtype.itemsize == 0:
+        raise _Bad(f"has the zero-size dtype {dtype}", _FIX_SAVE)
+    # Sizes of 0 aside, a dimension product above 2**62 bytes is beyond every machine.
+    if math.prod(max(d, 1) for d in shape) * dtype.itemsize > 1 << 62:
+        raise _Bad(f"declares the impossible shape {_shape_text(shape)}")
+    return shape, fortran_order, dtype, 8 + length_size + length
+
+
+def _inspect_open(zf: zipfile.ZipFile) -> dict[str, NpzMember]:
+    members: dict[str, NpzMember] = {}
+    for info in zf.infolist():
+        key = info.filename[: -len(".npy")]
+        try:
+            with zf.open(info) as fp:
+                shape, fortran, dtype, header_size = _parse_header(fp)
+        except _Bad as exc:
+            raise _Bad(f"key {quote(key)} {exc}", exc.fix) from None
+        except (zipfile.BadZipFile, OSError, EOFError, zlib.error, ValueError,
+                RuntimeError, NotImplementedError) as exc:
+            raise _Bad(f"key {quote(key)} cannot be read ({type(exc).__name__})") from None
+        members[key] = NpzMember(key, shape, dtype, fortran, math.prod(shape) * dtype.itemsize,
+                                 info.compress_size, info.file_size, header_size)
+    return members
+
+
+def _check_holds(m: NpzMember) -> None:
+    """The zip entry must hold exactly the header and the declared data."""
+    held = m.file_size - m.header_size
+    if held != m.nbytes:
+        raise _Bad(f"key {quote(m.name)} declares shape {_shape_text(m.shape)} {m.dtype} = "
+                   f"{_size(m.nbytes)}, but its zip entry holds {_size(max(held, 0))} of data")
+
+
+def inspect_npz(
+    path: str | os.PathLike[str],
+    *,
+    source: str | None = None,
+    max_members: int = 64,
+    error: type[Exception] = DataError,
+) -> dict[str, NpzMember]:
+    """Describe the members of an ``.npz`` archive from its zip directory and headers only.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The archive.
+    source : str, optional
+        Name for messages; default ``str(path)``.
+    max_members : int, default 64
+        Most entries accepted, checked before the zip directory is parsed.
+    error : exception class, default DataError
+        What to raise (e.g. :class:`~robodyn.errors.ModelFileError` for model files).
+
+    Returns
+    -------
+    dict of str to NpzMember
+        By key, in archive order.
+
+    Raises
+    ------
+    error
+        One line naming the file and the member: see the module docstring.
+    """
+    source = clean_source(path if source is None else source)
+    try:
+        with _open_regular(path) as fh, _open_zip(fh, max_members) as zf:
+            members = _inspect_open(zf)
+        for m in members.values():
+            _check_holds(m)
+    except _Bad as exc:
+        raise error(f"{source}: {exc}; fix: {exc.fix}") from None
+    return members
+
+
+# ------------------------------------------------------------------------- reading
+
+
+def _check_limits(m: NpzMember, limits: NpzLimits) -> None:
+    if m.dtype.kind not in limits.allowed_kinds:
+        raise _Bad(f"key {quote(m.name)} has dtype {m.dtype}, which robodyn does not read", _FIX_SAVE)
+    if len(m.shape) > limits.max_ndim:
+        raise _Bad(f"key {quote(m.name)} has {len(m.shape)} dimensions, more than the limit "
+                   f"max_ndim = {limits.max_ndim}", "store it with fewer dimensions")
+    name = "max_text_bytes" if m.dtype.kind in "US" else "max_array_bytes"
+    if m.nbytes > getattr(limits, name):
+        raise _Bad(f"key {quote(m.name)} declares shape {_shape_text(m.shape)} {m.dtype} = "
+                   f"{_size(m.nbytes)}, more than the limit {name} = {_size(getattr(limits, name))}",
+                   f"split the data into smaller files, or raise NpzLimits.{name} if you trust it")
+
+
+def _check_expected(members: Mapping[str, NpzMember], expect: Mapping[str, ExpectedArray]) -> None:
+    found = ", ".join(quote(k) for k in list(members)[:10]) + (", …" if len(members) > 10 else "")
+    bound: dict[str, tuple[int, str]] = {}  # symbol -> (size, key that set it)
+    for key, spec in expect.items():
+        m, named = members.get(key), f"key {quote(key)}"
+        fix = f"save {spec.what or _kinds_text(spec.kinds) + ' values'} under the {named}"
+        if m is None:
+            if spec.required:
+                raise _Bad(f"{named} is missing (found: {found or 'none'})", fix)
+            continue
+        shape = _shape_text(m.shape)
+        if m.dtype.kind not in spec.kinds:
+            raise _Bad(f"{named} has dtype {m.dtype} ({_KIND_NAMES.get(m.dtype.kind, '?')}), "
+                       f"but must be {_kinds_text(spec.kinds)}", fix)
+        if spec.shape is None:
+            continue
+        if len(m.shape) != len(spec.shape):
+            raise _Bad(f"{named} has shape {shape} ({len(m.shape)}-D), but must be "
+                       f"{_shape_text(spec.shape)} ({len(spec.shape)}-D)", fix)
+        for axis, (size, want) in enumerate(zip(m.shape, spec.shape)):
+            if isinstance(want, str) and bound.setdefault(want, (size, key))[0] != size:
+                raise _Bad(f"{named} has shape {shape}: axis {axis} is {size}, but {want} = "
+                           f"{bound[want][0]} from key {quote(bound[want][1])}",
+                           f"{fix}, with {want} the same in every array")
+            if isinstance(want, int) and size != want:
+                raise _Bad(f"{named} has shape {shape}, but must be {_shape_text(spec.shape)}", fix)
+
+
+def _read_member(zf: zipfile.ZipFile, m: NpzMember) -> np.ndarray:
+    try:
+        with zf.open(m.name + ".npy") as fp:
+            array = npy_format.read_array(fp, allow_pickle=False,
+                                             max_header_size=MAX_HEADER_BYTES)
+            trailing = fp.read(1)  # reaches the end of the entry, where zipfile checks the CRC
+    except MemoryError:
+        raise _Bad(f"key {quote(m.name)} needs {_size(m.nbytes)} and there is not enough memory",
+                   "free memory or split the data into smaller files") from None
+    except (zipfile.BadZipFile, OSError, EOFError, zlib.error, ValueError,
+            RuntimeError, NotImplementedError) as exc:
+        raise _Bad(f"key {quote(m.name)} has damaged data ({type(exc).__name__})") from None
+    if trailing or array.shape != m.shape or array.dtype != m.dtype:
+        raise _Bad(f"key {quote(m.name)} changed while it was read",
+                   "read the file when nothing is writing it")
+    return array
+
+
+def read_npz(
+    path: str | os.PathLike[str],
+    limits: NpzLimits = NpzLimits(),
+    *,
+    source: str | None = None,
+    error: type[Exception] = DataError,
+    expect: Mapping[str, ExpectedArray] | None = None,
+) -> dict[str, np.ndarray]:
+    """Read the arrays of an ``.npz`` archive once its headers show that they fit.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The archive.
+    limits : NpzLimits
+        Size, ndim, member-count and dtype-kind limits, checked before allocating.
+    source : str, optional
+        Name for messages; default ``str(path)``.
+    error : exception class, default DataError
+        What to raise.
+    expect : mapping of str to ExpectedArray, optional
+        The members wanted and what each must be; only these are read, the others are
+        inspected but never inflated. Default: read every member.
+
+    Returns
+    -------
+    dict of str to ndarray
+        By key; dtypes, shapes and memory order as stored.
+
+    Raises
+    ------
+    error
+        One line naming the file and the key: what :func:`inspect_npz` refuses, a member
+        over a limit, a required member missing (listing those found), a dtype kind or a
+        shape not as expected, or data found damaged while reading.
+
+    Examples
+    --------
+    >>> expect = {"t": ExpectedArray("iuf", ("N",)), "q": ExpectedArray("iuf", ("N", "n")),
+    ...           "tau": ExpectedArray("iuf", ("N", "n")),
+    ...           "meta": ExpectedArray("US", (), required=False)}
+    >>> arrays = read_npz("log.npz", NpzLimits(), expect=expect)  # doctest: +SKIP
+    """
+    source = clean_source(path if source is None else source)
+    try:
+        with _open_regular(path) as fh, _open_zip(fh, limits.max_members) as zf:
+            members = _inspect_open(zf)
+            wanted = list(members) if expect is None else [k for k in expect if k in members]
+            for key in wanted:
+                _check_limits(members[key], limits)
+            for m in members.values():
+                _check_holds(m)
+            _check_expected(members, expect or {})
+            total = sum(members[key].nbytes for key in wanted)
+            if total > limits.max_total_bytes:
+                raise _Bad(f"the arrays to read declare {_size(total)} together, more than the "
+                           f"limit max_total_bytes = {_size(limits.max_total_bytes)}",
+                           "split the data into smaller files, or raise "
+                           "NpzLimits.max_total_bytes if you trust it")
+            return {key: _read_member(zf, members[key]) for key in wanted}
+    except _Bad as exc:
+        raise error(f"{source}: {exc}; fix: {exc.fix}") from None

@@ -1,0 +1,181 @@
+"""What every identified model shares: settings, the fitted check, the data check, files.
+
+Units: q in rad, q̇ in rad/s, γ in rad/s², τ in N·m, Tp in s, M in kg·m².
+
+An identified model is an estimator in the scikit-learn manner: ``__init__`` stores its
+hyperparameters (keyword-only) and nothing else, ``fit`` validates, learns and returns
+``self``, learned state ends in ``_``. It offers the interface a controller uses, as a
+robot does:
+
+- ``inertia(q)`` (N, n, n) and ``bias(q, qd)`` (N, n): the continuous-time M(q) and
+  H(q, q̇) = C(q, q̇) q̇ + G(q) (friction included where the model has it);
+- ``predict(dataset)``: one-step predictions q(k+1), (N−2, n).
+
+A model kind is saved by :meth:`IdentifiedModel.save` through :mod:`robodyn.io.model_files`:
+the kind gives its learned arrays and a JSON state (:meth:`to_state`), and is rebuilt from
+its hyperparameters and that state (:meth:`from_state`); the file stores every
+hyperparameter, so a loaded model has exactly the settings of the saved one.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import inspect
+import math
+from typing import Any, ClassVar
+
+import numpy as np
+
+from ..data import Dataset
+from ..errors import DataError, ModelFileError, NotFittedError, SettingsError
+from ..io.model_files import write_model_file
+from ..lm import LMSettings
+
+__all__ = ["IdentifiedModel", "TP_RTOL", "check_dataset"]
+
+#: Relative tolerance when a dataset's Tp is compared with a model's.
+TP_RTOL = 1e-6
+
+
+def check_dataset(value: Any, what: str = "dataset") -> Dataset:
+    """``value`` if it is a :class:`~robodyn.data.Dataset`; else a TypeError naming the fix."""
+    if isinstance(value, Dataset):
+        return value
+    hint = ("load it first with rd.load_dataset(path)" if isinstance(value, (str, bytes))
+            or hasattr(value, "__fspath__") else
+            "build one with rd.Dataset(t, q, tau) or load a file with rd.load_dataset(path)")
+    raise TypeError(f"{what} must be a robodyn Dataset, got {type(value).__name__}; {hint}")
+
+
+def _encode_setting(value: Any) -> Any:
+    """A hyperparameter as JSON: tuples as lists, LMSettings as a dict tagged with its type."""
+    if isinstance(value, LMSettings):
+        return {"LMSettings": dataclasses.asdict(value)}
+    if isinstance(value, tuple):
+        return [_encode_setting(v) for v in value]
+    return value
+
+
+class IdentifiedModel:
+    """Base class of robodyn's identified models. Use a model kind (``NIIM``, ``IIM``, ...).
+
+    Subclasses set :attr:`kind` (the name in model files and the registry), implement
+    ``fit``, ``predict``, ``inertia``, ``bias``, :meth:`to_state` and :meth:`from_state`,
+    and list every hyperparameter as a keyword-only argument of ``__init__`` stored under
+    its own name.
+    """
+
+    kind: ClassVar[str] = ""
+    #: hyperparameters that are not stored in model files (how a fit runs, not what it is)
+    runtime_params: ClassVar[tuple[str, ...]] = ("progress", "n_jobs")
+    #: hyperparameters holding tuples (restored as tuples from a file's JSON lists)
+    tuple_params: ClassVar[tuple[str, ...]] = ()
+
+    # -- hyperparameters --------------------------------------------------------------------
+    @classmethod
+    def _param_names(cls) -> list[str]:
+        signature = inspect.signature(cls.__init__)
+        return [name for name, p in signature.parameters.items()
+                if name != "self" and p.kind == p.KEYWORD_ONLY]
+
+    def get_params(self) -> dict[str, Any]:
+        """Every hyperparameter by name, as given to ``__init__`` (scikit-learn's convention)."""
+        return {name: getattr(self, name) for name in self._param_names()}
+
+    def stored_params(self) -> dict[str, Any]:
+        """The hyperparameters a model file keeps, as JSON values."""
+        return {name: _encode_setting(value) for name, value in self.get_params().items()
+                if name not in self.runtime_params}
+
+    @classmethod
+    def params_from_json(cls, stored: dict[str, Any], source: str) -> dict[str, Any]:
+        """Hyperparameters from a model file's JSON (see :meth:`stored_params`), checked.
+
+        Raises :class:`~robodyn.errors.ModelFileError` for unknown names or settings the
+        estimator refuses.
+        """
+        known = set(cls._param_names()) - set(cls.runtime_params)
+        unknown = sorted(set(stored) - known)
+        if unknown:
+            raise ModelFileError(f"{source}: unknown setting(s) {unknown[:5]} for a {cls.kind} model; "
+                                 "fix: write the file with this robodyn version, or retrain")
+        params: dict[str, Any] = {}
+        for name, value in stored.items():
+            if isinstance(value, dict) and set(value) == {"LMSettings"} and isinstance(value["LMSettings"], dict):
+                try:
+                    value = LMSettings(**value["LMSettings"])
+                except (TypeError, SettingsError) as exc:
+                    raise ModelFileError(f"{source}: setting {name!r} is not valid LM settings "
+                                         f"({' '.join(str(exc).split())[:200]}); fix: retrain the model") from None
+            elif name in cls.tuple_params and isinstance(value, list):
+                value = tuple(value)
+            params[name] = value
+        try:
+            cls(**params)._validate_params()
+        except (SettingsError, TypeError) as exc:
+            raise ModelFileError(f"{source}: its settings are not valid ({' '.join(str(exc).split())[:200]}); "
+                                 "fix: retrain the model") from None
+        return params
+
+    def _validate_params(self) -> None:
+        """Check the hyperparameters (called by ``fit``); raise SettingsError naming the fix."""
+
+    def __repr__(self) -> str:
+        shown = ", ".join(f"{k}={v!r}" for k, v in self.get_params().items() if k not in self.runtime_params)
+        return f"{type(self).__name__}({shown})"
+
+    # -- fitted state -------------------------------------------------------------------------
+    def _check_fitted(self) -> None:
+        if not hasattr(self, "n_"):
+            raise NotFittedError(f"this {type(self).__name__} is not fitted yet; "
+                                 "fix: call fit(dataset) first, or load a model with rd.load_model(path)")
+
+    def check_compatible(self, dataset: Dataset, *, n: int | None = None, Tp: float | None = None) -> None:
+        """Refuse data of another robot (n) or another sampling time (Tp) with a DataError."""
+        dataset = check_dataset(dataset)
+        n = self.n_ if n is None else n
+        Tp = self.Tp_ if Tp is None else Tp
+        if dataset.n != n:
+            raise DataError(f"the data have {dataset.n} joints but the model has {n}; "
+                            "fix: use data of the robot the model was trained on")
+        if abs(dataset.Tp - Tp) > TP_RTOL * Tp:
+            raise DataError(
+                f"the data's sampling time Tp = {dataset.Tp:g} s differs from the model's {Tp:g} s "
+                f"(relative tolerance {TP_RTOL:g}); fix: resample the data or train a model at this Tp")
+
+    def _as_states(self, q: Any, name: str = "q") -> tuple[np.ndarray, bool]:
+        """``q`` as (N, n) float64 and whether one state (n,) was given."""
+        self._check_fitted()
+        a = np.asarray(q, dtype=float)
+        if a.ndim not in (1, 2) or a.shape[-1] != self.n_:
+            raise SettingsError(f"{name} has shape {a.shape}; fix: pass ({self.n_},) for one state "
+                                f"or (N, {self.n_}) for N states")
+        return np.atleast_2d(a), a.ndim == 1
+
+    def inverse_inertia(self, q: Any) -> np.ndarray:
+        """M(q)⁻¹, (N, n, n) for q (N, n) or (n, n) for q (n,); pseudo-inverse where singular."""
+        return np.linalg.pinv(self.inertia(q))
+
+    # -- files ------------------------------------------------------------------------------------
+    def to_state(self) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+        """The learned state: float arrays by name and a JSON-serialisable dict."""
+        raise NotImplementedError
+
+    @classmethod
+    def from_state(cls, params: dict[str, Any], arrays: dict[str, np.ndarray], state: dict[str, Any],
+                   *, n: int, Tp: float, source: str) -> "IdentifiedModel":
+        """A fitted model from :meth:`to_state`'s output; ModelFileError where it does not fit."""
+        raise NotImplementedError
+
+    def save(self, path) -> None:
+        """Write the fitted model to ``path`` (.npz), atomically; read it with ``rd.load_model``."""
+        self._check_fitted()
+        arrays, state = self.to_state()
+        write_model_file(path, kind=self.kind, n=self.n_, Tp=self.Tp_, params=self.stored_params(),
+                         state=state, arrays=arrays)
+
+
+def finite_positive(value: Any) -> bool:
+    """True for a real, finite number > 0 (not a bool)."""
+    return (isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, bool)
+            and math.isfinite(value) and value > 0)

@@ -1,0 +1,49 @@
+"""The model kinds robodyn knows, by name, and loading a model file into the right one.
+
+A new model kind is one module with an :class:`~.base.IdentifiedModel` subclass and one
+line in :data:`MODEL_KINDS` (its file name in the CLI is the lower-case key).
+"""
+
+from __future__ import annotations
+
+from ..errors import ModelFileError
+from ..io.model_files import read_model_file
+from .base import IdentifiedModel
+from .structured import IIM, NIIM
+
+__all__ = ["MODEL_KINDS", "load_model", "model_class"]
+
+#: kind (as in model files) -> estimator class
+MODEL_KINDS: dict[str, type[IdentifiedModel]] = {
+    "NIIM": NIIM,
+    "IIM": IIM,
+}
+
+
+def model_class(name: str) -> type[IdentifiedModel]:
+    """The estimator class of a kind, by its name in files (``"NIIM"``) or the CLI (``"niim"``)."""
+    for kind, cls in MODEL_KINDS.items():
+        if name in (kind, kind.lower()):
+            return cls
+    raise KeyError(name)
+
+
+def load_model(path) -> IdentifiedModel:
+    """Read a model written by ``model.save(path)``: any kind, the same settings, fitted.
+
+    Raises
+    ------
+    ModelFileError
+        If the file is missing, damaged, of an unknown format version or kind, or its arrays
+        do not fit its metadata (one line naming the file and the fix).
+    """
+    contents = read_model_file(path)
+    source = str(path)
+    cls = MODEL_KINDS.get(contents.kind)
+    if cls is None:
+        known = ", ".join(MODEL_KINDS)
+        raise ModelFileError(f"{source}: unknown model kind {contents.kind[:40]!r}; fix: pass a model "
+                             f"file of one of the kinds {known}, written by robodyn")
+    params = cls.params_from_json(contents.params, source)
+    return cls.from_state(params, contents.arrays, contents.state, n=contents.n, Tp=contents.Tp,
+                          source=source)
