@@ -342,6 +342,29 @@ def test_too_many_members_refused_before_the_directory_is_parsed(tmp_path):
     assert len(inspect_npz(path, max_members=100)) == 65
 
 
+def with_zip64_end_record(path: Path) -> None:
+    """Rewrite the end of a small zip the zip64 way: the classic record says 0xFFFF entries."""
+    data = path.read_bytes()
+    at = data.rindex(b"PK\x05\x06")
+    entries, cd_size, cd_offset = struct.unpack_from("<HLL", data, at + 10)
+    record = struct.pack("<4sQ2H2L4Q", b"PK\x06\x06", 44, 45, 45, 0, 0, entries, entries,
+                         cd_size, cd_offset)
+    locator = struct.pack("<4sLQL", b"PK\x06\x07", 0, at, 1)
+    eocd = struct.pack("<4s4H2LH", b"PK\x05\x06", 0, 0, 0xFFFF, 0xFFFF, cd_size, cd_offset, 0)
+    path.write_bytes(data[:at] + record + locator + eocd)
+
+
+def test_zip64_end_record_is_counted(tmp_path):
+    good = write_zip(tmp_path / "good.npz", dataset_members())
+    with_zip64_end_record(good)
+    assert sorted(read_npz(good, expect=DATASET)) == ["q", "t", "tau"]
+    many = write_zip(tmp_path / "many.npz", {f"a{i}.npy": npy(np.zeros(1)) for i in range(65)})
+    with_zip64_end_record(many)
+    with pytest.raises(DataError) as info:
+        inspect_npz(many)
+    assert "lists 65 members" in check_refusal(info.value, str(many))
+
+
 def test_crc_mismatch_is_found_on_reading(tmp_path):
     path = write_zip(tmp_path / "log.npz", dataset_members(N=1000))
     data = bytearray(path.read_bytes())

@@ -1,7 +1,5 @@
 """``python -m robodyn``: the same as the ``robodyn`` command."""
 
-import sys
+from .cli import run
 
-from .cli import main
-
-sys.exit(main())
+run()

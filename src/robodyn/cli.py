@@ -30,280 +30,55 @@ def _install_signal_handlers() -> None:
     signal.signal(signal.SIGINT, signal.default_int_handler)
 
 
-import argparse  # noqa: E402  (the package imports nothing heavy: robodyn/__init__ is lazy)
-import os  # noqa: E402
-import traceback  # noqa: E402
-from pathlib import Path  # noqa: E402
-
-from .errors import RobodynError, SettingsError  # noqa: E402
-
-__all__ = ["main"]
-
-
-class _Parser(argparse.ArgumentParser):
-    """argparse that exits with status 2 and one line, like the rest of the CLI."""
-
-    def error(self, message: str):
-        self.exit(EXIT_USAGE, f"robodyn: error: {message} (see '{self.prog} --help')\n")
-
-
-def _integer(minimum: int, maximum: int):
-    def parse(text: str) -> int:
-        # Non-numbers get the same message: argparse would otherwise name this function.
-        try:
-            value = int(text)
-        except ValueError:
-            value = minimum - 1
-        if not minimum <= value <= maximum:
-            raise argparse.ArgumentTypeError(f"must be an integer from {minimum} to {maximum}, got {text[:30]!r}")
-        return value
-
-    parse.__name__ = "integer"
-    return parse
-
-
-def _nonnegative_float(text: str) -> float:
-    import math
-
-    try:
-        value = float(text)
-    except ValueError:
-        value = float("nan")
-    if not (math.isfinite(value) and value >= 0):
-        raise argparse.ArgumentTypeError(f"must be a non-negative number, got {text[:30]!r}")
-    return value
-
-
-_nonnegative_float.__name__ = "number"
-
-#: CLI names of the model kinds (the registry's kinds, lower case)
-MODEL_CHOICES = ("niim", "iim")
-#: Upper bounds of options that size the work (each refused above with a message naming it)
-MAX_EPOCHS = 10**7
-MAX_SEEDS = 1000
-MAX_HIDDEN = 1000
-
-
-def _build_parser() -> argparse.ArgumentParser:
-    from . import __version__
-
-    parser = _Parser(prog="robodyn", description=__doc__.splitlines()[0])
-    parser.add_argument("--version", action="version", version=f"robodyn {__version__}")
-    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
-
-    sim = sub.add_parser("simulate", help="simulate a robot along a preset trajectory; write a dataset")
-    sim.add_argument("--preset", required=True, choices=["paper-test", "paper-train"])
-    sim.add_argument("--robot", default="puma560", help="robot name (default puma560)")
-    sim.add_argument("--controller", default="smc-sign", choices=["smc-sign", "smc-sat", "computed-torque"],
-                     help="smc-sign: classic chattering sliding mode (default); smc-sat: boundary layer")
-    sim.add_argument("--seed", type=_integer(0, 2**32 - 1), default=0, help="seed of the measurement noise")
-    sim.add_argument("--noise-deg", type=_nonnegative_float, default=0.0,
-                     help="std of Gaussian noise on recorded q, degrees (default 0)")
-    sim.add_argument("--quantum-deg", type=_nonnegative_float, default=0.0,
-                     help="encoder resolution of recorded q, degrees (default 0: off)")
-    sim.add_argument("--friction", action="store_true", help="switch the plant's joint friction on")
-    sim.add_argument("--out", required=True, help="dataset file, .npz or .csv")
-    sim.add_argument("--plot", help="figure of trajectories and torques, .png")
-
-    train = sub.add_parser("train", help="train a model on a dataset; write a model file")
-    train.add_argument("--model", required=True, choices=list(MODEL_CHOICES))
-    train.add_argument("--data", required=True, help="training dataset, .npz or .csv")
-    train.add_argument("--val", help="validation dataset for early stopping")
-    train.add_argument("--epochs", type=_integer(1, MAX_EPOCHS), default=None,
-                       help="Levenberg-Marquardt epoch limit (default 1000, the paper's)")
-    train.add_argument("--seed", type=_integer(0, 2**32 - 1), default=0)
-    train.add_argument("--hidden", type=_integer(1, MAX_HIDDEN), nargs="+", default=[2],
-                       help="hidden layer widths of each sub-network (default: 2)")
-    train.add_argument("--discretisation", choices=["paper", "zoh"], default="paper",
-                       help="torque input of the discrete model: paper = tau(k) (eqs. 7, 13), "
-                            "zoh = (tau(k-1) + tau(k))/2")
-    train.add_argument("--degrees", action="store_true", help="CSV q columns are in degrees")
-    train.add_argument("--out", required=True, help="model file, .npz")
-
-    ev = sub.add_parser("evaluate", help="one-step Qav/Qmax of a model on a dataset, with floors")
-    ev.add_argument("--model", required=True)
-    ev.add_argument("--data", required=True)
-    ev.add_argument("--robot", help="the robot that recorded the data (puma560, planar2 or a URDF path), "
-                                    "for the oracle floor")
-    ev.add_argument("--degrees", action="store_true", help="CSV q columns are in degrees")
-    ev.add_argument("--json", help="write the scores as JSON here")
-
-    pr = sub.add_parser("predict", help="one-step predictions of a model; write a CSV")
-    pr.add_argument("--model", required=True)
-    pr.add_argument("--data", required=True)
-    pr.add_argument("--degrees", action="store_true", help="CSV q columns are in degrees")
-    pr.add_argument("--out", required=True, help="predictions, .csv: index,q1..qn (rad)")
-
-    rep = sub.add_parser("reproduce", help="the whole paper: simulate, train, evaluate, report")
-    rep.add_argument("--out", default="results", help="output directory (default ./results)")
-    rep.add_argument("--seeds", type=_integer(1, MAX_SEEDS), default=5, help="training seeds per model (default 5)")
-    rep.add_argument("--epochs", type=_integer(1, MAX_EPOCHS), default=1000)
-    rep.add_argument("--controller", default="smc-sign", choices=["smc-sign", "smc-sat"])
-    return parser
-
-
-# ------------------------------------------------------------------------------ checks
-
-
-def _check_output(path: str, suffixes: tuple[str, ...], what: str, *inputs) -> None:
-    """An output path of the right kind, not one of the inputs, writable: before any work."""
-    from .io.atomic import check_writable
-
-    if Path(path).suffix.lower() not in suffixes:
-        shown = " or ".join(suffixes)
-        raise SettingsError(f"{path[:80]}: {what} are written as {shown}; fix: name the output with a "
-                            f"{shown} extension")
-    check_writable(path)
-    target = Path(path).resolve()
-    for source in inputs:
-        if source and Path(source).resolve() == target:
-            raise SettingsError(f"{path[:80]}: the output would overwrite the input {source[:80]}; "
-                                "fix: choose another output path")
-
-
-def _robot(spec: str, **kwargs):
-    """A robot from the command line: a built-in name or the path of a URDF file."""
-    from . import robots
-
-    if spec.lower().endswith(".urdf") or os.sep in spec:
-        return robots.from_urdf(spec, **kwargs)
-    if spec == "urdf":
-        raise SettingsError("--robot urdf needs the file: pass --robot PATH.urdf instead")
-    return robots.get(spec, **kwargs)
-
-
-# ------------------------------------------------------------------------------ verbs
-
-
-def _cmd_simulate(args) -> None:
-    import numpy as np
-
-    from .control import controller_from_name
-    from .data import check_output_path
-    from .paper import DURATION, TP, preset_trajectory
-    from .simulation import Measurement, simulate
-
-    check_output_path(args.out)
-    if args.plot:
-        _check_output(args.plot, (".png",), "figures", args.out)
-    robot = _robot(args.robot, friction=True) if args.friction else _robot(args.robot)
-    trajectory = preset_trajectory(args.preset)
-    if trajectory.n != robot.n:
-        raise SettingsError(f"preset {args.preset!r} is for a {trajectory.n}-joint robot; "
-                            f"robot {args.robot!r} has {robot.n} joints; fix: use a 6-joint robot")
-    # The controller's model is the plant's, friction included: without its friction the
-    # PUMA's Coulomb torques (~25 N·m at joint 1) stall it far from the reference.
-    controller = controller_from_name(args.controller, robot)
-    measurement = None
-    if args.noise_deg or args.quantum_deg:
-        measurement = Measurement(noise_std=np.deg2rad(args.noise_deg), quantum=np.deg2rad(args.quantum_deg),
-                                  seed=args.seed)
-    dataset = simulate(robot, trajectory, controller, Tp=TP, T=DURATION, measurement=measurement,
-                       meta={"preset": args.preset, "controller_name": args.controller, "seed": args.seed})
-    dataset.save(args.out)
-    if args.plot:
-        from .report import plot_dataset
-
-        plot_dataset(dataset, trajectory, args.plot, title=f"{args.preset}, {args.controller}")
-    print(f"wrote {args.out}: {dataset.N} samples, {dataset.n} joints, Tp = {dataset.Tp:g} s")
-
-
-def _cmd_train(args) -> None:
-    from .data import load_dataset
-    from .models import model_class
-    from .parallel import cli_n_jobs
-
-    _check_output(args.out, (".npz",), "model files", args.data, args.val)
-    cls = model_class(args.model)
-    model = cls(hidden=tuple(args.hidden), epochs=args.epochs, seed=args.seed,
-                discretisation=args.discretisation, n_jobs=cli_n_jobs())
-    model._validate_params()
-    data = load_dataset(args.data, degrees=args.degrees)
-    validation = load_dataset(args.val, degrees=args.degrees) if args.val else None
-    model.fit(data, validation=validation)
-    model.save(args.out)
-    print(f"wrote {args.out}: {model.kind}, {model.network_.n_params} weights per joint, "
-          f"{model.fit_time_:.1f} s; stop: {', '.join(map(str, model.stop_reason_))}")
-
-
-def _load_model_and_data(args):
-    from .data import load_dataset
-    from .models import load_model
-
-    model = load_model(args.model)
-    data = load_dataset(args.data, degrees=args.degrees)
-    model.check_compatible(data)
-    return model, data
-
-
-def _cmd_evaluate(args) -> None:
-    from .evaluation import evaluate, oracle_robot
-    from .io.atomic import atomic_write
-    from .io.meta import dumps_json
-    from .report import format_scores
-
-    if args.json:
-        _check_output(args.json, (".json",), "scores", args.model, args.data)
-    robot = _robot(args.robot) if args.robot else None
-    model, data = _load_model_and_data(args)
-    reason = ""
-    if robot is None:
-        robot, reason = oracle_robot(data.meta, base_dir=Path(args.data).parent)
-    scores = evaluate(model, data, robot=robot, oracle_reason=reason)
-    print(format_scores(scores))
-    if args.json:
-        text = dumps_json(scores, indent=2)
-        atomic_write(args.json, lambda f: f.write(text), text=True)
-
-
-def _cmd_predict(args) -> None:
-    import numpy as np
-
-    from .io.atomic import atomic_write
-
-    _check_output(args.out, (".csv",), "predictions", args.model, args.data)
-    model, data = _load_model_and_data(args)
-    with np.errstate(all="ignore"):
-        q_next = model.predict(data)
-    header = "index," + ",".join(f"q{j + 1}" for j in range(data.n))
-    table = np.column_stack([np.arange(2, data.N), q_next])
-
-    def write(f) -> None:
-        f.write(header + "\n")
-        np.savetxt(f, table, fmt=["%d"] + ["%.17g"] * data.n, delimiter=",")
-
-    atomic_write(args.out, write, text=True)
-    print(f"wrote {args.out}: {data.N - 2} one-step predictions (samples 2..{data.N - 1}), rad")
-
-
-def _cmd_reproduce(args) -> None:
-    from .parallel import cli_n_jobs
-    from .reproduce import ReproductionSettings, reproduce
-
-    settings = ReproductionSettings(seeds=args.seeds, epochs=args.epochs, controller=args.controller)
-    outcome = reproduce(settings, args.out, n_jobs=cli_n_jobs())
-    print(outcome["table"])
-    print(f"wrote {args.out}/results.json, {args.out}/report.md and figures")
-
-
-COMMANDS = {
-    "simulate": _cmd_simulate,
-    "train": _cmd_train,
-    "evaluate": _cmd_evaluate,
-    "predict": _cmd_predict,
-    "reproduce": _cmd_reproduce,
-}
+__all__ = ["main", "run"]
 
 
 def _one_line(exc: BaseException) -> str:
     return " ".join(str(exc).split())
 
 
+#: The warning Python's resource tracker prints at exit for the locks of worker processes
+#: that were stopped by an interrupt (the operating system frees them; nothing is lost).
+_TRACKER_WARNING = "ignore:resource_tracker:UserWarning"
+
+
+def _quiet_worker_bookkeeping() -> None:
+    """Keep the resource tracker (started with the first worker) to the one-line contract."""
+    import os
+
+    current = os.environ.get("PYTHONWARNINGS", "")
+    if _TRACKER_WARNING not in current:
+        os.environ["PYTHONWARNINGS"] = ",".join(filter(None, [current, _TRACKER_WARNING]))
+
+
+def _stop_workers() -> None:
+    """End the worker processes of an interrupted run before this process exits."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # a second Ctrl-C must not cut the clean-up short
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    if "robodyn.parallel" in sys.modules:
+        sys.modules["robodyn.parallel"].shutdown_workers()
+
+
+def _is_robodyn_error(exc: BaseException) -> bool:
+    """True for the errors robodyn raises on purpose: bad input or usage (exit 2)."""
+    from .errors import RobodynError
+
+    return isinstance(exc, RobodynError)
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the CLI; returns the exit status (also used as the console script)."""
+    import os
+    import traceback
+
     try:
         _install_signal_handlers()
-        parser = _build_parser()
+        _quiet_worker_bookkeeping()
+        # everything else is imported here, inside the handlers: an interrupt while robodyn
+        # loads ends like any other, with one line
+        from .commands import COMMANDS, build_parser
+
+        parser = build_parser()
         try:
             args = parser.parse_args(argv)
         except SystemExit as exc:  # usage errors (2), --help and --version (0): return, as documented
@@ -311,16 +86,15 @@ def main(argv: list[str] | None = None) -> int:
                 return EXIT_OK
             return exc.code if isinstance(exc.code, int) else EXIT_USAGE
         COMMANDS[args.command](args)
-    except RobodynError as exc:
-        print(f"robodyn: error: {_one_line(exc)}", file=sys.stderr)
-        return EXIT_USAGE
-    except KeyboardInterrupt:
+    except (KeyboardInterrupt, _Terminated) as exc:
+        _stop_workers()
         print("robodyn: interrupted", file=sys.stderr)
-        return EXIT_SIGINT
-    except _Terminated:
-        print("robodyn: interrupted", file=sys.stderr)
-        return EXIT_SIGTERM
-    except Exception as exc:  # an internal error: keep the trace for a bug report
+        return EXIT_SIGINT if isinstance(exc, KeyboardInterrupt) else EXIT_SIGTERM
+    except Exception as exc:
+        if _is_robodyn_error(exc):
+            print(f"robodyn: error: {_one_line(exc)}", file=sys.stderr)
+            return EXIT_USAGE
+        # an internal error: keep the trace for a bug report
         if os.environ.get("ROBODYN_DEBUG"):
             traceback.print_exc()
         print(f"robodyn: internal error: {type(exc).__name__}: {_one_line(exc)[:300]} "
@@ -329,5 +103,23 @@ def main(argv: list[str] | None = None) -> int:
     return EXIT_OK
 
 
+def run() -> None:
+    """The ``robodyn`` console script and ``python -m robodyn``: :func:`main`, then exit.
+
+    After an interrupt the process ends with ``os._exit`` once its clean-up is done and its
+    output flushed: an extension module that ran Python code while the signal arrived can
+    leave the interpreter marked "interrupted", which would otherwise turn exit status 130
+    into a death by SIGINT at shutdown.
+    """
+    code = main()
+    if code in (EXIT_SIGINT, EXIT_SIGTERM):
+        import os
+
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(code)
+    sys.exit(code)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    run()

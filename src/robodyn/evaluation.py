@@ -29,6 +29,7 @@ from typing import Any
 import numpy as np
 
 from .data import Dataset
+from .discretisation import check_discretisation, predict_gamma, torque_input
 from .errors import RobodynError, SettingsError
 
 __all__ = [
@@ -86,15 +87,19 @@ def lagged_prediction(dataset: Dataset) -> np.ndarray:
 
 
 def oracle_gamma(dataset: Dataset, robot, discretisation: str = "paper") -> np.ndarray:
-    """γ(k) by the true robot's forward dynamics at q(k), backward-difference q̇ and the
-    discrete model's torque (τ(k), or (τ(k−1) + τ(k))/2 with ``discretisation="zoh"``)."""
+    """γ(k) by the true robot's dynamics in the discrete model (:mod:`robodyn.discretisation`):
+    "paper": forward dynamics at q(k), the backward-difference q̇ and τ(k); "zoh": the
+    held-torque model, (τ(k−1) + τ(k))/2 and the velocity that goes with it."""
     q, tau = dataset.q, dataset.tau
     if robot.n != dataset.n:
         raise SettingsError(f"the robot has {robot.n} joints but the data have {dataset.n}; "
                             "fix: name the robot that recorded the data")
-    qd = (q[1:-1] - q[:-2]) / dataset.Tp
-    torque = tau[1:-1] if discretisation == "paper" else 0.5 * (tau[:-2] + tau[1:-1])
-    return np.asarray(robot.forward_dynamics(q[1:-1], qd, torque))
+    discretisation = check_discretisation(discretisation)
+    if discretisation == "paper":
+        qd = (q[1:-1] - q[:-2]) / dataset.Tp
+        return np.asarray(robot.forward_dynamics(q[1:-1], qd, tau[1:-1]))
+    return predict_gamma(robot.inertia, lambda qq, qd: robot.bias(qq, qd) - robot.friction(qd),
+                         q[1:-1], q[:-2], torque_input(tau, discretisation), dataset.Tp, discretisation)
 
 
 def oracle_prediction(dataset: Dataset, robot, discretisation: str = "paper") -> np.ndarray:

@@ -30,8 +30,8 @@ import numpy as np
 
 from .errors import SettingsError
 
-__all__ = ["ProgressBoard", "cli_n_jobs", "effective_n_jobs", "parallel_map", "single_threaded_blas",
-           "split_rows"]
+__all__ = ["ProgressBoard", "cli_n_jobs", "effective_n_jobs", "parallel_map", "shutdown_workers",
+           "single_threaded_blas", "split_rows"]
 
 
 def effective_n_jobs(n_jobs: int | None) -> int:
@@ -191,3 +191,20 @@ def parallel_map(function: Callable, items: Sequence, *, n_jobs: int | None = No
     if poll is not None:
         poll(len(results))
     return results
+
+
+def shutdown_workers() -> None:
+    """Stop joblib's worker processes now (after an interrupt), releasing what they hold.
+
+    Does nothing if no worker was ever started in this process.
+    """
+    import sys
+
+    if "joblib.externals.loky" not in sys.modules:
+        return
+    from joblib.externals.loky import get_reusable_executor
+
+    try:
+        get_reusable_executor().shutdown(wait=True, kill_workers=True)
+    except Exception:  # already broken or shut down: nothing left to stop
+        pass

@@ -2,6 +2,10 @@
 
 Units: SI and radians (rad, rad/s, rad/s², N·m, s).
 
+Modules: :mod:`.regressor` (``tau = Y @ pi``, base parameters, condition number),
+:mod:`.fourier` (periodic Fourier trajectories, the limits box), :mod:`.excitation`
+(optimised excitation), :mod:`.trajectory_file` (``TRAJ.json`` files, read as untrusted).
+
 The function :func:`robodyn.identification.regressor.regressor` is not re-exported here:
 its name would shadow its own module (the package keeps module and function names apart).
 
@@ -14,13 +18,16 @@ its name would shadow its own module (the package keeps module and function name
 
 from .excitation import (
     ExcitationInfo,
+    optimise_excitation,
+    structural_base,
+    trajectory_condition_number,
+)
+from .fourier import (
     ExcitationLimits,
     FourierTrajectory,
+    fourier_basis,
     limits_from_robot,
-    load_trajectory,
-    optimise_excitation,
     paper_box,
-    save_trajectory,
 )
 from .regressor import (
     BaseParameters,
@@ -30,6 +37,7 @@ from .regressor import (
     parameter_vector,
     pinocchio_model,
 )
+from .trajectory_file import load_trajectory, save_trajectory
 
 __all__ = [
     "BaseParameters",
@@ -38,6 +46,7 @@ __all__ = [
     "FourierTrajectory",
     "base_parameters",
     "condition_number",
+    "fourier_basis",
     "limits_from_robot",
     "load_trajectory",
     "optimise_excitation",
@@ -46,4 +55,6 @@ __all__ = [
     "parameter_vector",
     "pinocchio_model",
     "save_trajectory",
+    "structural_base",
+    "trajectory_condition_number",
 ]

@@ -26,7 +26,13 @@ from ..errors import SettingsError
 from ..parallel import single_threaded_blas
 from ..robots.base import Robot
 from ..trajectories import Trajectory
-from .fourier import ExcitationLimits, FourierTrajectory, fourier_basis, limits_from_robot, paper_box
+from .fourier import (
+    ExcitationLimits,
+    FourierTrajectory,
+    fourier_basis,
+    limits_from_robot,
+    paper_box,
+)
 from .regressor import (
     BaseParameters,
     base_parameters,
@@ -123,7 +129,8 @@ class ExcitationInfo:
 class _Objective:
     """``log cond`` of the base regressor on a sample grid, and its exact gradient.
 
-    With ``W = U Σ Vᵀ`` and simple extreme singular values, ``d log σ_j = u_jᵀ dW v_j / σ_j``.
+    With ``W = U Σ Vᵀ`` and simple extreme singular values, ``d log σ_j = u_jᵀ dW v_j / σ_j``
+    (Magnus & Neudecker).
     For sample k, ``u_kᵀ (∂Y_k/∂x) v`` is the derivative of ``u_kᵀ τ(x; π = v)``, the
     inverse dynamics of a robot whose parameters are the singular vector v, which
     Pinocchio's analytic RNEA derivatives give. RNEA needs positive masses, so τ is
@@ -149,10 +156,6 @@ class _Objective:
     def trajectory(self, x: NDArray) -> tuple[NDArray, NDArray, NDArray]:
         C = x[self.n:].reshape(-1, self.n)
         return x[: self.n] + self.Bq @ C, self.Bqd @ C, self.Bqdd @ C
-
-    def base_regressor(self, x: NDArray) -> NDArray:
-        Y = regressor_batch(self.model, self.data, *self.trajectory(x), self.flags)
-        return Y[:, :, self.ind].reshape(-1, self.ind.size)
 
     def __call__(self, x: NDArray) -> tuple[float, NDArray]:
         q, qd, qdd = self.trajectory(x)
@@ -254,7 +257,8 @@ def _random_start(rng: np.random.Generator, limits: ExcitationLimits, harmonics:
     Bq, Bqd, Bqdd = fourier_basis(np.arange(512) * period / 512, harmonics, period)
     osc = Bq @ C
     lo, hi = osc.min(axis=0), osc.max(axis=0)
-    s = fill * np.minimum.reduce([(q_max - q_min) / (hi - lo), qd_max / np.abs(Bqd @ C).max(axis=0),
+    s = fill * np.minimum.reduce([(q_max - q_min) / (hi - lo),
+                                  qd_max / np.abs(Bqd @ C).max(axis=0),
                                   qdd_max / np.abs(Bqdd @ C).max(axis=0)])
     q0 = (q_max + q_min) / 2 - s * (hi + lo) / 2
     return np.concatenate([q0, (C * s).ravel()])
@@ -268,7 +272,7 @@ def optimise_excitation(
     period: float = 10.0,
     samples: int = 100,
     eval_samples: int = 1000,
-    starts: int = 8,
+    starts: int = 16,
     seed: int = 0,
     time_budget: float | None = 60.0,
     max_iter: int = 200,
@@ -284,18 +288,25 @@ def optimise_excitation(
     unscaled, and its base columns found once by :func:`structural_base` (the structural
     base does not depend on the trajectory). The log has the same minimiser as cond but a
     scale-free gradient, which keeps the quasi-Newton model sane when cond starts in the
-    hundreds; maximising log det (D-optimality) would optimise a different figure from
-    the one the issue measures. The gradient is exact (see :class:`_Objective`), about
-    20× cheaper than finite differences.
+    hundreds; maximising log det (D-optimality) would optimise a different figure (the
+    volume of the confidence ellipsoid) from the one the issue measures, and cond is
+    what makes a least-squares fit sensitive to noise. The gradient is exact (see
+    :class:`_Objective`): one evaluation with it costs about 5 ms for the PUMA at 100
+    samples, against about 0.2 s for finite differences.
 
     Constraints are linear in ``x = (q0, a, b)``: the position box, ``|qd| <= qd_max`` and
     ``|qdd| <= qdd_max`` at the samples, tightened by ``cos(π L / samples)`` (the worst
-    overshoot of the top harmonic between samples). SLSQP solves each start (it handles
-    the thousands of linear inequalities and the non-smooth extreme singular values better
-    than a penalty with L-BFGS-B, measured: cond 35–45 against 48–80 on the PUMA 560). The
-    result is then made feasible for *every* t (:func:`_make_feasible`: each joint's
-    harmonics are shrunk if needed, a check on a fine grid with a Bernstein margin), and
-    its condition number measured on `eval_samples` samples. q0 is free (starts centre it).
+    overshoot of the top harmonic between samples). SLSQP solves each start: it handles
+    the thousands of linear inequalities (3600 for the PUMA at 100 samples) and the
+    non-smooth extreme singular values better than a quadratic penalty with L-BFGS-B or
+    BFGS (measured on the PUMA 560, three starts: cond 35–47 against 46–80; the
+    penalty's line searches stall). The result is then
+    made feasible for *every* t (:func:`_make_feasible`: each joint's harmonics shrink
+    if needed, checked on a fine grid with a Bernstein margin; in practice it shrinks
+    nothing or a few per cent), and its condition number is measured on `eval_samples`
+    samples. q0 is free (the starts centre the motion in the box). Each start is a
+    local optimum (35–56 for the PUMA); more starts buy a little (16 starts: 35–39 in
+    15–20 s, one core).
 
     Parameters
     ----------
@@ -314,7 +325,7 @@ def optimise_excitation(
     starts : int
         Random starts (seeded by ``(seed, start)``); the best result is returned.
     seed : int
-        Seed of the starts and of the states that find the base.
+        Seed of the starts (the base is found from :func:`structural_base`'s default seed).
     time_budget : float or None
         s of wall time; no new start begins after it and a running one stops early. None:
         no limit. Within the budget the result depends on `seed` only (BLAS runs on one
@@ -347,7 +358,9 @@ def optimise_excitation(
     n, L = robot.n, int(harmonics)
     kwargs = dict(armature=flags[0], viscous=flags[1], coulomb=flags[2])
     with single_threaded_blas():
-        base = structural_base(robot, limits, seed=seed, **kwargs)
+        # The structural base does not depend on the trajectory, nor (so that figures of
+        # different seeds compare) on the seed.
+        base = structural_base(robot, limits, **kwargs)
         if samples * n < 2 * base.rank:
             raise SettingsError(
                 f"<argument>: samples = {samples} gives {samples * n} regressor rows for "

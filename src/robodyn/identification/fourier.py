@@ -53,7 +53,9 @@ def _vector(value: ArrayLike, what: str, owner: str, ndim: int = 1) -> NDArray[n
     try:
         v = np.array(value, dtype=float)
     except (TypeError, ValueError):
-        raise SettingsError(f"<argument>: {owner}.{what} is not numeric; fix: pass floats") from None
+        raise SettingsError(
+            f"<argument>: {owner}.{what} is not numeric; fix: pass floats"
+        ) from None
     if v.ndim != ndim or v.size == 0:
         raise SettingsError(
             f"<argument>: {owner}.{what} has shape {v.shape}; fix: pass a non-empty "
@@ -153,9 +155,16 @@ class FourierTrajectory(Trajectory):
         robodyn version and any `extra` entries (robot, limits, seed, ...)."""
         from .. import __version__
 
-        c = None if condition_number is None or not math.isfinite(condition_number) else float(condition_number)
-        return {**self.describe(), "condition_number": c, "harmonics": self.harmonics, **extra,
-                "robodyn_version": __version__}
+        reserved = {"kind", "period", "q0", "a", "b", "harmonics", "robodyn_version"} & set(extra)
+        if reserved:
+            raise SettingsError(
+                f"<argument>: extra entries {sorted(reserved)} would overwrite the trajectory's "
+                "own; fix: record them under other names"
+            )
+        c = condition_number
+        c = None if c is None or not math.isfinite(c) else float(c)
+        return {**self.describe(), "condition_number": c, "harmonics": self.harmonics,
+                **extra, "robodyn_version": __version__}
 
     @classmethod
     def from_coefficients(cls, period: float, q0: ArrayLike, C: ArrayLike) -> "FourierTrajectory":
@@ -224,7 +233,8 @@ class ExcitationLimits:
 
     def arrays(self) -> tuple[NDArray, NDArray, NDArray, NDArray]:
         """``(q_min, q_max, qd_max, qdd_max)`` as arrays (n,)."""
-        return tuple(np.array(getattr(self, k)) for k in ("q_min", "q_max", "qd_max", "qdd_max"))  # type: ignore[return-value]
+        return (np.array(self.q_min), np.array(self.q_max), np.array(self.qd_max),
+                np.array(self.qdd_max))
 
     def describe(self) -> dict[str, list[float]]:
         return {k: list(getattr(self, k)) for k in ("q_min", "q_max", "qd_max", "qdd_max")}

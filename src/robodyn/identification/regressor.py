@@ -11,7 +11,7 @@ coefficient (N·m·s/rad, column ``qd_j``) and the symmetric Coulomb torque (N·
 friction columns enter with a plus sign.
 
 Pinocchio evaluates one sample per call: the batch is a Python loop over samples that
-writes into one preallocated ``(N, n, p)`` array (about 8 ms per 1000 samples of the
+writes into one preallocated ``(N, n, p)`` array (about 4 ms per 1000 samples of the
 PUMA 560 on the machine this was written on; Pinocchio's own call is most of it).
 
 Base parameters: only some linear combinations of ``pi`` act on the torques. QR with

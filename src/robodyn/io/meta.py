@@ -190,7 +190,7 @@ def parse_json_object(
         raise refuse(f"is {type(text_or_bytes).__name__}, not JSON text")
     if size > max_bytes:
         raise refuse(f"is {size} bytes long, more than the limit of {max_bytes} bytes",
-                     "keep meta small (settings and provenance only, no data)")
+                     "keep it small: settings and provenance, not data")
     if isinstance(text_or_bytes, str):
         text = text_or_bytes
     else:
@@ -393,7 +393,7 @@ def get(
             raise refuse(problem if problem.startswith("is") else f"must be {expected}, got "
                          f"{_got(value)}")
         value = number
-    elif not isinstance(value, kind) or (kind is not bool and isinstance(value, bool)):  # type: ignore[arg-type]
+    elif isinstance(value, bool) != (kind is bool) or not isinstance(value, kind):  # type: ignore[arg-type]
         raise refuse(f"must be {expected}, got {_got(value)}")
     if length is not None and isinstance(value, list) and len(value) != length:
         raise refuse(f"has {len(value)} entries, expected {length}")

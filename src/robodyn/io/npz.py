@@ -436,7 +436,7 @@ def _check_expected(members: Mapping[str, NpzMember], expect: Mapping[str, Expec
     bound: dict[str, tuple[int, str]] = {}  # symbol -> (size, key that set it)
     for key, spec in expect.items():
         m, named = members.get(key), f"key {quote(key)}"
-        fix = f"save {spec.what or _kinds_text(spec.kinds) + ' values'} under the {named}"
+        fix = f"save {spec.what or 'an array of ' + _kinds_text(spec.kinds)} under the {named}"
         if m is None:
             if spec.required:
                 raise _Bad(f"{named} is missing (found: {found or 'none'})", fix)

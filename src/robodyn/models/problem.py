@@ -23,14 +23,12 @@ from typing import Any
 import numpy as np
 
 from ..data import Dataset
+from ..discretisation import DISCRETISATIONS, torque_input
 from .network import ForwardState, StructuredNetwork
 
 __all__ = ["DISCRETISATIONS", "NetworkProblem", "ProblemSetup", "Signals", "build_problem",
            "discrete_signals", "fit_scaling"]
 
-#: ``paper``: eq. (7)/(13) as printed, with τ(k); ``zoh``: (τ(k−1) + τ(k))/2, the torque a
-#: central second difference sees when τ is held over each sampling period.
-DISCRETISATIONS = ("paper", "zoh")
 
 
 @dataclass(frozen=True)
@@ -49,9 +47,8 @@ class Signals:
 
 def discrete_signals(dataset: Dataset, discretisation: str = "paper") -> Signals:
     """q(k), q(k−1), γ(k) and the torque input for k = 1 … N−2 (see :class:`Signals`)."""
-    q, tau = dataset.q, dataset.tau
-    torque = tau[1:-1] if discretisation == "paper" else 0.5 * (tau[:-2] + tau[1:-1])
-    return Signals(q[1:-1], q[:-2], dataset.gamma(), torque)
+    q = dataset.q
+    return Signals(q[1:-1], q[:-2], dataset.gamma(), torque_input(dataset.tau, discretisation))
 
 
 def _range_scaling(values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

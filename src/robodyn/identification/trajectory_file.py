@@ -1,0 +1,176 @@
+"""Trajectory files (``TRAJ.json``): atomic writing, and reading that trusts nothing.
+
+Units: SI and radians, as :class:`~robodyn.identification.fourier.FourierTrajectory`:
+``period`` s, ``q0`` rad, ``a`` and ``b`` rad/s.
+
+The file is one JSON object:
+``{"kind": "fourier", "period": s, "q0": [n], "a": [[n] × L], "b": [[n] × L],
+"condition_number": c or null, ...}``; other keys (``robot``, ``limits``, ``seed``,
+``harmonics``, ``robodyn_version``) are written for people and tools and ignored on
+reading. Non-finite numbers are written as ``null``; floats as Python's shortest repr, so
+a round trip is exact.
+
+A file may come from someone else. Reading checks the file's size before reading it (at
+most :data:`MAX_BYTES`), parses it with the project's bounded reader
+:func:`robodyn.io.meta.parse_json_object` (nesting at most :data:`MAX_DEPTH`, no
+NaN/Infinity literals, no duplicated keys, no absurd numbers), and checks every field's
+type, shape (``1 <= n <=`` :data:`MAX_JOINTS`, ``1 <= L <=`` :data:`MAX_HARMONICS`) and
+value (finite, ``period > 0``). Each refusal is a one-line
+:class:`~robodyn.errors.DataError` naming the file, the key (``trajectory.<key>``) and the
+fix.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Any
+
+from ..errors import DataError, SettingsError
+from ..io.atomic import atomic_write
+from ..io.meta import clean_source, dumps_json, get, parse_json_object
+from .fourier import FourierTrajectory
+
+__all__ = [
+    "MAX_BYTES",
+    "MAX_DEPTH",
+    "MAX_HARMONICS",
+    "MAX_JOINTS",
+    "load_trajectory",
+    "save_trajectory",
+]
+
+#: Largest trajectory file read, bytes (a 64-joint, 100-harmonic file is about 300 kB).
+MAX_BYTES = 1 << 20
+#: Deepest nesting of JSON objects and lists accepted (the top-level object is level 1).
+MAX_DEPTH = 16
+#: Most joints, and most harmonics, accepted.
+MAX_JOINTS = 64
+MAX_HARMONICS = 100
+
+_ROOT = "trajectory"
+
+
+def save_trajectory(
+    trajectory: FourierTrajectory, path: str | os.PathLike[str], **extra: Any
+) -> Path:
+    """Write `trajectory` to a ``.json`` file atomically.
+
+    Parameters
+    ----------
+    trajectory : FourierTrajectory
+    path : str or path-like
+        Must end in ``.json``.
+    **extra
+        Entries to record beside the coefficients, e.g. ``condition_number=…``,
+        ``robot=robot.describe()``, ``limits=limits.describe()``, ``seed=…``; values must be
+        JSON-representable (numbers, strings, lists, dicts, NumPy arrays).
+
+    Returns
+    -------
+    pathlib.Path
+        The path written.
+
+    Raises
+    ------
+    SettingsError
+        Not a FourierTrajectory, a name not ending in ``.json``, or an `extra` key that
+        would overwrite the trajectory's own.
+    OutputError
+        The file cannot be written (the old one, if any, is untouched).
+    """
+    if not isinstance(trajectory, FourierTrajectory):
+        raise SettingsError(
+            f"{path}: can only save a FourierTrajectory, not {type(trajectory).__name__}; "
+            "fix: pass the trajectory optimise_excitation returned"
+        )
+    if Path(path).suffix.lower() != ".json":
+        raise SettingsError(f"{path}: a trajectory file is JSON; fix: give a name ending in .json")
+    document = trajectory.to_json_dict(**extra)
+    # One key per line, each value compact: readable, and diffs stay small.
+    lines = [f" {dumps_json(k)}: {dumps_json(v)}" for k, v in document.items()]
+    text = "{\n" + ",\n".join(lines) + "\n}\n"
+    return atomic_write(path, lambda f: f.write(text), text=True)
+
+
+def _refuse(path: str | os.PathLike[str], problem: str, fix: str) -> DataError:
+    return DataError(f"{clean_source(path)}: {problem}; fix: {fix}")
+
+
+def _rows(path: Any, doc: dict, key: str, n: int) -> list[list[float]]:
+    """``doc[key]``: 1 … MAX_HARMONICS rows of n finite numbers."""
+    where = f"{_ROOT}.{key}"
+    rows = get(doc, key, list, source=str(path), root=_ROOT, required=True,
+               fix=f"set {where} to a list of L rows (one per harmonic) of {n} numbers")
+    if not 1 <= len(rows) <= MAX_HARMONICS:
+        raise _refuse(path, f"{where} has {len(rows)} rows (harmonics)",
+                      f"give 1 … {MAX_HARMONICS} rows")
+    fix = f"give every row of {_ROOT}.a and {_ROOT}.b {n} numbers, one per joint (as q0)"
+    out = []
+    for l, row in enumerate(rows):
+        # get() reads the row as a one-key document, so its messages say "trajectory.a[l]".
+        values = get({f"{key}[{l}]": row}, [f"{key}[{l}]"], "number-list", source=str(path),
+                     root=_ROOT, required=True, fix=fix)
+        if len(values) != n:
+            raise _refuse(path, f"{where}[{l}] has {len(values)} numbers but q0 has {n}", fix)
+        out.append(values)
+    return out
+
+
+def load_trajectory(path: str | os.PathLike[str]) -> FourierTrajectory:
+    """Read a trajectory file written by :func:`save_trajectory` (or by hand), untrusted.
+
+    Parameters
+    ----------
+    path : str or path-like
+
+    Returns
+    -------
+    FourierTrajectory
+
+    Raises
+    ------
+    DataError
+        One line naming the file, the key and the fix: a missing or unreadable file, one
+        larger than :data:`MAX_BYTES`, not UTF-8, not JSON, nested deeper than
+        :data:`MAX_DEPTH`, holding NaN/Infinity or duplicated keys, not an object;
+        ``kind`` not ``"fourier"``; a missing key; wrong types or shapes; non-finite
+        values; ``period <= 0``.
+    """
+    p = Path(path)
+    source = str(path)
+    try:
+        size = p.stat().st_size
+        regular = p.is_file()
+    except OSError as exc:
+        raise _refuse(path, f"cannot read the file ({exc.strerror or type(exc).__name__})",
+                      "check the path and its permissions") from None
+    if not regular:
+        raise _refuse(path, "is not a regular file", "give the path of a .json trajectory file")
+    if size > MAX_BYTES:
+        raise _refuse(path, f"the file has {size} bytes, more than {MAX_BYTES}",
+                      "give a trajectory file (a few kB); this is not one")
+    try:
+        with open(p, "rb") as f:
+            raw = f.read(MAX_BYTES + 1)  # the file may have grown since stat()
+    except OSError as exc:
+        raise _refuse(path, f"cannot read the file ({exc.strerror or type(exc).__name__})",
+                      "check the path and its permissions") from None
+    doc = parse_json_object(raw, source=source, where="the file", max_bytes=MAX_BYTES,
+                            max_depth=MAX_DEPTH,
+                            fix="give a file written by 'robodyn excite' or save_trajectory")
+    common: dict[str, Any] = {"source": source, "root": _ROOT}
+    get(doc, "kind", str, required=True, choices=("fourier",),
+        fix=f'set {_ROOT}.kind to "fourier" (the only trajectory file kind)', **common)
+    period = get(doc, "period", float, required=True, positive=True, **common)
+    q0 = get(doc, "q0", "number-list", required=True, **common)
+    if not 1 <= len(q0) <= MAX_JOINTS:
+        raise _refuse(path, f"{_ROOT}.q0 has {len(q0)} joints",
+                      f"give 1 … {MAX_JOINTS} numbers, one per joint")
+    a = _rows(path, doc, "a", len(q0))
+    b = _rows(path, doc, "b", len(q0))
+    if len(a) != len(b):
+        raise _refuse(path, f"{_ROOT}.b has {len(b)} rows but {_ROOT}.a has {len(a)}",
+                      "give a and b one row per harmonic each")
+    get(doc, "condition_number", float, minimum=1.0, **common)  # null or absent: unknown
+    return FourierTrajectory(period=period, q0=tuple(q0), a=a, b=b)  # type: ignore[arg-type]
