@@ -392,7 +392,7 @@ def damped_step_time(problem, w0, repeats: int):
         return None
 
 
-def jtj_rate(network, problem, w0, rates, repeats: int) -> None:
+def jtj_rate(network, problem, inputs, w0, rates, repeats: int) -> None:
     B, P, N = network.n_out, network.n_params, problem.n_samples
     K = P + 1  # robodyn forms [J e]ᵀ[J e]: JᵀJ, Jᵀe and eᵀe in one product
     flops = B * N * K * (K + 1)  # what a symmetric rank-k update computes: one triangle
@@ -405,7 +405,7 @@ def jtj_rate(network, problem, w0, rates, repeats: int) -> None:
         t_ne, _ = median_time(lambda: problem.normal_equations(w0), repeats)
         t_loss, _ = median_time(lambda: problem.loss(w0), repeats)
         t_fj, (_, jac) = median_time(
-            lambda: network.forward_and_jacobian(w0, problem.x, problem.z, problem.u, spare_rows=1),
+            lambda: network.forward_and_jacobian(w0, *inputs, spare_rows=1),
             repeats)
         jac_t = np.ascontiguousarray(jac.transpose(0, 2, 1))  # (B, P + 1, N), as robodyn holds it
         out = np.empty((B, K, K))
@@ -549,7 +549,7 @@ def main(argv=None) -> None:
     network, problem, w0, _ = compare_methods(args)
     cheap = 3 if args.quick else 7
     rates = matmul_rates(cheap)
-    jtj_rate(network, problem, w0, rates, cheap)
+    jtj_rate(network, problem, (x, z, u), w0, rates, cheap)
     scaling(StructuredNetwork(network.n_out, network.n_u, network.n_x, network.n_z,
                               network.hidden, network.activation.name), args)
     print(f"load average at the end {' '.join(f'{v:.2f}' for v in os.getloadavg())}; "

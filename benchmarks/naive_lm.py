@@ -146,5 +146,5 @@ def niim_problem(dataset, *, hidden=(2,), activation="bipolar", chunk_size=20000
     from robodyn.models.problem import build_problem
 
     setup = build_problem(dataset, target="tau", hidden=tuple(hidden), activation=activation,
-                          chunk_size=chunk_size)
+                          chunk_size=chunk_size, keep_arrays=True)
     return setup.network, setup.problem, setup.arrays

@@ -26,7 +26,7 @@ print(format_scores(scores))
 
 # The identified inverse inertia beside the true one at one configuration. Expect them to
 # differ, by a lot: along one trajectory τ is nearly a function of the state, so the
-# bias network P can explain γ without M⁻¹ being right (READING.md, finding 3). Good
+# bias network P can explain γ without M⁻¹ being right (docs/paper.md, finding 3). Good
 # one-step scores do not mean an identified inertia.
 q = np.array([0.3, -0.4])
 print("identified M^-1(q):\n", np.round(model.inverse_inertia(q), 3))

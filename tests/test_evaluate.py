@@ -36,7 +36,7 @@ def test_naive_and_lagged_predictions():
 
 def test_oracle_floor_is_third_order_in_Tp_while_naive_is_second_order():
     # With smooth torque, the discrete model (1) with the true M and H errs only through the
-    # held torque (half a sample, READING.md finding 4) and the backward-difference velocity:
+    # held torque (half a sample, docs/paper.md, finding 4) and the backward-difference velocity:
     # both O(Tp³) per step, whereas the naive predictor errs by Tp²·|γ|.
     robot = rd.robots.planar2()
     trajectory = CosineTrajectory(q_min=(-1.0, -1.0), q_max=(1.0, 1.0), omega=(1.0, 1.7), phi=(0.0, 0.0))

@@ -212,7 +212,7 @@ def test_puma_tracks_table1_to_a_fraction_of_a_degree(puma, controller_name, pre
     error_deg = np.rad2deg(np.abs(data.q - traj.evaluate(data.t)[0]))
     assert error_deg.max() < 0.1, error_deg.max(axis=0)
     if switching == "sign":
-        # Chattering: the sign law flips its switching torque often (READING.md, finding 4).
+        # Chattering: the sign law flips its switching torque often (docs/paper.md, finding 4).
         flips = np.abs(np.diff(np.sign(np.diff(data.tau, axis=0)), axis=0)).sum(axis=0)
         assert flips.min() > 50
     else:

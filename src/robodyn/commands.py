@@ -62,7 +62,7 @@ MAX_HIDDEN = 1000
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from . import __version__
+    from ._version import __version__
 
     parser = _Parser(prog="robodyn", description=__doc__.splitlines()[0])
     parser.add_argument("--version", action="version", version=f"robodyn {__version__}")

@@ -20,7 +20,8 @@ from pathlib import Path
 
 import numpy as np
 
-from . import __version__, robots
+from . import robots
+from ._version import __version__
 from .control import controller_from_name
 from .evaluation import evaluate, lagged_prediction, naive_prediction, oracle_prediction, quality_indexes
 from .errors import OutputError, SettingsError

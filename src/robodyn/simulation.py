@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 from .progress import progress_bar
 
-from . import __version__
+from ._version import __version__
 from .data import Dataset
 from .errors import SettingsError, SimulationError
 

@@ -41,7 +41,7 @@ class Trajectory:
 
 @dataclass(frozen=True)
 class CosineTrajectory(Trajectory):
-    """Eq. (14) as restored in READING.md, for each joint i:
+    """Eq. (14) as robodyn reads it (docs/paper.md), for each joint i:
 
     ``q_i(t) = (a_i/2) cos(ω_i t + φ_i) + a_i/2 + q_min,i``,  ``a_i = |q_max,i − q_min,i|``,
 

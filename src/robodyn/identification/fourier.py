@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .. import paper
+from ..paper import TABLE1
 from ..errors import SettingsError
 from ..robots.base import Robot
 from ..trajectories import Trajectory
@@ -153,7 +153,7 @@ class FourierTrajectory(Trajectory):
     def to_json_dict(self, *, condition_number: float | None = None, **extra: Any) -> dict:
         """:meth:`describe` plus ``condition_number`` (None if unknown or not finite), the
         robodyn version and any `extra` entries (robot, limits, seed, ...)."""
-        from .. import __version__
+        from .._version import __version__
 
         reserved = {"kind", "period", "q0", "a", "b", "harmonics", "robodyn_version"} & set(extra)
         if reserved:
@@ -245,6 +245,11 @@ class ExcitationLimits:
         Position margin is ``1 - |q - centre| / half_width``; speed ``1 - |qd| / qd_max``;
         acceleration ``1 - |qdd| / qdd_max``.
         """
+        if trajectory.n != self.n:
+            raise SettingsError(
+                f"<argument>: the trajectory has {trajectory.n} joints, the limits {self.n}; "
+                "fix: check both against the same robot"
+            )
         q_min, q_max, qd_max, qdd_max = self.arrays()
         q, qd, qdd = trajectory.evaluate(np.asarray(t, dtype=float).reshape(-1))
         centre, half = (q_max + q_min) / 2, (q_max - q_min) / 2
@@ -293,7 +298,7 @@ def paper_box(*, qd_max: float = 2.0, qdd_max: float = 10.0) -> ExcitationLimits
     (degrees in the table, radians here), with ``|qd| <= qd_max`` rad/s and
     ``|qdd| <= qdd_max`` rad/s².
     """
-    t1 = paper.TABLE1
+    t1 = TABLE1
     q_max = np.maximum(t1["q_max_train"], t1["q_max_test"])
     return ExcitationLimits(
         q_min=tuple(np.deg2rad(t1["q_min"])), q_max=tuple(np.deg2rad(q_max)),

@@ -108,13 +108,23 @@ def _rows(path: Any, doc: dict, key: str, n: int) -> list[list[float]]:
     fix = f"give every row of {_ROOT}.a and {_ROOT}.b {n} numbers, one per joint (as q0)"
     out = []
     for l, row in enumerate(rows):
-        # get() reads the row as a one-key document, so its messages say "trajectory.a[l]".
-        values = get({f"{key}[{l}]": row}, [f"{key}[{l}]"], "number-list", source=str(path),
-                     root=_ROOT, required=True, fix=fix)
-        if len(values) != n:
-            raise _refuse(path, f"{where}[{l}] has {len(values)} numbers but q0 has {n}", fix)
-        out.append(values)
+        if not isinstance(row, list):
+            raise _refuse(path, f"{where}[{l}] must be a list of numbers, got {_kind(row)}", fix)
+        for j, v in enumerate(row):
+            # Parsed JSON holds no NaN or inf (parse_json_object refuses them): types only.
+            if not isinstance(v, (int, float)) or isinstance(v, bool):
+                raise _refuse(path, f"{where}[{l}][{j}] must be a number, got {_kind(v)}", fix)
+        if len(row) != n:
+            raise _refuse(path, f"{where}[{l}] has {len(row)} numbers but q0 has {n}", fix)
+        out.append([float(v) for v in row])
     return out
+
+
+def _kind(value: object) -> str:
+    if value is None or isinstance(value, bool):
+        return "null" if value is None else "a boolean"
+    names = {str: "a string", int: "a number", float: "a number", list: "a list", dict: "an object"}
+    return names.get(type(value), type(value).__name__)
 
 
 def load_trajectory(path: str | os.PathLike[str]) -> FourierTrajectory:

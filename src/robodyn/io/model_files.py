@@ -26,7 +26,7 @@ from typing import Any
 
 import numpy as np
 
-from .. import __version__
+from .._version import __version__
 from ..errors import ModelFileError
 from .atomic import atomic_write, check_writable
 from .meta import dumps_json, get, parse_json_object

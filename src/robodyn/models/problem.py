@@ -93,13 +93,13 @@ class ProblemSetup:
     network: StructuredNetwork
     problem: "NetworkProblem"
     scaling: dict[str, np.ndarray]
-    arrays: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
+    arrays: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None
 
 
 def build_problem(dataset: Dataset, *, target: str, hidden: tuple[int, ...] = (2,),
                   activation: str = "bipolar", scaling: bool | dict[str, Any] = True,
                   chunk_size: int = 20000, discretisation: str = "paper",
-                  keep_forward: bool = True) -> ProblemSetup:
+                  keep_forward: bool = True, keep_arrays: bool = False) -> ProblemSetup:
     """The per-joint least-squares problems of the paper's networks on ``dataset``.
 
     Parameters
@@ -118,18 +118,30 @@ def build_problem(dataset: Dataset, *, target: str, hidden: tuple[int, ...] = (2
         The torque input (see :data:`DISCRETISATIONS`).
     keep_forward : bool
         Keep forward passes for the normal equations (off for validation problems).
+    keep_arrays : bool
+        Return the scaled arrays in :attr:`ProblemSetup.arrays` (for tests and benchmarks;
+        off in ``fit``, so that they can be freed once the problem holds its chunks).
     """
     s = discrete_signals(dataset, discretisation)
     u, y = (s.gamma, s.tau) if target == "tau" else (s.tau, s.gamma)
     scale = scaling if isinstance(scaling, dict) else fit_scaling(s.q_k, s.q_prev, u, y, bool(scaling))
-    xs = (s.q_k - scale["x_offset"]) / scale["x_scale"]
-    zs = np.hstack([xs, (s.q_prev - scale["x_offset"]) / scale["x_scale"]])
-    us = u / scale["u_scale"]
+
+    def scaled(part: slice) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        xs = (s.q_k[part] - scale["x_offset"]) / scale["x_scale"]
+        zs = np.hstack([xs, (s.q_prev[part] - scale["x_offset"]) / scale["x_scale"]])
+        return xs, zs, u[part] / scale["u_scale"]
+
     ys = ((y - scale["y_offset"]) / scale["y_scale"]).T
     n = dataset.n
     network = StructuredNetwork(n, n, n, 2 * n, tuple(hidden), activation)
-    problem = NetworkProblem(network, xs, zs, us, ys, chunk_size, keep_forward)
-    return ProblemSetup(network, problem, scale, (xs, zs, us, ys))
+    # scaled chunk by chunk, straight into the kernels' layout: the whole scaled x, z, u are
+    # never held at once (memory stays a few times the data's for long recordings)
+    step = max(1, int(chunk_size))
+    chunks = [(part, network.inputs(*scaled(part)))
+              for part in (slice(start, min(start + step, len(u))) for start in range(0, len(u), step))]
+    problem = NetworkProblem(network, None, None, None, ys, chunk_size, keep_forward, _chunks=chunks)
+    arrays = (*scaled(slice(None)), ys) if keep_arrays else None
+    return ProblemSetup(network, problem, scale, arrays)
 
 
 class NetworkProblem:
@@ -147,29 +159,34 @@ class NetworkProblem:
     supports_rows = True
 
     def __init__(self, network: StructuredNetwork, x, z, u, target, chunk_size: int,
-                 keep_forward: bool = True):
+                 keep_forward: bool = True, *, _chunks=None):
         self.network = network
         self.keep_forward = keep_forward  # off for problems whose normal equations are never asked
-        self.x, self.z, self.u, self.target = x, z, u, target  # target (B, N)
+        self.target = target  # (B, N)
         self.n_problems = network.n_out
         self.n_params = network.n_params
         self.chunk_size = max(1, int(chunk_size))
-        self.n_samples = x.shape[0]
-        chunks = [slice(start, min(start + self.chunk_size, self.n_samples))
-                  for start in range(0, self.n_samples, self.chunk_size)]
-        # inputs laid out for the kernels once, not at every call
-        self._chunks = [(chunk, network.inputs(x[chunk], z[chunk], u[chunk])) for chunk in chunks]
+        self.n_samples = target.shape[1]
+        if _chunks is None:
+            chunks = [slice(start, min(start + self.chunk_size, self.n_samples))
+                      for start in range(0, self.n_samples, self.chunk_size)]
+            # inputs laid out for the kernels once, not at every call; x, z, u are not kept
+            # (the chunks hold the same numbers: memory is what long recordings run out of)
+            _chunks = [(chunk, network.inputs(x[chunk], z[chunk], u[chunk])) for chunk in chunks]
+        self._chunks = _chunks
         # row -> (its weights' bytes, the ForwardState holding it, its position there, its sum of
         # squared residuals); one chunk only
         self._forward_cache: dict[int, tuple[bytes, ForwardState, int, float]] = {}
 
     def subset(self, rows: slice, keep_forward: bool | None = None) -> "NetworkProblem":
-        """The same problem restricted to the networks ``rows`` (a contiguous slice)."""
+        """The same problem restricted to the networks ``rows`` (a contiguous slice); the
+        inputs are shared, not copied."""
         count = len(range(*rows.indices(self.n_problems)))
         network = StructuredNetwork(count, self.network.n_u, self.network.n_x, self.network.n_z,
                                     self.network.hidden, self.network.activation.name)
-        return NetworkProblem(network, self.x, self.z, self.u, self.target[rows], self.chunk_size,
-                              self.keep_forward if keep_forward is None else keep_forward)
+        return NetworkProblem(network, None, None, None, self.target[rows], self.chunk_size,
+                              self.keep_forward if keep_forward is None else keep_forward,
+                              _chunks=self._chunks)
 
     def _rows(self, rows) -> np.ndarray:
         return np.arange(self.n_problems) if rows is None else np.asarray(rows, dtype=np.intp)

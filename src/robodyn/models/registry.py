@@ -9,6 +9,7 @@ from __future__ import annotations
 from ..errors import ModelFileError
 from ..io.model_files import read_model_file
 from .base import IdentifiedModel
+from .rigid_body import RigidBody
 from .structured import IIM, NIIM
 
 __all__ = ["MODEL_KINDS", "load_model", "model_class"]
@@ -17,6 +18,7 @@ __all__ = ["MODEL_KINDS", "load_model", "model_class"]
 MODEL_KINDS: dict[str, type[IdentifiedModel]] = {
     "NIIM": NIIM,
     "IIM": IIM,
+    "RigidBody": RigidBody,
 }
 
 
