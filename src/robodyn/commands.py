@@ -53,6 +53,21 @@ def _nonnegative_float(text: str) -> float:
 
 _nonnegative_float.__name__ = "number"
 
+
+def _positive_float(text: str) -> float:
+    import math
+
+    try:
+        value = float(text)
+    except ValueError:
+        value = float("nan")
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"must be a positive number, got {text[:30]!r}")
+    return value
+
+
+_positive_float.__name__ = "number"
+
 #: CLI names of the model kinds (the registry's kinds, lower case)
 MODEL_CHOICES = ("niim", "iim")
 #: Upper bounds of options that size the work (each refused above with a message naming it)
@@ -68,9 +83,14 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"robodyn {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
-    sim = sub.add_parser("simulate", help="simulate a robot along a preset trajectory; write a dataset")
-    sim.add_argument("--preset", required=True, choices=["paper-test", "paper-train"])
-    sim.add_argument("--robot", default="puma560", help="robot name (default puma560)")
+    robot_help = "puma560 (default), planar2 or the path of a URDF file"
+    sim = sub.add_parser("simulate", help="simulate a robot along a reference trajectory; write a dataset")
+    reference = sim.add_mutually_exclusive_group(required=True)
+    reference.add_argument("--preset", choices=["paper-test", "paper-train"], help="the paper's Table 1 trajectories")
+    reference.add_argument("--trajectory", help="a Fourier excitation written by 'robodyn excite' (.json)")
+    sim.add_argument("--duration", type=_positive_float, default=None,
+                     help="simulated time, s (default: 10 s for a preset, one period for --trajectory)")
+    sim.add_argument("--robot", default="puma560", help=robot_help)
     sim.add_argument("--controller", default="smc-sign", choices=["smc-sign", "smc-sat", "computed-torque"],
                      help="smc-sign: classic chattering sliding mode (default); smc-sat: boundary layer")
     sim.add_argument("--seed", type=_integer(0, 2**32 - 1), default=0, help="seed of the measurement noise")
@@ -81,6 +101,20 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--friction", action="store_true", help="switch the plant's joint friction on")
     sim.add_argument("--out", required=True, help="dataset file, .npz or .csv")
     sim.add_argument("--plot", help="figure of trajectories and torques, .png")
+
+    ex = sub.add_parser("excite", help="optimise a periodic Fourier excitation for identification; write TRAJ.json")
+    ex.add_argument("--robot", default="puma560", help=robot_help)
+    ex.add_argument("--harmonics", type=_integer(1, 50), default=5, help="harmonics L per joint (default 5)")
+    ex.add_argument("--period", type=_positive_float, default=10.0, help="period of the excitation, s (default 10)")
+    ex.add_argument("--seed", type=_integer(0, 2**32 - 1), default=0, help="seed of the random starts")
+    ex.add_argument("--starts", type=_integer(1, 1000), default=16, help="optimiser starts (default 16)")
+    ex.add_argument("--time-budget", type=_positive_float, default=60.0, help="wall time limit, s (default 60)")
+    ex.add_argument("--qd-max", type=_positive_float, default=2.0, help="joint speed limit, rad/s (default 2)")
+    ex.add_argument("--qdd-max", type=_positive_float, default=10.0,
+                    help="joint acceleration limit, rad/s^2 (default 10)")
+    ex.add_argument("--q-min-deg", type=float, nargs="+", help="position box, lower ends, degrees (one per joint)")
+    ex.add_argument("--q-max-deg", type=float, nargs="+", help="position box, upper ends, degrees (one per joint)")
+    ex.add_argument("--out", required=True, help="trajectory file, .json")
 
     train = sub.add_parser("train", help="train a model on a dataset; write a model file")
     train.add_argument("--model", required=True, choices=list(MODEL_CHOICES))
@@ -152,22 +186,37 @@ def _robot(spec: str, **kwargs):
 # ------------------------------------------------------------------------------ verbs
 
 
+def _reference(args, robot):
+    """The reference trajectory and the simulated duration (s) of ``simulate``."""
+    if args.preset:
+        from .paper import DURATION, preset_trajectory
+
+        return preset_trajectory(args.preset), args.duration or DURATION, args.preset
+    from .identification import load_trajectory
+
+    trajectory = load_trajectory(args.trajectory)
+    return trajectory, args.duration or trajectory.period, Path(args.trajectory).name
+
+
 def _cmd_simulate(args) -> None:
     import numpy as np
 
     from .control import controller_from_name
     from .data import check_output_path
-    from .paper import DURATION, TP, preset_trajectory
+    from .paper import TP
     from .simulation import Measurement, simulate
 
     check_output_path(args.out)
     if args.plot:
         _check_output(args.plot, (".png",), "figures", args.out)
+    if args.trajectory:
+        _refuse_same(args.out, args.trajectory)
     robot = _robot(args.robot, friction=True) if args.friction else _robot(args.robot)
-    trajectory = preset_trajectory(args.preset)
+    trajectory, duration, label = _reference(args, robot)
     if trajectory.n != robot.n:
-        raise SettingsError(f"preset {args.preset!r} is for a {trajectory.n}-joint robot; "
-                            f"robot {args.robot!r} has {robot.n} joints; fix: use a 6-joint robot")
+        raise SettingsError(f"the trajectory {label!r} is for a {trajectory.n}-joint robot but robot "
+                            f"{args.robot[:60]!r} has {robot.n} joints; fix: use a trajectory made for this robot "
+                            "('robodyn excite --robot ...')")
     # The controller's model is the plant's, friction included: without its friction the
     # PUMA's Coulomb torques (~25 N·m at joint 1) stall it far from the reference.
     controller = controller_from_name(args.controller, robot)
@@ -175,14 +224,80 @@ def _cmd_simulate(args) -> None:
     if args.noise_deg or args.quantum_deg:
         measurement = Measurement(noise_std=np.deg2rad(args.noise_deg), quantum=np.deg2rad(args.quantum_deg),
                                   seed=args.seed)
-    dataset = simulate(robot, trajectory, controller, Tp=TP, T=DURATION, measurement=measurement,
-                       meta={"preset": args.preset, "controller_name": args.controller, "seed": args.seed})
+    meta = {"controller_name": args.controller, "seed": args.seed}
+    meta["preset" if args.preset else "trajectory_file"] = label
+    dataset = simulate(robot, trajectory, controller, Tp=TP, T=duration, measurement=measurement, meta=meta)
     dataset.save(args.out)
     if args.plot:
         from .report import plot_dataset
 
-        plot_dataset(dataset, trajectory, args.plot, title=f"{args.preset}, {args.controller}")
+        plot_dataset(dataset, trajectory, args.plot, title=f"{label}, {args.controller}")
     print(f"wrote {args.out}: {dataset.N} samples, {dataset.n} joints, Tp = {dataset.Tp:g} s")
+
+
+def _refuse_same(out: str, source: str) -> None:
+    if Path(out).resolve() == Path(source).resolve():
+        raise SettingsError(f"{out[:80]}: the output would overwrite the input {source[:80]}; "
+                            "fix: choose another output path")
+
+
+def _excitation_limits(args, robot):
+    import numpy as np
+
+    from .identification import ExcitationLimits, limits_from_robot, paper_box
+
+    if (args.q_min_deg is None) != (args.q_max_deg is None):
+        raise SettingsError("--q-min-deg and --q-max-deg go together; fix: give both, one value per joint")
+    if args.q_min_deg is not None:
+        for name, values in (("--q-min-deg", args.q_min_deg), ("--q-max-deg", args.q_max_deg)):
+            if len(values) != robot.n:
+                raise SettingsError(f"{name} has {len(values)} values but the robot has {robot.n} joints; "
+                                    "fix: give one value per joint, in degrees")
+        for j, (lo, hi) in enumerate(zip(args.q_min_deg, args.q_max_deg)):
+            if not hi > lo:
+                raise SettingsError(f"--q-max-deg for joint {j + 1} ({hi:g}°) is not above --q-min-deg ({lo:g}°); "
+                                    "fix: give each joint a box with upper end > lower end")
+        return ExcitationLimits(q_min=tuple(np.deg2rad(args.q_min_deg)), q_max=tuple(np.deg2rad(args.q_max_deg)),
+                                qd_max=(args.qd_max,) * robot.n, qdd_max=(args.qdd_max,) * robot.n)
+    if args.robot == "puma560":
+        # the union of the paper's Table 1 boxes (the PUMA model carries no joint limits)
+        return paper_box(qd_max=args.qd_max, qdd_max=args.qdd_max)
+    try:
+        return limits_from_robot(robot, qd_max=args.qd_max, qdd_max=args.qdd_max)
+    except SettingsError as exc:
+        if "no finite position limits" not in str(exc):
+            raise
+        raise SettingsError(f"robot {args.robot[:60]!r} has joints without position limits; fix: pass a box with "
+                            "--q-min-deg and --q-max-deg (one value per joint, degrees)") from None
+
+
+def _cmd_excite(args) -> None:
+    from .identification import optimise_excitation, save_trajectory
+    from .progress import progress_bar
+
+    _check_output(args.out, (".json",), "trajectories")
+    robot = _robot(args.robot)
+    limits = _excitation_limits(args, robot)
+    with progress_bar(total=args.starts, desc="excite", unit="start", leave=False, disable=None) as bar:
+        def advance(done, total, best):
+            bar.update(done - bar.n)
+            bar.set_postfix(cond=f"{best:.3g}")
+
+        trajectory, info = optimise_excitation(robot, limits, harmonics=args.harmonics, period=args.period,
+                                               starts=args.starts, seed=args.seed,
+                                               time_budget=args.time_budget, progress=advance)
+    save_trajectory(trajectory, args.out, condition_number=info.condition_number, robot=robot.describe(),
+                    limits=limits.describe(), seed=args.seed,
+                    matrix="base regressor (rigid body, armature, viscous, Coulomb columns), SI units, "
+                           "no column scaling, 1000 samples per period")
+    if info.condition_number > 1e3:
+        import sys
+
+        print(f"robodyn: warning: the condition number {info.condition_number:.3g} is high: the limits leave the "
+              "robot little room to move; widen the box or raise --qd-max/--qdd-max", file=sys.stderr)
+    print(f"wrote {args.out}: condition number {info.condition_number:.4g} of the base regressor "
+          f"({info.base.rank} base parameters; the start was {info.start_condition_number:.4g}), "
+          f"{len(info.starts)} starts in {info.wall_time:.1f} s ({info.reason})")
 
 
 def _cmd_train(args) -> None:
@@ -265,6 +380,7 @@ def _cmd_reproduce(args) -> None:
 
 COMMANDS = {
     "simulate": _cmd_simulate,
+    "excite": _cmd_excite,
     "train": _cmd_train,
     "evaluate": _cmd_evaluate,
     "predict": _cmd_predict,

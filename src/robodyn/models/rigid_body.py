@@ -156,7 +156,7 @@ class RigidBody(IdentifiedModel):
 
     def __init__(self, *, robot: str | dict | Robot | None = None, armature: bool = True,
                  viscous: bool = True, coulomb: bool = True, weighting: str = "ols",
-                 discretisation: str = "paper", rcond: float | None = None,
+                 discretisation: str = "paper", min_speed: float = 0.0, rcond: float | None = None,
                  chunk_size: int = 20000, progress: bool | None = None, n_jobs: int | None = None):
         self._robot_instance = robot if isinstance(robot, Robot) else None
         self.robot = robot.describe() if isinstance(robot, Robot) else robot
@@ -165,6 +165,7 @@ class RigidBody(IdentifiedModel):
         self.coulomb = coulomb
         self.weighting = weighting
         self.discretisation = discretisation
+        self.min_speed = min_speed
         self.rcond = rcond
         self.chunk_size = chunk_size
         self.progress = progress
@@ -186,6 +187,9 @@ class RigidBody(IdentifiedModel):
             raise SettingsError(f"<settings>: weighting must be 'ols' or 'wls', got {self.weighting!r}; "
                                 "fix: 'wls' weights each joint by 1/σ² of an OLS fit")
         disc.check_discretisation(self.discretisation)
+        if not (isinstance(self.min_speed, (int, float)) and not isinstance(self.min_speed, bool)
+                and 0 <= self.min_speed < np.inf):
+            raise SettingsError(f"<settings>: min_speed must be a number >= 0 (rad/s), got {self.min_speed!r}")
         if self.rcond is not None and not (finite_positive(self.rcond) and self.rcond < 1):
             raise SettingsError(f"<settings>: rcond must be None or a number in (0, 1), got {self.rcond!r}")
         chunk = self.chunk_size
@@ -250,34 +254,36 @@ class RigidBody(IdentifiedModel):
         items = [(dataset.q[a:min(a + step, rows) + 2], dataset.tau[a:min(a + step, rows) + 2])
                  for a in range(0, rows, step)]
 
-        def factor(item: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
+        def factor(item: tuple[np.ndarray, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
             qk, qd, gamma, tau_in = _chunk_signals(*item, Tp, d)
             Y = regressor_batch(model, model.createData(), qk, qd, gamma, flags)
+            used = np.abs(qd) >= self.min_speed  # (c, n): rows each joint's equations keep
             A = np.zeros((n, max(len(qk), r + 1), r + 1))
             for j in range(n):
                 A[j, :len(qk), :r] = Y[:, j, cols]
                 A[j, :len(qk), r] = tau_in[:, j]
-            return np.linalg.qr(A, mode="r")
+                A[j, :len(qk)][~used[:, j]] = 0.0
+            return np.linalg.qr(A, mode="r"), used.sum(axis=0)
 
         with single_threaded_blas(), progress_bar(total=len(items), desc=self.kind, unit="chunk",
                                                   leave=False, disable=None if self.progress is None
                                                   else not self.progress) as bar:
             factors = parallel_map(factor, items, n_jobs=self.n_jobs, poll=lambda k: bar.update(k - bar.n))
-            Rj = factors[0]
-            for Rc in factors[1:]:
-                Rj = np.linalg.qr(np.concatenate([Rj, Rc], axis=1), mode="r")
-            pi, cov, rank, null, R = _solve(Rj, np.ones(n), self.rcond, rows * n)
+            Rj, counts = factors[0]
+            for Rc, used in factors[1:]:
+                Rj, counts = np.linalg.qr(np.concatenate([Rj, Rc], axis=1), mode="r"), counts + used
+            pi, cov, rank, null, R = _solve(Rj, np.ones(n), self.rcond, int(counts.sum()))
         if rank == 0:
             raise DataError("<data>: the data excite none of the robot's base parameters (no motion, no "
                             "torque); fix: record a moving trajectory")
         rss = _joint_rss(Rj, pi)
         floor = (np.finfo(float).eps * np.linalg.norm(Rj[:, :, r], axis=1)) ** 2 + 1e-300
-        sigma2 = np.maximum(rss / max(rows - rank / n, 1.0), floor)
+        sigma2 = np.maximum(rss / np.maximum(counts - rank / n, 1.0), floor)
         if self.weighting == "wls":
-            pi, cov, rank, null, _ = _solve(Rj, 1.0 / sigma2, self.rcond, rows * n)
+            pi, cov, rank, null, _ = _solve(Rj, 1.0 / sigma2, self.rcond, int(counts.sum()))
             rss = _joint_rss(Rj, pi)
         else:
-            cov = cov * (rss.sum() / max(rows * n - rank, 1))
+            cov = cov * (rss.sum() / max(int(counts.sum()) - rank, 1))
         std = np.sqrt(np.maximum(np.diag(cov), 0.0))
         std[null > NULL_FRACTION] = np.inf
         s = np.linalg.svd(R, compute_uv=False)
@@ -294,7 +300,8 @@ class RigidBody(IdentifiedModel):
                                                          coulomb=flags[2]))
         self.full_parameters_ = np.linalg.lstsq(K, pi, rcond=None)[0]
         self.condition_number_ = float(s[0] / s[-1]) if s[-1] > 0 else float("inf")
-        self.residual_rms_ = np.sqrt(rss / rows)
+        self.residual_rms_ = np.sqrt(rss / np.maximum(counts, 1))
+        self.rows_used_ = counts
         self.joint_sigma_ = np.sqrt(sigma2)
         self.n_, self.Tp_, self.n_samples_ = n, Tp, dataset.N
         self.training_data_meta_ = dict(dataset.meta)

@@ -33,20 +33,23 @@ MAX_HARMONICS = 100
 _SOURCE = "<dataset meta>"
 
 
-def _numbers(doc: dict, key: str, root: str, n: int | None) -> list[float]:
-    """``doc[key]``: a list of n (or 1 … MAX_JOINTS) finite numbers, length checked first."""
-    value = get(doc, key, list, source=_SOURCE, root=root, required=True)
+def _numbers(doc: Any, key: str | None, root: str, n: int | None) -> list[float]:
+    """``doc[key]`` (``doc`` itself for key None): a list of n (or 1 … MAX_JOINTS) finite
+    numbers; its length is checked before its entries are."""
+    path: list[str] = [] if key is None else [key]
+    where = root if key is None else f"{root}.{key}"
+    value = get(doc, path, list, source=_SOURCE, root=root, required=True)
     if not 1 <= len(value) <= MAX_JOINTS or (n is not None and len(value) != n):
         want = n if n is not None else f"1 … {MAX_JOINTS}"
-        raise SettingsError(f"{_SOURCE}: {root}.{key} has {len(value)} entries, expected {want}")
-    return get(doc, key, "number-list", source=_SOURCE, root=root, required=True)
+        raise SettingsError(f"{_SOURCE}: {where} has {len(value)} entries, expected {want}")
+    return get(doc, path, "number-list", source=_SOURCE, root=root, required=True)
 
 
 def _rows(doc: dict, key: str, root: str, n: int) -> list[list[float]]:
     rows = get(doc, key, list, source=_SOURCE, root=root, required=True)
     if not 1 <= len(rows) <= MAX_HARMONICS:
         raise SettingsError(f"{_SOURCE}: {root}.{key} has {len(rows)} rows, expected 1 … {MAX_HARMONICS}")
-    return [_numbers({"row": row}, "row", f"{root}.{key}[{l}]", n) for l, row in enumerate(rows)]
+    return [_numbers(row, None, f"{root}.{key}[{l}]", n) for l, row in enumerate(rows)]
 
 
 def _section(meta: Any, key: str) -> tuple[Any, str]:

@@ -19,7 +19,7 @@ import numpy as np
 from ..control import ComputedTorque
 from ..data import Dataset
 from ..errors import SettingsError
-from .plant import ModelPlant, ReplayTorque, Run, initial_velocity, run, substeps_from_meta
+from .plant import ModelPlant, ReplayTorque, Run, check_compatible, initial_velocity, run, substeps_from_meta
 
 __all__ = ["DecoupledPD", "closed_loop", "computed_torque_tracking", "free_run"]
 
@@ -85,6 +85,7 @@ def free_run(model: Any, dataset: Dataset, *, threshold_deg: float = 1.0, qd0: A
     """
     if not (isinstance(threshold_deg, (int, float)) and np.isfinite(threshold_deg) and threshold_deg > 0):
         raise SettingsError(f"threshold_deg must be a positive number of degrees, got {threshold_deg!r}")
+    check_compatible(model, dataset)
     plant = ModelPlant(model)
     q0, qd0, how = _initial_state(dataset, qd0)
     steps = substeps_from_meta(dataset.meta) if substeps is None else int(substeps)
@@ -93,13 +94,13 @@ def free_run(model: Any, dataset: Dataset, *, threshold_deg: float = 1.0, qd0: A
     out = _deviation(result, dataset.q, keep_series)
     error = _deg(np.abs(result.q - dataset.q))
     exceeded = ~(error <= threshold_deg)  # NaN (diverged) counts as exceeded
-    duration = float(dataset.t[-1] - dataset.t[0])
+    duration = round(float(dataset.t[-1] - dataset.t[0]), 9)
     times, qav, held = [], [], []
     for j in range(dataset.n):
         hits = np.flatnonzero(exceeded[:, j])
         k = int(hits[0]) if hits.size else dataset.N
         held.append(not hits.size)
-        times.append(duration if not hits.size else float(dataset.t[k] - dataset.t[0]))
+        times.append(duration if not hits.size else round(float(dataset.t[k] - dataset.t[0]), 9))
         qav.append(float(error[:k, j].mean()) if k > 0 else float("nan"))
     out.pop("mean_deviation_deg")
     out["max_error_deg"] = out.pop("max_deviation_deg")
@@ -141,6 +142,7 @@ def closed_loop(model: Any, dataset: Dataset, reference: Any, controller: Any, *
         ``qd0`` (rad/s) and ``qd0_estimate``; ``true_robot`` in the same shape when
         ``robot`` is given; ``series`` with ``keep_series``.
     """
+    check_compatible(model, dataset)
     q0, qd0, how = _initial_state(dataset, qd0, reference)
     steps = substeps_from_meta(dataset.meta) if substeps is None else int(substeps)
     common = dict(Tp=dataset.Tp, n_samples=dataset.N, q0=q0, qd0=qd0, substeps=steps)

@@ -13,6 +13,7 @@ import numpy as np
 from ..data import Dataset
 from ..discretisation import check_discretisation, torque_input, velocity
 from ..errors import SettingsError
+from .plant import check_compatible
 
 __all__ = ["skill", "torque_error", "CHUNK"]
 
@@ -80,6 +81,7 @@ def torque_error(model: Any, dataset: Dataset, *, discretisation: str | None = N
         (inf where τ_i is zero throughout); ``torque_rms_error`` [n], N·m;
         ``discretisation``; ``N`` (samples compared).
     """
+    check_compatible(model, dataset)
     d = check_discretisation(getattr(model, "discretisation", "paper") if discretisation is None
                              else discretisation)
     q, Tp = dataset.q, dataset.Tp

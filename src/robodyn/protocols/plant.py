@@ -16,11 +16,12 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from scipy.linalg.lapack import dgesv
 
 from ..errors import SettingsError, SimulationError
 from ..simulation import simulate
 
-__all__ = ["ModelPlant", "ReplayTorque", "Run", "initial_velocity", "run", "substeps_from_meta"]
+__all__ = ["ModelPlant", "ReplayTorque", "Run", "check_compatible", "initial_velocity", "run", "substeps_from_meta"]
 
 #: RK4 steps per sample when the data's meta does not say (simulate's default).
 DEFAULT_SUBSTEPS = 10
@@ -63,10 +64,11 @@ class ModelPlant:
         """q̈ (n,) or (N, n) rad/s² from q (rad), q̇ (rad/s), τ (N·m) of one shape; NaN where
         M(q) cannot be solved."""
         if type(q) is np.ndarray and q.ndim == 1 and q.dtype == np.float64:  # simulate's case
-            try:
-                return np.linalg.solve(self._inertia(q), tau - self._bias(q, qd))
+            try:  # LAPACK's dgesv directly: half the call overhead of np.linalg.solve
+                _, _, qdd, info = dgesv(self._inertia(q), tau - self._bias(q, qd))
             except (np.linalg.LinAlgError, FloatingPointError):
-                return np.full(self.n, np.nan)
+                info = 1
+            return qdd if info == 0 else np.full(self.n, np.nan)
         q, qd, tau = (np.asarray(a, dtype=float) for a in (q, qd, tau))
         if q.ndim == 1:
             return self.forward_dynamics(np.ascontiguousarray(q), qd, tau)
@@ -179,7 +181,7 @@ def run(plant: Any, reference: Any, controller: Any, *, Tp: float, n_samples: in
         except (SimulationError, np.linalg.LinAlgError, FloatingPointError, OverflowError) as exc:
             q = recorder.q
             q[~np.all(np.isfinite(q), axis=1)] = np.nan
-            return Run(t, q, recorder.last_t, " ".join(str(exc).split())[:200])
+            return Run(t, q, round(recorder.last_t, 9), " ".join(str(exc).split())[:200])
     return Run(t, np.array(data.q), None, "")
 
 
@@ -200,3 +202,11 @@ def substeps_from_meta(meta: Any) -> int:
     if isinstance(value, (int, np.integer)) and not isinstance(value, bool) and 1 <= value <= MAX_SUBSTEPS:
         return int(value)
     return DEFAULT_SUBSTEPS
+
+
+def check_compatible(model: Any, dataset: Any) -> None:
+    """A robodyn model's own check that the data fit it (n, Tp); DataError if not. Objects
+    without ``check_compatible`` (a robot wrapped as a model) are taken as they are."""
+    check = getattr(model, "check_compatible", None)
+    if callable(check):
+        check(dataset)
