@@ -21,7 +21,7 @@ class _Parser(argparse.ArgumentParser):
     """argparse that exits with status 2 and one line, like the rest of the CLI."""
 
     def error(self, message: str):
-        self.exit(EXIT_USAGE, f"robodyn: error: {message} (see '{self.prog} --help')\n")
+        self.exit(EXIT_USAGE, f"robodyn: error: {message}; fix: see '{self.prog} --help'\n")
 
 
 def _integer(minimum: int, maximum: int):

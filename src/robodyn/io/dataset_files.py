@@ -122,6 +122,17 @@ def csv_header(n: int) -> list[str]:
 _CSV_NAME = re.compile(r"t|q[1-9][0-9]*|tau[1-9][0-9]*")
 
 
+_PLAIN_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_.\[\] -]{0,39}")
+
+
+def _column_name(name: str) -> str:
+    """A column name for a message: quoted if it looks like one, else only described (a
+    file that is not a CSV log, a password file say, must not have its text echoed)."""
+    if _PLAIN_NAME.fullmatch(name):
+        return repr(name)
+    return f"of {len(name)} characters that is no column name"
+
+
 def _check_csv_header(names: list[str], source: str, lineno: int) -> int:
     """Check the header is exactly ``t,q1..qn,tau1..taun``; return n."""
     fix = "fix: the header must be exactly t,q1,...,qn,tau1,...,taun (SI units)"
@@ -130,7 +141,7 @@ def _check_csv_header(names: list[str], source: str, lineno: int) -> int:
         if not name:
             raise DataError(f"{source}: {where}: column {j + 1} has an empty name; {fix}")
         if not _CSV_NAME.fullmatch(name):
-            raise DataError(f"{source}: {where}: unknown column {quote(name)} (column {j + 1}); {fix}")
+            raise DataError(f"{source}: {where}: unknown column {_column_name(name)} (column {j + 1}); {fix}")
     first: dict[str, int] = {}
     for j, name in enumerate(names):
         if name in first:
