@@ -208,7 +208,7 @@ def run_naive(functions, w0, epochs: int):
     return out
 
 
-def compare_methods(args) -> None:
+def compare_methods(args) -> tuple:
     E = args.epochs
     repeats = 1 if args.quick else 3  # MINPACK (slow; its ratio is large)
     close_repeats = 1 if args.quick else 5  # robodyn and the straightforward LM, in turns
@@ -354,7 +354,8 @@ def compare_methods(args) -> None:
           f"{instrumented.n_loss} x loss (damping trials) = {1e3 * instrumented.t_loss:.0f} ms, the rest "
           f"(Cholesky solves, LM bookkeeping) = {1e3 * t_rest:.0f} ms")
     print()
-    return network, problem, w0, dict(per_epoch=per_epoch_rd, n_ne=instrumented.n_normal_equations)
+    return network, problem, w0, dict(per_epoch=per_epoch_rd, n_ne=instrumented.n_normal_equations,
+                                      inputs=(x, z, u))
 
 
 # ----------------------------------------------------------------------------- rates
@@ -546,10 +547,10 @@ def main(argv=None) -> None:
     started = time.perf_counter()
     print_environment()
     reproduce_time()
-    network, problem, w0, _ = compare_methods(args)
+    network, problem, w0, summary = compare_methods(args)
     cheap = 3 if args.quick else 7
     rates = matmul_rates(cheap)
-    jtj_rate(network, problem, (x, z, u), w0, rates, cheap)
+    jtj_rate(network, problem, summary["inputs"], w0, rates, cheap)
     scaling(StructuredNetwork(network.n_out, network.n_u, network.n_x, network.n_z,
                               network.hidden, network.activation.name), args)
     print(f"load average at the end {' '.join(f'{v:.2f}' for v in os.getloadavg())}; "

@@ -186,33 +186,47 @@ def _check_model(model) -> None:
         raise TypeError(f"model must be a fitted robodyn model (NIIM, IIM, ...), got {type(model).__name__}")
 
 
-def _finite_or_none(values: list) -> list:
-    return [float(v) if np.isfinite(v) else None for v in values]
-
-
-def evaluate(model, dataset: Dataset, *, robot=None, oracle_reason: str = "") -> dict:
-    """One-step Qav/Qmax of ``model`` on ``dataset``, beside the naive and oracle floors.
+def evaluate(model, dataset: Dataset, *, robot=None, oracle_reason: str = "", free_run: bool = True,
+             closed_loop: bool = False, computed_torque: bool = False, inertia: bool = True,
+             controller=None, reference=None, keep_series: bool = False) -> dict:
+    """Qav/Qmax of ``model`` on ``dataset`` beside the naive and oracle floors, and the
+    protocols beyond one step (:mod:`robodyn.protocols`).
 
     Parameters
     ----------
-    model : a fitted robodyn model (NIIM, IIM, ...)
+    model : a fitted robodyn model (NIIM, IIM, RigidBody, ...)
     dataset : Dataset
     robot : Robot, optional
-        The true robot for the oracle floor; default a built-in robot named in
-        ``dataset.meta``. Where none is known, ``"oracle"`` is absent from the result and
+        The true robot (oracle floor, inertia errors, computed torque); default a built-in
+        robot named in ``dataset.meta``. Where none is known, ``"oracle"`` is absent and
         ``"oracle_unavailable"`` says why.
     oracle_reason : str
         Why no robot is given, when the caller already knows (shown as is).
+    free_run : bool
+        The model integrated open loop with the recorded torques (default on).
+    closed_loop : bool
+        The model as the plant under the data's controller along its reference.
+    computed_torque : bool
+        The true robot under computed torque with the model's M and H (needs the robot).
+    inertia : bool
+        The model's M against the true M (where the robot is known; default on).
+    controller, reference : optional
+        For ``closed_loop``: default rebuilt from the data's meta (with the true robot as
+        the controller's model).
+    keep_series : bool
+        Keep the protocols' time series (for figures) under ``"series"``.
 
     Returns
     -------
     dict
         ``Qav_deg``, ``Qmax_deg`` (lists, n); ``naive`` and, where known, ``oracle`` in the
-        same shape; ``target_error``: RMS and max of the network's own output error (τ in
-        N·m for NIIM, γ in rad/s² for IIM); ``condition_number``: max and median of the
-        identified matrix's condition number along the data; ``warnings``; ``protocol``,
-        ``N``, ``model``. Non-finite numbers (an overflowed prediction) are None.
+        same shape; ``skill`` (Qav / naive Qav); ``torque_rel_rms_pct``; ``free_run``,
+        ``closed_loop``, ``control``, ``inertia`` as asked and possible (with a reason
+        under ``"unavailable"`` where not); ``target_error`` and ``condition_number`` for
+        the paper's networks; ``warnings``; ``protocol``, ``N``, ``model``. Non-finite
+        numbers are left as they are here (``robodyn.io.meta.dumps_json`` writes null).
     """
+    from . import protocols
     from .models.base import check_dataset
 
     _check_model(model)
@@ -223,8 +237,7 @@ def evaluate(model, dataset: Dataset, *, robot=None, oracle_reason: str = "") ->
         warnings.simplefilter("always")
         q_pred = model.predict(dataset)
     messages = [str(w.message) for w in caught]
-    overflowed = not np.all(np.isfinite(q_pred))
-    if overflowed:
+    if not np.all(np.isfinite(q_pred)):
         messages.append("the model's prediction overflowed (non-finite values); its scores are null")
     result: dict[str, Any] = quality_indexes(q_pred, q_true)
     result["naive"] = quality_indexes(naive_prediction(dataset), q_true)
@@ -232,19 +245,68 @@ def evaluate(model, dataset: Dataset, *, robot=None, oracle_reason: str = "") ->
         robot, reason = oracle_robot(dataset.meta)
         oracle_reason = oracle_reason or reason
     discretisation = getattr(model, "discretisation", "paper")
+    unavailable: dict[str, str] = {}
     if robot is not None:
         result["oracle"] = quality_indexes(oracle_prediction(dataset, robot, discretisation), q_true)
         result["oracle"]["discretisation"] = discretisation
     else:
         result["oracle_unavailable"] = oracle_reason or "the data name no robot"
+    result["skill"] = protocols.skill(result, result["naive"])["skill"]
+    series: dict[str, Any] = {}
+
+    def protocol(key: str, run) -> None:
+        with warnings.catch_warnings(), np.errstate(all="ignore"):
+            warnings.simplefilter("ignore")
+            out = run()
+        if keep_series and "series" in out:
+            series[key] = out.pop("series")
+        out.pop("series", None)
+        result[key] = out
+
+    protocol("torque", lambda: protocols.torque_error(model, dataset, keep_series=keep_series))
+    result["torque_rel_rms_pct"] = result["torque"]["torque_rel_rms_pct"]
+    if free_run:
+        protocol("free_run", lambda: protocols.free_run(model, dataset, keep_series=keep_series))
+    if closed_loop:
+        if reference is None:
+            reference, why = protocols.reference_from_meta(dataset.meta, n=dataset.n)
+            unavailable["closed_loop"] = "" if reference is not None else why
+        if controller is None and reference is not None:
+            if robot is None:
+                unavailable["closed_loop"] = "the data's controller needs the robot; pass --robot"
+            else:
+                controller, why = protocols.controller_from_meta(dataset.meta, robot)
+                if controller is None:
+                    unavailable["closed_loop"] = why
+        if reference is not None and controller is not None:
+            protocol("closed_loop", lambda: protocols.closed_loop(model, dataset, reference, controller, robot=robot,
+                                                                  keep_series=keep_series))
+    if computed_torque:
+        if robot is None:
+            unavailable["control"] = "computed torque runs the true robot; pass --robot"
+        else:
+            ref = reference
+            if ref is None:
+                ref, why = protocols.reference_from_meta(dataset.meta, n=dataset.n)
+            if ref is None:
+                unavailable["control"] = why
+            else:
+                protocol("control", lambda: protocols.computed_torque_tracking(
+                    robot, model, ref, duration=float(dataset.t[-1] - dataset.t[0]), Tp=dataset.Tp,
+                    keep_series=keep_series))
+    if inertia and robot is not None:
+        protocol("inertia", lambda: protocols.inertia_errors(model, robot, dataset))
+    unavailable = {k: v for k, v in unavailable.items() if v}
+    if unavailable:
+        result["unavailable"] = unavailable
     if hasattr(model, "predict_target"):
         with np.errstate(all="ignore"):
             target_error = model.predict_target(dataset) - model.true_target(dataset)
             result["target_error"] = {
                 "quantity": model.target_name,
                 "unit": model.target_unit,
-                "rms": _finite_or_none(np.sqrt(np.mean(target_error**2, axis=0)).tolist()),
-                "max": _finite_or_none(np.abs(target_error).max(axis=0).tolist()),
+                "rms": np.sqrt(np.mean(target_error**2, axis=0)).tolist(),
+                "max": np.abs(target_error).max(axis=0).tolist(),
             }
     if hasattr(model, "condition_number"):
         with np.errstate(all="ignore"):
@@ -256,6 +318,6 @@ def evaluate(model, dataset: Dataset, *, robot=None, oracle_reason: str = "") ->
     result["model"] = model.kind
     ours = np.asarray(result["Qav_deg"], dtype=float)
     result["beats_naive_Qav"] = (np.isfinite(ours) & (ours < np.asarray(result["naive"]["Qav_deg"]))).tolist()
-    for key in ("Qav_deg", "Qmax_deg"):
-        result[key] = _finite_or_none(result[key])
+    if keep_series:
+        result["series"] = series
     return result

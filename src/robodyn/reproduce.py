@@ -182,7 +182,7 @@ def _run(settings: ReproductionSettings, out: Path, progress: bool | None, n_job
         model.fit(data["train"])
         runs = {}
         for split in SPLITS:
-            scores = evaluate(model, data[split], robot=robot)
+            scores = evaluate(model, data[split], robot=robot, free_run=False)
             runs[split] = {
                 "seed": seed,
                 "Qav_deg": scores["Qav_deg"],

@@ -24,7 +24,7 @@ DenseProblem), :mod:`.solver` (the solver in named steps).
 
 from .problems import DenseProblem, LeastSquaresProblem
 from .settings import MU_FLOOR, LMSettings, StopReason
-from .solver import LMResult, _damped_steps, levenberg_marquardt
+from .solver import LMResult, _damped_steps, levenberg_marquardt  # noqa: F401 (tests and the benchmark time it)
 
 __all__ = ["DenseProblem", "LMResult", "LMSettings", "LeastSquaresProblem", "MU_FLOOR", "StopReason",
            "levenberg_marquardt"]

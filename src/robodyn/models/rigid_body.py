@@ -204,6 +204,7 @@ class RigidBody(IdentifiedModel):
 
             desc, reason = _urdf_inside(desc, folder)
             if desc is None:
+                reason = reason.replace("the data name", "the model file names").replace("data file", "model file")
                 raise error(f"{source}: {reason}; fix: keep the URDF, unchanged, beside the model file")
         try:
             with warnings.catch_warnings():
@@ -286,6 +287,7 @@ class RigidBody(IdentifiedModel):
                 A[j, :len(qk), :r] = Y[:, j, cols]
                 A[j, :len(qk), r] = tau_in[:, j]
                 A[j, :len(qk)][~used[:, j]] = 0.0
+            del Y  # before the QR copies A: the peak is two chunk-sized arrays, not three
             return np.linalg.qr(A, mode="r"), used.sum(axis=0)
 
         quiet = None if self.progress is None else not self.progress

@@ -271,6 +271,22 @@ class StructuredModel(IdentifiedModel):
 
         return self._by_chunks(output, len(u))
 
+    def predict_torque(self, dataset: Dataset) -> np.ndarray:
+        """τ̂(k): the torque the discrete model says produced the measured motion, (N−2, n)
+        N·m; NIIM its output M_NN γ + H_NN, IIM M̄_NN⁻¹ (γ − P_NN). Compare with the torque
+        input of the model's discretisation (τ(k) or (τ(k−1) + τ(k))/2)."""
+        self._check_fitted()
+        self.check_compatible(dataset)
+        if self.target_name == "tau":
+            return self.predict_target(dataset)
+        s = self._signals(dataset)
+
+        def torque(sl: slice) -> np.ndarray:
+            Mbar, P = self._components(s.q_k[sl], s.q_prev[sl])
+            return np.linalg.solve(Mbar, (s.gamma[sl] - P)[..., None])[..., 0]
+
+        return self._by_chunks(torque, len(s.tau))
+
     def true_target(self, dataset: Dataset) -> np.ndarray:
         """The measured counterpart of :meth:`predict_target`, (N−2, n)."""
         return self._roles(self._signals(check_dataset(dataset)))[1]

@@ -6,8 +6,11 @@ degrees, times in s.
 Finding 5 of ``docs/paper.md``: replaying the recorded torque open loop (free run) diverges
 within seconds even with the true PUMA model, because without the feedback that produced
 the torque the arm falls under gravity; multi-step quality is judged in closed loop
-(:func:`closed_loop`) and in use (:func:`computed_torque_tracking`). Divergence never
-raises here: it is reported with its time.
+(:func:`closed_loop`) and in use (:func:`computed_torque_tracking`). Measured here on the
+paper's test trajectory (10 s): the true model replayed from the exact initial state stays
+within 0.001°, but an error of 1e-9 rad/s in q̇(0) reaches 1° after about 8 s, 1e-6 rad/s
+after about 5 s (errors e-fold every ~0.35 s late in the record); a planar arm without
+gravity drifts only linearly. Divergence never raises here: it is reported with its time.
 """
 
 from __future__ import annotations
@@ -83,7 +86,7 @@ def free_run(model: Any, dataset: Dataset, *, threshold_deg: float = 1.0, qd0: A
         ``qd0`` (rad/s) and ``qd0_estimate``; ``series`` (t s, q rad, error_deg) with
         ``keep_series``.
     """
-    if not (isinstance(threshold_deg, (int, float)) and np.isfinite(threshold_deg) and threshold_deg > 0):
+    if isinstance(threshold_deg, bool) or not (isinstance(threshold_deg, (int, float)) and np.isfinite(threshold_deg) and threshold_deg > 0):
         raise SettingsError(f"threshold_deg must be a positive number of degrees, got {threshold_deg!r}")
     check_compatible(model, dataset)
     plant = ModelPlant(model)

@@ -57,7 +57,8 @@ def torque_error(model: Any, dataset: Dataset, *, discretisation: str | None = N
                  chunk: int = CHUNK, keep_series: bool = False) -> dict[str, Any]:
     """Relative RMS torque error of the model's inverse dynamics along the data, per joint.
 
-    ``τ̂(k) = M(q(k)) γ(k) + bias(q(k), q̇(k))`` for k = 1 … N−2, with γ(k) the central
+    ``τ̂(k) = M(q(k)) γ(k) + bias(q(k), q̇(k))`` for k = 1 … N−2 (or the model's own
+    ``predict_torque(dataset)`` where it has one and no discretisation is forced), with γ(k) the central
     second difference and q̇(k), τ(k) as the model's discretisation has them
     (:mod:`robodyn.discretisation`): "paper" the backward difference and τ(k), "zoh" the
     central difference and (τ(k−1) + τ(k))/2.
@@ -89,13 +90,19 @@ def torque_error(model: Any, dataset: Dataset, *, discretisation: str | None = N
     qd = velocity(q, Tp, d)
     tau = torque_input(dataset.tau, d)
     q_k = q[1:-1]
-    tau_hat = np.empty_like(tau)
     step = max(1, int(chunk))
     with np.errstate(all="ignore"):
-        for start in range(0, len(tau), step):
-            sl = slice(start, start + step)
-            M = np.asarray(model.inertia(q_k[sl]), dtype=float)
-            tau_hat[sl] = np.einsum("kij,kj->ki", M, gamma[sl]) + model.bias(q_k[sl], qd[sl])
+        own = getattr(model, "predict_torque", None)
+        if own is not None and discretisation is None:
+            # a model with a discrete form of its own (the paper's networks) says best what
+            # torque it holds responsible: M_NN γ + H_NN(q(k), q(k−1)) as it was trained
+            tau_hat = np.asarray(own(dataset), dtype=float)
+        else:
+            tau_hat = np.empty_like(tau)
+            for start in range(0, len(tau), step):
+                sl = slice(start, start + step)
+                M = np.asarray(model.inertia(q_k[sl]), dtype=float)
+                tau_hat[sl] = np.einsum("kij,kj->ki", M, gamma[sl]) + model.bias(q_k[sl], qd[sl])
         error = tau_hat - tau
         rms = np.sqrt(np.mean(error**2, axis=0))
         rel = 100.0 * np.linalg.norm(error, axis=0) / np.linalg.norm(tau, axis=0)

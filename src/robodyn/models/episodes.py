@@ -1,0 +1,99 @@
+"""Training data made of several episodes, and the discrete signals of each.
+
+Units: q in rad, q̇ in rad/s, γ in rad/s², τ in N·m, Tp in s.
+
+Data that identify a robot come from several excitations (different seeds, start states
+across the joint box). Each episode is a :class:`~robodyn.data.Dataset` of its own; the
+discrete signals (:mod:`robodyn.discretisation`: q(k), q̇(k), γ(k) and the torque input, for
+k = 1 … N−2) are formed inside each episode and only then stacked, so no γ(k) or q̇(k) ever
+uses samples of two episodes: the seam between two records is not a motion.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..data import Dataset
+from ..discretisation import check_discretisation, torque_input, velocity
+from ..errors import DataError
+from .base import TP_RTOL, check_dataset
+
+__all__ = ["EpisodeSignals", "as_episodes", "episode_signals"]
+
+#: The most episodes one fit accepts (each is a separate array; beyond this, concatenate).
+MAX_EPISODES = 100_000
+
+
+def as_episodes(data, what: str = "dataset") -> list[Dataset]:
+    """``data`` as a non-empty list of Datasets: one Dataset, or a list or tuple of them."""
+    if isinstance(data, (list, tuple)):
+        if not data:
+            raise DataError(f"<argument>: {what} is an empty list; fix: pass one Dataset or a list of "
+                            "Datasets (one per episode)")
+        if len(data) > MAX_EPISODES:
+            raise DataError(f"<argument>: {what} has {len(data)} episodes (at most {MAX_EPISODES}); "
+                            "fix: join short records of one run before fitting")
+        return [check_dataset(d, f"{what}[{i}]") for i, d in enumerate(data)]
+    return [check_dataset(data, what)]
+
+
+@dataclass(frozen=True)
+class EpisodeSignals:
+    """The discrete signals of every episode, stacked (each array (K, n), K = Σ (N_e − 2)).
+
+    ``q`` = q(k), ``q_prev`` = q(k−1), ``qd`` the discretisation's velocity, ``gamma`` =
+    γ(k), ``tau`` the discretisation's torque input; ``episode`` (K,) the episode index of
+    each row; ``n``, ``Tp``; ``lengths`` the samples of each episode.
+    """
+
+    q: np.ndarray
+    q_prev: np.ndarray
+    qd: np.ndarray
+    gamma: np.ndarray
+    tau: np.ndarray
+    episode: np.ndarray
+    n: int
+    Tp: float
+    lengths: tuple[int, ...]
+
+    @property
+    def K(self) -> int:  # noqa: N802 - rows of the stacked signals
+        return int(len(self.q))
+
+    def rows(self, part: slice) -> "EpisodeSignals":
+        """The rows ``part`` (views, no copies)."""
+        return EpisodeSignals(self.q[part], self.q_prev[part], self.qd[part], self.gamma[part],
+                              self.tau[part], self.episode[part], self.n, self.Tp, self.lengths)
+
+
+def episode_signals(episodes: list[Dataset], discretisation: str, *, n: int | None = None,
+                    Tp: float | None = None, what: str = "dataset") -> EpisodeSignals:
+    """The stacked discrete signals of ``episodes`` (see the module).
+
+    Every episode must have the same number of joints and sampling time as the first (or
+    as ``n``, ``Tp`` where given: validation data are checked against the training data).
+
+    Raises
+    ------
+    DataError
+        Naming the episode and the fix where n or Tp differ.
+    """
+    d = check_discretisation(discretisation)
+    n = episodes[0].n if n is None else int(n)
+    Tp = episodes[0].Tp if Tp is None else float(Tp)
+    parts: list[tuple[np.ndarray, ...]] = []
+    for index, data in enumerate(episodes):
+        label = what if len(episodes) == 1 else f"{what}[{index}]"
+        if data.n != n:
+            raise DataError(f"<argument>: {label} has {data.n} joints but the training data have {n}; "
+                            "fix: give every episode the same robot's joints")
+        if abs(data.Tp - Tp) > TP_RTOL * Tp:
+            raise DataError(f"<argument>: {label} has Tp = {data.Tp:g} s but the training data {Tp:g} s "
+                            f"(relative tolerance {TP_RTOL:g}); fix: resample the episodes to one Tp")
+        q = data.q
+        parts.append((q[1:-1], q[:-2], velocity(q, Tp, d), data.gamma(), torque_input(data.tau, d),
+                      np.full(data.N - 2, index, dtype=np.int64)))
+    stacked = [np.ascontiguousarray(np.concatenate(arrays)) for arrays in zip(*parts)]
+    return EpisodeSignals(*stacked, n=n, Tp=Tp, lengths=tuple(int(e.N) for e in episodes))

@@ -1,0 +1,343 @@
+"""What the physically structured neural models share: settings, one coupled fit, files.
+
+Units: q in rad, q̇ in rad/s, γ in rad/s², τ in N·m, Tp in s, M in kg·m².
+
+The models of :mod:`.cholesky` (PDNIIM, PDIIM) and :mod:`.lagrangian` (Lagrangian) are one
+set of networks for all joints together, so their fit is one least-squares problem
+(B = 1) for :func:`robodyn.lm.levenberg_marquardt`: :class:`CoupledProblem` forms
+JᵀJ and Jᵀe chunk by chunk over the samples (memory is bounded by ``chunk_size``, not by
+the data's length), from the exact residual Jacobian each kind computes
+(``_residual(w, signals, jacobian=True)``: residuals (K, n) and J (K, n, P)).
+
+Every residual row is divided by its joint's scale (the RMS of its target over the
+training data), so that each joint counts alike whatever its torque range.
+
+``fit`` takes one Dataset or a list of episodes (:mod:`.episodes`: no γ straddles two),
+and ``validation=`` likewise, for early stopping after ``lm.max_fail`` epochs without a
+better validation loss (the best-validation weights are kept). Prediction is the
+continuous model's, one step, through :func:`robodyn.discretisation.predict_gamma`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from typing import Any, ClassVar
+
+import numpy as np
+
+from .. import discretisation as disc
+from ..data import Dataset
+from ..errors import ModelFileError, SettingsError
+from ..lm import LMSettings, levenberg_marquardt
+from ..progress import progress_bar
+from .base import IdentifiedModel, check_dataset, finite_positive
+from .episodes import EpisodeSignals, as_episodes, episode_signals
+from .mlp import ACTIVATIONS, FEATURES
+
+__all__ = ["CoupledProblem", "DEFAULT_EPOCHS", "Layout", "NeuralModel", "MAX_TRAINING_BYTES"]
+
+#: Epoch limit when neither ``epochs`` nor ``lm`` says.
+DEFAULT_EPOCHS = 200
+#: The widest hidden layer accepted.
+MAX_WIDTH = 512
+#: The most weights of one model (JᵀJ is P × P).
+MAX_PARAMS = 8000
+#: Training refuses settings whose arrays (JᵀJ and one chunk's Jacobian) exceed this, bytes.
+MAX_TRAINING_BYTES = 4 * 2**30
+
+
+def _is_int(value: Any) -> bool:
+    return isinstance(value, (int, np.integer)) and not isinstance(value, bool)
+
+
+def check_widths(name: str, value: Any) -> None:
+    """SettingsError unless ``value`` is a non-empty tuple of widths 1 … MAX_WIDTH."""
+    if (not isinstance(value, (tuple, list)) or not value
+            or not all(_is_int(h) and 1 <= h <= MAX_WIDTH for h in value)):
+        raise SettingsError(f"{name} must be a non-empty tuple of layer widths 1..{MAX_WIDTH}, got {value!r}; "
+                            f"fix: e.g. {name}=(32,)")
+
+
+class Layout:
+    """Named blocks of the flat weight vector, in order."""
+
+    def __init__(self, blocks: list[tuple[str, int]]):
+        self.slices: dict[str, slice] = {}
+        start = 0
+        for name, size in blocks:
+            self.slices[name] = slice(start, start + int(size))
+            start += int(size)
+        self.n_params = start
+
+    def __getitem__(self, name: str) -> slice:
+        return self.slices[name]
+
+
+class CoupledProblem:
+    """All joints' residuals as one least-squares problem (B = 1) for robodyn's LM.
+
+    ``loss`` is the mean squared scaled residual over K samples × n joints; JᵀJ and Jᵀe are
+    sums over chunks of ``chunk_size`` samples (one chunk's Jacobian alive at a time).
+    """
+
+    n_problems = 1
+
+    def __init__(self, model: "NeuralModel", signals: EpisodeSignals, chunk_size: int):
+        self.model = model
+        self.signals = signals
+        self.n_params = model.layout_.n_params
+        step = max(1, int(chunk_size))
+        self.parts = [slice(s, min(s + step, signals.K)) for s in range(0, signals.K, step)]
+        self.count = signals.K * signals.n
+
+    def loss(self, w: np.ndarray) -> np.ndarray:
+        sse = 0.0
+        with np.errstate(all="ignore"):
+            for part in self.parts:
+                r, _ = self.model._residual(w[0], self.signals.rows(part), False)
+                sse += float(np.sum(r * r))
+        return np.array([sse / self.count if np.isfinite(sse) else np.inf])
+
+    def normal_equations(self, w: np.ndarray):
+        P = self.n_params
+        jtj, jte, sse = np.zeros((P, P)), np.zeros(P), 0.0
+        for part in self.parts:
+            r, J = self.model._residual(w[0], self.signals.rows(part), True)
+            J2 = J.reshape(-1, P)
+            jtj += J2.T @ J2  # BLAS syrk-like: the product of an array with its own transpose
+            jte += J2.T @ r.ravel()
+            sse += float(np.sum(r * r))
+            del J, J2
+        return jtj[None], jte[None], np.array([sse / self.count])
+
+
+class NeuralModel(IdentifiedModel):
+    """Common machinery of :class:`~.cholesky.PDNIIM`, :class:`~.cholesky.PDIIM` and
+    :class:`~.lagrangian.Lagrangian`; see those for the settings."""
+
+    tuple_params: ClassVar[tuple[str, ...]] = ("hidden",)
+    target_name: ClassVar[str] = "tau"
+    target_unit: ClassVar[str] = "N·m"
+
+    # -- settings ------------------------------------------------------------------------------
+    def _validate_params(self) -> None:
+        for name in self.tuple_params:
+            check_widths(name, getattr(self, name))
+        if self.activation not in ACTIVATIONS:
+            raise SettingsError(f"activation must be one of {sorted(ACTIVATIONS)}, got {self.activation!r}")
+        if self.features not in FEATURES:
+            raise SettingsError(f"features must be one of {list(FEATURES)}, got {self.features!r}; "
+                                "fix: 'trig' (sin q, cos q: revolute joints) or 'raw' (scaled q)")
+        if self.lm is not None and not isinstance(self.lm, LMSettings):
+            raise SettingsError(f"lm must be an LMSettings or None, got {type(self.lm).__name__}; "
+                                "fix: lm=rd.LMSettings(epochs=200, ...)")
+        if self.epochs is not None:
+            if not _is_int(self.epochs) or self.epochs < 0:
+                raise SettingsError(f"epochs must be an integer >= 0, got {self.epochs!r}")
+            if self.lm is not None and self.lm.epochs != self.epochs:
+                raise SettingsError(f"epochs={self.epochs} and lm.epochs={self.lm.epochs} disagree; "
+                                    "fix: give the epoch limit once, as epochs= or as lm=LMSettings(epochs=...)")
+        if not _is_int(self.seed) or self.seed < 0:
+            raise SettingsError(f"seed must be an integer >= 0, got {self.seed!r}")
+        if not _is_int(self.chunk_size) or self.chunk_size < 1:
+            raise SettingsError(f"chunk_size must be a positive integer, got {self.chunk_size!r}")
+        disc.check_discretisation(self.discretisation)
+
+    def lm_settings(self) -> LMSettings:
+        """The LM settings ``fit`` uses: ``lm`` (default LMSettings(epochs=DEFAULT_EPOCHS)),
+        with ``epochs`` where given."""
+        self._validate_params()
+        settings = self.lm or LMSettings(epochs=DEFAULT_EPOCHS)
+        return settings if self.epochs is None else dataclasses.replace(settings, epochs=int(self.epochs))
+
+    # -- what a kind provides -------------------------------------------------------------------
+    def _build(self, n: int) -> None:
+        """Set ``layout_`` and the networks for n joints."""
+        raise NotImplementedError
+
+    def _fit_scales(self, s: EpisodeSignals) -> dict[str, np.ndarray]:
+        raise NotImplementedError
+
+    def _initial_weights(self, rng: np.random.Generator) -> np.ndarray:
+        raise NotImplementedError
+
+    def _residual(self, w: np.ndarray, s: EpisodeSignals, jacobian: bool):
+        """Scaled residuals (K, n) and, with ``jacobian``, their Jacobian (K, n, P)."""
+        raise NotImplementedError
+
+    # -- fitting -------------------------------------------------------------------------------
+    def fit(self, dataset, validation=None) -> "NeuralModel":
+        """Fit all networks together on one Dataset or a list of episodes.
+
+        Parameters
+        ----------
+        dataset : Dataset or list of Dataset
+            Training episodes (same n and Tp); γ and q̇ are formed within each.
+        validation : Dataset or list of Dataset, optional
+            Held-out episodes: early stopping after ``lm.max_fail`` epochs whose validation
+            loss is above the best so far; the best-validation weights are kept.
+
+        Returns
+        -------
+        self
+        """
+        settings = self.lm_settings()
+        episodes = as_episodes(dataset)
+        signals = episode_signals(episodes, self.discretisation)
+        vsignals = None
+        if validation is not None:
+            vsignals = episode_signals(as_episodes(validation, "validation"), self.discretisation,
+                                       n=signals.n, Tp=signals.Tp, what="validation")
+        self._build(signals.n)
+        self._check_size(signals.n, signals.K)
+        self.scales_ = self._fit_scales(signals)
+        w0 = self._initial_weights(np.random.default_rng(self.seed))
+        problem = CoupledProblem(self, signals, self.chunk_size)
+        vloss = None if vsignals is None else CoupledProblem(self, vsignals, self.chunk_size).loss
+        started = time.perf_counter()
+        disable = None if self.progress is None else not self.progress
+        with progress_bar(total=settings.epochs, desc=self.kind, unit="epoch", leave=False,
+                          disable=disable) as bar:
+            def callback(epoch, loss, active):
+                if epoch > bar.n:
+                    bar.update(epoch - bar.n)
+            result = levenberg_marquardt(problem, w0[None], settings, validation=vloss, callback=callback)
+        self.weights_ = result.w[0]
+        self.n_iter_ = int(result.n_epochs[0])
+        self.stop_reason_ = str(result.stop_reason[0])
+        self.loss_ = float(result.loss[0])
+        self.loss_history_ = result.loss_history[0]
+        self.val_loss_history_ = None if result.val_history is None else result.val_history[0]
+        self.fit_time_ = time.perf_counter() - started
+        self.n_episodes_ = len(episodes)
+        self.n_samples_ = signals.K
+        self.training_data_meta_ = dict(episodes[0].meta)
+        self.Tp_ = signals.Tp
+        self.n_ = signals.n  # last: the model counts as fitted from here
+        return self
+
+    def _check_size(self, n: int, n_samples: int) -> None:
+        P = self.layout_.n_params
+        chunk = min(int(self.chunk_size), max(1, n_samples))
+        needed = 8 * (3 * P * P + 3 * chunk * n * P + 3 * chunk * n**4)
+        if P > MAX_PARAMS or needed > MAX_TRAINING_BYTES:
+            raise SettingsError(
+                f"a {self.kind} model of {P} weights (limit {MAX_PARAMS}) would need about "
+                f"{needed / 2**30:.1f} GiB to train (limit {MAX_TRAINING_BYTES / 2**30:.0f} GiB); "
+                "fix: use narrower hidden layers or a smaller chunk_size")
+
+    # -- the continuous interface, by chunks -----------------------------------------------------
+    def _by_chunks(self, compute, count: int) -> np.ndarray:
+        step = max(1, int(self.chunk_size))
+        if count <= step:
+            return compute(slice(0, count))
+        return np.concatenate([compute(slice(s, min(s + step, count))) for s in range(0, count, step)])
+
+    def _pair(self, q: Any, qd: Any) -> tuple[np.ndarray, np.ndarray, bool]:
+        states, single = self._as_states(q)
+        velocities, single_qd = self._as_states(qd, "qd")
+        if states.shape != velocities.shape:
+            raise SettingsError(f"q and qd must have the same shape, got {np.shape(q)} and {np.shape(qd)}")
+        return states, velocities, single
+
+    def condition_number(self, q: Any) -> np.ndarray:
+        """2-norm condition number of the identified M at each q, (N,)."""
+        states, _ = self._as_states(q)
+        return self._by_chunks(lambda sl: np.linalg.cond(self.inertia(states[sl])), len(states))
+
+    # -- prediction ----------------------------------------------------------------------------
+    def predict_gamma(self, dataset: Dataset) -> np.ndarray:
+        """γ(k) of the continuous model for k = 1 … N−2, (N−2, n) rad/s²
+        (:func:`robodyn.discretisation.predict_gamma`)."""
+        self._check_fitted()
+        dataset = check_dataset(dataset)
+        self.check_compatible(dataset)
+        q = dataset.q
+        tau_in = disc.torque_input(dataset.tau, self.discretisation)
+        return self._by_chunks(lambda sl: disc.predict_gamma(
+            self.inertia, self.bias, q[1:-1][sl], q[:-2][sl], tau_in[sl], dataset.Tp, self.discretisation),
+            len(tau_in))
+
+    def predict(self, dataset: Dataset) -> np.ndarray:
+        """One-step predictions q(k+1) = Tp² γ(k) + 2q(k) − q(k−1), k = 1 … N−2, (N−2, n) rad."""
+        gamma = self.predict_gamma(dataset)
+        q = dataset.q
+        return dataset.Tp**2 * gamma + 2.0 * q[1:-1] - q[:-2]
+
+    def predict_torque(self, dataset: Dataset) -> np.ndarray:
+        """Inverse dynamics along the data, τ̂(k) = M(q(k)) γ(k) + bias(q(k), q̇(k)),
+        (N−2, n) N·m, with q̇ and the torque of the model's discretisation."""
+        self._check_fitted()
+        dataset = check_dataset(dataset)
+        self.check_compatible(dataset)
+        s = episode_signals([dataset], self.discretisation)
+
+        def torque(sl: slice) -> np.ndarray:
+            return np.einsum("kij,kj->ki", self.inertia(s.q[sl]), s.gamma[sl]) + self.bias(s.q[sl], s.qd[sl])
+
+        return self._by_chunks(torque, s.K)
+
+    def predict_target(self, dataset: Dataset) -> np.ndarray:
+        """The fitted quantity along the data: τ̂ (N·m) or γ̂ (rad/s²), (N−2, n)."""
+        return self.predict_torque(dataset) if self.target_name == "tau" else self.predict_gamma(dataset)
+
+    def true_target(self, dataset: Dataset) -> np.ndarray:
+        """The measured counterpart of :meth:`predict_target`, (N−2, n)."""
+        s = episode_signals([check_dataset(dataset)], self.discretisation)
+        return s.tau if self.target_name == "tau" else s.gamma
+
+    # -- files ----------------------------------------------------------------------------------
+    def to_state(self) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+        arrays = {"weights": self.weights_, **{f"scale_{k}": v for k, v in self.scales_.items()}}
+        state = {
+            "architecture": {"n_params": int(self.layout_.n_params),
+                             "blocks": {k: [s.start, s.stop] for k, s in self.layout_.slices.items()}},
+            "training": {"loss_scaled": self.loss_, "n_epochs": self.n_iter_, "stop_reason": self.stop_reason_,
+                         "fit_time_s": self.fit_time_, "episodes": self.n_episodes_,
+                         "samples": self.n_samples_, "training_data": self.training_data_meta_},
+        }
+        return arrays, state
+
+    @classmethod
+    def from_state(cls, params, arrays, state, *, n, Tp, source):
+        from ..io.meta import get
+
+        model = cls(**params)
+        model._build(n)
+        P = model.layout_.n_params
+        weights = arrays.get("weights")
+        if weights is None or weights.shape != (P,) or not np.all(np.isfinite(weights)):
+            shape = None if weights is None else weights.shape
+            raise ModelFileError(f"{source}: array 'weights' is missing, not finite or of shape {shape} "
+                                 f"(expected ({P},) for these settings); fix: the file is damaged, retrain")
+        scales = {}
+        for name, size in model._scale_sizes(n).items():
+            value = arrays.get(f"scale_{name}")
+            if value is None or value.shape != (size,) or not np.all(np.isfinite(value)):
+                raise ModelFileError(f"{source}: array 'scale_{name}' is missing or not ({size},) finite "
+                                     "numbers; fix: the file is damaged, retrain the model")
+            scales[name] = value
+        training = get(state, "training", dict, default={}, source=source, error=ModelFileError)
+        model.weights_ = weights
+        model.scales_ = scales
+        epochs = training.get("n_epochs")
+        model.n_iter_ = int(epochs) if _is_int(epochs) else 0
+        model.stop_reason_ = str(training.get("stop_reason", "unknown"))[:20]
+        loss = training.get("loss_scaled")
+        model.loss_ = float(loss) if finite_positive(loss) or loss == 0 else float("nan")
+        model.loss_history_ = model.val_loss_history_ = None
+        fit_time = training.get("fit_time_s")
+        model.fit_time_ = float(fit_time) if finite_positive(fit_time) else float("nan")
+        episodes, samples = training.get("episodes"), training.get("samples")
+        model.n_episodes_ = int(episodes) if _is_int(episodes) else 0
+        model.n_samples_ = int(samples) if _is_int(samples) else 0
+        meta = training.get("training_data", {})
+        model.training_data_meta_ = meta if isinstance(meta, dict) else {}
+        model.Tp_ = Tp
+        model.n_ = n
+        return model
+
+    def _scale_sizes(self, n: int) -> dict[str, int]:
+        """The scale arrays of this kind and their sizes, for n joints."""
+        raise NotImplementedError
