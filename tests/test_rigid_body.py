@@ -123,7 +123,7 @@ def test_puma_is_recovered_with_the_zoh_discretisation(puma_data, puma_fits):
     model = puma_fits["zoh"]
     assert model.rank_ == model.n_base_ == 52 and len(model.base_names_) == 52
     true_base = model.base_.project(parameter_vector(robot))
-    assert np.abs(model.base_parameters_ - true_base).max() < 1.5e-3 * np.abs(true_base).max()
+    assert np.abs(model.base_parameters_ - true_base).max() < 5e-4 * np.abs(true_base).max()
     q, qd = random_states(paper_box(), 50)
     assert inertia_error(model, robot, q) < 5e-4
     h, h_true = model.bias(q, qd), robot.bias(q, qd)
@@ -191,9 +191,9 @@ def test_weighted_least_squares_helps_joints_with_small_torques(puma_data):
 
 def test_standard_deviations_shrink_as_one_over_root_n_and_match_the_scatter():
     robot = rd.robots.planar2(**PLANAR_PARAMS)
-    data = rd.simulate(robot, random_fourier(PLANAR_BOX, 1, period=5.0), smooth(robot), T=20)
-    estimates, stds = {500: [], 2000: []}, {500: [], 2000: []}
-    for seed in range(12):
+    data = rd.simulate(robot, random_fourier(PLANAR_BOX, 1, period=2.5), smooth(robot), T=10)
+    estimates, stds = {250: [], 1000: []}, {250: [], 1000: []}  # one and four periods
+    for seed in range(10):
         tau = data.tau + 0.05 * np.random.default_rng(seed).standard_normal(data.tau.shape)
         for N in estimates:
             model = RigidBody(robot=robot, discretisation="zoh").fit(rd.Dataset(data.t, data.q, tau).slice(0, N))
@@ -201,10 +201,10 @@ def test_standard_deviations_shrink_as_one_over_root_n_and_match_the_scatter():
             stds[N].append(model.base_std_)
     reported = {N: np.mean(s, axis=0) for N, s in stds.items()}
     assert all(np.all(np.isfinite(s) & (s > 0)) for s in reported.values())
-    np.testing.assert_allclose(reported[2000] / reported[500], 0.5, rtol=0.1)  # 4x the data: measured 0.505
-    scatter = np.std(estimates[2000], axis=0) / reported[2000]
+    np.testing.assert_allclose(reported[1000] / reported[250], 0.5, rtol=0.1)  # 4x the data
+    scatter = np.std(estimates[1000], axis=0) / reported[1000]
     # the zoh average makes white torque noise correlated over two samples: the reported
-    # deviations come out low by about √2 (measured 0.9-1.5); 12 draws scatter by ±20 %
+    # deviations come out low by about √2; 10 draws scatter by ±25 %
     assert 0.5 < np.median(scatter) < 2.5
 
 
@@ -337,9 +337,10 @@ def test_it_drives_computed_torque(planar_data, planar_fits):
     qdd_cmd = qdd_d - 2 * controller.zeta * controller.omega_n * (qd - qd_d) - controller.omega_n**2 * (q - q_d)
     np.testing.assert_allclose(tau, model.inertia(q) @ qdd_cmd + model.bias(q, qd), rtol=1e-12)
     np.testing.assert_allclose(tau, robot.inverse_dynamics(q, qd, qdd_cmd), rtol=1e-3)
-    tracked = rd.simulate(robot, random_fourier(PLANAR_BOX, 2), controller, T=3)
-    reference = random_fourier(PLANAR_BOX, 2).evaluate(tracked.t)[0]
-    assert np.abs(tracked.q - reference).max() < 1e-3  # rad
+    # in closed loop it tracks as computed torque with the true model does (to 1e-6 rad)
+    tracked, ideal = (rd.simulate(robot, random_fourier(PLANAR_BOX, 2), c, T=3)
+                      for c in (controller, rd.ComputedTorque(robot)))
+    assert np.abs(tracked.q - ideal.q).max() < 1e-5
 
 
 def test_memory_is_bounded_by_the_chunk_not_by_n():

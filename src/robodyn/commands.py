@@ -137,7 +137,15 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--robot", help="the robot that recorded the data (puma560, planar2 or a URDF path), "
                                     "for the oracle floor")
     ev.add_argument("--degrees", action="store_true", help="CSV q columns are in degrees")
+    ev.add_argument("--closed-loop", action="store_true",
+                    help="also run the model as the plant under the data's controller along its reference")
+    ev.add_argument("--computed-torque", action="store_true",
+                    help="also run the true robot under computed torque with the model's M and H")
+    ev.add_argument("--controller", choices=["smc-sign", "smc-sat", "computed-torque"],
+                    help="the controller for --closed-loop (default: the one recorded in the data's meta)")
+    ev.add_argument("--no-free-run", action="store_true", help="skip the open-loop free run")
     ev.add_argument("--json", help="write the scores as JSON here")
+    ev.add_argument("--plot", help="figure of the errors against time and of M, .png")
 
     pr = sub.add_parser("predict", help="one-step predictions of a model; write a CSV")
     pr.add_argument("--model", required=True)
@@ -336,13 +344,30 @@ def _cmd_evaluate(args) -> None:
 
     if args.json:
         _check_output(args.json, (".json",), "scores", args.model, args.data)
+    if args.plot:
+        _check_output(args.plot, (".png",), "figures", args.model, args.data, args.json)
     robot = _robot(args.robot) if args.robot else None
     model, data = _load_model_and_data(args)
     reason = ""
     if robot is None:
         robot, reason = oracle_robot(data.meta, base_dir=Path(args.data).parent)
-    scores = evaluate(model, data, robot=robot, oracle_reason=reason)
+    controller = None
+    if args.controller and args.closed_loop:
+        if robot is None:
+            raise SettingsError("--controller builds the controller from the robot's model; fix: pass --robot")
+        from .control import controller_from_name
+
+        controller = controller_from_name(args.controller, robot)
+    scores = evaluate(model, data, robot=robot, oracle_reason=reason, free_run=not args.no_free_run,
+                      closed_loop=args.closed_loop, computed_torque=args.computed_torque,
+                      controller=controller, keep_series=bool(args.plot))
     print(format_scores(scores))
+    if args.plot:
+        from .report import plot_evaluation
+
+        plot_evaluation(model, data, scores, args.plot, robot=robot,
+                        title=f"{model.kind} on {Path(args.data).name[:60]}")
+    scores.pop("series", None)
     if args.json:
         text = dumps_json(scores, indent=2)
         atomic_write(args.json, lambda f: f.write(text), text=True)

@@ -178,6 +178,52 @@ def robot_from_meta(meta: Any):
     return oracle_robot(meta)[0]
 
 
+def _pop_series(out: dict):
+    """Remove every ``"series"`` from a protocol's result (nested too, e.g. computed
+    torque's per-controller runs); return them (one, or a dict by run), or None."""
+    if "series" in out:
+        return out.pop("series")
+    nested = {k: v.pop("series") for k, v in out.items() if isinstance(v, dict) and "series" in v}
+    return nested or None
+
+
+def _spd_fraction(model, q: np.ndarray, most: int = 5000) -> float:
+    """The fraction of (at most ``most``, evenly spread) samples where the model's M is
+    symmetric positive definite (no true robot needed)."""
+    sample = q[np.unique(np.linspace(0, len(q) - 1, min(most, len(q))).astype(int))]
+    with np.errstate(all="ignore"):
+        M = np.asarray(model.inertia(sample), dtype=float)
+        finite = np.all(np.isfinite(M), axis=(1, 2))
+        symmetric = finite & np.all(np.isclose(M, M.transpose(0, 2, 1), rtol=1e-8, atol=1e-12), axis=(1, 2))
+        positive = np.zeros(len(M), dtype=bool)
+        if symmetric.any():
+            positive[symmetric] = np.linalg.eigvalsh(M[symmetric])[:, 0] > 0
+    return float(np.mean(symmetric & positive))
+
+
+def advice(scores: dict) -> list[str]:
+    """The warnings a person should read before trusting a model (one line each): it loses
+    to the naive predictor, its M is not positive definite, or its torque error exceeds
+    the torque itself."""
+    lines = []
+    skill = np.asarray([np.nan if v is None else v for v in scores.get("skill", [])], dtype=float)
+    losing = [j + 1 for j, v in enumerate(skill) if not v < 1]
+    if losing:
+        shown = ", ".join(f"q{j} ({skill[j - 1]:.3g})" for j in losing)
+        lines.append(f"the model loses to the naive predictor 2q(k) - q(k-1) on {shown} "
+                     "(skill = Qav / naive Qav >= 1): it has learnt nothing usable there")
+    spd = scores.get("spd_fraction")
+    if spd is not None and spd < 1:
+        lines.append(f"the identified M is not symmetric positive definite at {100 * (1 - spd):.3g}% "
+                     "of the samples: it is no inertia matrix there")
+    torque = np.asarray([np.nan if v is None else v for v in scores.get("torque_rel_rms_pct", [])], dtype=float)
+    large = [j + 1 for j, v in enumerate(torque) if not v <= 100]
+    if large:
+        lines.append("the torque error exceeds the torque itself on " + ", ".join(f"q{j}" for j in large)
+                     + " (torque_rel_rms_pct > 100)")
+    return lines
+
+
 def _check_model(model) -> None:
     if isinstance(model, (str, bytes)) or hasattr(model, "__fspath__"):
         raise TypeError(f"model must be a fitted robodyn model, got {type(model).__name__}; "
@@ -246,21 +292,26 @@ def evaluate(model, dataset: Dataset, *, robot=None, oracle_reason: str = "", fr
         oracle_reason = oracle_reason or reason
     discretisation = getattr(model, "discretisation", "paper")
     unavailable: dict[str, str] = {}
+    series: dict[str, Any] = {}
+    if keep_series:
+        series["one_step"] = {"t": dataset.t[2:], "model": q_pred, "naive": naive_prediction(dataset), "q": q_true}
     if robot is not None:
-        result["oracle"] = quality_indexes(oracle_prediction(dataset, robot, discretisation), q_true)
+        q_oracle = oracle_prediction(dataset, robot, discretisation)
+        result["oracle"] = quality_indexes(q_oracle, q_true)
         result["oracle"]["discretisation"] = discretisation
+        if keep_series:
+            series["one_step"]["oracle"] = q_oracle
     else:
         result["oracle_unavailable"] = oracle_reason or "the data name no robot"
     result["skill"] = protocols.skill(result, result["naive"])["skill"]
-    series: dict[str, Any] = {}
 
     def protocol(key: str, run) -> None:
         with warnings.catch_warnings(), np.errstate(all="ignore"):
             warnings.simplefilter("ignore")
             out = run()
-        if keep_series and "series" in out:
-            series[key] = out.pop("series")
-        out.pop("series", None)
+        found = _pop_series(out)
+        if keep_series and found is not None:
+            series[key] = found
         result[key] = out
 
     protocol("torque", lambda: protocols.torque_error(model, dataset, keep_series=keep_series))
@@ -312,6 +363,8 @@ def evaluate(model, dataset: Dataset, *, robot=None, oracle_reason: str = "", fr
         with np.errstate(all="ignore"):
             cond = model.condition_number(dataset.q[1:-1])
         result["condition_number"] = {"max": float(np.max(cond)), "median": float(np.median(cond))}
+    result["spd_fraction"] = _spd_fraction(model, dataset.q[1:-1])
+    messages += advice(result)
     result["warnings"] = messages
     result["protocol"] = "one-step: q(k+1) predicted from measured q(k), q(k-1), tau(k), k = 1..N-2"
     result["N"] = int(len(q_true))

@@ -11,14 +11,15 @@ import numpy as np
 
 from .io.atomic import atomic_path
 
-__all__ = ["format_number", "format_scores", "format_table", "plot_dataset", "plot_predictions",
+__all__ = ["format_number", "format_scores", "format_table", "plot_dataset", "plot_evaluation", "plot_predictions",
            "report_markdown", "table2_text"]
 
 
 def format_number(v: float, digits: int = 4) -> str:
     """Fixed point with ``digits`` decimals, or 2 significant digits in exponent form where
-    fixed point would show fewer (floors of 1e-5 deg must not read 0.0000)."""
-    if v != 0 and np.isfinite(v) and abs(v) < 10.0 ** (1 - digits):
+    fixed point would show fewer (floors of 1e-5 deg must not read 0.0000) or the number is
+    too long to read (a diverged run's 1e200 deg)."""
+    if v != 0 and np.isfinite(v) and (abs(v) < 10.0 ** (1 - digits) or abs(v) >= 1e5):
         return f"{v:.1e}"
     return f"{v:.{digits}f}"
 
@@ -46,9 +47,10 @@ def format_scores(scores: dict) -> str:
         lines.append(_fmt_row(f"{name} naive floor", scores["naive"][index]))
         if "oracle" in scores:
             lines.append(_fmt_row(f"{name} oracle floor", scores["oracle"][index]))
+    lines += _protocol_lines(scores)
     te = scores.get("target_error")
     if te:
-        lines.append(_fmt_row(f"RMS {te['quantity']} error ({te['unit']})", te["rms"]).replace("(deg)", ""))
+        lines.append(_fmt_row(f"RMS {te['quantity']} error ({te['unit']})", te["rms"]))
     cond = scores.get("condition_number")
     if cond:
         lines.append(f"condition number of the identified matrix: max {cond['max']:.3g}, "
@@ -61,6 +63,45 @@ def format_scores(scores: dict) -> str:
     for message in scores.get("warnings", []):
         lines.append(f"warning: {message}")
     return "\n".join(lines)
+
+
+def _values(values) -> list[float]:
+    return [float("nan") if v is None else float(v) for v in values]
+
+
+def _protocol_lines(scores: dict) -> list[str]:
+    """The rows of the protocols beyond one step that ``scores`` holds."""
+    lines = []
+    if "skill" in scores:
+        lines.append(_fmt_row("skill (Qav / naive Qav)", _values(scores["skill"])))
+    if "torque_rel_rms_pct" in scores:
+        lines.append(_fmt_row("torque error (%)", _values(scores["torque_rel_rms_pct"]), digits=3))
+    free = scores.get("free_run")
+    if free:
+        lines.append(_fmt_row("free run: s to 1 deg", _values(free["time_to_threshold_s"]), digits=2))
+    loop = scores.get("closed_loop")
+    if loop:
+        lines.append(_fmt_row("closed loop: max dev (deg)", _values(loop["max_deviation_deg"])))
+        if loop.get("diverged_at_s") is not None:
+            lines.append(f"closed loop: the model as the plant diverged at t = {loop['diverged_at_s']:.2f} s")
+    control = scores.get("control")
+    if control:
+        for key, label in (("model", "CT, this model (deg)"), ("true_model", "CT, true M, H (deg)"),
+                           ("pd_only", "PD only (deg)")):
+            if key in control:
+                lines.append(_fmt_row(label, _values(control[key]["max_error_deg"])))
+    inertia = scores.get("inertia")
+    if inertia:
+        for where in ("data", "random"):
+            part = inertia.get(where)
+            if part:
+                err = part["rel_frobenius_error"]
+                lines.append(f"M vs true M ({where}, {part['N']} configurations): relative Frobenius error "
+                             f"median {err['median']:.3g}, max {err['max']:.3g}; SPD {100 * part['spd_fraction']:.4g}%; "
+                             f"condition number median {part['condition_number']['median']:.3g}")
+    for what, why in scores.get("unavailable", {}).items():
+        lines.append(f"{what.replace('_', ' ')}: not available ({why})")
+    return lines
 
 
 def format_table(rows: list[tuple[str, list[float]]], n: int, digits: int = 4) -> str:
@@ -132,6 +173,76 @@ def plot_dataset(dataset, trajectory, path, *, title: str = "") -> None:
     _finish(plt, fig, axes, ("joint positions", "control signals"), title, path)
 
 
+def plot_evaluation(model, dataset, scores: dict, path, *, robot=None, title: str = "") -> None:
+    """What ``robodyn evaluate --plot`` draws, per joint: the one-step error against time
+    beside the naive and oracle floors (deg, log); the multi-step errors (free run, closed
+    loop, computed torque) against time (deg, log); and, where the robot is known, the
+    learned against the true inertia M_jj along the data (kg·m²).
+
+    ``scores`` is :func:`robodyn.evaluation.evaluate`'s result with ``keep_series=True``.
+    """
+    plt = _pyplot()
+    n = dataset.n
+    series = scores.get("series", {})
+    fig, axes = plt.subplots(n, 3, figsize=(15, 1.9 * n + 0.8), sharex=True, squeeze=False)
+    one = series.get("one_step", {})
+    M_hat = np.asarray(model.inertia(dataset.q), dtype=float)
+    M_true = np.asarray(robot.inertia(dataset.q)) if robot is not None else None
+    for j in range(n):
+        ax_one, ax_multi, ax_m = axes[j]
+        for index, label in enumerate(("model", "naive", "oracle")):
+            if label in one:
+                error = np.rad2deg(np.abs(one[label][:, j] - one["q"][:, j]))
+                ax_one.plot(one["t"], np.maximum(error, _ERROR_FLOOR_DEG), lw=0.6, color=f"C{index}",
+                            label=label if label == "model" else f"{label} floor")
+        for index, (key, label) in enumerate((("free_run", "free run"), ("closed_loop", "closed loop"),
+                                              ("control", "computed torque"))):
+            part = series.get(key)
+            if part is None:
+                continue
+            t, error = _multi_step_error(part, j)
+            if t is not None:
+                # a diverged run is drawn up to the ceiling, where "lost" begins
+                shown = np.clip(np.nan_to_num(error, nan=_ERROR_CEILING_DEG), _ERROR_FLOOR_DEG, _ERROR_CEILING_DEG)
+                ax_multi.plot(t[: len(shown)], shown, lw=0.8, color=f"C{index + 3}", label=label)
+        ax_multi.set_ylim(_ERROR_FLOOR_DEG / 2, _ERROR_CEILING_DEG * 2)
+        ax_m.plot(dataset.t, M_hat[:, j, j], color="C0", lw=1.0, label="learned")
+        if M_true is not None:
+            ax_m.plot(dataset.t, M_true[:, j, j], color="0.5", lw=2.0, ls="--", label="true")
+        ax_one.set_ylabel(f"|e{j + 1}| (deg)")
+        ax_multi.set_ylabel(f"|e{j + 1}| (deg)")
+        ax_m.set_ylabel(f"M{j + 1}{j + 1} (kg·m²)")
+        for ax in (ax_one, ax_multi):
+            ax.set_yscale("log")
+        for ax in (ax_one, ax_multi, ax_m):
+            ax.grid(alpha=0.3)
+    for column in range(3):
+        handles, _ = axes[0, column].get_legend_handles_labels()
+        if handles:
+            axes[0, column].legend(loc="best", fontsize=7)
+    for column, text in enumerate(("one-step error (log)", "multi-step error (log)", "inertia, diagonal")):
+        axes[0, column].set_title(text)
+        axes[-1, column].set_xlabel("t (s)")
+    if title:
+        fig.suptitle(title)
+    _layout(fig)
+    _save(fig, Path(path))
+    plt.close(fig)
+
+
+def _multi_step_error(part: dict, j: int):
+    """(t, |error| deg) of joint j from a protocol's series, or (None, None)."""
+    if isinstance(part.get("model"), dict):
+        part = part["model"]  # computed torque: the run with this model
+    t, error = part.get("t"), part.get("error_deg")
+    if t is None or error is None:
+        return None, None
+    error = np.asarray(error)
+    return np.asarray(t), error[:, j] if error.ndim == 2 else error
+
+
+#: Largest error drawn in :func:`plot_evaluation`, degrees (beyond it the model is lost).
+_ERROR_CEILING_DEG = 360.0
 #: Smallest error drawn on the log axis of :func:`plot_predictions`, degrees.
 _ERROR_FLOOR_DEG = 1e-7
 

@@ -3,34 +3,28 @@
 Units: q in rad, q̇ in rad/s, γ and q̈ in rad/s², τ in N·m, Tp in s, M in kg·m²; base
 parameters in the units of their regressor columns (kg, kg·m, kg·m², N·m·s/rad, N·m).
 
-The model is linear in its parameters (:mod:`robodyn.identification.regressor`)::
+``τ = Y(q, q̇, q̈) π = M q̈ + C q̇ + G + viscous·q̇ + coulomb·sign(q̇) [+ offset·|sign(q̇)|]``
+(:mod:`robodyn.identification.regressor`), of which only the base combinations
+``π_b = π_ind + β π_dep`` act on τ. ``fit`` solves ``Y_b(q(k), q̇(k), γ(k)) π_b ≈ τ_in(k)``,
+k = 1 … N−2, by least squares on the signals of :mod:`robodyn.discretisation`.
 
-    τ = Y(q, q̇, q̈) π = M(q) q̈ + C(q, q̇) q̇ + G(q) + viscous·q̇ + coulomb·sign(q̇) [+ offset·|sign(q̇)|]
+The base columns are the robot's *structural* base (pivoted QR at seeded random states),
+not the data's: fits on different data then have parameters that mean the same thing, and
+what the data fail to excite is *reported* (``rank_ < n_base_``, a
+:class:`RankDeficientWarning`, infinite ``base_std_``; those directions get the
+minimum-norm solution in column-scaled coordinates) instead of silently dropped.
 
-and only the base combinations ``π_b = π_ind + β π_dep`` act on τ. ``fit`` takes the
-discrete signals of :mod:`robodyn.discretisation` for k = 1 … N−2 (q(k), q̇(k), γ(k), and
-τ(k) for ``"paper"`` or (τ(k−1) + τ(k))/2 for ``"zoh"``) and solves
-``Y_b(q(k), q̇(k), γ(k)) π_b ≈ τ_in(k)`` by least squares.
-
-Base columns come from the robot's *structural* base (pivoted QR of the regressor at seeded
-random states), not from the data: fits of one robot on different data then have
-parameters that mean the same thing, a model file's columns do not depend on the
-trajectory, and what the data fail to excite is *reported* (``rank_ < n_base_``, a
-:class:`RankDeficientWarning`, infinite ``base_std_``) instead of silently dropped. The
-unexcited directions get the minimum-norm solution in column-scaled coordinates.
-
-Memory is bounded: the regressor is built ``chunk_size`` samples at a time, and each chunk
-is reduced per joint to the R factor of ``[Y_b,j  τ_j]`` ((r+1) square), merged by QR. The
-R factors give the solution, each joint's residual ``‖R_j [π; −1]‖`` exactly (no normal
-equations, no cancellation), the condition number and the covariance: ``σ² (YᵀY)⁻¹`` for
-OLS, and for the usual two-step WLS (rows of joint j weighted by 1/σ_j², σ_j² from the OLS
-residuals) ``(Σ_j Y_jᵀY_j / σ_j²)⁻¹``. They assume uncorrelated residuals; with ``"zoh"``
-white torque noise becomes correlated over two samples and the deviations come out low by
-up to √2.
+Memory is bounded: ``chunk_size`` samples of the regressor at a time, each chunk reduced per
+joint to the (r+1)-square R factor of ``[Y_b,j  τ_j]`` and merged by QR. These give the
+solution, each joint's residual ``‖R_j [π; −1]‖`` exactly (no normal equations), the
+condition number and the covariance: ``σ² (YᵀY)⁻¹`` for OLS, ``(Σ_j Y_jᵀY_j / σ_j²)⁻¹`` for
+the usual two-step WLS (σ_j² from the OLS residuals of joint j). Both assume uncorrelated
+residuals: with ``"zoh"``, white torque noise is averaged over two samples and the
+deviations come out low by up to √2.
 
 The continuous interface is exact for a model linear in its parameters: column j of M(q)
-is ``Y(q, 0, e_j) π − Y(q, 0, 0) π`` and ``bias(q, q̇) = Y(q, q̇, 0) π`` (friction included:
-``τ = M q̈ + bias``).
+is ``Y(q, 0, e_j) π − Y(q, 0, 0) π``, and ``bias(q, q̇) = Y(q, q̇, 0) π`` includes friction
+(``τ = M q̈ + bias``).
 """
 
 from __future__ import annotations
@@ -99,51 +93,43 @@ class RigidBody(IdentifiedModel):
     Parameters
     ----------
     robot : str, dict or Robot
-        The kinematics: ``"puma560"``, ``"planar2"``, a description as ``Robot.describe()``
-        gives, or a Robot (stored as its ``describe()``). Only its kinematic structure and
-        gravity are used, never its inertial parameters.
+        ``"puma560"``, ``"planar2"``, a ``Robot.describe()`` dict, or a Robot (stored as its
+        ``describe()``). Only its kinematics and gravity are used, never its inertial parameters.
     armature, viscous, coulomb : bool
-        Regressor columns per joint: ``q̈_j`` (armature, kg·m²), ``q̇_j`` (N·m·s/rad),
-        ``sign(q̇_j)`` (symmetric Coulomb, N·m). Default all on.
+        Per-joint columns ``q̈_j`` (kg·m²), ``q̇_j`` (N·m·s/rad), ``sign(q̇_j)`` (N·m). Default on.
     coulomb_offset : bool
-        Add ``|sign(q̇_j)|`` per joint (N·m): Coulomb torques that differ with the direction,
+        Add ``|sign(q̇_j)|`` (N·m) for Coulomb torques that differ with the direction:
         ``c₊ = coulomb + offset``, ``c₋ = −coulomb + offset`` (the PUMA 560's). Default off.
     weighting : {"ols", "wls"}
         Ordinary LS, or two-step weighted LS with per-joint weights 1/σ_j² of an OLS fit.
     discretisation : {"paper", "zoh"}
         Torque input and velocity of the discrete model (:mod:`robodyn.discretisation`).
     min_speed : float
-        rad/s. Samples where joint j moves slower (|q̇_j| of the discretisation) are left out
-        of joint j's equations: there sign(q̇) is unreliable (reversals within a sample,
-        sticking). Default 0 (use every sample).
+        rad/s; samples where |q̇_j| is below it are left out of joint j's equations, where
+        sign(q̇) is unreliable (reversals within a sample, sticking). Default 0: all samples.
     rcond : float, optional
-        Relative threshold on the singular values of the column-scaled base regressor on
-        the data below which a direction counts as not excited. Default ``max(rows, r)·eps``.
+        Relative threshold on the singular values of the column-scaled base regressor on the
+        data below which a direction counts as not excited. Default ``max(rows, r)·eps``.
     chunk_size : int
-        Samples per regressor chunk (a chunk holds about ``chunk_size·n·p·8`` bytes).
+        Samples per regressor chunk (about ``chunk_size·n·p·8`` bytes each).
     progress : bool, optional
         Progress bar over chunks; default only on a terminal.
     n_jobs : int, optional
-        Worker processes for the chunks (None: one). The result does not depend on it.
+        Worker processes for the chunks (None: one); the result does not depend on it.
 
     Attributes
     ----------
     base_parameters_, base_std_ : ndarray (r,)
         π_b and its standard deviations (inf where the data do not excite it).
-    base_columns_, base_names_ : tuple of int, list of str
-        The base columns of the regressor, and each base parameter as a readable sum.
-    base_ : BaseParameters
-        The structural base (``base_.project(pi)`` maps a full π to base parameters).
+    base_, base_columns_, base_names_ : BaseParameters, tuple of int, list of str
+        The structural base (``base_.project(π)``), its columns, each as a readable sum.
     full_parameters_ : ndarray (p,)
         The minimum-norm π with ``base_.project(π) = π_b``.
-    rank_, n_base_ : int
-        Base parameters the data excite, and the structure's count r.
-    condition_number_ : float
-        Of the (weighted) base regressor on the training data, SI units, unscaled.
-    residual_rms_, joint_sigma_ : ndarray (n,)
-        RMS torque residual of the fit and the OLS σ_j behind the weights, N·m.
-    rows_used_ : ndarray (n,)
-        Samples each joint's equations kept (see ``min_speed``).
+    rank_, n_base_, condition_number_ : int, int, float
+        Base parameters the data excite, the structure's count r, the condition number of
+        the (weighted) base regressor on the training data (SI units, unscaled).
+    residual_rms_, joint_sigma_, rows_used_ : ndarray (n,)
+        RMS residual of the fit and the OLS σ_j (N·m); the samples each joint kept.
     """
 
     kind = "RigidBody"
@@ -157,25 +143,19 @@ class RigidBody(IdentifiedModel):
                  n_jobs: int | None = None):
         self._robot_instance = robot if isinstance(robot, Robot) else None
         self.robot = robot.describe() if isinstance(robot, Robot) else robot
-        self.armature, self.viscous, self.coulomb = armature, viscous, coulomb
-        self.coulomb_offset = coulomb_offset
-        self.weighting = weighting
-        self.discretisation = discretisation
-        self.min_speed = min_speed
-        self.rcond = rcond
-        self.chunk_size = chunk_size
-        self.progress = progress
-        self.n_jobs = n_jobs
+        self.armature, self.viscous, self.coulomb, self.coulomb_offset = armature, viscous, coulomb, coulomb_offset
+        self.weighting, self.discretisation, self.min_speed = weighting, discretisation, min_speed
+        self.rcond, self.chunk_size, self.progress, self.n_jobs = rcond, chunk_size, progress, n_jobs
 
     # -- settings and the regressor ------------------------------------------------------------
     def _validate_params(self) -> None:
         robot = self.robot
         if robot is None:
-            raise SettingsError("<settings>: a rigid-body model needs the robot's kinematics: pass "
-                                "robot=...; " + _ROBOT_FIX)
+            raise SettingsError("<settings>: a rigid-body model needs the robot's kinematics: pass robot=...; "
+                                "fix: robot='puma560', 'planar2', a robot description dict or a Robot")
         if not (isinstance(robot, str) or (isinstance(robot, dict) and isinstance(robot.get("name"), str))):
             raise SettingsError(f"<settings>: robot is a {type(robot).__name__}, not a name or a "
-                                f"description with a 'name'; {_ROBOT_FIX}")
+                                f"description; {_ROBOT_FIX}")
         for name in ("armature", "viscous", "coulomb", "coulomb_offset"):
             if not isinstance(getattr(self, name), (bool, np.bool_)):
                 raise SettingsError(f"<settings>: {name} must be True or False, got {getattr(self, name)!r}")
@@ -247,7 +227,7 @@ class RigidBody(IdentifiedModel):
 
     # -- fitting -------------------------------------------------------------------------------
     def fit(self, dataset: Dataset) -> "RigidBody":
-        """Identify the base parameters from ``dataset`` (q (N, n) rad, τ (N, n) N·m) by LS.
+        """Identify π_b from ``dataset`` (q (N, n) rad, τ (N, n) N·m) by least squares.
 
         Returns
         -------
@@ -255,10 +235,8 @@ class RigidBody(IdentifiedModel):
 
         Raises
         ------
-        SettingsError
-            No robot, or settings that cannot be used.
-        DataError
-            The data's n differs from the robot's, or the data excite nothing.
+        SettingsError, DataError
+            No robot or unusable settings; data of another n than the robot's, or exciting nothing.
         """
         from ..identification.regressor import pinocchio_model
         from ..parallel import parallel_map, single_threaded_blas
@@ -333,34 +311,48 @@ class RigidBody(IdentifiedModel):
         return self
 
     def _set_weights(self) -> None:
+        """The identified π_b laid out for evaluation: rigid-body weights (10 per body) and
+        per-joint drive coefficients (armature, viscous, Coulomb, offset; those switched on)."""
         from ..identification.regressor import pinocchio_model
 
         self._model = pinocchio_model(self.robot_)
         self._data = self._model.createData()
-        self._w = np.zeros(self.base_.p)  # π_b scattered over the p columns
-        self._w[list(self.base_columns_)] = self.base_parameters_
+        w = np.zeros(self.base_.p)  # π_b scattered over the p columns
+        w[list(self.base_columns_)] = self.base_parameters_
+        rigid, n = 10 * (self._model.njoints - 1), self.n_
+        names = [k for k in ("armature", "viscous", "coulomb", "coulomb_offset") if getattr(self, k)]
+        self._w_rigid = w[:rigid]
+        self._w_drive = {k: w[rigid + i * n: rigid + (i + 1) * n] for i, k in enumerate(names)}
 
     # -- the identified model ------------------------------------------------------------------
     def _torque(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
-        """``Y(q, q̇, q̈) π`` for (N, n) states, ``chunk_size`` states at a time: (N, n) N·m."""
-        out = np.empty_like(q)
-        for a in range(0, len(q), int(self.chunk_size)):
-            sl = slice(a, a + int(self.chunk_size))
-            out[sl] = self._regress(self._model, self._data, q[sl], qd[sl], qdd[sl]) @ self._w
+        """``Y(q, q̇, q̈) π`` for (N, n) states, without building Y: (N, n) N·m."""
+        from pinocchio import computeJointTorqueRegressor as regress
+
+        model, data, w = self._model, self._data, self._w_rigid
+        out = np.empty(q.shape)
+        for k in range(len(q)):
+            out[k] = regress(model, data, q[k], qd[k], qdd[k]) @ w
+        signals = {"armature": qdd, "viscous": qd, "coulomb": np.sign(qd), "coulomb_offset": np.abs(np.sign(qd))}
+        for name, coefficient in self._w_drive.items():
+            out += coefficient * signals[name]
         return out
 
     def inertia(self, q: Any) -> np.ndarray:
         """Identified M(q), (N, n, n) for q (N, n) or (n, n) for q (n,), kg·m² (armature included)."""
+        from pinocchio import computeJointTorqueRegressor as regress
+
         states, single = self._as_states(q)
         N, n = states.shape
+        model, data, w, zero, unit = self._model, self._data, self._w_rigid, np.zeros(n), np.eye(n)
         M = np.empty((N, n, n))
-        step = max(1, int(self.chunk_size) // (n + 1))
-        qdd = np.tile(np.vstack([np.zeros(n), np.eye(n)]), (min(step, N), 1))
-        for a in range(0, N, step):
-            qs = np.repeat(states[a:a + step], n + 1, axis=0)
-            T = self._torque(qs, np.zeros_like(qs), qdd[:len(qs)]).reshape(-1, n + 1, n)
-            Mc = (T[:, 1:, :] - T[:, :1, :]).transpose(0, 2, 1)  # [k, i, j]: τ_i of q̈ = e_j
-            M[a:a + step] = 0.5 * (Mc + Mc.transpose(0, 2, 1))
+        for k in range(N):
+            g = regress(model, data, states[k], zero, zero) @ w
+            for j in range(n):  # column j: Y(q, 0, e_j) π − Y(q, 0, 0) π
+                M[k, :, j] = regress(model, data, states[k], zero, unit[j]) @ w - g
+        if "armature" in self._w_drive:
+            M[:, np.arange(n), np.arange(n)] += self._w_drive["armature"]
+        M = 0.5 * (M + M.transpose(0, 2, 1))
         return M[0] if single else M
 
     def bias(self, q: Any, qd: Any) -> np.ndarray:
@@ -443,44 +435,36 @@ class RigidBody(IdentifiedModel):
         p, opts = len(names), dict(source=source, error=ModelFileError, root="state")
         cols = get(state, "base.independent", "int-list", required=True, minimum=0, maximum=p - 1,
                    increasing=True, **opts)
-        if not cols:
-            raise fail("state.base.independent is empty")
         r = len(cols)
-
-        def array(name: str, shape: tuple[int, ...]) -> np.ndarray:
+        shapes = {"base_parameters": (r,), "base_std": (r,), "base_beta": (r, p - r), "full_parameters": (p,),
+                  "joint_sigma": (n,)}
+        for name, shape in shapes.items():
             a = arrays.get(name)
-            if a is None or np.shape(a) != shape:
+            if a is None or np.shape(a) != shape or r == 0:
                 raise fail(f"array {name!r} has shape {None if a is None else np.shape(a)}, expected {shape}")
-            if not np.all(np.isfinite(a)):
-                raise fail(f"array {name!r} holds NaN or Inf")
-            return np.asarray(a, dtype=float)
-
-        std = array("base_std", (r,))
-        if np.any(std < 0):
-            raise fail("array 'base_std' holds negative standard deviations")
+            if not np.all(np.isfinite(a)) or (name.endswith(("std", "sigma")) and np.any(a < 0)):
+                raise fail(f"array {name!r} holds NaN, Inf or negative deviations")
+        a = {name: np.asarray(arrays[name], dtype=float) for name in shapes}
         unexcited = get(state, "base.unexcited", "int-list", default=[], minimum=0, maximum=r - 1, **opts)
         base = BaseParameters(independent=tuple(cols), dependent=tuple(sorted(set(range(p)) - set(cols))),
-                              beta=array("base_beta", (r, p - r)), rank=r, p=p, r_diag=np.empty(0),
+                              beta=a["base_beta"], rank=r, p=p, r_diag=np.empty(0),
                               tol=get(state, "base.tol", float, default=0.0, minimum=0, **opts))
         labels = get(state, "base.names", list, default=[], **opts)
         training = get(state, "training", dict, default={}, **opts)
-        residual = get(state, "training.residual_rms", "number-list", length=n, minimum=0, **opts)
-        used = get(state, "training.rows_used", "int-list", length=n, minimum=0, **opts)
+        residual = get(state, "training.residual_rms", "number-list", length=n, minimum=0,
+                       default=[np.nan] * n, **opts)
+        used = get(state, "training.rows_used", "int-list", length=n, minimum=0, default=[0] * n, **opts)
         model.robot_, model.base_, model.base_columns_, model.n_base_ = robot, base, tuple(cols), r
-        model.base_parameters_ = array("base_parameters", (r,))
-        model.base_std_ = np.where(np.isin(np.arange(r), unexcited), np.inf, std)
-        model.base_names_ = ([str(s)[:400] for s in labels] if len(labels) == r else base.describe(names))
-        model.full_parameters_ = array("full_parameters", (p,))
-        model.joint_sigma_ = array("joint_sigma", (n,))
+        model.base_parameters_, model.full_parameters_ = a["base_parameters"], a["full_parameters"]
+        model.base_std_ = np.where(np.isin(np.arange(r), unexcited), np.inf, a["base_std"])
+        model.base_names_ = [str(s)[:400] for s in labels] if len(labels) == r else base.describe(names)
         model.rank_ = get(state, "rank", int, default=r, minimum=0, maximum=r, **opts)
         model.condition_number_ = get(state, "condition_number", float, default=float("inf"), **opts)
-        model.residual_rms_ = np.asarray(residual if residual is not None else [np.nan] * n, dtype=float)
-        model.rows_used_ = np.asarray(used if used is not None else [0] * n)
-        model.n_, model.Tp_ = n, Tp
-        samples, fit_time = training.get("n_samples"), training.get("fit_time_s")
-        model.n_samples_ = samples if isinstance(samples, int) and not isinstance(samples, bool) else 0
+        model.residual_rms_, model.rows_used_ = np.asarray(residual, dtype=float), np.asarray(used)
+        model.joint_sigma_, model.n_, model.Tp_ = a["joint_sigma"], n, Tp
+        model.n_samples_ = get(training, "n_samples", int, default=0, minimum=0, **opts)
+        fit_time, data_meta = training.get("fit_time_s"), training.get("training_data")
         model.fit_time_ = float(fit_time) if finite_positive(fit_time) else float("nan")
-        data_meta = training.get("training_data", {})
         model.training_data_meta_ = data_meta if isinstance(data_meta, dict) else {}
         model._set_weights()
         return model

@@ -1,0 +1,179 @@
+"""CSV logs with a header of any names, read through a :class:`~robodyn.logs.mapping.ColumnMapping`.
+
+Units: the mapping's units in the file; SI and radians out (t s, q rad, τ N·m).
+
+Format. UTF-8 text (a BOM is skipped); lines starting with ``#`` and blank lines are
+skipped anywhere; the first other line is the header. The delimiter is the one of
+``,`` ``;`` and tab that occurs most often in the header. Names may be quoted (``"time"``).
+Only the mapped columns are converted; the others may hold anything (text, empty cells),
+and rows may be longer than the header. Numbers are plain decimals (``nan`` is read, and
+then refused with its column named).
+
+Speed. ``numpy.loadtxt`` with ``usecols`` (its C parser) reads 10⁶ rows × 13 columns
+(154 MB of text) in about 1.1 s with a peak of 130 MB (the arrays are 104 MB);
+``pyarrow.csv`` took 2.0 s and 550 MB for the same file on the same two cores, so it is not
+used. When a row cannot be read, a second pass in Python finds the first bad line and
+names it with its column.
+
+Limits: files up to :data:`MAX_CSV_BYTES`; a header line up to :data:`MAX_HEADER_CHARS`
+characters and :data:`MAX_COLUMNS` columns (checked before the rows are read).
+"""
+
+from __future__ import annotations
+
+import csv
+import os
+from pathlib import Path
+from typing import IO
+
+import numpy as np
+
+from ..errors import DataError
+from ..io.meta import clean_source, quote
+from .mapping import ColumnMapping, ResolvedColumns
+from .table import MAX_SAMPLES, RawLog, check_finite
+
+__all__ = ["read_csv_log", "MAX_CSV_BYTES", "MAX_HEADER_CHARS", "MAX_COLUMNS"]
+
+#: The largest CSV log read, bytes.
+MAX_CSV_BYTES = 8 * 2**30
+#: The longest header line, characters.
+MAX_HEADER_CHARS = 1 << 20
+#: The most columns a header may have.
+MAX_COLUMNS = 100_000
+_DELIMITERS = (",", ";", "\t")
+
+
+def _one_line(text: object) -> str:
+    return " ".join(str(text).split())
+
+
+def _open(path: Path, source: str) -> IO[str]:
+    try:
+        size = path.stat().st_size
+        if not path.is_file():
+            raise DataError(f"{source}: not a regular file; fix: give the path of a CSV log")
+        if size > MAX_CSV_BYTES:
+            raise DataError(f"{source}: the file has {size / 2**30:.1f} GiB, more than the "
+                            f"{MAX_CSV_BYTES / 2**30:.0f} GiB a CSV log may have; fix: split it, "
+                            "or store it as Parquet")
+        if size == 0:
+            raise DataError(f"{source}: the file is empty (0 bytes); fix: give a CSV log with a "
+                            "header line and one row per sample")
+        return open(path, encoding="utf-8-sig", newline="")
+    except FileNotFoundError:
+        raise DataError(f"{source}: no such file; fix: check the path") from None
+    except OSError as exc:
+        raise DataError(f"{source}: cannot read the file ({_one_line(exc.strerror or exc)}); "
+                        "fix: check the path and its permissions") from None
+
+
+def _header(f: IO[str], source: str) -> tuple[list[str], str, int]:
+    """The header's names, the delimiter and the header's line number (1-based)."""
+    lineno = 0
+    while True:
+        line = f.readline(MAX_HEADER_CHARS + 1)
+        lineno += 1
+        if not line:
+            raise DataError(f"{source}: no header line (the file holds only blank or '#' lines); "
+                            "fix: give a header line naming the columns, then one row per sample")
+        if len(line) > MAX_HEADER_CHARS and not line.endswith("\n"):
+            raise DataError(f"{source}: line {lineno} (the header) is longer than "
+                            f"{MAX_HEADER_CHARS} characters; fix: give a header of column names "
+                            "(is this a CSV file?)")
+        text = line.strip()
+        if text and not text.startswith("#"):
+            break
+    delimiter = max(_DELIMITERS, key=text.count)
+    names = next(csv.reader([text], delimiter=delimiter))
+    if len(names) > MAX_COLUMNS:
+        raise DataError(f"{source}: the header (line {lineno}) has {len(names)} columns, more than "
+                        f"{MAX_COLUMNS}; fix: export only the columns the log needs")
+    return [name.strip() for name in names], delimiter, lineno
+
+
+def _diagnose(path: Path, source: str, delimiter: str, header_line: int, names: list[str],
+              cols: ResolvedColumns) -> DataError:
+    """The first bad data line (too short, or a mapped cell that is not a number)."""
+    need = max(cols.indices)
+    with open(path, encoding="utf-8-sig", newline="") as f:
+        for lineno, line in enumerate(f, start=1):
+            text = line.strip()
+            if lineno <= header_line or not text or text.startswith("#"):
+                continue
+            cells = next(csv.reader([text], delimiter=delimiter))
+            if len(cells) <= need:
+                return DataError(f"{source}: line {lineno} has {len(cells)} cells, but the mapped "
+                                 f"column {quote(names[need])} is column {need + 1}; fix: give every "
+                                 "row a value for each mapped column")
+            for j in cols.indices:
+                cell = cells[j].strip()
+                try:
+                    if "_" in cell:  # float() accepts '1_0'; numpy does not
+                        raise ValueError
+                    float(cell)
+                except ValueError:
+                    shown = "an empty cell" if not cell else quote(cell)
+                    return DataError(f"{source}: line {lineno}, column {quote(names[j])}: cannot "
+                                     f"read {shown} as a number; fix: write plain decimal numbers "
+                                     "('.' as the decimal point), or map another column")
+    return DataError(f"{source}: the rows cannot be read as numbers; fix: write plain decimal "
+                     "numbers, one value per header column")
+
+
+def read_csv_log(path: str | os.PathLike[str], mapping: ColumnMapping) -> RawLog:
+    """Read a CSV log's mapped columns (see the module docstring).
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The file.
+    mapping : ColumnMapping
+        Which columns are t, q, τ, and their units.
+
+    Returns
+    -------
+    RawLog
+        ``t`` (N,) s from the first sample, ``q`` (N, n) rad, ``tau`` (N, n) N·m.
+
+    Raises
+    ------
+    DataError
+        One line naming the file: missing, empty, too large, not UTF-8, no header, huge
+        header; a mapping problem (:meth:`ColumnMapping.resolve`, listing the columns
+        found); no data rows; a bad cell (line and column); NaN or inf (column and row).
+    """
+    p = Path(path)
+    source = clean_source(path)
+    try:
+        with _open(p, source) as f:
+            names, delimiter, header_line = _header(f, source)
+            cols = mapping.resolve(names, source=source)
+            try:
+                table = np.loadtxt(f, delimiter=delimiter, usecols=cols.indices, dtype=np.float64,
+                                   comments="#", quotechar='"', ndmin=2,
+                                   max_rows=MAX_SAMPLES + 1)
+            except ValueError:
+                raise _diagnose(p, source, delimiter, header_line, names, cols) from None
+    except UnicodeDecodeError as exc:
+        raise DataError(f"{source}: not UTF-8 text ({exc.reason}); fix: save the log as UTF-8") from None
+    if table.shape[0] == 0:
+        raise DataError(f"{source}: no data rows after the header (line {header_line}); fix: give "
+                        "one row per sample")
+    if table.shape[0] > MAX_SAMPLES:
+        raise DataError(f"{source}: more than {MAX_SAMPLES} rows; fix: split the log")
+    n = cols.n
+    t_file = table[:, 0]
+    check_finite(t_file, [cols.names["t"][0]], source, row="data row", offset=1)
+    t = (t_file - t_file[0]) * cols.factors["t"]
+    values = table[:, 1:]
+    check_finite(values, [*cols.names["q"], *cols.names["tau"]], source, row="data row", t=t, offset=1)
+    q = values[:, :n]
+    tau = values[:, n:]
+    if cols.factors["q"] != 1.0:
+        q *= cols.factors["q"]
+    if cols.factors["tau"] != 1.0:
+        tau *= cols.factors["tau"]
+    return RawLog(t=t, q=q, tau=tau, t0=float(t_file[0]) * cols.factors["t"],
+                  columns={role: list(names_) for role, names_ in cols.names.items()},
+                  meta={"format": "csv", "mapping": mapping.describe()})

@@ -1,0 +1,159 @@
+"""Parquet logs through a :class:`~robodyn.logs.mapping.ColumnMapping` (needs pyarrow).
+
+Units: the mapping's units in the file (a timestamp column carries its own); SI and
+radians out (t s, q rad, τ N·m).
+
+pyarrow is an optional dependency (``pip install 'robodyn[logs]'``), imported only when a
+Parquet file is read. Only the mapped top-level columns are read, one at a time into the
+output arrays, so the peak is about the output plus one column (10⁶ rows × 13 columns:
+see ``docs/noise.md`` for the measured time and memory).
+
+Column types: t may be a timestamp (any unit; the mapping's t unit is then not used),
+an integer (e.g. ns since the epoch: the first value is subtracted in integers, exactly,
+before the conversion to float s) or a float; q and τ integer or float. Nulls are refused
+with the column and row named, as are NaN and ±inf.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..errors import DataError, SettingsError
+from ..io.meta import clean_source, quote
+from .mapping import ColumnMapping
+from .table import MAX_SAMPLES, RawLog, check_finite
+
+__all__ = ["read_parquet_log", "require_pyarrow", "INSTALL_HINT"]
+
+#: What to install for Parquet logs.
+INSTALL_HINT = "pip install 'robodyn[logs]'"
+_TS_FACTOR = {"s": 1.0, "ms": 1e-3, "us": 1e-6, "ns": 1e-9}
+
+
+def require_pyarrow(source: str) -> Any:
+    """``pyarrow.parquet``, or a SettingsError naming the extra to install."""
+    try:
+        import pyarrow.parquet as pq
+    except ImportError:
+        raise SettingsError(f"{source}: reading Parquet needs pyarrow, which is not installed; "
+                            f"fix: {INSTALL_HINT}") from None
+    return pq
+
+
+def _column(pf: Any, name: str, source: str) -> Any:
+    import pyarrow as pa
+
+    try:
+        table = pf.read(columns=[name], use_threads=True)
+    except (pa.ArrowException, OSError, ValueError) as exc:
+        raise DataError(f"{source}: cannot read column {quote(name)} ({quote(str(exc), 80)}); fix: "
+                        "copy the file again or re-export it") from None
+    column = table.column(0)
+    if column.null_count:
+        first = int(np.argmax(column.is_null().to_numpy(zero_copy_only=False)))
+        raise DataError(f"{source}: column {quote(name)} has {column.null_count} null (missing) "
+                        f"values, the first at row {first}; fix: remove those rows or fill them")
+    return column
+
+
+def _numbers(column: Any, name: str, source: str, *, time: bool) -> tuple[np.ndarray, float | None]:
+    """The column as float64 or int64 numbers, and its own unit factor for timestamps."""
+    import pyarrow as pa
+
+    kind = column.type
+    if time and (pa.types.is_timestamp(kind) or pa.types.is_duration(kind)):
+        return column.cast(pa.int64()).to_numpy(), _TS_FACTOR[kind.unit]
+    if pa.types.is_integer(kind):
+        return column.cast(pa.int64()).to_numpy(), None
+    if pa.types.is_floating(kind):
+        return column.cast(pa.float64()).to_numpy(), None
+    what = "a timestamp, an integer or a float" if time else "integers or floats"
+    raise DataError(f"{source}: column {quote(name)} has type {quote(str(kind))}, not numbers; "
+                    f"fix: map a column of {what}")
+
+
+def read_parquet_log(path: str | os.PathLike[str], mapping: ColumnMapping) -> RawLog:
+    """Read a Parquet log's mapped columns (see the module docstring).
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The ``.parquet`` file.
+    mapping : ColumnMapping
+        Which columns are t, q, τ, and their units.
+
+    Returns
+    -------
+    RawLog
+        ``t`` (N,) s from the first sample, ``q`` (N, n) rad, ``tau`` (N, n) N·m.
+
+    Raises
+    ------
+    SettingsError
+        pyarrow is not installed (naming ``pip install 'robodyn[logs]'``).
+    DataError
+        One line naming the file: missing, not Parquet, a mapping problem (listing the
+        columns found), no rows, a column of text, nulls, NaN or inf.
+    """
+    source = clean_source(path)
+    pq = require_pyarrow(source)
+    import pyarrow as pa
+
+    p = Path(path)
+    if not p.is_file():
+        raise DataError(f"{source}: {'no such file' if not p.exists() else 'not a regular file'}; "
+                        "fix: give the path of a .parquet file")
+    try:
+        pf = pq.ParquetFile(p)
+        schema = pf.schema_arrow
+        rows = pf.metadata.num_rows
+    except (pa.ArrowException, OSError, ValueError) as exc:
+        raise DataError(f"{source}: not a readable Parquet file ({quote(str(exc), 80)}); fix: give a "
+                        "file written by pyarrow, pandas or another Parquet writer") from None
+    names = list(schema.names)
+    cols = mapping.resolve(names, source=source)
+    if rows == 0:
+        raise DataError(f"{source}: the file has no rows; fix: give a log with one row per sample")
+    if rows > MAX_SAMPLES:
+        raise DataError(f"{source}: {rows} rows, more than {MAX_SAMPLES}; fix: split the log")
+    t_name = names[cols.t]
+    t_raw, t_factor = _numbers(_column(pf, t_name, source), t_name, source, time=True)
+    if len(t_raw) != rows:
+        raise DataError(f"{source}: column {quote(t_name)} has {len(t_raw)} rows but the file "
+                        f"declares {rows}; fix: copy the file again or re-export it")
+    notes = []
+    units = mapping.describe()["units"]
+    if t_factor is None:
+        t_factor = cols.factors["t"]
+    else:
+        if "t" in mapping.units:
+            notes.append(f"column {quote(t_name)} is a timestamp with its own unit; the mapping's t "
+                         f"unit {quote(mapping.units['t'])} was not used")
+        units["t"] = f"timestamp[{schema.field(cols.t).type.unit}]"
+    check_finite(t_raw.astype(np.float64, copy=False), [t_name], source)
+    t = (t_raw - t_raw[0]).astype(np.float64) * t_factor
+    t0 = float(t_raw[0]) * t_factor
+    del t_raw
+    n = cols.n
+    q = np.empty((rows, n))
+    tau = np.empty((rows, n))
+    for out, role, factor in ((q, "q", cols.factors["q"]), (tau, "tau", cols.factors["tau"])):
+        for j, index in enumerate(getattr(cols, role)):
+            name = names[index]
+            values, _ = _numbers(_column(pf, name, source), name, source, time=False)
+            if len(values) != rows:
+                raise DataError(f"{source}: column {quote(name)} has {len(values)} rows, not "
+                                f"{rows}; fix: copy the file again or re-export it")
+            out[:, j] = values
+            if factor != 1.0:
+                out[:, j] *= factor
+    check_finite(q, list(cols.names["q"]), source, t=t)
+    check_finite(tau, list(cols.names["tau"]), source, t=t)
+    return RawLog(t=t, q=q, tau=tau, t0=t0,
+                  columns={role: list(v) for role, v in cols.names.items()},
+                  meta={"format": "parquet", "mapping": {**mapping.describe(), "units": units}},
+                  notes=notes)

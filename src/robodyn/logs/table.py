@@ -1,0 +1,96 @@
+"""What a log reader returns, :class:`RawLog`, and the checks every reader shares.
+
+Units: ``t`` in s, ``q`` in rad, ``tau`` in N·m (already converted by the mapping).
+
+A :class:`RawLog` is the log as recorded: time stamps that may jitter, repeat, go back or
+jump, before :mod:`robodyn.logs.resample` and :func:`robodyn.logs.load_log` turn it into
+uniform :class:`~robodyn.data.Dataset` episodes. ``t`` is relative to the first sample
+(``t0``, the absolute start in s, is kept apart): a Unix time of 1.7·10⁹ s keeps only
+0.24 µs in a float64, less than a uniform grid needs.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from ..errors import DataError
+from ..io.meta import clean_source, quote
+
+__all__ = ["RawLog", "check_finite", "MAX_SAMPLES"]
+
+#: Most samples a log may hold (10⁸: 10 GB of 6-joint float64 data).
+MAX_SAMPLES: int = 100_000_000
+
+
+@dataclass(frozen=True)
+class RawLog:
+    """A log as read, in SI units, before resampling.
+
+    Attributes
+    ----------
+    t : ndarray, shape (N,)
+        Time stamps relative to the first one, s (as recorded: not necessarily uniform).
+    q : ndarray, shape (N, n)
+        Joint positions, rad.
+    tau : ndarray, shape (N, n)
+        Joint torques, N·m.
+    t0 : float
+        Absolute time of the first sample in the log's clock, s.
+    columns : dict
+        Source names per role (``{"t": ["time"], "q": [...], "tau": [...]}``), for meta.
+    meta : dict
+        Provenance: ``source`` (file name), ``format``, ``mapping``, ``units``, ...
+    notes : list of str
+        Things the reader did that the user should know (fallbacks, skipped messages).
+    """
+
+    t: np.ndarray
+    q: np.ndarray
+    tau: np.ndarray
+    t0: float
+    columns: dict[str, list[str]]
+    meta: dict[str, Any] = field(default_factory=dict)
+    notes: list[str] = field(default_factory=list)
+
+    @property
+    def n(self) -> int:
+        """Number of joints."""
+        return int(self.q.shape[1])
+
+
+def check_finite(values: np.ndarray, names: list[str], source: str, *, row: str = "row",
+                 t: np.ndarray | None = None, offset: int = 0) -> None:
+    """Refuse NaN or ±inf in a (N,) or (N, m) block, naming the column and the first row.
+
+    Parameters
+    ----------
+    values : ndarray, shape (N,) or (N, m)
+        The block.
+    names : list of str
+        The column names (one per column of `values`), from the file.
+    source : str
+        The file.
+    row : str
+        What a row is called in the message ("row", "message").
+    t : ndarray, shape (N,), optional
+        Time stamps, s from the start, shown beside the row.
+    offset : int
+        Added to the row index shown (a header line, 1-based rows, ...).
+    """
+    block = values.reshape(len(values), -1)
+    bad = ~np.isfinite(block)
+    if not bad.any():
+        return
+    cols = np.flatnonzero(bad.any(axis=0))
+    j = int(cols[0])
+    k = int(np.argmax(bad[:, j]))
+    value = float(block[k, j])
+    when = f" (t = {float(t[k]):.6g} s)" if t is not None and np.isfinite(t[k]) else ""
+    more = f"; {int(bad[:, j].sum())} such values in that column" if bad[:, j].sum() > 1 else ""
+    others = f", and in {len(cols) - 1} other column(s)" if len(cols) > 1 else ""
+    raise DataError(f"{clean_source(source)}: column {quote(names[j])} holds {value} at {row} "
+                    f"{k + offset}{when}{more}{others}; fix: remove those samples or fill them "
+                    "(each value must be a finite number)")
