@@ -12,7 +12,7 @@ from robodyn.reproduce import ReproductionSettings, reproduce
 @pytest.fixture(scope="module")
 def short_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("reproduce")
-    outcome = reproduce(ReproductionSettings(seeds=2, epochs=3), out, progress=False)
+    outcome = reproduce(ReproductionSettings(seeds=2, epochs=3, beyond=None), out, progress=False)
     return out, outcome
 
 
@@ -69,3 +69,29 @@ def test_naive_floor_is_below_every_table2_entry(short_run):
 def test_full_reproduction_runs(tmp_path):
     outcome = reproduce(ReproductionSettings(), tmp_path, progress=False)
     assert len(outcome["results"]["robodyn"]["NIIM"]["test"]["seeds"]) == 5
+
+
+def test_beyond_part_measures_every_kind_with_every_protocol(tmp_path):
+    from robodyn.beyond import BeyondSettings
+
+    # lean: one controller, short test sets, two of the kinds (the README command runs it all)
+    beyond = BeyondSettings(seeds=1, epochs=3, period=4.0, train_periods=2, starts=1, time_budget=5.0,
+                            test_duration=1.5, controllers=("smc-sat",), kinds=("IIM", "RigidBody"))
+    out = tmp_path / "results"
+    reproduce(ReproductionSettings(seeds=1, epochs=2, beyond=beyond), out, progress=False)
+    results = json.loads((out / "results.json").read_text())
+    part = results["beyond"]
+    for key in ("paper", "robodyn", "floors", "settings"):
+        assert key in results  # the paper's keys stay
+    ex = part["excitation"]
+    assert ex["train"]["condition_number"] < ex["paper_train_line"]
+    rigid = part["models"]["smc-sat"]["zoh"]["RigidBody"][0]["held-out excitation"]
+    # the reference model identifies the robot: far below the naive floor, M within 1e-3
+    assert max(rigid["skill"]) < 0.05 and rigid["M_rel_error_median"] < 1e-3
+    assert max(rigid["closed_loop_max_deg"]) < 0.05
+    iim = part["models"]["smc-sat"]["paper"]["IIM"][0]["paper-test"]
+    for key in ("skill", "torque_rel_rms_pct", "free_run_s", "closed_loop_max_deg", "computed_torque_max_deg",
+                "M_rel_error_median"):
+        assert key in iim, key
+    report = (out / "report.md").read_text()
+    assert "Beyond the paper" in report and "held-out excitation, controller `smc-sat`" in report

@@ -1,13 +1,15 @@
 """RigidBody: the rigid-body model by least squares, against the oracles (planar arm, PUMA 560).
 
 Units: SI and radians. Torque errors are relative RMS per joint in %, ``skill`` is Qav over
-the naive predictor's Qav per joint, inertia errors are relative Frobenius norms.
+the naive predictor's Qav per joint, inertia errors are relative Frobenius norms at random
+states in the excitation box, maxima over joints and states.
 
-Measured on these fixtures (zoh, smooth controller; the tolerances leave a margin of 3-10):
-planar2 base parameters within 4e-5 of max|π_b|, M within 4e-5, bias within 2e-5, held-out
-torque within 0.006 %, skill 0.0007; PUMA 560 base parameters within 3e-4 of max|π_b|, M
-within 7e-5, torque within 0.05 %, skill 0.0005. The paper's discretisation (τ(k), backward
-velocity) costs M 1-1.5 % (planar) and 0.9-1 % (PUMA), skill 0.13 and 0.15.
+Measured on these fixtures (smooth controller, held-out excitation; the tolerances leave a
+margin of 3-10): with "zoh", planar2 base parameters within 4e-5 of max|π_b|, M within
+5e-5, bias within 1e-5, torque within 0.005 %, skill 0.0006; PUMA 560 base parameters
+within 7e-5 of max|π_b|, M within 6e-5, bias within 1.4e-5, torque within 0.043 %, skill
+0.0004. With "paper" (τ(k), backward velocity): M 1.9 % and 1.1 %, torque 1.0 % and 16 %,
+skill 0.13 and 0.16.
 """
 
 from __future__ import annotations
@@ -138,7 +140,7 @@ def test_the_papers_discretisation_costs_percent_of_M(which, planar_data, planar
     fits = planar_fits if which == "planar" else puma_fits
     q = random_states(PLANAR_BOX if which == "planar" else paper_box(), 50)[0]
     zoh, paper = (inertia_error(fits[d], robot, q) for d in ("zoh", "paper"))
-    assert 3e-3 < paper < 5e-2 and paper > 50 * zoh  # measured 1.0-1.5 % (planar), 0.9 % (PUMA)
+    assert 3e-3 < paper < 5e-2 and paper > 50 * zoh  # measured 1.9 % (planar), 1.1 % (PUMA)
     assert skill(fits["paper"], test).max() > 10 * skill(fits["zoh"], test).max()
     assert torque_error_pct(fits["paper"], test).max() > 30 * torque_error_pct(fits["zoh"], test).max()
 
@@ -186,7 +188,7 @@ def test_weighted_least_squares_helps_joints_with_small_torques(puma_data):
     sigma = wls.joint_sigma_ / (0.01 * scale / np.sqrt(2))
     assert np.all(np.abs(sigma[:3] - 1) < 0.15) and np.all(sigma > 0.85)
     e_ols, e_wls = torque_error_pct(ols, test), torque_error_pct(wls, test)
-    assert e_wls.max() < 0.3 * e_ols.max() and e_wls.mean() < 0.5 * e_ols.mean()  # measured 0.12 and 0.05
+    assert e_wls.max() < 0.3 * e_ols.max() and e_wls.mean() < 0.5 * e_ols.mean()  # measured 0.02, 0.03
 
 
 def test_standard_deviations_shrink_as_one_over_root_n_and_match_the_scatter():
@@ -240,7 +242,7 @@ def test_save_load_gives_the_same_model_bit_for_bit(planar_data, planar_fits, tm
     # get_params round trip: the same settings fit the same model
     clone = RigidBody(**model.get_params()).fit(train)
     assert np.array_equal(clone.base_parameters_, model.base_parameters_)
-    scores = rd.evaluate(loaded, test, robot=planar_data[0])
+    scores = rd.evaluate(loaded, test, robot=planar_data[0], free_run=False)
     assert scores["model"] == "RigidBody" and scores["target_error"]["unit"] == "N·m"
 
 
@@ -284,8 +286,7 @@ def test_from_state_checks_arrays_itself(planar_fits):
         RigidBody.from_state(model.stored_params(), arrays, state, n=2, Tp=0.01, source="m.npz")
 
 
-def test_a_urdf_robot_loads_only_beside_its_model_file(planar_data, tmp_path):
-    _, train, _ = planar_data
+def test_a_urdf_robot_loads_only_beside_its_model_file(tmp_path):
     puma = rd.robots.puma560()
     rd.robots.to_urdf(puma, tmp_path / "arm.urdf")
     robot = rd.robots.from_urdf(tmp_path / "arm.urdf")

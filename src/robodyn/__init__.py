@@ -37,6 +37,7 @@ _EXPORTS: dict[str, tuple[str, str | None]] = {
     "levenberg_marquardt": ("robodyn.lm", "levenberg_marquardt"),
     "NIIM": ("robodyn.models", "NIIM"),
     "IIM": ("robodyn.models", "IIM"),
+    "RigidBody": ("robodyn.models.rigid_body", "RigidBody"),
     "load_model": ("robodyn.models", "load_model"),
     "Measurement": ("robodyn.simulation", "Measurement"),
     "simulate": ("robodyn.simulation", "simulate"),

@@ -68,8 +68,9 @@ def _positive_float(text: str) -> float:
 
 _positive_float.__name__ = "number"
 
-#: CLI names of the model kinds (the registry's kinds, lower case)
-MODEL_CHOICES = ("niim", "iim")
+#: CLI names of the model kinds (robodyn.models.registry.CLI_NAMES, listed here so that
+#: --help needs no import of the models)
+MODEL_CHOICES = ("niim", "iim", "rigid-body")
 #: Upper bounds of options that size the work (each refused above with a message naming it)
 MAX_EPOCHS = 10**7
 MAX_SEEDS = 1000
@@ -125,6 +126,10 @@ def build_parser() -> argparse.ArgumentParser:
     train.add_argument("--seed", type=_integer(0, 2**32 - 1), default=0)
     train.add_argument("--hidden", type=_integer(1, MAX_HIDDEN), nargs="+", default=[2],
                        help="hidden layer widths of each sub-network (default: 2)")
+    train.add_argument("--robot", help="rigid-body: the robot whose kinematics the model uses (" + robot_help + ")")
+    train.add_argument("--weighting", choices=["ols", "wls"], default="ols",
+                       help="rigid-body: ordinary or weighted (per-joint noise) least squares")
+    train.add_argument("--no-friction", action="store_true", help="rigid-body: no viscous and Coulomb columns")
     train.add_argument("--discretisation", choices=["paper", "zoh"], default="paper",
                        help="torque input of the discrete model: paper = tau(k) (eqs. 7, 13), "
                             "zoh = (tau(k-1) + tau(k))/2")
@@ -158,6 +163,10 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--seeds", type=_integer(1, MAX_SEEDS), default=5, help="training seeds per model (default 5)")
     rep.add_argument("--epochs", type=_integer(1, MAX_EPOCHS), default=1000)
     rep.add_argument("--controller", default="smc-sign", choices=["smc-sign", "smc-sat"])
+    rep.add_argument("--no-beyond", action="store_true",
+                     help="only the paper (skip the second part: excitation, rigid-body model, every protocol)")
+    rep.add_argument("--beyond-seeds", type=_integer(1, MAX_SEEDS), default=3,
+                     help="training seeds of the networks in the second part (default 3)")
     return parser
 
 
@@ -315,15 +324,35 @@ def _cmd_train(args) -> None:
 
     _check_output(args.out, (".npz",), "model files", args.data, args.val)
     cls = model_class(args.model)
-    model = cls(hidden=tuple(args.hidden), epochs=args.epochs, seed=args.seed,
-                discretisation=args.discretisation, n_jobs=cli_n_jobs())
+    if args.model == "rigid-body":
+        if not args.robot:
+            raise SettingsError("a rigid-body model needs the robot's kinematics; fix: pass --robot "
+                                "(puma560, planar2 or the path of a URDF file)")
+        if args.val:
+            raise SettingsError("--val is for the networks' early stopping; a least-squares fit has none; "
+                                "fix: evaluate the model on the validation data instead")
+        robot = _robot(args.robot)
+        model = cls(robot=robot, weighting=args.weighting, viscous=not args.no_friction,
+                    coulomb=not args.no_friction, discretisation=args.discretisation)
+    else:
+        model = cls(hidden=tuple(args.hidden), epochs=args.epochs, seed=args.seed,
+                    discretisation=args.discretisation, n_jobs=cli_n_jobs())
     model._validate_params()
     data = load_dataset(args.data, degrees=args.degrees)
     validation = load_dataset(args.val, degrees=args.degrees) if args.val else None
-    model.fit(data, validation=validation)
+    model.fit(data) if validation is None else model.fit(data, validation=validation)
     model.save(args.out)
-    print(f"wrote {args.out}: {model.kind}, {model.network_.n_params} weights per joint, "
-          f"{model.fit_time_:.1f} s; stop: {', '.join(map(str, model.stop_reason_))}")
+    print(f"wrote {args.out}: {model.kind}, {_training_summary(model)}")
+
+
+def _training_summary(model) -> str:
+    if hasattr(model, "network_"):
+        return (f"{model.network_.n_params} weights per joint, {model.fit_time_:.1f} s; "
+                f"stop: {', '.join(map(str, model.stop_reason_))}")
+    if hasattr(model, "base_parameters_"):
+        return (f"{len(model.base_parameters_)} base parameters, condition number of the regressor "
+                f"{getattr(model, 'condition_number_', float('nan')):.3g}, {model.fit_time_:.2f} s")
+    return f"{model.fit_time_:.1f} s"
 
 
 def _load_model_and_data(args):
@@ -397,7 +426,10 @@ def _cmd_reproduce(args) -> None:
     from .parallel import cli_n_jobs
     from .reproduce import ReproductionSettings, reproduce
 
-    settings = ReproductionSettings(seeds=args.seeds, epochs=args.epochs, controller=args.controller)
+    from .beyond import BeyondSettings
+
+    beyond = None if args.no_beyond else BeyondSettings(seeds=args.beyond_seeds, epochs=args.epochs)
+    settings = ReproductionSettings(seeds=args.seeds, epochs=args.epochs, controller=args.controller, beyond=beyond)
     outcome = reproduce(settings, args.out, n_jobs=cli_n_jobs())
     print(outcome["table"])
     print(f"wrote {args.out}/results.json, {args.out}/report.md and figures")

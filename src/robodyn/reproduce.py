@@ -9,7 +9,6 @@ experiment and writes files; the constants stay importable without any of that.
 from __future__ import annotations
 
 import dataclasses
-import json
 import os
 import shutil
 import tempfile
@@ -22,15 +21,18 @@ import numpy as np
 
 from . import robots
 from ._version import __version__
+from .beyond import BeyondSettings, run_beyond
 from .control import controller_from_name
 from .evaluation import evaluate, lagged_prediction, naive_prediction, oracle_prediction, quality_indexes
 from .errors import OutputError, SettingsError
 from .io.atomic import atomic_write, check_name_length, check_writable
+from .io.meta import dumps_json
 from .models import IIM, NIIM
 from .parallel import parallel_map
 from .progress import progress_bar
 from .paper import DURATION, TABLE2, TP, test_trajectory, train_trajectory
 from .report import INDEXES, SPLITS, plot_dataset, plot_predictions, report_markdown, table2_text
+from .report_beyond import beyond_markdown
 from .simulation import simulate
 
 __all__ = ["ReproductionSettings", "reproduce"]
@@ -56,6 +58,9 @@ class ReproductionSettings:
         Hidden widths of every sub-network (paper: (2,)).
     robot : str
         Plant name (paper: "puma560").
+    beyond : BeyondSettings or None
+        The second part (:mod:`robodyn.beyond`: excitation, the rigid-body model, both
+        discretisations and controllers, every protocol); None skips it.
     """
 
     seeds: int = 5
@@ -63,6 +68,7 @@ class ReproductionSettings:
     controller: str = "smc-sign"
     hidden: tuple[int, ...] = (2,)
     robot: str = "puma560"
+    beyond: BeyondSettings | None = BeyondSettings()
 
     def __post_init__(self) -> None:
         if self.seeds < 1 or self.epochs < 1:
@@ -245,9 +251,18 @@ def _run(settings: ReproductionSettings, out: Path, progress: bool | None, n_job
                          title=f"one-step prediction, paper-{split}")
 
     parallel_map(plot_split, SPLITS, n_jobs=n_jobs)
-    text = json.dumps(results, indent=2)
-    atomic_write(out / "results.json", lambda f: f.write(text), text=True)
     report = report_markdown(results, table)
+    if settings.beyond is not None:
+        with progress_bar(total=1, desc="beyond the paper", unit="fit", leave=False,
+                          disable=None if progress is None else not progress) as bar:
+            def advance(done: int, total: int) -> None:
+                bar.total = total
+                bar.update(done - bar.n)
+
+            results["beyond"] = run_beyond(robot, settings.beyond, n_jobs=n_jobs, progress=advance)
+        report += "\n" + beyond_markdown(results["beyond"])
+    text = dumps_json(results, indent=2)
+    atomic_write(out / "results.json", lambda f: f.write(text), text=True)
     atomic_write(out / "report.md", lambda f: f.write(report), text=True)
     return {"results": results, "table": table}
 

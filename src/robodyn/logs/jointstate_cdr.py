@@ -63,7 +63,7 @@ class Layout:
         Parameters
         ----------
         raws : list of bytes
-            m messages for which :meth:`matches` is true.
+            m messages of :attr:`length` bytes each.
 
         Returns
         -------
@@ -72,10 +72,13 @@ class Layout:
         position, effort : ndarray, shape (m, k), float64
             In the order of :attr:`names` (k names).
         ok : ndarray, shape (m,), bool
-            False where a count differs from the layout's (those rows are not valid).
+            False where the encapsulation, frame id, names or a count differ from the
+            layout's (those rows are not valid: decode them another way).
         """
         block = np.frombuffer(b"".join(raws), dtype=np.uint8).reshape(len(raws), self.length)
-        ok = np.ones(len(raws), dtype=bool)
+        prefix = np.frombuffer(self.prefix, dtype=np.uint8)
+        ok = (block[:, 0] == 0) & (block[:, 1] == 1)
+        ok &= (block[:, 12:12 + len(prefix)] == prefix).all(axis=1)
         for offset, value in self.counts:
             ok &= np.ascontiguousarray(block[:, offset:offset + 4]).view("<u4")[:, 0] == value
         head = np.ascontiguousarray(block[:, 4:12])

@@ -3,13 +3,15 @@
 Layout: :mod:`.network` (sub-networks and analytic Jacobians, :mod:`._kernels` compiled),
 :mod:`.problem` (the least-squares problem built from a dataset), :mod:`.training` (LM on
 every joint, in parallel), :mod:`.base` (what every estimator shares), :mod:`.structured`
-(NIIM, IIM), :mod:`.registry` (kinds by name, ``load_model``).
+(NIIM, IIM), :mod:`.rigid_body` (the rigid-body least-squares model, the reference),
+:mod:`.registry` (kinds by name, ``load_model``).
 """
 
 from ..io.model_files import FORMAT_VERSION
 from .base import IdentifiedModel
 from .network import StructuredNetwork
-from .registry import MODEL_KINDS, load_model, model_class
+from .registry import CLI_NAMES, MODEL_KINDS, load_model, model_class
+from .rigid_body import RigidBody
 from .structured import IIM, NIIM, SingularInertiaWarning, StructuredModel
 
 
@@ -18,6 +20,6 @@ def save_model(model: IdentifiedModel, path) -> None:
     model.save(path)
 
 
-__all__ = ["NIIM", "IIM", "IdentifiedModel", "StructuredModel", "StructuredNetwork",
+__all__ = ["NIIM", "IIM", "RigidBody", "CLI_NAMES", "IdentifiedModel", "StructuredModel", "StructuredNetwork",
            "SingularInertiaWarning", "MODEL_KINDS", "load_model", "model_class", "save_model",
            "FORMAT_VERSION"]

@@ -185,8 +185,10 @@ class Lagrangian(NeuralModel):
         h = t["c"] + t["G"] + t["f"]
         forward = self.target == "acceleration"
         if forward:
-            chol = np.linalg.cholesky(M)
-            a = _cho_solve(chol, s.tau - h)
+            # M is positive definite and small (n × n): its inverse serves the residual and
+            # the Jacobian alike (−M⁻¹ J: one batched product, far faster than K·P solves)
+            M_inv = np.linalg.inv(M)
+            a = np.einsum("kij,kj->ki", M_inv, s.tau - h)
             r = (a - s.gamma) / self.scales_["gamma"]
         else:
             a = s.gamma
@@ -195,8 +197,7 @@ class Lagrangian(NeuralModel):
             return r, None
         J = self._inverse_dynamics_jacobian(w, t, s.qd, a)
         if forward:
-            J = -_cho_solve(chol, J)
-            J /= self.scales_["gamma"][None, :, None]
+            J = np.matmul(M_inv / -self.scales_["gamma"][None, :, None], J)
         else:
             J /= self.scales_["tau"][None, :, None]
         return r, J

@@ -12,7 +12,7 @@ from .base import IdentifiedModel
 from .rigid_body import RigidBody
 from .structured import IIM, NIIM
 
-__all__ = ["MODEL_KINDS", "load_model", "model_class"]
+__all__ = ["CLI_NAMES", "MODEL_KINDS", "load_model", "model_class"]
 
 #: kind (as in model files) -> estimator class
 MODEL_KINDS: dict[str, type[IdentifiedModel]] = {
@@ -22,10 +22,19 @@ MODEL_KINDS: dict[str, type[IdentifiedModel]] = {
 }
 
 
+#: the command line's name of each kind (``robodyn train --model NAME``)
+CLI_NAMES: dict[str, str] = {
+    "niim": "NIIM",
+    "iim": "IIM",
+    "rigid-body": "RigidBody",
+}
+
+
 def model_class(name: str) -> type[IdentifiedModel]:
     """The estimator class of a kind, by its name in files (``"NIIM"``) or the CLI (``"niim"``)."""
-    for kind, cls in MODEL_KINDS.items():
-        if name in (kind, kind.lower()):
+    kind = CLI_NAMES.get(name, name)
+    for known, cls in MODEL_KINDS.items():
+        if kind in (known, known.lower()):
             return cls
     raise KeyError(name)
 

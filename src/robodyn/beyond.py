@@ -1,0 +1,242 @@
+"""The reproduction's second part: identification that generalises, measured beyond one step.
+
+Units: SI/rad inside; errors reported in degrees, torque errors in percent, times in s.
+
+For the PUMA 560 (``docs/paper.md``, findings 4–8):
+
+1. two excitations optimised for the condition number of the base regressor within the
+   union of Table 1's boxes (|q̇| ≤ 2 rad/s, |q̈| ≤ 10 rad/s²): one to train on (two
+   periods, 20 s), one held out (another seed, one period), beside the condition numbers
+   of the paper's training line and of the random starts;
+2. both simulated under the smooth (``smc-sat``) and the chattering (``smc-sign``) sliding
+   mode controller, with the paper's test trajectory beside them;
+3. every model kind (the paper's NIIM and IIM, the rigid-body least-squares model) trained
+   on the excitation with both discretisations (``paper``: τ(k); ``zoh``: (τ(k−1) + τ(k))/2),
+   the networks over seeds;
+4. every model evaluated on ``paper-test`` and the held-out excitation with every protocol of
+   :func:`robodyn.evaluation.evaluate` (one-step skill, torque error, free run, closed loop,
+   computed torque, inertia), beside the naive and oracle floors. The multi-step protocols
+   (free run, closed loop, computed torque) run for the first seed of the networks only:
+   they cost seconds per run, and the one-step figures show the spread over seeds.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import asdict, dataclass
+from typing import Any
+
+import numpy as np
+
+from .control import controller_from_name
+from .errors import SettingsError
+from .evaluation import evaluate, naive_prediction, oracle_prediction, quality_indexes
+from .parallel import parallel_map
+
+__all__ = ["BeyondSettings", "run_beyond"]
+
+CONTROLLERS = ("smc-sat", "smc-sign")
+DISCRETISATIONS = ("paper", "zoh")
+KINDS = ("NIIM", "IIM", "RigidBody")
+TESTS = ("paper-test", "held-out excitation")
+
+
+@dataclass(frozen=True)
+class BeyondSettings:
+    """Everything needed to rerun the second part.
+
+    Parameters
+    ----------
+    seeds : int
+        Training seeds of the networks (the rigid-body fit has none).
+    epochs : int
+        Levenberg–Marquardt epochs of the networks.
+    excitation_seed, held_out_seed : int
+        Seeds of the two excitations.
+    harmonics : int
+        Harmonics per joint of the excitations.
+    period : float
+        Period of the excitations, s.
+    train_periods : int
+        Periods of the training excitation that are simulated.
+    starts : int
+        Optimiser starts per excitation.
+    time_budget : float
+        Wall time per excitation, s.
+    test_duration : float
+        Simulated time of each test set (paper-test and the held-out excitation), s.
+    controllers, discretisations, kinds : tuple of str
+        What is compared (default: all of them).
+    """
+
+    seeds: int = 3
+    epochs: int = 1000
+    excitation_seed: int = 0
+    held_out_seed: int = 1
+    harmonics: int = 5
+    period: float = 10.0
+    train_periods: int = 2
+    starts: int = 8
+    time_budget: float = 30.0
+    test_duration: float = 10.0
+    controllers: tuple[str, ...] = CONTROLLERS
+    discretisations: tuple[str, ...] = DISCRETISATIONS
+    kinds: tuple[str, ...] = KINDS
+
+    def __post_init__(self) -> None:
+        for name in ("seeds", "epochs", "harmonics", "train_periods", "starts"):
+            value = getattr(self, name)
+            if not isinstance(value, int) or value < 1:
+                raise SettingsError(f"BeyondSettings.{name} must be a positive integer, got {value!r}")
+        if not (self.period > 0 and self.time_budget > 0 and self.test_duration > 0):
+            raise SettingsError("BeyondSettings.period, time_budget and test_duration must be positive (s)")
+        for name, known in (("controllers", CONTROLLERS), ("discretisations", DISCRETISATIONS), ("kinds", KINDS)):
+            chosen = getattr(self, name)
+            if not chosen or not set(chosen) <= set(known):
+                raise SettingsError(f"BeyondSettings.{name} must be a non-empty subset of {list(known)}, got {chosen!r}")
+
+
+def _excitations(robot, settings: BeyondSettings, n_jobs) -> tuple[dict, dict]:
+    from .identification import optimise_excitation, paper_box, structural_base, trajectory_condition_number
+    from .paper import TP, train_trajectory
+
+    limits = paper_box()
+
+    def optimise(seed: int):
+        return optimise_excitation(robot, limits, harmonics=settings.harmonics, period=settings.period,
+                                   starts=settings.starts, seed=seed, time_budget=settings.time_budget)
+
+    (train, train_info), (held, held_info) = parallel_map(
+        optimise, [settings.excitation_seed, settings.held_out_seed], n_jobs=n_jobs)
+    base = structural_base(robot, limits)
+    paper_cond = trajectory_condition_number(robot, train_trajectory(), base, np.arange(1000) * TP)
+    info = {
+        "matrix": "base regressor (rigid body, armature, viscous, Coulomb columns) sampled along one period, "
+                  "1000 samples, SI units, no column scaling",
+        "base_parameters": int(base.rank),
+        "limits": limits.describe(),
+        "train": {"seed": settings.excitation_seed, "condition_number": train_info.condition_number,
+                  "random_start": train_info.start_condition_number, "wall_time_s": train_info.wall_time,
+                  "starts": len(train_info.starts), "stopped": train_info.reason,
+                  "trajectory": train.to_json_dict()},
+        "held_out": {"seed": settings.held_out_seed, "condition_number": held_info.condition_number,
+                     "random_start": held_info.start_condition_number, "wall_time_s": held_info.wall_time,
+                     "starts": len(held_info.starts), "stopped": held_info.reason,
+                     "trajectory": held.to_json_dict()},
+        "paper_train_line": paper_cond,
+    }
+    return {"train": train, "held out excitation": held}, info
+
+
+def _simulations(robot, trajectories: dict, settings: BeyondSettings, n_jobs) -> dict:
+    from .paper import TP, test_trajectory
+    from .simulation import simulate
+
+    controllers = settings.controllers
+    cases = [(ctrl, "train", trajectories["train"], settings.train_periods * settings.period)
+             for ctrl in controllers]
+    cases += [(ctrl, "paper-test", test_trajectory(), settings.test_duration) for ctrl in controllers]
+    cases += [(ctrl, "held-out excitation", trajectories["held out excitation"], settings.test_duration)
+              for ctrl in controllers]
+
+    def run(case):
+        ctrl, label, trajectory, duration = case
+        return simulate(robot, trajectory, controller_from_name(ctrl, robot), Tp=TP, T=duration, progress=False,
+                        meta={"controller_name": ctrl, "beyond": label})
+
+    data: dict = {ctrl: {} for ctrl in controllers}
+    for (ctrl, label, _, _), dataset in zip(cases, parallel_map(run, cases, n_jobs=n_jobs)):
+        data[ctrl][label] = dataset
+    return data
+
+
+def _make(kind: str, discretisation: str, seed: int, settings: BeyondSettings, robot):
+    from .models import IIM, NIIM
+    from .models.rigid_body import RigidBody
+
+    if kind == "RigidBody":
+        return RigidBody(robot=robot, discretisation=discretisation)
+    cls = NIIM if kind == "NIIM" else IIM
+    return cls(seed=seed, epochs=settings.epochs, discretisation=discretisation, progress=False)
+
+
+def _summary(scores: dict) -> dict:
+    """The figures of one evaluation that the tables show (JSON-ready)."""
+    out: dict[str, Any] = {key: scores.get(key) for key in ("Qav_deg", "skill", "torque_rel_rms_pct", "spd_fraction")}
+    inertia = scores.get("inertia")
+    if inertia:
+        out["M_rel_error_median"] = inertia["data"]["rel_frobenius_error"]["median"]
+        out["M_rel_error_random_median"] = inertia["random"]["rel_frobenius_error"]["median"]
+        out["M_spd_fraction_random"] = inertia["random"]["spd_fraction"]
+    if "free_run" in scores:
+        out["free_run_s"] = scores["free_run"]["time_to_threshold_s"]
+    if "closed_loop" in scores:
+        out["closed_loop_max_deg"] = scores["closed_loop"]["max_deviation_deg"]
+        out["closed_loop_diverged_at_s"] = scores["closed_loop"]["diverged_at_s"]
+    if "control" in scores:
+        out["computed_torque_max_deg"] = scores["control"]["model"]["max_error_deg"]
+        out["computed_torque_true_deg"] = scores["control"]["true_model"]["max_error_deg"]
+        out["pd_only_deg"] = scores["control"]["pd_only"]["max_error_deg"]
+    return out
+
+
+def run_beyond(robot, settings: BeyondSettings, *, n_jobs=None, progress=None) -> dict:
+    """Run the second part; returns the ``beyond`` entry of ``results.json``.
+
+    Parameters
+    ----------
+    robot : Robot
+        The PUMA 560 (the plant and the true model of the floors).
+    settings : BeyondSettings
+    n_jobs : int, optional
+        Worker processes (scikit-learn's convention); the results do not depend on it.
+    progress : callable, optional
+        ``progress(finished, total)`` as the fits finish.
+    """
+    started = time.perf_counter()
+    trajectories, excitation = _excitations(robot, settings, n_jobs)
+    data = _simulations(robot, trajectories, settings, n_jobs)
+    simulated = time.perf_counter()
+
+    floors: dict = {}
+    for ctrl in settings.controllers:
+        for test in TESTS:
+            dataset = data[ctrl][test]
+            q_true = dataset.q[2:]
+            entry = {"naive": quality_indexes(naive_prediction(dataset), q_true)["Qav_deg"]}
+            for d in DISCRETISATIONS:
+                entry[f"oracle_{d}"] = quality_indexes(oracle_prediction(dataset, robot, d), q_true)["Qav_deg"]
+            floors.setdefault(ctrl, {})[test] = entry
+
+    tasks = [(ctrl, d, kind, seed) for ctrl in settings.controllers for d in settings.discretisations
+             for kind in settings.kinds for seed in (range(settings.seeds) if kind != "RigidBody" else [0])]
+
+    def fit_and_evaluate(task):
+        ctrl, d, kind, seed = task
+        model = _make(kind, d, seed, settings, robot).fit(data[ctrl]["train"])
+        full = seed == 0
+        out = {"fit_time_s": model.fit_time_}
+        for test in TESTS:
+            scores = evaluate(model, data[ctrl][test], robot=robot, free_run=full, closed_loop=full,
+                              computed_torque=full)
+            out[test] = _summary(scores)
+        return out
+
+    outcomes = parallel_map(fit_and_evaluate, tasks, n_jobs=n_jobs,
+                            poll=(lambda done: progress(done, len(tasks))) if progress else None)
+    models: dict = {}
+    for (ctrl, d, kind, seed), outcome in zip(tasks, outcomes):
+        models.setdefault(ctrl, {}).setdefault(d, {}).setdefault(kind, []).append({"seed": seed, **outcome})
+    return {
+        "settings": asdict(settings),
+        "excitation": excitation,
+        "floors": floors,
+        "models": models,
+        "protocol": ("trained on the optimised excitation (two periods); evaluated on paper-test and on a held-out "
+                     "excitation; skill = Qav / naive Qav per joint; torque error 100·|τ̂ − τ|/|τ| per joint; M error "
+                     "relative Frobenius, median along the data; free run: s until 1° of error; closed loop: largest "
+                     "deviation (deg) with the model as the plant under the data's controller; computed torque: largest "
+                     "tracking error (deg) of the true robot under computed torque with the model. Multi-step protocols "
+                     "for seed 0 of the networks."),
+        "timing_s": {"excite_and_simulate": simulated - started, "fit_and_evaluate": time.perf_counter() - simulated},
+    }

@@ -1,0 +1,230 @@
+"""One entry point for your own robot's logs: :func:`load_log` → uniform Dataset episodes.
+
+Units: SI and radians out (t s, q rad, τ N·m); a log's own units are named by the mapping
+(CSV, Parquet) or are ROS's (bags); ``degrees=True`` reads q in degrees.
+
+The steps, each in its own module: read the mapped columns (:mod:`.csv_log`,
+:mod:`.parquet_log`, :mod:`.rosbag_log`), check for unit mistakes (:mod:`.plausibility`:
+warnings), drop repeated stamps and refuse stamps that go back, split at gaps, and
+resample onto a uniform grid if asked (:mod:`.resample`); each episode becomes a validated
+:class:`~robodyn.data.Dataset` whose ``meta`` records where it came from.
+
+Warnings (plausibility, dropped episodes, clock fallbacks, skipped messages) are issued
+as :class:`LogWarning` (``warnings.warn``) and kept in every episode's
+``meta["warnings"]``; the command line prints them.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import warnings
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .._version import __version__
+from ..data import UNIFORM_ATOL, UNIFORM_RTOL, Dataset
+from ..errors import DataError, SettingsError
+from ..io.meta import clean_source
+from .mapping import ColumnMapping, as_mapping
+from .plausibility import check_plausibility
+from .resample import (GAP_STEPS, MIN_EPISODE_SAMPLES, Episode, clean_times, jitter_us, resample as
+                       _resample, split_episodes)
+from .table import RawLog
+
+__all__ = ["load_log", "read_log", "LogWarning", "LOG_SUFFIXES"]
+
+#: File types load_log reads (and rosbag2 directories).
+LOG_SUFFIXES = (".csv", ".parquet", ".pq", ".db3", ".mcap")
+#: Significant digits of the median step taken as Tp by ``resample="auto"``.
+AUTO_DIGITS = 4
+
+
+class LogWarning(UserWarning):
+    """A log that loads, but looks wrong or was changed on the way (see the message)."""
+
+
+def read_log(path: str | os.PathLike[str], *, mapping: Any = None, topic: str | None = None,
+             joints: Sequence[str] | None = None, degrees: bool = False) -> RawLog:
+    """Read a log as recorded (no resampling), dispatching on its type.
+
+    Parameters are those of :func:`load_log`. Returns a :class:`~robodyn.logs.table.RawLog`.
+    """
+    p = Path(path)
+    source = clean_source(path)
+    is_bag = p.is_dir() or p.suffix.lower() in (".db3", ".mcap")
+    if p.suffix.lower() == ".bag":
+        raise SettingsError(f"{source}: ROS 1 bags are not read; fix: convert it to ROS 2 "
+                            "(rosbags-convert --src FILE.bag --dst DIR)")
+    if is_bag:
+        if mapping is not None:
+            raise SettingsError(f"{source}: a column mapping applies to CSV and Parquet logs, not to "
+                                "bags; fix: choose the joints by name (joints=, --joints)")
+        from .rosbag_log import read_rosbag_log
+
+        raw = read_rosbag_log(p, topic=topic, joints=list(joints) if joints is not None else None)
+        if degrees:
+            raw.q[:] *= math.pi / 180.0
+            raw.meta["units"]["q"] = "deg"
+        return raw
+    if topic is not None or joints is not None:
+        raise SettingsError(f"{source}: topic and joints apply to ROS 2 bags; fix: map the columns "
+                            "of a CSV or Parquet log with mapping= (--mapping)")
+    cols = as_mapping(mapping)
+    if degrees:
+        if cols.units.get("q", "deg") != "deg":
+            raise SettingsError(f"{source}: degrees=True but the mapping says q is in "
+                                f"{cols.units['q']}; fix: keep one of the two")
+        cols = cols.with_q_unit("deg")
+    suffix = p.suffix.lower()
+    if suffix == ".csv":
+        from .csv_log import read_csv_log
+
+        return read_csv_log(p, cols)
+    if suffix in (".parquet", ".pq"):
+        from .parquet_log import read_parquet_log
+
+        return read_parquet_log(p, cols)
+    if not p.exists():
+        raise DataError(f"{source}: no such file or directory; fix: check the path")
+    raise DataError(f"{source}: unknown log type {p.suffix or '(no extension)'!r}; fix: give a .csv, "
+                    ".parquet, .db3 or .mcap file or a rosbag2 directory")
+
+
+def _auto_step(t: np.ndarray) -> float:
+    median = float(np.median(np.diff(t)))
+    return float(f"{median:.{AUTO_DIGITS}g}")
+
+
+def _uniform_episodes(raw: RawLog, max_gap: float | None, min_samples: int, source: str
+                      ) -> tuple[list[Episode], dict[str, Any], list[str]]:
+    """Episodes of a log used as recorded: uniform within each, or a DataError naming resample."""
+    t, q, tau, duplicates = clean_times(raw.t, raw.q, raw.tau, source=source)
+    if len(t) < 3:
+        raise DataError(f"{source}: only {len(t)} distinct time stamps; fix: give a longer log")
+    median = float(np.median(np.diff(t)))
+    gap = GAP_STEPS * median if max_gap is None else float(max_gap)
+    if not gap > 0:
+        raise SettingsError(f"{source}: max_gap = {max_gap!r} is not a positive number of seconds; "
+                            "fix: give the longest step to bridge, e.g. 0.05")
+    ranges = split_episodes(t, gap)
+    std, largest, mean = jitter_us(t, ranges, median)
+    tol = UNIFORM_RTOL * median + UNIFORM_ATOL
+    if largest * 1e-6 > tol:
+        raise DataError(f"{source}: the time steps are not uniform: they differ from the median step "
+                        f"{median:.6g} s by up to {largest:.3g} µs (std {std:.3g} µs; the tolerance "
+                        f"is {tol * 1e6:.3g} µs); fix: resample onto a uniform grid, resample="
+                        f"{_auto_step(t):g} (--resample {_auto_step(t):g}) or resample='auto'")
+    episodes, dropped = [], 0
+    for a, b in ranges:
+        if b - a < max(3, min_samples):
+            dropped += 1
+            continue
+        # the grid as robodyn writes it: exactly uniform, anchored at the episode's first stamp
+        grid = t[a] + np.arange(b - a) * median
+        episodes.append(Episode(t=grid, q=q[a:b], tau=tau[a:b], start=a, stop=b))
+    notes = [f"{source}: {dropped} episode(s) shorter than {max(3, min_samples)} samples between "
+             "gaps were dropped"] if dropped else []
+    if not episodes:
+        raise DataError(f"{source}: no stretch between gaps has {max(3, min_samples)} samples; fix: "
+                        "raise max_gap, or give a longer log")
+    info = {"Tp": median, "resampled": False, "mean_step": mean, "median_step": median,
+            "jitter_std_us": std, "jitter_max_us": largest, "max_gap": gap, "gaps": len(ranges) - 1,
+            "duplicates": duplicates, "dropped_episodes": dropped}
+    return episodes, info, notes
+
+
+def load_log(path: str | os.PathLike[str], *, mapping: ColumnMapping | Mapping[str, Any] | str | None = None,
+             topic: str | None = None, joints: Sequence[str] | None = None,
+             resample: float | str | None = None, degrees: bool = False, max_gap: float | None = None,
+             method: str = "cubic", min_samples: int = MIN_EPISODE_SAMPLES,
+             limits: tuple[Any, Any] | None = None) -> list[Dataset]:
+    """Load a robot's log as uniform, validated episodes.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        ``.csv``, ``.parquet`` (needs pyarrow), a rosbag2 directory or a ``.db3`` / ``.mcap``
+        file (needs rosbags).
+    mapping : ColumnMapping, dict, str or path, optional
+        CSV and Parquet: which columns are t, q, τ and their units
+        (:mod:`robodyn.logs.mapping`: text ``t=time,q=joint{i}_pos:deg,tau=joint{i}_effort``
+        or a JSON file). Default robodyn's own ``t,q1..qn,tau1..taun`` in SI.
+    topic : str, optional
+        Bags: the JointState topic (default the only one).
+    joints : sequence of str, optional
+        Bags: joint names in order (default the first message's order).
+    resample : float or "auto", optional
+        Grid step Tp, s, to resample onto; "auto": the median step to 4 significant digits.
+        Default: none, and a log that is not uniform (within 10⁻⁶·Tp) is refused, naming
+        this option.
+    degrees : bool
+        q is in degrees in the log (CSV/Parquet: same as ``q=...:deg``).
+    max_gap : float, optional
+        Longest step bridged, s; longer steps split the log into episodes. Default 3.5 ×
+        the median step.
+    method : {"cubic", "pchip", "linear"}
+        Interpolation of positions when resampling (:mod:`robodyn.logs.resample`).
+    min_samples : int
+        Shorter episodes are dropped (with a warning).
+    limits : (lower, upper), optional
+        Joint limits, rad (n,) each, for the plausibility check.
+
+    Returns
+    -------
+    list of Dataset
+        The episodes in time order. ``meta``: ``source`` (file name), ``format``,
+        ``mapping`` (or ``topic``/``joints``), ``units``, ``columns``, ``Tp``,
+        ``resampling`` (``Tp``, method, jitter found: ``jitter_std_us``, ``jitter_max_us``,
+        gaps, duplicates), ``episode`` (index), ``episode_name`` (``"<file>#<index>"``),
+        ``n_episodes``, ``t_offset`` (s, the log's first stamp on its own clock),
+        ``raw_range`` (raw sample indices), ``notes``, ``warnings``, ``robodyn_version``.
+
+    Raises
+    ------
+    DataError
+        Bad files or contents, one line naming the file and the fix.
+    SettingsError
+        Options that cannot be used (a resample step coarser than the log, a mapping for a
+        bag, a missing optional dependency naming ``pip install 'robodyn[logs]'``).
+    """
+    source = clean_source(path)
+    if isinstance(min_samples, bool) or not isinstance(min_samples, int) or min_samples < 3:
+        raise SettingsError(f"{source}: min_samples = {min_samples!r} must be an integer >= 3; fix: "
+                            f"give e.g. {MIN_EPISODE_SAMPLES}")
+    raw = read_log(path, mapping=mapping, topic=topic, joints=joints, degrees=degrees)
+    lower, upper = limits if limits is not None else (None, None)
+    found = check_plausibility(raw.q, raw.tau, degrees=degrees, names=raw.columns["q"],
+                               lower=lower, upper=upper, source=source)
+    notes = [f"{source}: {note}" for note in raw.notes]
+    if resample is None:
+        episodes, info, more = _uniform_episodes(raw, max_gap, min_samples, source)
+    else:
+        Tp = _auto_step(np.unique(raw.t)) if resample == "auto" else resample
+        if isinstance(Tp, str):
+            raise SettingsError(f"{source}: resample = {Tp!r} is neither a step in s nor 'auto'; fix: "
+                                "give e.g. 0.01, or 'auto'")
+        done = _resample(raw.t, raw.q, raw.tau, Tp, max_gap=max_gap, method=method,
+                         min_samples=min_samples, source=source)
+        episodes, info, more = done.episodes, {**done.info, "resampled": True}, done.warnings
+    said = found + notes + more
+    for line in said:
+        warnings.warn(line, LogWarning, stacklevel=2)
+    name = Path(path).name
+    units = raw.meta.get("units") or raw.meta.get("mapping", {}).get("units")
+    base = {key: value for key, value in raw.meta.items() if key != "units"}
+    out = []
+    for i, ep in enumerate(episodes):
+        meta = {**base, "source": name, "units": units, "columns": raw.columns, "Tp": info["Tp"],
+                "resampling": info, "episode": i, "episode_name": f"{name}#{i}",
+                "n_episodes": len(episodes), "t_offset": raw.t0,
+                "raw_range": [int(ep.start), int(ep.stop)], "notes": notes, "warnings": said,
+                "robodyn_version": __version__}
+        try:
+            out.append(Dataset(ep.t, ep.q, ep.tau, meta))
+        except DataError as exc:  # a bug upstream if it happens; still one line with the file
+            raise DataError(str(exc).replace("<array>", f"{source} (episode {i})", 1)) from None
+    return out

@@ -1,0 +1,119 @@
+"""Warnings about logs that read without error but are probably wrong (units, wrapping).
+
+Units: q in rad (as robodyn will use it, after any ``degrees=True``), τ in N·m; the
+thresholds below are in rad.
+
+:func:`check_plausibility` returns warning strings (the command line prints them); it
+refuses nothing, because each pattern has honest exceptions:
+
+- **Degrees read as radians**: a revolute joint whose q spans more than
+  :data:`MAX_SPAN` (4π rad: two turns; 90° of motion logged in degrees spans 90 "rad"), or
+  that leaves the robot's joint limits by more than :data:`LIMIT_MARGIN` while q·π/180
+  would fit them. A continuous joint that really turns many times is the exception.
+- **Radians read as degrees** (``degrees=True`` on a log in radians): every joint's
+  numbers span less than 2π (6.28), i.e. under 6.3° of motion as degrees but up to a turn
+  as radians. A short, gentle experiment is the other explanation.
+- **Joints that do not move**: a whole motion range below :data:`MIN_SPAN` (0.1°). A
+  joint held still cannot be identified; a log in radians read as degrees is the other
+  explanation.
+- **Wrapped angles**: a step between samples larger than π (a continuous joint logged in
+  (−π, π]); the fix is ``numpy.unwrap``.
+- **Dead torque**: a joint whose τ is zero throughout (an effort field the driver does not
+  fill).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+__all__ = ["check_plausibility", "MAX_SPAN", "MIN_SPAN", "LIMIT_MARGIN"]
+
+#: Largest plausible span of a revolute joint's q, rad (two turns).
+MAX_SPAN = 4.0 * math.pi
+#: Smallest plausible motion range of a joint, rad (0.1°).
+MIN_SPAN = math.radians(0.1)
+#: How far beyond a joint limit q may go before a warning, rad.
+LIMIT_MARGIN = 0.1
+
+
+def check_plausibility(q: ArrayLike, tau: ArrayLike | None = None, *, degrees: bool = False,
+                       names: Sequence[str] | None = None, revolute: Sequence[bool] | None = None,
+                       lower: ArrayLike | None = None, upper: ArrayLike | None = None,
+                       source: str = "<array>") -> list[str]:
+    """Warnings about q (and τ) that look like a unit mistake (see the module docstring).
+
+    Parameters
+    ----------
+    q : array_like, shape (N, n)
+        Joint positions as robodyn will use them, rad.
+    tau : array_like, shape (N, n), optional
+        Joint torques, N·m.
+    degrees : bool
+        Whether q was converted from degrees (changes the advice given).
+    names : sequence of str, optional
+        Joint names for the messages; default ``q1 … qn``.
+    revolute : sequence of bool, optional
+        Which joints are revolute (default all); the span test is for revolute joints only.
+    lower, upper : array_like, shape (n,), optional
+        Joint limits, rad (a URDF's); non-finite entries mean no limit.
+    source : str
+        The file, for messages.
+
+    Returns
+    -------
+    list of str
+        One line each, ``"<source>: joint <name>: <what>; <advice>"``; empty if nothing is odd.
+    """
+    q = np.asarray(q, dtype=float)
+    n = q.shape[1]
+    names = list(names) if names is not None else [f"q{j + 1}" for j in range(n)]
+    revolute = list(revolute) if revolute is not None else [True] * n
+    out: list[str] = []
+    if len(q) == 0:
+        return out
+    low, high = np.nanmin(q, axis=0), np.nanmax(q, axis=0)
+    span = high - low
+    if degrees and n and np.all(np.degrees(span) < 2 * math.pi) and np.any(span >= MIN_SPAN):
+        out.append(f"{source}: every joint's numbers span less than 2π ({np.degrees(span).max():.3g} "
+                   "at most): read as degrees the robot moved under 6.3°; drop degrees=True "
+                   "(--degrees) if the log is in radians")
+    unit_fix = ("drop degrees=True (--degrees): the log seems to be in radians" if degrees else
+                "if the log is in degrees, pass degrees=True (--degrees) or map q=...:deg")
+    for j in range(n):
+        name = f"{source}: joint {names[j]}"
+        if revolute[j] and span[j] > MAX_SPAN and not degrees:
+            out.append(f"{name}: q spans {span[j]:.4g} rad ({math.degrees(span[j]):.4g}°), more than "
+                       f"two turns; {unit_fix}")
+        elif span[j] < MIN_SPAN:
+            hint = unit_fix if degrees else "the joint did not move and cannot be identified"
+            out.append(f"{name}: q moves over only {math.degrees(span[j]):.3g}°; {hint}")
+    if lower is not None and upper is not None:
+        lo = np.broadcast_to(np.asarray(lower, float), (n,))
+        hi = np.broadcast_to(np.asarray(upper, float), (n,))
+        for j in range(n):
+            if not (np.isfinite(lo[j]) and np.isfinite(hi[j])):
+                continue
+            if low[j] < lo[j] - LIMIT_MARGIN or high[j] > hi[j] + LIMIT_MARGIN:
+                scaled = (np.radians(low[j]), np.radians(high[j]))
+                fits = lo[j] - LIMIT_MARGIN <= scaled[0] and scaled[1] <= hi[j] + LIMIT_MARGIN
+                advice = (unit_fix if fits and not degrees else
+                          "check the joint order and the robot model")
+                out.append(f"{source}: joint {names[j]}: q reaches [{low[j]:.4g}, {high[j]:.4g}] rad, "
+                           f"beyond its limits [{lo[j]:.4g}, {hi[j]:.4g}] rad; {advice}")
+    if len(q) > 1:
+        jumps = np.abs(np.diff(q, axis=0)) > math.pi
+        for j in np.flatnonzero(jumps.any(axis=0)):
+            k = int(np.argmax(jumps[:, j])) + 1
+            out.append(f"{source}: joint {names[j]}: q jumps by more than π between samples {k - 1} "
+                       f"and {k} ({int(jumps[:, j].sum())} times); if it wraps at ±π, unwrap it "
+                       "(numpy.unwrap) before identification")
+    if tau is not None:
+        tau = np.asarray(tau, dtype=float)
+        for j in np.flatnonzero(np.all(tau == 0.0, axis=0)):
+            out.append(f"{source}: joint {names[j]}: τ is zero throughout; check that the log's "
+                       "effort column is filled")
+    return out

@@ -1,0 +1,126 @@
+"""The Markdown of the reproduction's second part (:mod:`robodyn.beyond`): tables for people.
+
+Units as in the tables' headers: skill dimensionless, torque error in percent, angles in
+degrees, times in s. Medians over the networks' seeds, with the range beside where there is
+more than one seed.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .report import format_number
+
+__all__ = ["beyond_markdown"]
+
+
+def _table(header: list[str], rows: list[list[str]]) -> str:
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    lines += ["| " + " | ".join(row) + " |" for row in rows]
+    return "\n".join(lines)
+
+
+def _array(values) -> np.ndarray:
+    return np.array([[np.nan if v is None else v for v in row] for row in values], dtype=float)
+
+
+def _median_cells(runs: list[dict], test: str, key: str) -> list[str]:
+    values = [run[test].get(key) for run in runs if run[test].get(key) is not None]
+    if not values:
+        return []
+    stack = _array(values)
+    median = np.median(stack, axis=0)
+    if len(values) == 1:
+        return [format_number(v, 3) for v in median]
+    lo, hi = stack.min(axis=0), stack.max(axis=0)
+    return [f"{format_number(m, 3)} [{format_number(a, 2)}–{format_number(b, 2)}]" for m, a, b in zip(median, lo, hi)]
+
+
+def _worst(run: dict, test: str, key: str, pick=np.nanmax) -> str:
+    values = run[test].get(key)
+    if values is None:
+        return "–"
+    return format_number(float(pick(np.array([np.nan if v is None else v for v in values], dtype=float))), 3)
+
+
+def _per_joint_table(beyond: dict, ctrl: str, test: str, key: str, n: int, floors: bool) -> str:
+    header = ["model"] + [f"q{j + 1}" for j in range(n)]
+    rows = []
+    for d, kinds in beyond["models"][ctrl].items():
+        for kind, runs in kinds.items():
+            cells = _median_cells(runs, test, key)
+            if cells:
+                rows.append([f"{kind}, {d}"] + cells)
+    if floors:
+        floor = beyond["floors"][ctrl][test]
+        naive = np.asarray(floor["naive"], dtype=float)
+        rows.append(["naive floor"] + ["1"] * n)
+        for d in ("paper", "zoh"):
+            rows.append([f"oracle floor, {d}"] + [format_number(v, 3) for v in np.asarray(floor[f"oracle_{d}"]) / naive])
+    return _table(header, rows)
+
+
+def _multi_step_table(beyond: dict, ctrl: str, test: str) -> str:
+    header = ["model", "M error, data (median)", "M error, random (median)", "M SPD at random q",
+              "free run: first joint past 1° (s)", "closed loop: worst joint (deg)",
+              "computed torque: worst joint (deg)", "same, true M and H (deg)", "same, PD only (deg)"]
+    rows = []
+    for d, kinds in beyond["models"][ctrl].items():
+        for kind, runs in kinds.items():
+            first = runs[0]
+            m_data = [r[test].get("M_rel_error_median") for r in runs]
+            m_rand = [r[test].get("M_rel_error_random_median") for r in runs]
+            spd = first[test].get("M_spd_fraction_random")
+            rows.append([
+                f"{kind}, {d}",
+                format_number(float(np.median(m_data)), 3) if None not in m_data else "–",
+                format_number(float(np.median(m_rand)), 3) if None not in m_rand else "–",
+                "–" if spd is None else f"{100 * spd:.4g}%",
+                _worst(first, test, "free_run_s", np.nanmin),
+                _worst(first, test, "closed_loop_max_deg") + (
+                    f" (diverged at {first[test]['closed_loop_diverged_at_s']:.2f} s)"
+                    if first[test].get("closed_loop_diverged_at_s") is not None else ""),
+                _worst(first, test, "computed_torque_max_deg"),
+                _worst(first, test, "computed_torque_true_deg"),
+                _worst(first, test, "pd_only_deg"),
+            ])
+    return _table(header, rows)
+
+
+def beyond_markdown(beyond: dict) -> str:
+    """The second part's section of ``report.md``."""
+    ex = beyond["excitation"]
+    settings = beyond["settings"]
+    any_ctrl = next(iter(beyond["floors"].values()))
+    n = len(next(iter(any_ctrl.values()))["naive"])
+    lines = [
+        "## Beyond the paper: identification that generalises",
+        "",
+        f"Protocol: {beyond['protocol']} Networks: seeds 0…{settings['seeds'] - 1}, {settings['epochs']} LM "
+        "epochs; cells are medians over the seeds with [min–max].",
+        "",
+        "### Excitation",
+        "",
+        f"Condition number of the {ex['matrix']} ({ex['base_parameters']} base parameters):",
+        "",
+        _table(["trajectory", "condition number", "its random start", "optimiser"], [
+            ["paper-train (the paper's line)", format_number(ex["paper_train_line"], 3), "–", "–"],
+            [f"excitation, seed {ex['train']['seed']} (training)", format_number(ex["train"]["condition_number"], 3),
+             format_number(ex["train"]["random_start"], 3),
+             f"{ex['train']['starts']} starts, {ex['train']['wall_time_s']:.1f} s ({ex['train']['stopped']})"],
+            [f"excitation, seed {ex['held_out']['seed']} (held out)",
+             format_number(ex["held_out"]["condition_number"], 3), format_number(ex["held_out"]["random_start"], 3),
+             f"{ex['held_out']['starts']} starts, {ex['held_out']['wall_time_s']:.1f} s ({ex['held_out']['stopped']})"],
+        ]),
+        "",
+    ]
+    for ctrl in beyond["models"]:
+        for test in beyond["floors"][ctrl]:
+            lines += [f"### {test}, controller `{ctrl}`", "",
+                      "One-step skill (Qav / naive Qav; below 1 beats the naive predictor):", "",
+                      _per_joint_table(beyond, ctrl, test, "skill", n, floors=True), "",
+                      "Torque error (%, 100·‖τ̂ − τ‖/‖τ‖ per joint):", "",
+                      _per_joint_table(beyond, ctrl, test, "torque_rel_rms_pct", n, floors=False), "",
+                      "Inertia and multi-step protocols (seed 0 for the networks' multi-step columns):", "",
+                      _multi_step_table(beyond, ctrl, test), ""]
+    return "\n".join(lines)
