@@ -86,3 +86,31 @@ def test_bad_excitation_input_is_one_line_and_exit_2(tmp_path, monkeypatch, caps
     assert err.count("\n") == 1 and err.startswith("robodyn: error:") and "Traceback" not in err
     assert token in err, err
     assert not (tmp_path / "x.json").exists() and not (tmp_path / "x.npz").exists()
+
+
+def test_rigid_body_model_from_the_command_line(planar_excitation, capsys):
+    folder, path = planar_excitation
+    data = folder / "train.npz"
+    code, _, err = run(capsys, ["simulate", "--robot", "planar2", "--trajectory", path, "--controller", "smc-sat",
+                                "--duration", "10", "--out", data])
+    assert code == 0, err
+    model = folder / "rb.npz"
+    code, printed, err = run(capsys, ["train", "--model", "rigid-body", "--robot", "planar2", "--data", data,
+                                      "--discretisation", "zoh", "--out", model])
+    assert code == 0, err
+    assert "RigidBody" in printed and "base parameters" in printed
+    scores_file = folder / "rb.json"
+    code, printed, err = run(capsys, ["evaluate", "--model", model, "--data", data, "--json", scores_file])
+    assert code == 0, err
+    scores = json.loads(scores_file.read_text())
+    assert max(scores["skill"]) < 0.05 and max(scores["torque_rel_rms_pct"]) < 1.0
+    assert scores["inertia"]["random"]["rel_frobenius_error"]["median"] < 1e-2
+
+
+@pytest.mark.parametrize("extra, token", [([], "--robot"), (["--robot", "planar2", "--val", "x.npz"], "--val")])
+def test_rigid_body_refusals(planar_excitation, tmp_path, capsys, extra, token):
+    folder, _ = planar_excitation
+    code, _, err = run(capsys, ["train", "--model", "rigid-body", "--data", folder / "exc.npz", *extra,
+                                "--out", tmp_path / "m.npz"])
+    assert code == 2 and token in err and err.count("\n") == 1, err
+    assert not (tmp_path / "m.npz").exists()

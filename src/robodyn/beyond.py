@@ -175,9 +175,21 @@ def _summary(scores: dict) -> dict:
         out["closed_loop_diverged_at_s"] = scores["closed_loop"]["diverged_at_s"]
     if "control" in scores:
         out["computed_torque_max_deg"] = scores["control"]["model"]["max_error_deg"]
-        out["computed_torque_true_deg"] = scores["control"]["true_model"]["max_error_deg"]
-        out["pd_only_deg"] = scores["control"]["pd_only"]["max_error_deg"]
     return out
+
+
+def _multi_step_floors(robot, dataset) -> dict:
+    """The multi-step protocols with the true robot (the floors; the same for every model)."""
+    from . import protocols
+
+    reference, _ = protocols.reference_from_meta(dataset.meta, n=dataset.n)
+    controller, _ = protocols.controller_from_meta(dataset.meta, robot)
+    loop = protocols.closed_loop_floor(robot, dataset, reference, controller)
+    control = protocols.computed_torque_tracking(robot, robot, reference, duration=float(dataset.t[-1] - dataset.t[0]),
+                                                 Tp=dataset.Tp)
+    return {"closed_loop_true_deg": loop["max_deviation_deg"],
+            "computed_torque_true_deg": control["true_model"]["max_error_deg"],
+            "pd_only_deg": control["pd_only"]["max_error_deg"]}
 
 
 def run_beyond(robot, settings: BeyondSettings, *, n_jobs=None, progress=None) -> dict:
@@ -203,7 +215,8 @@ def run_beyond(robot, settings: BeyondSettings, *, n_jobs=None, progress=None) -
         for test in TESTS:
             dataset = data[ctrl][test]
             q_true = dataset.q[2:]
-            entry = {"naive": quality_indexes(naive_prediction(dataset), q_true)["Qav_deg"]}
+            entry = {"naive": quality_indexes(naive_prediction(dataset), q_true)["Qav_deg"],
+                     **_multi_step_floors(robot, dataset)}
             for d in DISCRETISATIONS:
                 entry[f"oracle_{d}"] = quality_indexes(oracle_prediction(dataset, robot, d), q_true)["Qav_deg"]
             floors.setdefault(ctrl, {})[test] = entry
@@ -218,7 +231,7 @@ def run_beyond(robot, settings: BeyondSettings, *, n_jobs=None, progress=None) -
         out = {"fit_time_s": model.fit_time_}
         for test in TESTS:
             scores = evaluate(model, data[ctrl][test], robot=robot, free_run=full, closed_loop=full,
-                              computed_torque=full)
+                              computed_torque=full, floors=False)
             out[test] = _summary(scores)
         return out
 

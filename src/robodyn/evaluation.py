@@ -234,7 +234,7 @@ def _check_model(model) -> None:
 
 def evaluate(model, dataset: Dataset, *, robot=None, oracle_reason: str = "", free_run: bool = True,
              closed_loop: bool = False, computed_torque: bool = False, inertia: bool = True,
-             controller=None, reference=None, keep_series: bool = False) -> dict:
+             controller=None, reference=None, keep_series: bool = False, floors: bool = True) -> dict:
     """Qav/Qmax of ``model`` on ``dataset`` beside the naive and oracle floors, and the
     protocols beyond one step (:mod:`robodyn.protocols`).
 
@@ -261,6 +261,10 @@ def evaluate(model, dataset: Dataset, *, robot=None, oracle_reason: str = "", fr
         the controller's model).
     keep_series : bool
         Keep the protocols' time series (for figures) under ``"series"``.
+    floors : bool
+        Also run the multi-step protocols' floors (the true robot as the plant in closed
+        loop; computed torque with the true model and PD only). They do not depend on the
+        model: a caller comparing many models on the same data runs them once.
 
     Returns
     -------
@@ -330,7 +334,8 @@ def evaluate(model, dataset: Dataset, *, robot=None, oracle_reason: str = "", fr
                 if controller is None:
                     unavailable["closed_loop"] = why
         if reference is not None and controller is not None:
-            protocol("closed_loop", lambda: protocols.closed_loop(model, dataset, reference, controller, robot=robot,
+            protocol("closed_loop", lambda: protocols.closed_loop(model, dataset, reference, controller,
+                                                                  robot=robot if floors else None,
                                                                   keep_series=keep_series))
     if computed_torque:
         if robot is None:
@@ -344,7 +349,7 @@ def evaluate(model, dataset: Dataset, *, robot=None, oracle_reason: str = "", fr
             else:
                 protocol("control", lambda: protocols.computed_torque_tracking(
                     robot, model, ref, duration=float(dataset.t[-1] - dataset.t[0]), Tp=dataset.Tp,
-                    keep_series=keep_series))
+                    keep_series=keep_series, floors=floors))
     if inertia and robot is not None:
         protocol("inertia", lambda: protocols.inertia_errors(model, robot, dataset))
     unavailable = {k: v for k, v in unavailable.items() if v}

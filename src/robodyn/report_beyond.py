@@ -63,8 +63,9 @@ def _per_joint_table(beyond: dict, ctrl: str, test: str, key: str, n: int, floor
 def _multi_step_table(beyond: dict, ctrl: str, test: str) -> str:
     header = ["model", "M error, data (median)", "M error, random (median)", "M SPD at random q",
               "free run: first joint past 1° (s)", "closed loop: worst joint (deg)",
-              "computed torque: worst joint (deg)", "same, true M and H (deg)", "same, PD only (deg)"]
+              "computed torque: worst joint (deg)"]
     rows = []
+    floors = beyond["floors"][ctrl][test]
     for d, kinds in beyond["models"][ctrl].items():
         for kind, runs in kinds.items():
             first = runs[0]
@@ -81,9 +82,10 @@ def _multi_step_table(beyond: dict, ctrl: str, test: str) -> str:
                     f" (diverged at {first[test]['closed_loop_diverged_at_s']:.2f} s)"
                     if first[test].get("closed_loop_diverged_at_s") is not None else ""),
                 _worst(first, test, "computed_torque_max_deg"),
-                _worst(first, test, "computed_torque_true_deg"),
-                _worst(first, test, "pd_only_deg"),
             ])
+    rows.append(["the true robot (floor)", "0", "0", "100%", "–", _worst({test: floors}, test, "closed_loop_true_deg"),
+                 _worst({test: floors}, test, "computed_torque_true_deg")])
+    rows.append(["PD only, no model", "–", "–", "–", "–", "–", _worst({test: floors}, test, "pd_only_deg")])
     return _table(header, rows)
 
 

@@ -10,9 +10,9 @@ column mapping (``q=joint{i}_pos:deg``) or, for bags, are ROS's (rad, N·m).
 
 Modules: :mod:`.mapping` (column mappings), :mod:`.csv_log`, :mod:`.parquet_log` and
 :mod:`.rosbag_log` (readers; pyarrow and rosbags are optional, ``pip install
-'robodyn[logs]'``, and imported only when such a file is read), :mod:`.resample`
+'robodyn[logs]'``, and imported only when such a file is read), :mod:`.resampling`
 (uniform grids, gaps, jitter), :mod:`.plausibility` (unit-mistake warnings),
-:mod:`.split` (training/validation splits), :mod:`.loader` (:func:`load_log`).
+:mod:`.splitting` (training/validation splits), :mod:`.loader` (:func:`load_log`).
 """
 
 from __future__ import annotations
@@ -20,8 +20,8 @@ from __future__ import annotations
 from .loader import LogWarning, load_log, read_log
 from .mapping import DEFAULT_MAPPING, ColumnMapping, as_mapping
 from .plausibility import check_plausibility
-from .resample import Resampled, resample
-from .split import split
+from .resampling import Resampled, resample
+from .splitting import split
 from .table import RawLog
 
 __all__ = ["load_log", "read_log", "LogWarning", "ColumnMapping", "DEFAULT_MAPPING", "as_mapping",

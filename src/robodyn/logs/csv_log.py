@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import csv
 import os
+import warnings
 from pathlib import Path
 from typing import IO
 
@@ -150,9 +151,16 @@ def read_csv_log(path: str | os.PathLike[str], mapping: ColumnMapping) -> RawLog
             names, delimiter, header_line = _header(f, source)
             cols = mapping.resolve(names, source=source)
             try:
-                table = np.loadtxt(f, delimiter=delimiter, usecols=cols.indices, dtype=np.float64,
-                                   comments="#", quotechar='"', ndmin=2,
-                                   max_rows=MAX_SAMPLES + 1)
+                with warnings.catch_warnings():
+                    # blank or '#' lines do not count towards max_rows (NumPy says so), and an
+                    # empty table is refused below with the file named
+                    warnings.filterwarnings("ignore", "Input line", UserWarning)
+                    warnings.filterwarnings("ignore", "loadtxt: input contained no data", UserWarning)
+                    table = np.loadtxt(f, delimiter=delimiter, usecols=cols.indices, dtype=np.float64,
+                                       comments="#", quotechar='"', ndmin=2, max_rows=MAX_SAMPLES + 1)
+            except MemoryError:
+                raise DataError(f"{source}: not enough memory for the log's rows; fix: split the log, "
+                                "or free memory") from None
             except ValueError:
                 raise _diagnose(p, source, delimiter, header_line, names, cols) from None
     except UnicodeDecodeError as exc:

@@ -6,7 +6,7 @@ Units: SI and radians out (t s, q rad, τ N·m); a log's own units are named by 
 The steps, each in its own module: read the mapped columns (:mod:`.csv_log`,
 :mod:`.parquet_log`, :mod:`.rosbag_log`), check for unit mistakes (:mod:`.plausibility`:
 warnings), drop repeated stamps and refuse stamps that go back, split at gaps, and
-resample onto a uniform grid if asked (:mod:`.resample`); each episode becomes a validated
+resample onto a uniform grid if asked (:mod:`.resampling`); each episode becomes a validated
 :class:`~robodyn.data.Dataset` whose ``meta`` records where it came from.
 
 Warnings (plausibility, dropped episodes, clock fallbacks, skipped messages) are issued
@@ -31,7 +31,7 @@ from ..errors import DataError, SettingsError
 from ..io.meta import clean_source
 from .mapping import ColumnMapping, as_mapping
 from .plausibility import check_plausibility
-from .resample import (GAP_STEPS, MIN_EPISODE_SAMPLES, Episode, clean_times, jitter_us, resample as
+from .resampling import (GAP_STEPS, MIN_EPISODE_SAMPLES, Episode, clean_times, jitter_us, resample as
                        _resample, split_episodes)
 from .table import RawLog
 
@@ -167,7 +167,7 @@ def load_log(path: str | os.PathLike[str], *, mapping: ColumnMapping | Mapping[s
         Longest step bridged, s; longer steps split the log into episodes. Default 3.5 ×
         the median step.
     method : {"cubic", "pchip", "linear"}
-        Interpolation of positions when resampling (:mod:`robodyn.logs.resample`).
+        Interpolation of positions when resampling (:mod:`robodyn.logs.resampling`).
     min_samples : int
         Shorter episodes are dropped (with a warning).
     limits : (lower, upper), optional
@@ -216,11 +216,13 @@ def load_log(path: str | os.PathLike[str], *, mapping: ColumnMapping | Mapping[s
     name = Path(path).name
     units = raw.meta.get("units") or raw.meta.get("mapping", {}).get("units")
     base = {key: value for key, value in raw.meta.items() if key != "units"}
+    base |= {"source": name, "units": units, "columns": raw.columns, "Tp": info["Tp"],
+             "resampling": info, "n_episodes": len(episodes), "t_offset": raw.t0}
+    del raw  # the raw arrays are not needed any more: keep the peak at about 3× the data
     out = []
-    for i, ep in enumerate(episodes):
-        meta = {**base, "source": name, "units": units, "columns": raw.columns, "Tp": info["Tp"],
-                "resampling": info, "episode": i, "episode_name": f"{name}#{i}",
-                "n_episodes": len(episodes), "t_offset": raw.t0,
+    for i in range(len(episodes)):
+        ep, episodes[i] = episodes[i], None  # type: ignore[call-overload]
+        meta = {**base, "episode": i, "episode_name": f"{name}#{i}",
                 "raw_range": [int(ep.start), int(ep.stop)], "notes": notes, "warnings": said,
                 "robodyn_version": __version__}
         try:

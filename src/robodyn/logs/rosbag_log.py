@@ -194,7 +194,9 @@ class _Decoder:
 
 
 def _pick_topic(topics: dict[str, Any], topic: str | None, source: str) -> str:
-    listed = shown_names([f"{name} ({info.msgtype})" for name, info in topics.items()])
+    items = list(topics.items())
+    listed = ", ".join(f"{quote(name)} ({quote(info.msgtype)})" for name, info in items[:12])
+    listed = (listed + (f", … ({len(items)} in all)" if len(items) > 12 else "")) or "none"
     if topic is None:
         states = [name for name, info in topics.items() if info.msgtype == JOINT_STATE]
         if len(states) != 1:

@@ -3,7 +3,7 @@
 Units: ``t`` in s, ``q`` in rad, ``tau`` in N·m (already converted by the mapping).
 
 A :class:`RawLog` is the log as recorded: time stamps that may jitter, repeat, go back or
-jump, before :mod:`robodyn.logs.resample` and :func:`robodyn.logs.load_log` turn it into
+jump, before :mod:`robodyn.logs.resampling` and :func:`robodyn.logs.load_log` turn it into
 uniform :class:`~robodyn.data.Dataset` episodes. ``t`` is relative to the first sample
 (``t0``, the absolute start in s, is kept apart): a Unix time of 1.7·10⁹ s keeps only
 0.24 µs in a float64, less than a uniform grid needs.

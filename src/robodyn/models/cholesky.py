@@ -73,6 +73,10 @@ class _CholeskyModel(NeuralModel):
     seed : int
         Seed of the initial weights.
     lm : LMSettings, optional
+    stride : int
+        Fit every ``stride``-th sample of each episode (γ and q̇ still from consecutive
+        samples): at 100 Hz neighbouring samples say almost the same, and an epoch costs
+        in proportion to the samples fitted.
     chunk_size : int
         Samples per chunk of the Jacobian (memory bound).
     discretisation : {"paper", "zoh"}
@@ -86,7 +90,7 @@ class _CholeskyModel(NeuralModel):
 
     def __init__(self, *, hidden: tuple[int, ...] = (32,), hidden_bias: tuple[int, ...] = (32,),
                  activation: str = "tanh", features: str = "trig", epochs: int | None = None,
-                 seed: int = 0, lm: LMSettings | None = None, chunk_size: int = 1000,
+                 seed: int = 0, lm: LMSettings | None = None, stride: int = 1, chunk_size: int = 1000,
                  discretisation: str = "paper", progress: bool | None = None):
         self.hidden = hidden
         self.hidden_bias = hidden_bias
@@ -95,6 +99,7 @@ class _CholeskyModel(NeuralModel):
         self.epochs = epochs
         self.seed = seed
         self.lm = lm
+        self.stride = stride
         self.chunk_size = chunk_size
         self.discretisation = discretisation
         self.progress = progress

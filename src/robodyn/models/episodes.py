@@ -62,10 +62,20 @@ class EpisodeSignals:
     def K(self) -> int:  # noqa: N802 - rows of the stacked signals
         return int(len(self.q))
 
-    def rows(self, part: slice) -> "EpisodeSignals":
-        """The rows ``part`` (views, no copies)."""
+    def rows(self, part: slice | np.ndarray) -> "EpisodeSignals":
+        """The rows ``part``: views for a slice, copies for an index array."""
         return EpisodeSignals(self.q[part], self.q_prev[part], self.qd[part], self.gamma[part],
                               self.tau[part], self.episode[part], self.n, self.Tp, self.lengths)
+
+    def every(self, stride: int) -> "EpisodeSignals":
+        """Every ``stride``-th row of each episode (k = 1, 1 + stride, …), as copies; the
+        signals themselves were formed from consecutive samples."""
+        if stride == 1:
+            return self
+        starts = np.concatenate([[0], np.cumsum([length - 2 for length in self.lengths])[:-1]])
+        first = starts[self.episode]
+        keep = np.flatnonzero((np.arange(self.K) - first) % stride == 0)
+        return self.rows(keep)
 
 
 def episode_signals(episodes: list[Dataset], discretisation: str, *, n: int | None = None,

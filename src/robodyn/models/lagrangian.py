@@ -17,7 +17,7 @@ of motion follows from them by calculus, not by fitting::
   (:meth:`Lagrangian.coriolis`), so Ṁ − 2C is skew-symmetric and, without torque and
   friction, the energy ½ q̇ᵀMq̇ + V is conserved.
 - ``G = ∂V/∂q`` from a network V(q) of the potential energy.
-- ``f(q̇) = f_v q̇ + f_c tanh(q̇ / v_c)`` per joint (``friction=``; f_v, f_c ≥ 0 through
+- ``f(q̇) = f_v q̇ + f_c tanh(q̇ / v_c)`` per joint (``friction_law=``; f_v, f_c ≥ 0 through
   softplus): the torque that overcomes friction (:meth:`Lagrangian.friction` returns the
   torque friction exerts, −f, as a robot does).
 
@@ -67,7 +67,8 @@ class Lagrangian(NeuralModel):
     activation : {"tanh", "softplus"}
     features : {"trig", "raw"}
         How q enters the networks: sin q and cos q (revolute joints), or q scaled to [−1, 1].
-    friction : {"none", "viscous", "coulomb", "viscous+coulomb"}
+    friction_law : {"none", "viscous", "coulomb", "viscous+coulomb"}
+        The friction terms f(q̇) of each joint.
     coulomb_velocity : float
         v_c of the smooth Coulomb law tanh(q̇ / v_c), rad/s.
     target : {"torque", "acceleration"}
@@ -76,29 +77,35 @@ class Lagrangian(NeuralModel):
         LM epoch limit (default ``lm.epochs``, or 200 without ``lm``).
     seed : int
     lm : LMSettings, optional
+    stride : int
+        Fit every ``stride``-th sample of each episode (γ and q̇ still from consecutive
+        samples): at 100 Hz neighbouring samples say almost the same, and an epoch costs
+        in proportion to the samples fitted.
     chunk_size : int
         Samples per chunk of the Jacobian (memory bound).
     discretisation : {"paper", "zoh"}
     progress : bool, optional
     """
 
+    kind = "Lagrangian"
     tuple_params = ("hidden", "hidden_potential")
 
     def __init__(self, *, hidden: tuple[int, ...] = (32,), hidden_potential: tuple[int, ...] = (32,),
-                 activation: str = "tanh", features: str = "trig", friction: str = "none",
+                 activation: str = "tanh", features: str = "trig", friction_law: str = "none",
                  coulomb_velocity: float = 0.01, target: str = "torque", epochs: int | None = None,
-                 seed: int = 0, lm: LMSettings | None = None, chunk_size: int = 1000,
+                 seed: int = 0, lm: LMSettings | None = None, stride: int = 1, chunk_size: int = 1000,
                  discretisation: str = "paper", progress: bool | None = None):
         self.hidden = hidden
         self.hidden_potential = hidden_potential
         self.activation = activation
         self.features = features
-        self.friction = friction
+        self.friction_law = friction_law
         self.coulomb_velocity = coulomb_velocity
         self.target = target
         self.epochs = epochs
         self.seed = seed
         self.lm = lm
+        self.stride = stride
         self.chunk_size = chunk_size
         self.discretisation = discretisation
         self.progress = progress
@@ -113,8 +120,8 @@ class Lagrangian(NeuralModel):
 
     def _validate_params(self) -> None:
         super()._validate_params()
-        if self.friction not in FRICTION:
-            raise SettingsError(f"friction must be one of {list(FRICTION)}, got {self.friction!r}")
+        if self.friction_law not in FRICTION:
+            raise SettingsError(f"friction_law must be one of {list(FRICTION)}, got {self.friction_law!r}")
         if self.target not in TARGETS:
             raise SettingsError(f"target must be one of {list(TARGETS)}, got {self.target!r}; fix: 'torque' "
                                 "(inverse dynamics) or 'acceleration' (forward dynamics)")
@@ -129,7 +136,7 @@ class Lagrangian(NeuralModel):
         d_x = 2 * n if self.features == "trig" else n
         self.factor_net_ = MLP((d_x, *self.hidden, self.field_.n_entries), self.activation)
         self.potential_net_ = MLP((d_x, *self.hidden_potential, 1), self.activation)
-        viscous, coulomb = FRICTION[self.friction]
+        viscous, coulomb = FRICTION[self.friction_law]
         self.layout_ = Layout([("factor", self.factor_net_.n_params), ("diag", n),
                                ("potential", self.potential_net_.n_params),
                                ("viscous", n * viscous), ("coulomb", n * coulomb)])
@@ -165,7 +172,7 @@ class Lagrangian(NeuralModel):
         G = sc["potential"][0] * fwd_V.dy[:, :, 0]
         c = coriolis_torque(fac.L, fac.dL, qd)
         f = np.zeros_like(qd)
-        viscous, coulomb = FRICTION[self.friction]
+        viscous, coulomb = FRICTION[self.friction_law]
         slopes: dict[str, np.ndarray] = {}
         if viscous:
             fv, dfv = softplus(w[self.layout_["viscous"]])[:2]

@@ -30,6 +30,7 @@ from .. import discretisation as disc
 from ..data import Dataset
 from ..errors import ModelFileError, SettingsError
 from ..lm import LMSettings, levenberg_marquardt
+from ..parallel import single_threaded_blas
 from ..progress import progress_bar
 from .base import IdentifiedModel, check_dataset, finite_positive
 from .episodes import EpisodeSignals, as_episodes, episode_signals
@@ -140,6 +141,8 @@ class NeuralModel(IdentifiedModel):
                                     "fix: give the epoch limit once, as epochs= or as lm=LMSettings(epochs=...)")
         if not _is_int(self.seed) or self.seed < 0:
             raise SettingsError(f"seed must be an integer >= 0, got {self.seed!r}")
+        if not _is_int(self.stride) or self.stride < 1:
+            raise SettingsError(f"stride must be a positive integer, got {self.stride!r}; fix: stride=1 fits every sample")
         if not _is_int(self.chunk_size) or self.chunk_size < 1:
             raise SettingsError(f"chunk_size must be a positive integer, got {self.chunk_size!r}")
         disc.check_discretisation(self.discretisation)
@@ -184,7 +187,7 @@ class NeuralModel(IdentifiedModel):
         """
         settings = self.lm_settings()
         episodes = as_episodes(dataset)
-        signals = episode_signals(episodes, self.discretisation)
+        signals = episode_signals(episodes, self.discretisation).every(int(self.stride))
         vsignals = None
         if validation is not None:
             vsignals = episode_signals(as_episodes(validation, "validation"), self.discretisation,
@@ -197,8 +200,10 @@ class NeuralModel(IdentifiedModel):
         vloss = None if vsignals is None else CoupledProblem(self, vsignals, self.chunk_size).loss
         started = time.perf_counter()
         disable = None if self.progress is None else not self.progress
-        with progress_bar(total=settings.epochs, desc=self.kind, unit="epoch", leave=False,
-                          disable=disable) as bar:
+        # one BLAS thread: the matrices are small enough that threads buy little, and on a
+        # shared machine an oversubscribed BLAS was measured 10-1000x slower (P = 200-800)
+        with single_threaded_blas(), progress_bar(total=settings.epochs, desc=self.kind, unit="epoch",
+                                                  leave=False, disable=disable) as bar:
             def callback(epoch, loss, active):
                 if epoch > bar.n:
                     bar.update(epoch - bar.n)

@@ -9,6 +9,8 @@ from __future__ import annotations
 from ..errors import ModelFileError
 from ..io.model_files import read_model_file
 from .base import IdentifiedModel
+from .cholesky import PDIIM, PDNIIM
+from .lagrangian import Lagrangian
 from .rigid_body import RigidBody
 from .structured import IIM, NIIM
 
@@ -19,6 +21,7 @@ MODEL_KINDS: dict[str, type[IdentifiedModel]] = {
     "NIIM": NIIM,
     "IIM": IIM,
     "RigidBody": RigidBody,
+    "PDNIIM": PDNIIM, "PDIIM": PDIIM, "Lagrangian": Lagrangian,
 }
 
 

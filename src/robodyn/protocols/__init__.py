@@ -23,7 +23,7 @@ as null); arrays for figures come under ``"series"`` with ``keep_series=True``.
 
 from .from_meta import controller_from_meta, reference_from_meta
 from .inertia import inertia_errors
-from .multi_step import DecoupledPD, closed_loop, computed_torque_tracking, free_run
+from .multi_step import DecoupledPD, closed_loop, closed_loop_floor, computed_torque_tracking, free_run
 from .one_step import skill, torque_error
 from .plant import ModelPlant, ReplayTorque, initial_velocity
 
@@ -32,6 +32,7 @@ __all__ = [
     "ModelPlant",
     "ReplayTorque",
     "closed_loop",
+    "closed_loop_floor",
     "computed_torque_tracking",
     "controller_from_meta",
     "free_run",

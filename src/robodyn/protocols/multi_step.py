@@ -156,6 +156,18 @@ def closed_loop(model: Any, dataset: Dataset, reference: Any, controller: Any, *
     return out
 
 
+def closed_loop_floor(robot: Any, dataset: Dataset, reference: Any, controller: Any, *, qd0: Any = None,
+                      substeps: int | None = None) -> dict[str, Any]:
+    """:func:`closed_loop`'s ``true_robot`` entry alone: the true robot as the plant (the
+    floor, the same for every model on these data)."""
+    q0, qd0, how = _initial_state(dataset, qd0, reference)
+    steps = substeps_from_meta(dataset.meta) if substeps is None else int(substeps)
+    result = run(robot, reference, controller, Tp=dataset.Tp, n_samples=dataset.N, q0=q0, qd0=qd0, substeps=steps)
+    out = _deviation(result, dataset.q, False)
+    out.update(qd0=qd0.tolist(), qd0_estimate=how)
+    return out
+
+
 class DecoupledPD:
     """PD control with constant decoupled inertia, no model of the bias (the 'no model' row):
 
@@ -186,7 +198,7 @@ def _tracking(result: Run, q_d: np.ndarray, keep_series: bool) -> dict[str, Any]
 
 def computed_torque_tracking(robot: Any, model: Any, reference: Any, *, duration: float, Tp: float,
                              omega_n: float = 20.0, zeta: float = 1.0, substeps: int = 10,
-                             keep_series: bool = False) -> dict[str, Any]:
+                             keep_series: bool = False, floors: bool = True) -> dict[str, Any]:
     """The true robot tracking ``reference`` under computed torque with the identified model.
 
     Three runs of ``duration`` s at ``Tp`` s, each starting on the reference: the plant is
@@ -199,7 +211,8 @@ def computed_torque_tracking(robot: Any, model: Any, reference: Any, *, duration
     dict
         Per run ``max_error_deg`` [n] and ``mean_error_deg`` [n]: largest and mean
         |q − q_d| per joint (deg) before any divergence, ``diverged_at_s`` (s or None);
-        ``improvement_over_pd`` [n]: pd_only / model max error; ``settings``.
+        ``improvement_over_pd`` [n]: pd_only / model max error; ``settings``. With
+        ``floors=False`` only the ``model`` run (the other two do not depend on the model).
     """
     if not (np.isfinite(duration) and np.isfinite(Tp) and duration > 0 and Tp > 0):
         raise SettingsError(f"duration and Tp must be positive (s), got {duration!r}, {Tp!r}")
@@ -207,16 +220,18 @@ def computed_torque_tracking(robot: Any, model: Any, reference: Any, *, duration
     t = np.arange(n_samples) * Tp
     q_d, _, _ = reference.evaluate(t)
     D = np.diag(robot.inertia(np.asarray(q_d[0], dtype=float))).copy()
-    controllers = {"model": ComputedTorque(model, omega_n=omega_n, zeta=zeta),
-                   "true_model": ComputedTorque(robot, omega_n=omega_n, zeta=zeta),
-                   "pd_only": DecoupledPD(D, omega_n=omega_n, zeta=zeta)}
+    controllers = {"model": ComputedTorque(model, omega_n=omega_n, zeta=zeta)}
+    if floors:  # the same for every model on this reference: callers comparing many can run them once
+        controllers.update(true_model=ComputedTorque(robot, omega_n=omega_n, zeta=zeta),
+                           pd_only=DecoupledPD(D, omega_n=omega_n, zeta=zeta))
     out: dict[str, Any] = {}
     for name, controller in controllers.items():
         result = run(robot, reference, controller, Tp=Tp, n_samples=n_samples, substeps=substeps)
         out[name] = _tracking(result, q_d, keep_series)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        out["improvement_over_pd"] = (np.asarray(out["pd_only"]["max_error_deg"])
-                                      / np.asarray(out["model"]["max_error_deg"])).tolist()
+    if floors:
+        with np.errstate(divide="ignore", invalid="ignore"):
+            out["improvement_over_pd"] = (np.asarray(out["pd_only"]["max_error_deg"])
+                                          / np.asarray(out["model"]["max_error_deg"])).tolist()
     out["settings"] = {"duration_s": float(duration), "Tp_s": float(Tp), "omega_n_rad_s": float(omega_n),
                        "zeta": float(zeta), "substeps": int(substeps),
                        "pd_only": "tau = D (qdd_d - Kd e_dot - Kp e), D = diag M_true(q_d(0)), no bias"}

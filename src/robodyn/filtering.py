@@ -1,0 +1,328 @@
+"""Derivatives that survive encoder noise: zero-phase low-pass filtering and Savitzky–Golay.
+
+Units: q in rad, q̇ in rad/s, γ in rad/s², τ in N·m, Tp in s, cut-offs in Hz, windows in
+samples.
+
+Why. γ(k) = (q(k+1) − 2q(k) + q(k−1))/Tp² amplifies measurement noise by √6/Tp²: an
+encoder of 2¹⁸ counts per turn (quantum 24 µrad, noise 6.9 µrad RMS) gives 0.17 rad/s² of
+noise at 100 Hz and 17 rad/s² at 1 kHz, and a light wrist joint accelerates by about
+as much. The noise is white up to Nyquist while a manipulator's motion lies below about
+5 Hz, so a low-pass filter removes most of it and little of the motion.
+
+Filters (:class:`FilterSettings`):
+
+- ``"none"``: the raw signals, exactly as :mod:`robodyn.discretisation` forms them.
+- ``"butterworth"``: q and τ are both filtered by the same Butterworth low-pass
+  (``scipy.signal.butter``, second-order sections), run forward and backward
+  (``sosfiltfilt``): zero phase, so nothing lags, and the magnitude is squared
+  (1/(1 + (f/f_c)^(2·order))). τ is filtered too so that both sides of
+  M q̈ + h = τ see the same filter: filtering q alone would attenuate q̈ where τ is not.
+  The differences of :mod:`robodyn.discretisation` are then taken of the filtered q and τ.
+- ``"savgol"``: Savitzky–Golay (``scipy.signal.savgol_filter``): a polynomial of degree
+  ``order`` fitted over ``window`` samples around each k gives q (deriv 0), q̇ (deriv 1)
+  and γ = q̈ (deriv 2); τ gets the deriv-0 smoothing. To keep the discretisation's
+  conventions, "paper" takes the velocity the backward difference estimates,
+  q̇(k) − (Tp/2) q̈(k), and "zoh" the central one, q̇(k).
+
+Default cut-off (:func:`default_cutoff`): min(10 Hz, 0.4 × Nyquist). 10 Hz is twice the
+5 Hz a manipulator's motion reaches: the forward-backward 4th-order filter keeps 99.7 %
+of a 5 Hz amplitude and 99.9998 % at 2 Hz, and removes the band where only noise is.
+The 0.4 × Nyquist cap keeps it clear of Nyquist for slow logs (20 Hz: 4 Hz).
+``cutoff_hz`` is the −3 dB frequency of one Butterworth pass (the filter run forward and
+backward is −6 dB there). For Savitzky–Golay it picks the odd window whose *second
+derivative* falls 3 dB below the exact q̈ there (found numerically from the
+coefficients; the smoother's own −3 dB frequency is much higher, and γ is what counts):
+at 100 Hz and 10 Hz, degree 4 (the default), 15 samples, passing 97 % of a 5 Hz γ; degree
+2 or 3 would need 7 samples for the same γ band and keep 3 × more noise.
+``benchmarks/noise_sensitivity.py`` measures the choices (``docs/noise.md``).
+
+Edges. Before the Butterworth filter runs, each end of the signal is extended by
+3/f_c s of a cubic least-squares fitted to its first (last) 1/f_c s of samples, and the
+extension is cut off afterwards. ``sosfiltfilt``'s own odd padding (point reflection
+about the end value, over 15 samples) keeps value and slope but forces γ to zero at the
+ends, and is short of the filter's settling time at high sampling rates: on the PUMA
+benchmark at 1 kHz its edge transients made the whole-log torque error 5–50 % where the
+middle had 0.1 %; with the cubic extension the whole log was within 0.1 % of the middle.
+``savgol_filter`` fits the window's polynomial to the first and last ``window`` samples
+(``mode="interp"``). The first and last samples still carry larger errors than the
+middle; the tests state the numbers.
+
+Episodes. A :class:`~robodyn.data.Dataset` is one episode; a list of them is filtered
+episode by episode and the rows concatenated, never filtered across a boundary.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, replace
+from typing import Any
+
+import numpy as np
+
+from .data import Dataset
+from .discretisation import check_discretisation, torque_input, velocity
+from .errors import SettingsError
+from .io.meta import get
+
+__all__ = ["FilterSettings", "FILTER_KINDS", "default_cutoff", "filtered_signals", "smooth"]
+
+#: The kinds of filter.
+FILTER_KINDS = ("none", "butterworth", "savgol")
+#: The default cut-off before the Nyquist cap, Hz.
+DEFAULT_CUTOFF_HZ = 10.0
+#: The default cut-off is at most this fraction of the Nyquist frequency.
+NYQUIST_FRACTION = 0.4
+#: Default Butterworth order and Savitzky–Golay polynomial degree.
+DEFAULT_ORDER = {"butterworth": 4, "savgol": 4}
+_ORDER_RANGE = {"butterworth": (1, 8), "savgol": (2, 6)}
+MAX_WINDOW = 10_001
+#: Butterworth edges: a polynomial of this degree, least-squares fitted to EDGE_FIT/f_c s of
+#: samples at each end, extends the signal by EDGE_PAD/f_c s before filtering.
+EDGE_DEGREE, EDGE_FIT, EDGE_PAD = 3, 1.0, 3.0
+_SOURCE = "filter"
+
+
+def default_cutoff(Tp: float) -> float:
+    """The default cut-off for a sampling period `Tp` s: min(10 Hz, 0.4 × 1/(2 Tp)), Hz."""
+    return min(DEFAULT_CUTOFF_HZ, NYQUIST_FRACTION * 0.5 / Tp)
+
+
+@functools.lru_cache(maxsize=256)
+def _savgol_f3db(window: int, order: int, Tp: float) -> float:
+    """Where a Savitzky–Golay second derivative falls 3 dB below the exact one, Hz.
+
+    The first frequency at which ``|H₂(f)| / (2πf)²`` (the γ it gives over the true q̈ of a
+    sinusoid) drops below 1/√2; a γ filter, not the smoother, is what the window must fit.
+    """
+    from scipy import signal
+
+    h = signal.savgol_coeffs(window, order, deriv=2, delta=Tp)
+    size = 1 << max(13, (16 * window).bit_length())  # ≥ 16 frequencies per main-lobe width
+    f = np.fft.rfftfreq(size, Tp)[1:]
+    gain = np.abs(np.fft.rfft(h, size))[1:] / (2.0 * np.pi * f) ** 2
+    below = np.flatnonzero(gain < 1.0 / math.sqrt(2.0))
+    return float(f[below[0]]) if below.size else 0.5 / Tp
+
+
+def _savgol_window(cutoff: float, Tp: float, order: int) -> int:
+    """The odd window whose −3 dB frequency is nearest `cutoff` Hz (bisection: it falls as the
+    window grows)."""
+    lo = order + 2 if order % 2 else order + 3  # the shortest odd window longer than order + 1
+    if _savgol_f3db(lo, order, Tp) <= cutoff:
+        return lo
+    hi = lo
+    while hi < MAX_WINDOW and _savgol_f3db(hi, order, Tp) > cutoff:
+        lo, hi = hi, min(MAX_WINDOW, 2 * hi + 1)
+    while hi - lo > 2:  # invariant: f3(lo) > cutoff >= f3(hi) (or hi is the longest allowed)
+        mid = (lo + hi) // 2 | 1
+        mid = mid if lo < mid < hi else lo + 2
+        if _savgol_f3db(mid, order, Tp) > cutoff:
+            lo = mid
+        else:
+            hi = mid
+    return min((lo, hi), key=lambda w: abs(_savgol_f3db(w, order, Tp) - cutoff))
+
+
+def _bad(problem: str, fix: str) -> SettingsError:
+    return SettingsError(f"{_SOURCE}: {problem}; fix: {fix}")
+
+
+@dataclass(frozen=True)
+class FilterSettings:
+    """How q and τ are filtered before the differences (see the module docstring).
+
+    Parameters
+    ----------
+    kind : {"none", "butterworth", "savgol"}
+        The filter.
+    cutoff_hz : float, optional
+        Butterworth: the −3 dB frequency of one pass, Hz. Savitzky–Golay: picks the window
+        (when `window` is not given). Default :func:`default_cutoff` of the data's Tp.
+    order : int, optional
+        Butterworth: the filter order, 1 … 8 (default 4). Savitzky–Golay: the polynomial
+        degree, 2 … 6 (default 3).
+    window : int, optional
+        Savitzky–Golay only: the window, odd, more than `order` + 1 samples, at most 10001.
+
+    Raises
+    ------
+    SettingsError
+        One line: unknown kind, a setting that does not apply to the kind, a value out of
+        range. A cut-off at or above Nyquist is refused by :meth:`resolve` (it needs Tp).
+    """
+
+    kind: str = "none"
+    cutoff_hz: float | None = None
+    order: int | None = None
+    window: int | None = None
+
+    def __post_init__(self) -> None:
+        if self.kind not in FILTER_KINDS:
+            raise _bad(f"kind = {self.kind!r} is not a filter", f"use one of {', '.join(FILTER_KINDS)}")
+        given = [name for name in ("cutoff_hz", "order", "window") if getattr(self, name) is not None]
+        if self.kind == "none" and given:
+            raise _bad(f"{given[0]} does not apply to kind='none'", "drop it, or choose a filter kind")
+        if self.kind == "butterworth" and self.window is not None:
+            raise _bad("window applies to kind='savgol' only", "give cutoff_hz for a Butterworth filter")
+        if self.kind == "savgol" and self.window is not None and self.cutoff_hz is not None:
+            raise _bad("give either window or cutoff_hz for kind='savgol', not both",
+                       "keep the window (samples) or the cut-off (Hz)")
+        if self.cutoff_hz is not None:
+            c = self.cutoff_hz
+            if isinstance(c, bool) or not isinstance(c, (int, float)) or not math.isfinite(c) or c <= 0:
+                raise _bad(f"cutoff_hz = {c!r} is not a positive frequency", "give it in Hz, e.g. 10")
+            object.__setattr__(self, "cutoff_hz", float(c))
+        if self.order is not None:
+            lo, hi = _ORDER_RANGE[self.kind]
+            if isinstance(self.order, bool) or not isinstance(self.order, int) or not lo <= self.order <= hi:
+                what = "filter order" if self.kind == "butterworth" else "polynomial degree"
+                raise _bad(f"order = {self.order!r} is not a {what} {lo} … {hi}", f"give an integer "
+                           f"in that range (default {DEFAULT_ORDER[self.kind]})")
+        if self.window is not None:
+            w, degree = self.window, self.order or DEFAULT_ORDER["savgol"]
+            if isinstance(w, bool) or not isinstance(w, int) or w % 2 == 0 or not degree + 2 <= w <= MAX_WINDOW:
+                raise _bad(f"window = {w!r} is not an odd number of samples from {degree + 2} to "
+                           f"{MAX_WINDOW}", "give an odd window longer than the degree + 1, e.g. 17")
+
+    def resolve(self, Tp: float, n_samples: int | None = None) -> FilterSettings:
+        """These settings with every default made concrete for data sampled at `Tp` s.
+
+        Raises
+        ------
+        SettingsError
+            A cut-off at or above the Nyquist frequency 1/(2 Tp); a Savitzky–Golay window
+            longer than the `n_samples` of an episode.
+        """
+        if self.kind == "none":
+            return self
+        nyquist = 0.5 / Tp
+        cutoff = self.cutoff_hz if self.cutoff_hz is not None else default_cutoff(Tp)
+        if self.window is None and cutoff >= nyquist:
+            raise _bad(f"cutoff_hz = {cutoff:g} Hz is at or above the Nyquist frequency {nyquist:g} Hz "
+                       f"of data sampled every {Tp:g} s", f"give a cut-off below {nyquist:g} Hz "
+                       f"(default {default_cutoff(Tp):g} Hz)")
+        order = self.order if self.order is not None else DEFAULT_ORDER[self.kind]
+        if self.kind == "butterworth":
+            return replace(self, cutoff_hz=cutoff, order=order)
+        window = self.window if self.window is not None else _savgol_window(cutoff, Tp, order)
+        if n_samples is not None and window > n_samples:
+            raise _bad(f"the Savitzky–Golay window of {window} samples is longer than an episode of "
+                       f"{n_samples} samples", "give a shorter window, or a longer episode")
+        return replace(self, cutoff_hz=None, order=order, window=window)
+
+    def describe(self) -> dict[str, Any]:
+        """JSON-ready form (for model files): every field, ``None`` where defaulted."""
+        return {"kind": self.kind, "cutoff_hz": self.cutoff_hz, "order": self.order, "window": self.window}
+
+    @classmethod
+    def from_dict(cls, doc: Mapping[str, Any] | None, *, source: str = "<filter>") -> FilterSettings:
+        """Settings from :meth:`describe`'s form, e.g. read from a model file's meta."""
+        if doc is None:
+            return cls()
+        kind = get(doc, "kind", str, source=source, root="filter", error=SettingsError, required=True,
+                   choices=FILTER_KINDS)
+        cutoff = get(doc, "cutoff_hz", float, source=source, root="filter", error=SettingsError,
+                     positive=True)
+        order = get(doc, "order", int, source=source, root="filter", error=SettingsError)
+        window = get(doc, "window", int, source=source, root="filter", error=SettingsError)
+        unknown = [k for k in doc if k not in ("kind", "cutoff_hz", "order", "window")]
+        if unknown:
+            raise SettingsError(f"{source}: unknown filter setting {unknown[0]!r}; fix: use kind, "
+                                "cutoff_hz, order and window")
+        return cls(kind=kind, cutoff_hz=cutoff, order=order, window=window)
+
+
+def smooth(x: np.ndarray, Tp: float, settings: FilterSettings, deriv: int = 0) -> np.ndarray:
+    """`x` (N, m) filtered along time (deriv 1, 2: Savitzky–Golay derivatives, /s, /s²)."""
+    from scipy import signal
+
+    s = settings.resolve(Tp, len(x))
+    if s.kind == "none":
+        return np.array(x, dtype=float)
+    if s.kind == "butterworth":
+        sos = signal.butter(s.order, s.cutoff_hz, btype="low", fs=1.0 / Tp, output="sos")
+        fit = int(round(EDGE_FIT / (s.cutoff_hz * Tp)))  # samples per 1/f_c
+        pad = int(math.ceil(EDGE_PAD / (s.cutoff_hz * Tp)))
+        extended = _extend(np.asarray(x, dtype=float), fit, pad)
+        return signal.sosfiltfilt(sos, extended, axis=0, padtype=None)[pad:pad + len(x)]
+    return signal.savgol_filter(x, s.window, s.order, deriv=deriv, delta=Tp, axis=0, mode="interp")
+
+
+def _extend(x: np.ndarray, fit: int, pad: int) -> np.ndarray:
+    """`x` (N, m) with `pad` samples added at each end by a cubic fitted to `fit` end samples."""
+    from numpy.polynomial import polynomial
+
+    n = len(x)
+    fit = max(2, min(n, fit))
+    degree = min(EDGE_DEGREE, fit - 1)
+    k = np.arange(fit, dtype=float)
+    head = polynomial.polyfit(k, x[:fit], degree)
+    tail = polynomial.polyfit(k, x[n - fit:], degree)
+    before = polynomial.polyval(np.arange(-pad, 0, dtype=float), head).T
+    after = polynomial.polyval(np.arange(fit, fit + pad, dtype=float), tail).T
+    return np.concatenate([before.reshape(pad, *x.shape[1:]), x, after.reshape(pad, *x.shape[1:])])
+
+
+def _one(ds: Dataset, settings: FilterSettings, d: str) -> tuple[np.ndarray, ...]:
+    Tp = ds.Tp
+    s = settings.resolve(Tp, ds.N)
+    if s.kind == "none":
+        return ds.q[1:-1], velocity(ds.q, Tp, d), ds.gamma(), torque_input(ds.tau, d)
+    if s.kind == "butterworth":
+        q, tau = smooth(ds.q, Tp, s), smooth(ds.tau, Tp, s)
+        gamma = (q[2:] - 2.0 * q[1:-1] + q[:-2]) / Tp**2
+        return q[1:-1], velocity(q, Tp, d), gamma, torque_input(tau, d)
+    q, qd, qdd = (smooth(ds.q, Tp, s, deriv)[1:-1] for deriv in (0, 1, 2))
+    tau = smooth(ds.tau, Tp, s)
+    if d == "paper":  # what the backward difference estimates: q̇(k) − (Tp/2) q̈(k)
+        qd = qd - 0.5 * Tp * qdd
+    return q, qd, qdd, torque_input(tau, d)
+
+
+def filtered_signals(dataset: Dataset | Sequence[Dataset], settings: FilterSettings | None = None,
+                     discretisation: str = "paper"
+                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The discrete model's signals for k = 1 … N−2, after filtering (see the module docstring).
+
+    Parameters
+    ----------
+    dataset : Dataset or sequence of Dataset
+        One episode, or several (each filtered on its own; rows concatenated in order).
+    settings : FilterSettings, optional
+        Default ``FilterSettings()`` (no filter: exactly :mod:`robodyn.discretisation`).
+    discretisation : {"paper", "zoh"}
+        Velocity and torque input as :mod:`robodyn.discretisation` defines them.
+
+    Returns
+    -------
+    q_k : ndarray, shape (M, n)
+        q(k), rad.
+    qd_k : ndarray, shape (M, n)
+        The discretisation's velocity, rad/s.
+    gamma_k : ndarray, shape (M, n)
+        γ(k), rad/s².
+    tau_k : ndarray, shape (M, n)
+        The discretisation's torque input, N·m.
+        M = N − 2 for one episode, Σ (N_e − 2) for several.
+
+    Raises
+    ------
+    SettingsError
+        Unknown discretisation, a cut-off at or above Nyquist, a window longer than an
+        episode, episodes with different n.
+    """
+    settings = FilterSettings() if settings is None else settings
+    if not isinstance(settings, FilterSettings):
+        raise _bad(f"settings must be a FilterSettings, got {type(settings).__name__}",
+                   "pass robodyn.filtering.FilterSettings(kind=...)")
+    d = check_discretisation(discretisation)
+    if isinstance(dataset, Dataset):
+        return _one(dataset, settings, d)  # type: ignore[return-value]
+    parts = [_one(ds, settings, d) for ds in dataset]
+    if not parts:
+        raise _bad("no episodes given", "pass a Dataset or a non-empty list of them")
+    if len({p[0].shape[1] for p in parts}) != 1:
+        raise _bad("the episodes have different numbers of joints", "pass episodes of one robot")
+    return tuple(np.concatenate([p[i] for p in parts]) for i in range(4))  # type: ignore[return-value]
