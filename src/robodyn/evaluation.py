@@ -232,6 +232,60 @@ def _check_model(model) -> None:
         raise TypeError(f"model must be a fitted robodyn model (NIIM, IIM, ...), got {type(model).__name__}")
 
 
+def _run_protocols(result: dict, series: dict, unavailable: dict, model, dataset: Dataset, robot,
+                   options: dict) -> None:
+    """The protocols beyond one step (see :func:`evaluate`), into ``result``; their time
+    series into ``series`` and the reasons a protocol could not run into ``unavailable``."""
+    from . import protocols
+
+    keep_series, floors = options["keep_series"], options["floors"]
+    reference, controller = options["reference"], options["controller"]
+
+    def protocol(key: str, run) -> None:
+        with warnings.catch_warnings(), np.errstate(all="ignore"):
+            warnings.simplefilter("ignore")
+            out = run()
+        found = _pop_series(out)
+        if keep_series and found is not None:
+            series[key] = found
+        result[key] = out
+
+    protocol("torque", lambda: protocols.torque_error(model, dataset, keep_series=keep_series))
+    result["torque_rel_rms_pct"] = result["torque"]["torque_rel_rms_pct"]
+    if options["free_run"]:
+        protocol("free_run", lambda: protocols.free_run(model, dataset, keep_series=keep_series))
+    if options["closed_loop"]:
+        if reference is None:
+            reference, why = protocols.reference_from_meta(dataset.meta, n=dataset.n)
+            unavailable["closed_loop"] = "" if reference is not None else why
+        if controller is None and reference is not None:
+            if robot is None:
+                unavailable["closed_loop"] = "the data's controller needs the robot; pass --robot"
+            else:
+                controller, why = protocols.controller_from_meta(dataset.meta, robot)
+                if controller is None:
+                    unavailable["closed_loop"] = why
+        if reference is not None and controller is not None:
+            protocol("closed_loop", lambda: protocols.closed_loop(model, dataset, reference, controller,
+                                                                  robot=robot if floors else None,
+                                                                  keep_series=keep_series))
+    if options["computed_torque"]:
+        if robot is None:
+            unavailable["control"] = "computed torque runs the true robot; pass --robot"
+        else:
+            ref = reference
+            if ref is None:
+                ref, why = protocols.reference_from_meta(dataset.meta, n=dataset.n)
+            if ref is None:
+                unavailable["control"] = why
+            else:
+                protocol("control", lambda: protocols.computed_torque_tracking(
+                    robot, model, ref, duration=float(dataset.t[-1] - dataset.t[0]), Tp=dataset.Tp,
+                    keep_series=keep_series, floors=floors))
+    if options["inertia"] and robot is not None:
+        protocol("inertia", lambda: protocols.inertia_errors(model, robot, dataset))
+
+
 def evaluate(model, dataset: Dataset, *, robot=None, oracle_reason: str = "", free_run: bool = True,
              closed_loop: bool = False, computed_torque: bool = False, inertia: bool = True,
              controller=None, reference=None, keep_series: bool = False, floors: bool = True) -> dict:
@@ -309,49 +363,9 @@ def evaluate(model, dataset: Dataset, *, robot=None, oracle_reason: str = "", fr
         result["oracle_unavailable"] = oracle_reason or "the data name no robot"
     result["skill"] = protocols.skill(result, result["naive"])["skill"]
 
-    def protocol(key: str, run) -> None:
-        with warnings.catch_warnings(), np.errstate(all="ignore"):
-            warnings.simplefilter("ignore")
-            out = run()
-        found = _pop_series(out)
-        if keep_series and found is not None:
-            series[key] = found
-        result[key] = out
-
-    protocol("torque", lambda: protocols.torque_error(model, dataset, keep_series=keep_series))
-    result["torque_rel_rms_pct"] = result["torque"]["torque_rel_rms_pct"]
-    if free_run:
-        protocol("free_run", lambda: protocols.free_run(model, dataset, keep_series=keep_series))
-    if closed_loop:
-        if reference is None:
-            reference, why = protocols.reference_from_meta(dataset.meta, n=dataset.n)
-            unavailable["closed_loop"] = "" if reference is not None else why
-        if controller is None and reference is not None:
-            if robot is None:
-                unavailable["closed_loop"] = "the data's controller needs the robot; pass --robot"
-            else:
-                controller, why = protocols.controller_from_meta(dataset.meta, robot)
-                if controller is None:
-                    unavailable["closed_loop"] = why
-        if reference is not None and controller is not None:
-            protocol("closed_loop", lambda: protocols.closed_loop(model, dataset, reference, controller,
-                                                                  robot=robot if floors else None,
-                                                                  keep_series=keep_series))
-    if computed_torque:
-        if robot is None:
-            unavailable["control"] = "computed torque runs the true robot; pass --robot"
-        else:
-            ref = reference
-            if ref is None:
-                ref, why = protocols.reference_from_meta(dataset.meta, n=dataset.n)
-            if ref is None:
-                unavailable["control"] = why
-            else:
-                protocol("control", lambda: protocols.computed_torque_tracking(
-                    robot, model, ref, duration=float(dataset.t[-1] - dataset.t[0]), Tp=dataset.Tp,
-                    keep_series=keep_series, floors=floors))
-    if inertia and robot is not None:
-        protocol("inertia", lambda: protocols.inertia_errors(model, robot, dataset))
+    _run_protocols(result, series, unavailable, model, dataset, robot, dict(
+        free_run=free_run, closed_loop=closed_loop, computed_torque=computed_torque, inertia=inertia,
+        controller=controller, reference=reference, keep_series=keep_series, floors=floors))
     unavailable = {k: v for k, v in unavailable.items() if v}
     if unavailable:
         result["unavailable"] = unavailable

@@ -37,12 +37,14 @@ at 100 Hz and 10 Hz, degree 4 (the default), 15 samples, passing 97 % of a 5 Hz 
 ``benchmarks/noise_sensitivity.py`` measures the choices (``docs/noise.md``).
 
 Edges. Before the Butterworth filter runs, each end of the signal is extended by
-3/f_c s of a cubic least-squares fitted to its first (last) 1/f_c s of samples, and the
+6/f_c s of a cubic least-squares fitted to its first (last) 1/f_c s of samples, and the
 extension is cut off afterwards. ``sosfiltfilt``'s own odd padding (point reflection
 about the end value, over 15 samples) keeps value and slope but forces γ to zero at the
 ends, and is short of the filter's settling time at high sampling rates: on the PUMA
 benchmark at 1 kHz its edge transients made the whole-log torque error 5–50 % where the
 middle had 0.1 %; with the cubic extension the whole log was within 0.1 % of the middle.
+The extension is 6/f_c long because the filter's transient from its far end must have
+died out by the data (3/f_c left γ errors 3 to 6 times larger on short test signals).
 ``savgol_filter`` fits the window's polynomial to the first and last ``window`` samples
 (``mode="interp"``). The first and last samples still carry larger errors than the
 middle; the tests state the numbers.
@@ -80,7 +82,7 @@ _ORDER_RANGE = {"butterworth": (1, 8), "savgol": (2, 6)}
 MAX_WINDOW = 10_001
 #: Butterworth edges: a polynomial of this degree, least-squares fitted to EDGE_FIT/f_c s of
 #: samples at each end, extends the signal by EDGE_PAD/f_c s before filtering.
-EDGE_DEGREE, EDGE_FIT, EDGE_PAD = 3, 1.0, 3.0
+EDGE_DEGREE, EDGE_FIT, EDGE_PAD = 3, 1.0, 6.0
 _SOURCE = "filter"
 
 
