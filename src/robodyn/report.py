@@ -126,7 +126,7 @@ def _layout(fig) -> None:
                         wspace=0.22, hspace=0.18)
 
 
-def _finish(plt, fig, axes, column_titles: tuple[str, str], title: str, path) -> None:
+def _finish(plt, fig, axes, column_titles: tuple[str, ...], title: str, path) -> None:
     """Column titles, time labels, the figure title, margins; write the PNG and close."""
     for column, text in enumerate(column_titles):
         axes[0, column].set_title(text)
@@ -220,14 +220,7 @@ def plot_evaluation(model, dataset, scores: dict, path, *, robot=None, title: st
         handles, _ = axes[0, column].get_legend_handles_labels()
         if handles:
             axes[0, column].legend(loc="best", fontsize=7)
-    for column, text in enumerate(("one-step error (log)", "multi-step error (log)", "inertia, diagonal")):
-        axes[0, column].set_title(text)
-        axes[-1, column].set_xlabel("t (s)")
-    if title:
-        fig.suptitle(title)
-    _layout(fig)
-    _save(fig, Path(path))
-    plt.close(fig)
+    _finish(plt, fig, axes, ("one-step error (log)", "multi-step error (log)", "inertia, diagonal"), title, path)
 
 
 def _multi_step_error(part: dict, j: int):
