@@ -42,8 +42,9 @@ def run(src: Path, code: str) -> float:
     return float(done.stdout.strip().splitlines()[-1])
 
 
-def reproduce_time(src: Path, out: Path) -> float:
-    code = (f"import sys, time; sys.argv = ['robodyn', 'reproduce', '--seeds', '1', '--out', {str(out)!r}]\n"
+def reproduce_time(src: Path, out: Path, extra: tuple[str, ...] = ()) -> float:
+    argv = ["robodyn", "reproduce", "--seeds", "1", "--out", str(out), *extra]
+    code = (f"import sys, time; sys.argv = {argv!r}\n"
             "from robodyn.cli import main\nstarted = time.perf_counter()\nmain()\n"
             "print(time.perf_counter() - started)")
     return run(src, code)
@@ -59,13 +60,14 @@ def main() -> None:
         subprocess.run(["git", "-C", str(ROOT), "worktree", "add", "--detach", str(peer), args.peer],
                        check=True, capture_output=True)
         try:
-            sources = {"robodyn (joblib)": (ROOT / "src", "{'n_jobs': -1}"),
-                       f"peer {args.peer} (fork pool)": (peer / "src", "{}")}
+            # the paper part only: the second part of today's reproduction did not exist then
+            sources = {"robodyn (joblib)": (ROOT / "src", "{'n_jobs': -1}", ("--no-beyond",)),
+                       f"peer {args.peer} (fork pool)": (peer / "src", "{}", ())}
             times: dict[str, dict[str, list[float]]] = {name: {"fit": [], "reproduce": []} for name in sources}
             for repeat in range(args.repeats):
-                for name, (src, kwargs) in sources.items():
+                for name, (src, kwargs, extra) in sources.items():
                     times[name]["fit"].append(run(src, FIT.format(kwargs=kwargs)))
-                    times[name]["reproduce"].append(reproduce_time(src, Path(tmp) / f"out-{repeat}"))
+                    times[name]["reproduce"].append(reproduce_time(src, Path(tmp) / f"out-{repeat}", extra))
                 print(f"repeat {repeat + 1}/{args.repeats} done", file=sys.stderr)
         finally:
             subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force", str(peer)],
