@@ -39,34 +39,27 @@ def _integer(minimum: int, maximum: int):
     return parse
 
 
-def _nonnegative_float(text: str) -> float:
+def _number(*, positive: bool):
+    """A finite number > 0 (``positive``) or >= 0, with a message naming the rule."""
     import math
 
-    try:
-        value = float(text)
-    except ValueError:
-        value = float("nan")
-    if not (math.isfinite(value) and value >= 0):
-        raise argparse.ArgumentTypeError(f"must be a non-negative number, got {text[:30]!r}")
-    return value
+    rule = "a positive number" if positive else "a non-negative number"
+
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            value = float("nan")
+        if not (math.isfinite(value) and (value > 0 if positive else value >= 0)):
+            raise argparse.ArgumentTypeError(f"must be {rule}, got {text[:30]!r}")
+        return value
+
+    parse.__name__ = "number"
+    return parse
 
 
-_nonnegative_float.__name__ = "number"
-
-
-def _positive_float(text: str) -> float:
-    import math
-
-    try:
-        value = float(text)
-    except ValueError:
-        value = float("nan")
-    if not (math.isfinite(value) and value > 0):
-        raise argparse.ArgumentTypeError(f"must be a positive number, got {text[:30]!r}")
-    return value
-
-
-_positive_float.__name__ = "number"
+_nonnegative_float = _number(positive=False)
+_positive_float = _number(positive=True)
 
 #: CLI names of the model kinds (robodyn.models.registry.CLI_NAMES, listed here so that
 #: --help needs no import of the models)
