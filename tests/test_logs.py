@@ -578,21 +578,46 @@ def test_read_log_keeps_the_raw_stamps(tmp_path):
 # -------------------------------------------------------------------------------- speed
 
 
-@pytest.mark.slow
-def test_million_row_csv_loads_in_seconds(tmp_path):
-    import time
+def _bench_module():
+    import importlib.util
+    from pathlib import Path
 
-    n_rows = 1_000_000
-    rng = np.random.default_rng(0)
-    t = np.arange(n_rows) * TP + rng.normal(0, 1e-5, n_rows)
-    t[0] = 0.0
-    q = np.sin(np.outer(t, np.arange(1, 7) * 0.3))
-    tau = rng.normal(0, 10, (n_rows, 6))
-    path = tmp_path / "big.csv"
-    names = ["time"] + [f"joint{i}_pos" for i in range(1, 7)] + [f"joint{i}_effort" for i in range(1, 7)]
-    np.savetxt(path, np.column_stack([t, q, tau]), fmt="%.9g", delimiter=",", header=",".join(names),
-               comments="")
-    start = time.perf_counter()
-    episodes = load_log(path, mapping=MAPPING, resample=0.01)
-    assert time.perf_counter() - start < 30.0
-    assert episodes[0].N >= n_rows - 2
+    path = Path(__file__).resolve().parents[1] / "benchmarks" / "log_loading.py"
+    spec = importlib.util.spec_from_file_location("log_loading", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("kind", ["csv", "parquet", "sqlite3", "mcap"])
+def test_million_samples_load_in_seconds_within_a_few_times_the_data(tmp_path, kind):
+    """10⁶ samples × 6 joints (104 MB of data), loaded in a fresh process: under 30 s and a
+    peak RSS under the interpreter's ~110 MB + 5 × the data (measured: 4–9 s, 300–410 MB)."""
+    if kind == "parquet":
+        pytest.importorskip("pyarrow", reason="pyarrow is not installed (pip install 'robodyn[logs]')")
+    if kind in ("sqlite3", "mcap"):
+        pytest.importorskip("rosbags", reason="rosbags is not installed (pip install 'robodyn[logs]')")
+    bench = _bench_module()
+    t, q, tau = bench._signals(1_000_000)
+    path = tmp_path / {"csv": "log.csv", "parquet": "log.parquet"}.get(kind, "bag")
+    {"csv": bench.write_csv, "parquet": bench.write_parquet}.get(
+        kind, lambda p, *a: bench.write_bag(p, *a, kind))(path, t, q, tau)
+    del t, q, tau
+    result = bench.measure(path, **({"mapping": MAPPING} if kind in ("csv", "parquet") else {}))
+    assert result["N"] >= 999_998
+    assert result["seconds"] < 30.0
+    assert result["peak_mb"] < 110 + 5 * 104, result
+
+
+@pytest.mark.parametrize("module, make", [("pyarrow.parquet", "log.parquet"), ("rosbags.rosbag2", "bag.mcap")])
+def test_missing_optional_dependency_names_the_extra(tmp_path, monkeypatch, module, make):
+    """Without pyarrow or rosbags (the import fails), one line names the extra to install."""
+    import sys
+
+    path = tmp_path / make
+    path.write_bytes(b"anything")
+    monkeypatch.setitem(sys.modules, module, None)  # makes `import module` raise ImportError
+    with pytest.raises(SettingsError, match=r"needs (pyarrow|rosbags), which is not installed; "
+                                            r"fix: pip install 'robodyn\[logs\]'"):
+        load_log(path)

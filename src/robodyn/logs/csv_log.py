@@ -9,14 +9,20 @@ Only the mapped columns are converted; the others may hold anything (text, empty
 and rows may be longer than the header. Numbers are plain decimals (``nan`` is read, and
 then refused with its column named).
 
+Time. Numbers are parsed as float64 and the first stamp is subtracted afterwards, so Unix
+times keep about 0.25 µs (seconds) or 256 ns (nanoseconds since the epoch); that is below
+any logger's jitter, and the grid after resampling is exact. Parquet keeps int64 stamps
+exactly.
+
 Speed. ``numpy.loadtxt`` with ``usecols`` (its C parser) reads 10⁶ rows × 13 columns
 (154 MB of text) in about 1.1 s with a peak of 130 MB (the arrays are 104 MB);
 ``pyarrow.csv`` took 2.0 s and 550 MB for the same file on the same two cores, so it is not
 used. When a row cannot be read, a second pass in Python finds the first bad line and
 names it with its column.
 
-Limits: files up to :data:`MAX_CSV_BYTES`; a header line up to :data:`MAX_HEADER_CHARS`
-characters and :data:`MAX_COLUMNS` columns (checked before the rows are read).
+Limits: files up to :data:`MAX_CSV_BYTES` (4 GiB); a header line up to
+:data:`MAX_HEADER_CHARS` characters and :data:`MAX_COLUMNS` columns (checked before the
+rows are read).
 """
 
 from __future__ import annotations
@@ -36,8 +42,9 @@ from .table import MAX_SAMPLES, RawLog, check_finite
 
 __all__ = ["read_csv_log", "MAX_CSV_BYTES", "MAX_HEADER_CHARS", "MAX_COLUMNS"]
 
-#: The largest CSV log read, bytes.
-MAX_CSV_BYTES = 8 * 2**30
+#: The largest CSV log read, bytes. A row of k mapped numbers takes at least 2k bytes, so
+#: the arrays read are at most 4 × the file's size (about 0.7 × for ``%.9g`` numbers).
+MAX_CSV_BYTES = 4 * 2**30
 #: The longest header line, characters.
 MAX_HEADER_CHARS = 1 << 20
 #: The most columns a header may have.
@@ -152,12 +159,11 @@ def read_csv_log(path: str | os.PathLike[str], mapping: ColumnMapping) -> RawLog
             cols = mapping.resolve(names, source=source)
             try:
                 with warnings.catch_warnings():
-                    # blank or '#' lines do not count towards max_rows (NumPy says so), and an
-                    # empty table is refused below with the file named
-                    warnings.filterwarnings("ignore", "Input line", UserWarning)
+                    # an empty table is refused below, with the file named
                     warnings.filterwarnings("ignore", "loadtxt: input contained no data", UserWarning)
+                    # no max_rows: loadtxt would allocate that many rows up front
                     table = np.loadtxt(f, delimiter=delimiter, usecols=cols.indices, dtype=np.float64,
-                                       comments="#", quotechar='"', ndmin=2, max_rows=MAX_SAMPLES + 1)
+                                       comments="#", quotechar='"', ndmin=2)
             except MemoryError:
                 raise DataError(f"{source}: not enough memory for the log's rows; fix: split the log, "
                                 "or free memory") from None

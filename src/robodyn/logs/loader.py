@@ -181,7 +181,8 @@ def load_log(path: str | os.PathLike[str], *, mapping: ColumnMapping | Mapping[s
         ``resampling`` (``Tp``, method, jitter found: ``jitter_std_us``, ``jitter_max_us``,
         gaps, duplicates), ``episode`` (index), ``episode_name`` (``"<file>#<index>"``),
         ``n_episodes``, ``t_offset`` (s, the log's first stamp on its own clock),
-        ``raw_range`` (raw sample indices), ``notes``, ``warnings``, ``robodyn_version``.
+        ``raw_range`` (the episode's ``[start, stop)`` in the log's samples once repeated
+        stamps are dropped), ``notes``, ``warnings``, ``robodyn_version``.
 
     Raises
     ------

@@ -68,7 +68,6 @@ MAX_MAPPING_BYTES = 64 * 1024
 MAX_JOINTS = 64
 #: Most column names listed in a message.
 SHOWN_NAMES = 12
-_FORBIDDEN_IN_TEXT = set(",|=:")
 _EXAMPLE = "t=time,q=joint{i}_pos,tau=joint{i}_effort (units: t=time:ms, q=...:deg)"
 
 

@@ -40,6 +40,7 @@ mean step is allowed with a warning (it invents samples between the measured one
 
 from __future__ import annotations
 
+import numbers
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -216,7 +217,7 @@ def resample(t: np.ndarray, q: np.ndarray, tau: np.ndarray, Tp: float, *, max_ga
         Time going back; no episode long enough.
     """
     src = clean_source(source)
-    if not (isinstance(Tp, (int, float)) and np.isfinite(Tp) and Tp > 0):
+    if isinstance(Tp, bool) or not (isinstance(Tp, numbers.Real) and np.isfinite(Tp) and Tp > 0):
         raise SettingsError(f"{src}: resample step Tp = {Tp!r} is not a positive number of seconds; "
                             "fix: give e.g. 0.01 for 100 Hz")
     if method not in METHODS:
@@ -262,7 +263,7 @@ def resample(t: np.ndarray, q: np.ndarray, tau: np.ndarray, Tp: float, *, max_ga
 def _max_gap(max_gap: float | None, median: float, src: str) -> float:
     if max_gap is None:
         return GAP_STEPS * median
-    if not (isinstance(max_gap, (int, float)) and max_gap > 0) or np.isnan(max_gap):
+    if isinstance(max_gap, bool) or not (isinstance(max_gap, numbers.Real) and max_gap > 0):
         raise SettingsError(f"{src}: max_gap = {max_gap!r} is not a positive number of seconds; fix: "
                             "give the longest step to bridge, e.g. 0.05 (inf: never split)")
     return float(max_gap)

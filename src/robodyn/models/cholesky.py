@@ -80,6 +80,9 @@ class _CholeskyModel(NeuralModel):
     chunk_size : int
         Samples per chunk of the Jacobian (memory bound).
     discretisation : {"paper", "zoh"}
+        Default "zoh": the torque (τ(k−1) + τ(k))/2 and the central velocity, consistent
+        with a torque held over each sample; with "paper" (τ(k), eq. 7) even the true
+        model errs by ~1 % of the torque on the PUMA excitations (``docs/paper.md``, finding 4).
     progress : bool, optional
         A progress bar over the epochs; default only on a terminal.
     """
@@ -88,10 +91,10 @@ class _CholeskyModel(NeuralModel):
     #: "inertia" (the network gives M) or "inverse" (it gives M̄)
     matrix_role: ClassVar[str] = "inertia"
 
-    def __init__(self, *, hidden: tuple[int, ...] = (32,), hidden_bias: tuple[int, ...] = (32,),
+    def __init__(self, *, hidden: tuple[int, ...] = (16,), hidden_bias: tuple[int, ...] = (32,),
                  activation: str = "tanh", features: str = "trig", epochs: int | None = None,
                  seed: int = 0, lm: LMSettings | None = None, stride: int = 1, chunk_size: int = 1000,
-                 discretisation: str = "paper", progress: bool | None = None):
+                 discretisation: str = "zoh", progress: bool | None = None):
         self.hidden = hidden
         self.hidden_bias = hidden_bias
         self.activation = activation

@@ -84,17 +84,20 @@ class Lagrangian(NeuralModel):
     chunk_size : int
         Samples per chunk of the Jacobian (memory bound).
     discretisation : {"paper", "zoh"}
+        Default "zoh": the torque (τ(k−1) + τ(k))/2 and the central velocity, consistent
+        with a torque held over each sample; with "paper" (τ(k), eq. 7) even the true
+        model errs by ~1 % of the torque on the PUMA excitations (``docs/paper.md``, finding 4).
     progress : bool, optional
     """
 
     kind = "Lagrangian"
     tuple_params = ("hidden", "hidden_potential")
 
-    def __init__(self, *, hidden: tuple[int, ...] = (32,), hidden_potential: tuple[int, ...] = (32,),
+    def __init__(self, *, hidden: tuple[int, ...] = (16,), hidden_potential: tuple[int, ...] = (32,),
                  activation: str = "tanh", features: str = "trig", friction_law: str = "none",
                  coulomb_velocity: float = 0.01, target: str = "torque", epochs: int | None = None,
                  seed: int = 0, lm: LMSettings | None = None, stride: int = 1, chunk_size: int = 1000,
-                 discretisation: str = "paper", progress: bool | None = None):
+                 discretisation: str = "zoh", progress: bool | None = None):
         self.hidden = hidden
         self.hidden_potential = hidden_potential
         self.activation = activation

@@ -36,10 +36,14 @@ from .base import IdentifiedModel, check_dataset, finite_positive
 from .episodes import EpisodeSignals, as_episodes, episode_signals
 from .mlp import ACTIVATIONS, FEATURES
 
-__all__ = ["CoupledProblem", "DEFAULT_EPOCHS", "Layout", "NeuralModel", "MAX_TRAINING_BYTES"]
+__all__ = ["CoupledProblem", "DEFAULT_EPOCHS", "DEFAULT_MAX_FAIL", "Layout", "NeuralModel", "MAX_TRAINING_BYTES"]
 
 #: Epoch limit when neither ``epochs`` nor ``lm`` says.
 DEFAULT_EPOCHS = 200
+#: Validation failures in a row before early stopping when ``lm`` is not given: LM's first
+#: epochs often raise the validation loss for a while (trainlm's 6 stopped PUMA fits at 9
+#: epochs, far from their minimum).
+DEFAULT_MAX_FAIL = 25
 #: The widest hidden layer accepted.
 MAX_WIDTH = 512
 #: The most weights of one model (JᵀJ is P × P).
@@ -148,10 +152,10 @@ class NeuralModel(IdentifiedModel):
         disc.check_discretisation(self.discretisation)
 
     def lm_settings(self) -> LMSettings:
-        """The LM settings ``fit`` uses: ``lm`` (default LMSettings(epochs=DEFAULT_EPOCHS)),
+        """The LM settings ``fit`` uses: ``lm`` (default ``LMSettings(epochs=200, max_fail=25)``),
         with ``epochs`` where given."""
         self._validate_params()
-        settings = self.lm or LMSettings(epochs=DEFAULT_EPOCHS)
+        settings = self.lm or LMSettings(epochs=DEFAULT_EPOCHS, max_fail=DEFAULT_MAX_FAIL)
         return settings if self.epochs is None else dataclasses.replace(settings, epochs=int(self.epochs))
 
     # -- what a kind provides -------------------------------------------------------------------
