@@ -209,8 +209,8 @@ def kinds(settings: dict):
         "Lagrangian": lambda s: Lagrangian(seed=s, **common, **settings["lagrangian"]),
         "PDNIIM": lambda s: PDNIIM(seed=s, **common, **settings["cholesky"]),
         "PDIIM": lambda s: PDIIM(seed=s, **common, **settings["cholesky"]),
-        "NIIM": lambda s: rd.NIIM(seed=s),
-        "IIM": lambda s: rd.IIM(seed=s),
+        "NIIM": lambda s: rd.NIIM(seed=s, epochs=settings["paper_epochs"]),
+        "IIM": lambda s: rd.IIM(seed=s, epochs=settings["paper_epochs"]),
     }
 
 
@@ -223,10 +223,11 @@ def main() -> None:
     parser.add_argument("--episode-s", type=float, default=2.0)
     parser.add_argument("--epochs", type=int, default=150)
     parser.add_argument("--stride", type=int, default=4)
+    parser.add_argument("--paper-epochs", type=int, default=None, help="NIIM/IIM epoch limit (default theirs, 1000)")
     parser.add_argument("--kinds", nargs="+", default=["Lagrangian", "PDNIIM", "PDIIM", "NIIM", "IIM", "RigidBody"])
     args = parser.parse_args()
-    settings = {"epochs": args.epochs, "stride": args.stride, "max_fail": 25,
-                "lagrangian": {"hidden": (16,), "hidden_potential": (16,)},
+    settings = {"epochs": args.epochs, "stride": args.stride, "max_fail": 25, "paper_epochs": args.paper_epochs,
+                "lagrangian": {"hidden": (16,), "hidden_potential": (32,)},
                 "cholesky": {"hidden": (16,), "hidden_bias": (32,)}}
     train, val, held_out, rigid_data = make_data(args.out / "data", args.episodes, args.val_episodes, args.episode_s)
     seconds = sum(d.N * d.Tp for d in train + val)
