@@ -57,9 +57,11 @@ CONTROLLER = rd.SlidingMode(ROBOT, switching="saturation")
 
 # -- data -------------------------------------------------------------------------------------------
 def short_excitation(rng: np.random.Generator, T: float, harmonics: int = 3,
-                     swing: float = np.deg2rad(60.0)) -> FourierTrajectory:
-    """A random periodic excitation of period T around a centre drawn uniformly in the box."""
+                     swing: float = np.deg2rad(60.0), intensity: float = 1.0) -> FourierTrajectory:
+    """A random periodic excitation of period T around a centre drawn uniformly in the box,
+    its speed and acceleration limits scaled by ``intensity`` (≤ 1)."""
     q_min, q_max, qd_max, qdd_max = BOX.arrays()
+    qd_max, qdd_max = intensity * qd_max, intensity * qdd_max
     C = rng.standard_normal((2 * harmonics, ROBOT.n))
     Bq, Bqd, Bqdd = fourier_basis(np.arange(512) * T / 512, harmonics, T)
     osc = Bq @ C
@@ -72,8 +74,18 @@ def short_excitation(rng: np.random.Generator, T: float, harmonics: int = 3,
     return FourierTrajectory.from_coefficients(T, centre - s * (hi + lo) / 2, C * s)
 
 
-def make_data(folder: Path, episodes: int, val_episodes: int, episode_s: float):
-    """Training and validation episodes, and the held-out records with their references."""
+def make_data(folder: Path, episodes: int, val_episodes: int, episode_s: float, intensity_min: float = 1.0):
+    """Training and validation episodes, and the held-out records with their references.
+
+    Episode i's speed and acceleration limits are scaled by an intensity drawn uniformly in
+    [intensity_min, 1]: slow episodes make gravity a larger share of the torque."""
+
+    def episode(i: int):
+        rng = np.random.default_rng([7, i])
+        intensity = rng.uniform(intensity_min, 1.0) if intensity_min < 1 else 1.0
+        return rd.simulate(ROBOT, short_excitation(rng, episode_s, intensity=intensity), CONTROLLER,
+                           T=episode_s, progress=False)
+
     folder.mkdir(parents=True, exist_ok=True)
 
     def record(name, make):
@@ -82,9 +94,7 @@ def make_data(folder: Path, episodes: int, val_episodes: int, episode_s: float):
             make().save(path)
         return rd.load_dataset(path)
 
-    short = [record(f"short_{i}", lambda i=i: rd.simulate(
-        ROBOT, short_excitation(np.random.default_rng([7, i]), episode_s), CONTROLLER, T=episode_s,
-        progress=False)) for i in range(episodes + val_episodes)]
+    short = [record(f"short_{i}", lambda i=i: episode(i)) for i in range(episodes + val_episodes)]
     held_traj, _ = optimise_excitation(ROBOT, BOX, harmonics=5, period=10.0, starts=4, seed=100, time_budget=20.0)
     first_traj, _ = optimise_excitation(ROBOT, BOX, harmonics=5, period=10.0, starts=4, seed=0, time_budget=20.0)
     held_out = {
@@ -191,14 +201,15 @@ def spd_fraction(model, count=10_000, seed=0) -> float:
 
 
 def traced_fit(fit):
-    """``fit()`` with its wall time (s) and the peak of memory traced meanwhile (MiB)."""
+    """``fit()`` with its wall and CPU times (s; the CPU time is what a machine shared with
+    other jobs does not inflate) and the peak of memory traced meanwhile (MiB)."""
     tracemalloc.start()
-    started = time.perf_counter()
+    started, cpu = time.perf_counter(), time.process_time()
     model = fit()
-    elapsed = time.perf_counter() - started
+    elapsed, cpu = time.perf_counter() - started, time.process_time() - cpu
     peak = tracemalloc.get_traced_memory()[1] / 2**20
     tracemalloc.stop()
-    return model, elapsed, peak
+    return model, elapsed, cpu, peak
 
 
 # -- the run ------------------------------------------------------------------------------------------
@@ -221,30 +232,39 @@ def main() -> None:
     parser.add_argument("--episodes", type=int, default=52)
     parser.add_argument("--val-episodes", type=int, default=8)
     parser.add_argument("--episode-s", type=float, default=2.0)
+    parser.add_argument("--intensity-min", type=float, default=1.0,
+                        help="episodes' speed/acceleration limits scaled by U(intensity_min, 1)")
     parser.add_argument("--epochs", type=int, default=150)
     parser.add_argument("--stride", type=int, default=4)
+    parser.add_argument("--paper-validation", action=argparse.BooleanOptionalAction, default=True,
+                        help="early stopping for NIIM/IIM on the validation episodes (default on)")
+    parser.add_argument("--target", choices=["torque", "acceleration"], default="acceleration",
+                        help="the Lagrangian model's fitted quantity")
     parser.add_argument("--paper-epochs", type=int, default=None, help="NIIM/IIM epoch limit (default theirs, 1000)")
     parser.add_argument("--kinds", nargs="+", default=["Lagrangian", "PDNIIM", "PDIIM", "NIIM", "IIM", "RigidBody"])
     args = parser.parse_args()
     settings = {"epochs": args.epochs, "stride": args.stride, "max_fail": 25, "paper_epochs": args.paper_epochs,
-                "lagrangian": {"hidden": (16,), "hidden_potential": (32,)},
+                "lagrangian": {"hidden": (16,), "hidden_potential": (32,), "target": args.target},
                 "cholesky": {"hidden": (16,), "hidden_bias": (32,)}}
-    train, val, held_out, rigid_data = make_data(args.out / "data", args.episodes, args.val_episodes, args.episode_s)
+    train, val, held_out, rigid_data = make_data(args.out / "data", args.episodes, args.val_episodes, args.episode_s,
+                                                 args.intensity_min)
     seconds = sum(d.N * d.Tp for d in train + val)
     print(f"data: {len(train)} + {len(val)} episodes, {seconds:.0f} s of motion", flush=True)
     makers = kinds(settings)
     results: dict = {"settings": {**settings, "episodes": args.episodes, "val_episodes": args.val_episodes,
-                                  "episode_s": args.episode_s, "motion_s": seconds}, "runs": {}}
+                                  "episode_s": args.episode_s, "intensity_min": args.intensity_min,
+                                  "motion_s": seconds}, "runs": {}}
     for kind in args.kinds:
         for seed in ([0] if kind == "RigidBody" else args.seeds):
             if kind == "RigidBody":
                 fit = lambda: rd.models.rigid_body.RigidBody(robot="puma560", discretisation="zoh").fit(rigid_data)  # noqa: E731
             elif kind in ("NIIM", "IIM"):
-                fit = lambda: fit_structured_on_episodes(makers[kind](seed), train, val)  # noqa: E731
+                fit = lambda: fit_structured_on_episodes(  # noqa: E731
+                    makers[kind](seed), train, val if args.paper_validation else None)
             else:
                 fit = lambda: makers[kind](seed).fit(train, validation=val)  # noqa: E731
-            model, elapsed, peak = traced_fit(fit)
-            run = {"fit_s": elapsed, "peak_MiB": peak, "spd_fraction": spd_fraction(model),
+            model, elapsed, cpu, peak = traced_fit(fit)
+            run = {"fit_s": elapsed, "fit_cpu_s": cpu, "peak_MiB": peak, "spd_fraction": spd_fraction(model),
                    "epochs": np.asarray(getattr(model, "n_iter_", 0)).tolist(),
                    "held_out": {name: figures(model, ref, data) for name, (ref, data) in held_out.items()}}
             results["runs"][f"{kind}/{seed}"] = run
@@ -261,8 +281,8 @@ def _median(values):
 def table(results: dict) -> str:
     """Medians over seeds, one row per kind and held-out record."""
     runs = results["runs"]
-    lines = ["| model | record | skill q1..q6 | torque % q1..q6 | M med/max % | SPD | closed loop ° (max) | fit s | MiB |",
-             "|---|---|---|---|---|---|---|---|---|"]
+    lines = ["| model | record | skill q1..q6 | torque % q1..q6 | M med/max % | SPD | closed loop ° (max) "
+             "| fit s (CPU s) | MiB |", "|---|---|---|---|---|---|---|---|---|"]
     for kind in dict.fromkeys(k.split("/")[0] for k in runs):
         mine = [v for k, v in runs.items() if k.split("/")[0] == kind]
         for record in mine[0]["held_out"]:
@@ -276,7 +296,8 @@ def table(results: dict) -> str:
                 + " ".join(f"{v:.3g}" for v in _median([f["torque_pct"] for f in figs])) + " | "
                 + f"{_median([f['M_median_pct'] for f in figs]):.2f} / {_median([f['M_max_pct'] for f in figs]):.2f} | "
                 + f"{_median([m['spd_fraction'] for m in mine]):.4f} | {loop} | "
-                + f"{_median([m['fit_s'] for m in mine]):.0f} | {_median([m['peak_MiB'] for m in mine]):.0f} |")
+                + f"{_median([m['fit_s'] for m in mine]):.0f} ({_median([m.get('fit_cpu_s', np.nan) for m in mine]):.0f})"
+                + f" | {_median([m['peak_MiB'] for m in mine]):.0f} |")
     return "\n".join(lines) + "\n"
 
 

@@ -76,6 +76,27 @@ def test_full_residual_jacobian_matches_central_differences(cls, features, discr
     _check_jacobian(model, episode_signals(short, discretisation))
 
 
+def test_weight_decay_normal_equations_are_the_penalised_loss_derivatives(short):
+    """JᵀJ and Jᵀe of the coupled problem with weight decay: Jᵀe is half the gradient of
+    the sum of squares (K·n·loss), and the network weights alone are decayed."""
+    from robodyn.models.neural import CoupledProblem
+
+    model = _perturbed(PDNIIM, short, hidden=(3,), hidden_bias=(3,))
+    s = episode_signals(short, model.discretisation)
+    mask = np.zeros(model.layout_.n_params, dtype=bool)
+    mask[model.layout_["factor"]] = mask[model.layout_["bias"]] = True
+    plain, decayed = CoupledProblem(model, s, 7), CoupledProblem(model, s, 7, decay=0.3, mask=mask)
+    w = model.weights_[None]
+    JtJ, Jte, loss = decayed.normal_equations(w)
+    np.testing.assert_allclose(loss, decayed.loss(w), rtol=1e-12)
+    np.testing.assert_allclose(loss - plain.loss(w), 0.3 * np.mean(model.weights_[mask] ** 2), rtol=1e-10)
+    numeric = np.array([(decayed.loss(w + H * e) - decayed.loss(w - H * e))[0] / (2 * H) for e in np.eye(w.size)])
+    np.testing.assert_allclose(Jte[0], 0.5 * decayed.count * numeric, rtol=1e-6, atol=1e-7)
+    extra = np.diag(JtJ[0] - plain.normal_equations(w)[0][0])
+    np.testing.assert_allclose(extra[mask], 0.3 * decayed.count / mask.sum())
+    assert not extra[~mask].any()
+
+
 def test_quadratic_cotangent_is_the_derivative_of_L_Lt_x():
     rng = np.random.default_rng(2)
     L, x = np.tril(rng.standard_normal((3, 4, 4))), rng.standard_normal((3, 4))
@@ -194,7 +215,8 @@ def test_a_damaged_model_file_is_refused(short, tmp_path):
 
 @pytest.mark.parametrize("setting, value", [("hidden", (0,)), ("hidden_bias", ()), ("activation", "relu"),
                                             ("features", "polar"), ("discretisation", "euler"), ("stride", 0),
-                                            ("epochs", -1), ("seed", -2), ("chunk_size", 0), ("lm", "fast")])
+                                            ("epochs", -1), ("seed", -2), ("chunk_size", 0), ("lm", "fast"),
+                                            ("weight_decay", -1e-3), ("weight_decay", float("nan"))])
 def test_bad_settings_are_refused_by_name(setting, value, short):
     with pytest.raises(SettingsError, match=setting):
         PDNIIM(**{setting: value}).fit(short)

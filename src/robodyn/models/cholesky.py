@@ -73,6 +73,8 @@ class _CholeskyModel(NeuralModel):
     seed : int
         Seed of the initial weights.
     lm : LMSettings, optional
+    weight_decay : float
+        Adds ``weight_decay · mean(w²)`` of the networks' weights to the loss (0: none).
     stride : int
         Fit every ``stride``-th sample of each episode (γ and q̇ still from consecutive
         samples): at 100 Hz neighbouring samples say almost the same, and an epoch costs
@@ -87,13 +89,15 @@ class _CholeskyModel(NeuralModel):
         A progress bar over the epochs; default only on a terminal.
     """
 
+    network_blocks = ("factor", "bias")
     tuple_params = ("hidden", "hidden_bias")
     #: "inertia" (the network gives M) or "inverse" (it gives M̄)
     matrix_role: ClassVar[str] = "inertia"
 
     def __init__(self, *, hidden: tuple[int, ...] = (16,), hidden_bias: tuple[int, ...] = (32,),
                  activation: str = "tanh", features: str = "trig", epochs: int | None = None,
-                 seed: int = 0, lm: LMSettings | None = None, stride: int = 1, chunk_size: int = 1000,
+                 seed: int = 0, lm: LMSettings | None = None, weight_decay: float = 0.0, stride: int = 1,
+                 chunk_size: int = 1000,
                  discretisation: str = "zoh", progress: bool | None = None):
         self.hidden = hidden
         self.hidden_bias = hidden_bias
@@ -102,6 +106,7 @@ class _CholeskyModel(NeuralModel):
         self.epochs = epochs
         self.seed = seed
         self.lm = lm
+        self.weight_decay = weight_decay
         self.stride = stride
         self.chunk_size = chunk_size
         self.discretisation = discretisation

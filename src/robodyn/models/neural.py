@@ -84,17 +84,28 @@ class CoupledProblem:
 
     ``loss`` is the mean squared scaled residual over K samples × n joints; JᵀJ and Jᵀe are
     sums over chunks of ``chunk_size`` samples (one chunk's Jacobian alive at a time).
+
+    With ``decay`` > 0 the loss adds ``decay · mean(w_net²)`` over the networks' weights
+    (``mask``): Tikhonov rows ``√(decay·K·n/P_net) w_net`` in the least-squares problem, so
+    JᵀJ gains ``decay·K·n/P_net`` on those diagonal entries (weight decay, as MATLAB's
+    ``msereg`` performance).
     """
 
     n_problems = 1
 
-    def __init__(self, model: "NeuralModel", signals: EpisodeSignals, chunk_size: int):
+    def __init__(self, model: "NeuralModel", signals: EpisodeSignals, chunk_size: int,
+                 decay: float = 0.0, mask: np.ndarray | None = None):
         self.model = model
         self.signals = signals
         self.n_params = model.layout_.n_params
         step = max(1, int(chunk_size))
         self.parts = [slice(s, min(s + step, signals.K)) for s in range(0, signals.K, step)]
         self.count = signals.K * signals.n
+        self.mask = np.ones(self.n_params, dtype=bool) if mask is None else mask
+        self.ridge = float(decay) * self.count / max(1, int(self.mask.sum()))  # per decayed weight
+
+    def _penalty(self, w: np.ndarray) -> float:
+        return self.ridge * float(np.sum(w[self.mask] ** 2)) if self.ridge else 0.0
 
     def loss(self, w: np.ndarray) -> np.ndarray:
         sse = 0.0
@@ -102,6 +113,7 @@ class CoupledProblem:
             for part in self.parts:
                 r, _ = self.model._residual(w[0], self.signals.rows(part), False)
                 sse += float(np.sum(r * r))
+        sse += self._penalty(w[0])
         return np.array([sse / self.count if np.isfinite(sse) else np.inf])
 
     def normal_equations(self, w: np.ndarray):
@@ -114,6 +126,11 @@ class CoupledProblem:
             jte += J2.T @ r.ravel()
             sse += float(np.sum(r * r))
             del J, J2
+        if self.ridge:
+            index = np.flatnonzero(self.mask)
+            jtj[index, index] += self.ridge
+            jte[index] += self.ridge * w[0, index]
+            sse += self._penalty(w[0])
         return jtj[None], jte[None], np.array([sse / self.count])
 
 
@@ -122,6 +139,8 @@ class NeuralModel(IdentifiedModel):
     :class:`~.lagrangian.Lagrangian`; see those for the settings."""
 
     tuple_params: ClassVar[tuple[str, ...]] = ("hidden",)
+    #: the layout blocks that are network weights (the ones weight decay acts on)
+    network_blocks: ClassVar[tuple[str, ...]] = ()
     target_name: ClassVar[str] = "tau"
     target_unit: ClassVar[str] = "N·m"
 
@@ -145,6 +164,9 @@ class NeuralModel(IdentifiedModel):
                                     "fix: give the epoch limit once, as epochs= or as lm=LMSettings(epochs=...)")
         if not _is_int(self.seed) or self.seed < 0:
             raise SettingsError(f"seed must be an integer >= 0, got {self.seed!r}")
+        decay = self.weight_decay
+        if isinstance(decay, bool) or not isinstance(decay, (int, float)) or not np.isfinite(decay) or decay < 0:
+            raise SettingsError(f"weight_decay must be a finite number >= 0, got {decay!r}; fix: 0 (none) or e.g. 1e-6")
         if not _is_int(self.stride) or self.stride < 1:
             raise SettingsError(f"stride must be a positive integer, got {self.stride!r}; fix: stride=1 fits every sample")
         if not _is_int(self.chunk_size) or self.chunk_size < 1:
@@ -200,7 +222,10 @@ class NeuralModel(IdentifiedModel):
         self._check_size(signals.n, signals.K)
         self.scales_ = self._fit_scales(signals)
         w0 = self._initial_weights(np.random.default_rng(self.seed))
-        problem = CoupledProblem(self, signals, self.chunk_size)
+        mask = np.zeros(self.layout_.n_params, dtype=bool)
+        for name in self.network_blocks:
+            mask[self.layout_[name]] = True
+        problem = CoupledProblem(self, signals, self.chunk_size, float(self.weight_decay), mask)
         vloss = None if vsignals is None else CoupledProblem(self, vsignals, self.chunk_size).loss
         started = time.perf_counter()
         disable = None if self.progress is None else not self.progress
