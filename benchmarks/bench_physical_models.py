@@ -12,12 +12,18 @@ the robot given to any model):
 
 - training: ``--episodes`` short excitations of ``--episode-s`` s (default 52 × 2 s), each a
   random 3-harmonic Fourier trajectory whose centre is drawn uniformly in
-  :func:`robodyn.identification.paper_box` (60° peak-to-peak at most, |q̇| ≤ 1.8 rad/s,
-  |q̈| ≤ 9 rad/s²), tracked by ``SlidingMode(robot, switching="saturation")``;
+  :func:`robodyn.identification.paper_box` (60° peak-to-peak at most), its speed and
+  acceleration limits 0.9 × (2 rad/s, 10 rad/s²) scaled by an intensity drawn uniformly in
+  [``--intensity-min``, 1] (default 0.15: slow episodes make the wrist's small gravity a
+  larger share of its torque), tracked by ``SlidingMode(robot, switching="saturation")``;
 - validation (early stopping): ``--val-episodes`` more of the same (default 8 × 2 s);
 - held out, never seen: the paper's test trajectory (10 s, ``robodyn.paper.test_trajectory``)
   and a 10 s excitation from ``optimise_excitation`` (seed 100, 5 harmonics, period 10 s,
   in ``paper_box()``).
+
+The Lagrangian model is fitted on torque (``--target``), with hidden widths 16 (L) and 32
+(V), every 4th sample (``--stride``), 150 LM epochs, early stopping after 25 validation
+failures; PDNIIM and PDIIM with widths 16 (L) and 32 (h or p); all with ``"zoh"``.
 
 Figures per model kind and seed, on each held-out record: skill = one-step Qav / naive Qav
 per joint; torque error 100·‖τ̂−τ‖/‖τ‖ per joint; ‖M̂−M‖_F/‖M‖_F along the record (median,
@@ -232,13 +238,13 @@ def main() -> None:
     parser.add_argument("--episodes", type=int, default=52)
     parser.add_argument("--val-episodes", type=int, default=8)
     parser.add_argument("--episode-s", type=float, default=2.0)
-    parser.add_argument("--intensity-min", type=float, default=1.0,
+    parser.add_argument("--intensity-min", type=float, default=0.15,
                         help="episodes' speed/acceleration limits scaled by U(intensity_min, 1)")
     parser.add_argument("--epochs", type=int, default=150)
     parser.add_argument("--stride", type=int, default=4)
     parser.add_argument("--paper-validation", action=argparse.BooleanOptionalAction, default=True,
                         help="early stopping for NIIM/IIM on the validation episodes (default on)")
-    parser.add_argument("--target", choices=["torque", "acceleration"], default="acceleration",
+    parser.add_argument("--target", choices=["torque", "acceleration"], default="torque",
                         help="the Lagrangian model's fitted quantity")
     parser.add_argument("--paper-epochs", type=int, default=None, help="NIIM/IIM epoch limit (default theirs, 1000)")
     parser.add_argument("--kinds", nargs="+", default=["Lagrangian", "PDNIIM", "PDIIM", "NIIM", "IIM", "RigidBody"])

@@ -179,3 +179,11 @@ def test_save_and_load_give_identical_predictions(short, tmp_path):
 def test_bad_settings_are_refused_by_name(setting, value, short):
     with pytest.raises(SettingsError, match=setting):
         Lagrangian(**{setting: value}).fit(short)
+
+
+def test_evaluate_scores_the_model_beside_its_floors(short):
+    model = random_model(short, scale=0.05, target="acceleration", hidden=(4,), hidden_potential=(3,))
+    scores = rd.evaluate(model, short[0], robot=rd.robots.planar2(viscous=0.2, coulomb=0.1))
+    assert scores["model"] == "Lagrangian" and len(scores["Qav_deg"]) == 2
+    assert scores["target_error"]["unit"] == "rad/s²" and scores["condition_number"]["max"] >= 1
+    assert "naive" in scores and "oracle" in scores
