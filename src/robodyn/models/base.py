@@ -31,7 +31,7 @@ from ..errors import DataError, ModelFileError, NotFittedError, SettingsError
 from ..io.model_files import write_model_file
 from ..lm import LMSettings
 
-__all__ = ["IdentifiedModel", "TP_RTOL", "check_dataset"]
+__all__ = ["IdentifiedModel", "TP_RTOL", "check_dataset", "check_lm_params", "is_int", "lm_settings_of"]
 
 #: Relative tolerance when a dataset's Tp is compared with a model's.
 TP_RTOL = 1e-6
@@ -173,6 +173,32 @@ class IdentifiedModel:
         arrays, state = self.to_state()
         write_model_file(path, kind=self.kind, n=self.n_, Tp=self.Tp_, params=self.stored_params(),
                          state=state, arrays=arrays)
+
+
+def is_int(value: Any) -> bool:
+    """True for an integer that is not a bool."""
+    return isinstance(value, (int, np.integer)) and not isinstance(value, bool)
+
+
+def check_lm_params(model: Any) -> None:
+    """The settings every LM-trained kind shares: ``lm``, ``epochs`` (given once) and ``seed``."""
+    if model.lm is not None and not isinstance(model.lm, LMSettings):
+        raise SettingsError(f"lm must be an LMSettings or None, got {type(model.lm).__name__}; "
+                            "fix: lm=rd.LMSettings(mu=1e-3, ...)")
+    if model.epochs is not None:
+        if not is_int(model.epochs) or model.epochs < 0:
+            raise SettingsError(f"epochs must be an integer >= 0, got {model.epochs!r}")
+        if model.lm is not None and model.lm.epochs != model.epochs:
+            raise SettingsError(f"epochs={model.epochs} and lm.epochs={model.lm.epochs} disagree; "
+                                "fix: give the epoch limit once, as epochs= or as lm=LMSettings(epochs=...)")
+    if not is_int(model.seed) or model.seed < 0:
+        raise SettingsError(f"seed must be an integer >= 0, got {model.seed!r}")
+
+
+def lm_settings_of(model: Any, default: LMSettings) -> LMSettings:
+    """``model.lm`` (or ``default``) with ``model.epochs`` where given."""
+    settings = model.lm or default
+    return settings if model.epochs is None else dataclasses.replace(settings, epochs=int(model.epochs))
 
 
 def finite_positive(value: Any) -> bool:

@@ -20,7 +20,6 @@ continuous model's, one step, through :func:`robodyn.discretisation.predict_gamm
 
 from __future__ import annotations
 
-import dataclasses
 import time
 from typing import Any, ClassVar
 
@@ -32,7 +31,7 @@ from ..errors import ModelFileError, SettingsError
 from ..lm import LMSettings, levenberg_marquardt
 from ..parallel import single_threaded_blas
 from ..progress import progress_bar
-from .base import IdentifiedModel, check_dataset, finite_positive
+from .base import IdentifiedModel, check_dataset, check_lm_params, finite_positive, is_int, lm_settings_of
 from .episodes import EpisodeSignals, as_episodes, episode_signals
 from .mlp import ACTIVATIONS, FEATURES
 
@@ -52,14 +51,12 @@ MAX_PARAMS = 8000
 MAX_TRAINING_BYTES = 4 * 2**30
 
 
-def _is_int(value: Any) -> bool:
-    return isinstance(value, (int, np.integer)) and not isinstance(value, bool)
 
 
 def check_widths(name: str, value: Any) -> None:
     """SettingsError unless ``value`` is a non-empty tuple of widths 1 … MAX_WIDTH."""
     if (not isinstance(value, (tuple, list)) or not value
-            or not all(_is_int(h) and 1 <= h <= MAX_WIDTH for h in value)):
+            or not all(is_int(h) and 1 <= h <= MAX_WIDTH for h in value)):
         raise SettingsError(f"{name} must be a non-empty tuple of layer widths 1..{MAX_WIDTH}, got {value!r}; "
                             f"fix: e.g. {name}=(32,)")
 
@@ -153,23 +150,13 @@ class NeuralModel(IdentifiedModel):
         if self.features not in FEATURES:
             raise SettingsError(f"features must be one of {list(FEATURES)}, got {self.features!r}; "
                                 "fix: 'trig' (sin q, cos q: revolute joints) or 'raw' (scaled q)")
-        if self.lm is not None and not isinstance(self.lm, LMSettings):
-            raise SettingsError(f"lm must be an LMSettings or None, got {type(self.lm).__name__}; "
-                                "fix: lm=rd.LMSettings(epochs=200, ...)")
-        if self.epochs is not None:
-            if not _is_int(self.epochs) or self.epochs < 0:
-                raise SettingsError(f"epochs must be an integer >= 0, got {self.epochs!r}")
-            if self.lm is not None and self.lm.epochs != self.epochs:
-                raise SettingsError(f"epochs={self.epochs} and lm.epochs={self.lm.epochs} disagree; "
-                                    "fix: give the epoch limit once, as epochs= or as lm=LMSettings(epochs=...)")
-        if not _is_int(self.seed) or self.seed < 0:
-            raise SettingsError(f"seed must be an integer >= 0, got {self.seed!r}")
+        check_lm_params(self)
         decay = self.weight_decay
         if isinstance(decay, bool) or not isinstance(decay, (int, float)) or not np.isfinite(decay) or decay < 0:
             raise SettingsError(f"weight_decay must be a finite number >= 0, got {decay!r}; fix: 0 (none) or e.g. 1e-6")
-        if not _is_int(self.stride) or self.stride < 1:
+        if not is_int(self.stride) or self.stride < 1:
             raise SettingsError(f"stride must be a positive integer, got {self.stride!r}; fix: stride=1 fits every sample")
-        if not _is_int(self.chunk_size) or self.chunk_size < 1:
+        if not is_int(self.chunk_size) or self.chunk_size < 1:
             raise SettingsError(f"chunk_size must be a positive integer, got {self.chunk_size!r}")
         disc.check_discretisation(self.discretisation)
 
@@ -177,8 +164,7 @@ class NeuralModel(IdentifiedModel):
         """The LM settings ``fit`` uses: ``lm`` (default ``LMSettings(epochs=200, max_fail=25)``),
         with ``epochs`` where given."""
         self._validate_params()
-        settings = self.lm or LMSettings(epochs=DEFAULT_EPOCHS, max_fail=DEFAULT_MAX_FAIL)
-        return settings if self.epochs is None else dataclasses.replace(settings, epochs=int(self.epochs))
+        return lm_settings_of(self, LMSettings(epochs=DEFAULT_EPOCHS, max_fail=DEFAULT_MAX_FAIL))
 
     # -- what a kind provides -------------------------------------------------------------------
     def _build(self, n: int) -> None:
@@ -356,7 +342,7 @@ class NeuralModel(IdentifiedModel):
         model.weights_ = weights
         model.scales_ = scales
         epochs = training.get("n_epochs")
-        model.n_iter_ = int(epochs) if _is_int(epochs) else 0
+        model.n_iter_ = int(epochs) if is_int(epochs) else 0
         model.stop_reason_ = str(training.get("stop_reason", "unknown"))[:20]
         loss = training.get("loss_scaled")
         model.loss_ = float(loss) if finite_positive(loss) or loss == 0 else float("nan")
@@ -364,8 +350,8 @@ class NeuralModel(IdentifiedModel):
         fit_time = training.get("fit_time_s")
         model.fit_time_ = float(fit_time) if finite_positive(fit_time) else float("nan")
         episodes, samples = training.get("episodes"), training.get("samples")
-        model.n_episodes_ = int(episodes) if _is_int(episodes) else 0
-        model.n_samples_ = int(samples) if _is_int(samples) else 0
+        model.n_episodes_ = int(episodes) if is_int(episodes) else 0
+        model.n_samples_ = int(samples) if is_int(samples) else 0
         meta = training.get("training_data", {})
         model.training_data_meta_ = meta if isinstance(meta, dict) else {}
         model.Tp_ = Tp

@@ -24,7 +24,6 @@ Two forms of the identified model:
 
 from __future__ import annotations
 
-import dataclasses
 import time
 import warnings
 from typing import Any, ClassVar
@@ -34,7 +33,7 @@ import numpy as np
 from ..data import Dataset
 from ..errors import ModelFileError, SettingsError
 from ..lm import LMSettings
-from .base import IdentifiedModel, check_dataset, finite_positive
+from .base import IdentifiedModel, check_dataset, check_lm_params, finite_positive, is_int, lm_settings_of
 from .network import ACTIVATIONS, StructuredNetwork
 from .problem import DISCRETISATIONS, build_problem, discrete_signals
 from .training import JointProgress, train_problems
@@ -53,8 +52,6 @@ class SingularInertiaWarning(RuntimeWarning):
     """An identified inertia matrix was (numerically) singular at some samples."""
 
 
-def _is_int(value: Any) -> bool:
-    return isinstance(value, (int, np.integer)) and not isinstance(value, bool)
 
 
 class StructuredModel(IdentifiedModel):
@@ -110,25 +107,15 @@ class StructuredModel(IdentifiedModel):
     def _validate_params(self) -> None:
         hidden = self.hidden
         if (not isinstance(hidden, (tuple, list)) or not hidden
-                or not all(_is_int(h) and 1 <= h <= MAX_HIDDEN_WIDTH for h in hidden)):
+                or not all(is_int(h) and 1 <= h <= MAX_HIDDEN_WIDTH for h in hidden)):
             raise SettingsError(f"hidden must be a non-empty tuple of layer widths 1..{MAX_HIDDEN_WIDTH}, "
                                 f"got {hidden!r}; fix: e.g. hidden=(2,) (the paper's)")
         if self.activation not in ACTIVATIONS:
             raise SettingsError(f"activation must be one of {sorted(ACTIVATIONS)}, got {self.activation!r}")
-        if self.lm is not None and not isinstance(self.lm, LMSettings):
-            raise SettingsError(f"lm must be an LMSettings or None, got {type(self.lm).__name__}; "
-                                "fix: lm=rd.LMSettings(mu=1e-3, ...)")
-        if self.epochs is not None:
-            if not _is_int(self.epochs) or self.epochs < 0:
-                raise SettingsError(f"epochs must be an integer >= 0, got {self.epochs!r}")
-            if self.lm is not None and self.lm.epochs != self.epochs:
-                raise SettingsError(f"epochs={self.epochs} and lm.epochs={self.lm.epochs} disagree; "
-                                    "fix: give the epoch limit once, as epochs= or as lm=LMSettings(epochs=...)")
-        if not _is_int(self.seed) or self.seed < 0:
-            raise SettingsError(f"seed must be an integer >= 0, got {self.seed!r}")
+        check_lm_params(self)
         if not isinstance(self.scaling, (bool, np.bool_)):
             raise SettingsError(f"scaling must be True or False, got {self.scaling!r}")
-        if not _is_int(self.chunk_size) or self.chunk_size < 1:
+        if not is_int(self.chunk_size) or self.chunk_size < 1:
             raise SettingsError(f"chunk_size must be a positive integer, got {self.chunk_size!r}")
         if self.discretisation not in DISCRETISATIONS:
             raise SettingsError(f"discretisation must be one of {list(DISCRETISATIONS)}, "
@@ -137,8 +124,7 @@ class StructuredModel(IdentifiedModel):
     def lm_settings(self) -> LMSettings:
         """The Levenberg–Marquardt settings ``fit`` uses: ``lm`` with ``epochs`` where given."""
         self._validate_params()
-        settings = self.lm or LMSettings()
-        return settings if self.epochs is None else dataclasses.replace(settings, epochs=int(self.epochs))
+        return lm_settings_of(self, LMSettings())
 
     def _check_size(self, n: int, n_samples: int) -> StructuredNetwork:
         """The network for n joints, after checking that training it fits in memory."""
