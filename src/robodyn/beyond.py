@@ -12,7 +12,12 @@ For the PUMA 560 (``docs/paper.md``, findings 4–8):
    mode controller, with the paper's test trajectory beside them;
 3. every model kind (the paper's NIIM and IIM, the rigid-body least-squares model) trained
    on the excitation with both discretisations (``paper``: τ(k); ``zoh``: (τ(k−1) + τ(k))/2),
-   the networks over seeds;
+   the networks over seeds; the physically structured networks (Lagrangian, PDNIIM,
+   PDIIM: :mod:`robodyn.models`) trained on what they need to generalise, ``episodes``
+   short random excitations across the box (:func:`robodyn.identification.episode_excitations`,
+   2 s each, 104 s of motion by default) with ``val_episodes`` more for early stopping,
+   under the first controller only and with "zoh" only (their default; each fit costs a
+   minute, so the Lagrangian model runs ``seeds`` seeds and the PD forms ``pd_seeds``);
 4. every model evaluated on ``paper-test`` and the held-out excitation with every protocol of
    :func:`robodyn.evaluation.evaluate` (one-step skill, torque error, free run, closed loop,
    computed torque, inertia), beside the naive and oracle floors. The multi-step protocols
@@ -37,7 +42,9 @@ __all__ = ["BeyondSettings", "run_beyond"]
 
 CONTROLLERS = ("smc-sat", "smc-sign")
 DISCRETISATIONS = ("paper", "zoh")
-KINDS = ("NIIM", "IIM", "RigidBody")
+KINDS = ("NIIM", "IIM", "RigidBody", "Lagrangian", "PDNIIM", "PDIIM")
+#: The kinds trained on the episodes (the others on the optimised excitation).
+EPISODE_KINDS = ("Lagrangian", "PDNIIM", "PDIIM")
 TESTS = ("paper-test", "held-out excitation")
 
 
@@ -67,6 +74,16 @@ class BeyondSettings:
         Simulated time of each test set (paper-test and the held-out excitation), s.
     controllers, discretisations, kinds : tuple of str
         What is compared (default: all of them).
+    episodes, val_episodes : int
+        Training and validation episodes of the physically structured kinds.
+    episode_period : float
+        Duration of each episode, s.
+    episode_seed : int
+        Seed of the episodes' random excitations.
+    neural_epochs, neural_stride : int
+        LM epochs (with early stopping after 25 failures) and sample stride of those kinds.
+    pd_seeds : int
+        Training seeds of PDNIIM and PDIIM (the Lagrangian model runs ``seeds``).
     """
 
     seeds: int = 3
@@ -82,14 +99,23 @@ class BeyondSettings:
     controllers: tuple[str, ...] = CONTROLLERS
     discretisations: tuple[str, ...] = DISCRETISATIONS
     kinds: tuple[str, ...] = KINDS
+    episodes: int = 52
+    val_episodes: int = 8
+    episode_period: float = 2.0
+    episode_seed: int = 7
+    neural_epochs: int = 150
+    neural_stride: int = 4
+    pd_seeds: int = 1
 
     def __post_init__(self) -> None:
-        for name in ("seeds", "epochs", "harmonics", "train_periods", "starts"):
+        for name in ("seeds", "epochs", "harmonics", "train_periods", "starts", "episodes", "val_episodes",
+                     "neural_epochs", "neural_stride", "pd_seeds"):
             value = getattr(self, name)
             if not isinstance(value, int) or value < 1:
                 raise SettingsError(f"BeyondSettings.{name} must be a positive integer, got {value!r}")
-        if not (self.period > 0 and self.time_budget > 0 and self.test_duration > 0):
-            raise SettingsError("BeyondSettings.period, time_budget and test_duration must be positive (s)")
+        if not (self.period > 0 and self.time_budget > 0 and self.test_duration > 0 and self.episode_period > 0):
+            raise SettingsError("BeyondSettings.period, time_budget, test_duration and episode_period must be "
+                                "positive (s)")
         for name, known in (("controllers", CONTROLLERS), ("discretisations", DISCRETISATIONS), ("kinds", KINDS)):
             chosen = getattr(self, name)
             if not chosen or not set(chosen) <= set(known):
@@ -139,6 +165,14 @@ def _simulations(robot, trajectories: dict, settings: BeyondSettings, n_jobs) ->
     cases += [(ctrl, "held-out excitation", trajectories["held out excitation"], settings.test_duration)
               for ctrl in controllers]
 
+    if set(settings.kinds) & set(EPISODE_KINDS):
+        from .identification import episode_excitations, paper_box
+
+        count = settings.episodes + settings.val_episodes
+        episodes = episode_excitations(paper_box(), count, settings.episode_period, seed=settings.episode_seed)
+        cases += [(controllers[0], f"episode {i}", trajectory, settings.episode_period)
+                  for i, trajectory in enumerate(episodes)]
+
     def run(case):
         ctrl, label, trajectory, duration = case
         return simulate(robot, trajectory, controller_from_name(ctrl, robot), Tp=TP, T=duration, progress=False,
@@ -146,16 +180,24 @@ def _simulations(robot, trajectories: dict, settings: BeyondSettings, n_jobs) ->
 
     data: dict = {ctrl: {} for ctrl in controllers}
     for (ctrl, label, _, _), dataset in zip(cases, parallel_map(run, cases, n_jobs=n_jobs)):
-        data[ctrl][label] = dataset
+        if label.startswith("episode "):
+            part = "episodes" if int(label.split()[1]) < settings.episodes else "val episodes"
+            data[ctrl].setdefault(part, []).append(dataset)
+        else:
+            data[ctrl][label] = dataset
     return data
 
 
 def _make(kind: str, discretisation: str, seed: int, settings: BeyondSettings, robot):
-    from .models import IIM, NIIM
+    from .lm import LMSettings
+    from .models import IIM, NIIM, model_class
     from .models.rigid_body import RigidBody
 
     if kind == "RigidBody":
         return RigidBody(robot=robot, discretisation=discretisation)
+    if kind in EPISODE_KINDS:
+        return model_class(kind)(seed=seed, lm=LMSettings(epochs=settings.neural_epochs, max_fail=25),
+                                 stride=settings.neural_stride, discretisation=discretisation, progress=False)
     cls = NIIM if kind == "NIIM" else IIM
     return cls(seed=seed, epochs=settings.epochs, discretisation=discretisation, progress=False)
 
@@ -222,11 +264,19 @@ def run_beyond(robot, settings: BeyondSettings, *, n_jobs=None, progress=None) -
             floors.setdefault(ctrl, {})[test] = entry
 
     tasks = [(ctrl, d, kind, seed) for ctrl in settings.controllers for d in settings.discretisations
-             for kind in settings.kinds for seed in (range(settings.seeds) if kind != "RigidBody" else [0])]
+             for kind in settings.kinds if kind not in EPISODE_KINDS
+             for seed in (range(settings.seeds) if kind != "RigidBody" else [0])]
+    # the physically structured kinds first: they take longest, so the pool ends together
+    tasks = [(settings.controllers[0], "zoh", kind, seed) for kind in settings.kinds if kind in EPISODE_KINDS
+             for seed in range(settings.seeds if kind == "Lagrangian" else settings.pd_seeds)] + tasks
 
     def fit_and_evaluate(task):
         ctrl, d, kind, seed = task
-        model = _make(kind, d, seed, settings, robot).fit(data[ctrl]["train"])
+        model = _make(kind, d, seed, settings, robot)
+        if kind in EPISODE_KINDS:
+            model.fit(data[ctrl]["episodes"], validation=data[ctrl]["val episodes"])
+        else:
+            model.fit(data[ctrl]["train"])
         full = seed == 0
         out = {"fit_time_s": model.fit_time_}
         for test in TESTS:
@@ -245,7 +295,9 @@ def run_beyond(robot, settings: BeyondSettings, *, n_jobs=None, progress=None) -
         "excitation": excitation,
         "floors": floors,
         "models": models,
-        "protocol": ("trained on the optimised excitation (two periods); evaluated on paper-test and on a held-out "
+        "protocol": ("NIIM, IIM, RigidBody trained on the optimised excitation (two periods); Lagrangian, PDNIIM, "
+                     "PDIIM on short random episodes across the box (settings.episodes, early stopping on "
+                     "settings.val_episodes more), first controller, zoh; evaluated on paper-test and on a held-out "
                      "excitation; skill = Qav / naive Qav per joint; torque error 100·|τ̂ − τ|/|τ| per joint; M error "
                      "relative Frobenius, median along the data; free run: s until 1° of error; closed loop: largest "
                      "deviation (deg) with the model as the plant under the data's controller; computed torque: largest "

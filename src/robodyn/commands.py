@@ -7,9 +7,11 @@ starts any work; then it calls the Python API. :mod:`robodyn.cli` runs them.
 from __future__ import annotations
 
 import argparse
-import os
 from pathlib import Path
 
+from .cli_common import check_output, robot_from_spec
+from .cli_data import add_log_options, add_split_options
+from .cli_motion import cmd_excite, cmd_simulate
 from .errors import SettingsError
 
 __all__ = ["COMMANDS", "build_parser"]
@@ -63,7 +65,7 @@ _positive_float = _number(positive=True)
 
 #: CLI names of the model kinds (robodyn.models.registry.CLI_NAMES, listed here so that
 #: --help needs no import of the models)
-MODEL_CHOICES = ("niim", "iim", "rigid-body")
+MODEL_CHOICES = ("niim", "iim", "rigid-body", "pd-niim", "pd-iim", "lagrangian")
 #: Upper bounds of options that size the work (each refused above with a message naming it)
 MAX_EPOCHS = 10**7
 MAX_SEEDS = 1000
@@ -98,8 +100,16 @@ def build_parser() -> argparse.ArgumentParser:
 
     ex = sub.add_parser("excite", help="optimise a periodic Fourier excitation for identification; write TRAJ.json")
     ex.add_argument("--robot", default="puma560", help=robot_help)
-    ex.add_argument("--harmonics", type=_integer(1, 50), default=5, help="harmonics L per joint (default 5)")
-    ex.add_argument("--period", type=_positive_float, default=10.0, help="period of the excitation, s (default 10)")
+    ex.add_argument("--harmonics", type=_integer(1, 50), default=None,
+                    help="harmonics L per joint (default 5; 3 with --episodes)")
+    ex.add_argument("--period", type=_positive_float, default=None,
+                    help="period of the excitation, s (default 10; 2 with --episodes)")
+    ex.add_argument("--episodes", type=_integer(1, 10_000), default=1,
+                    help="1 (default): one optimised excitation; K > 1: K short random excitations across the "
+                         "box, one episode each (data for the neural kinds)")
+    ex.add_argument("--intensity-min", type=_positive_float, default=0.15,
+                    help="with --episodes: the least share of the speed and acceleration limits an episode uses "
+                         "(each draws one in [this, 1]; default 0.15)")
     ex.add_argument("--seed", type=_integer(0, 2**32 - 1), default=0, help="seed of the random starts")
     ex.add_argument("--starts", type=_integer(1, 1000), default=16, help="optimiser starts (default 16)")
     ex.add_argument("--time-budget", type=_positive_float, default=60.0, help="wall time limit, s (default 60)")
@@ -110,23 +120,38 @@ def build_parser() -> argparse.ArgumentParser:
     ex.add_argument("--q-max-deg", type=float, nargs="+", help="position box, upper ends, degrees (one per joint)")
     ex.add_argument("--out", required=True, help="trajectory file, .json")
 
-    train = sub.add_parser("train", help="train a model on a dataset; write a model file")
-    train.add_argument("--model", required=True, choices=list(MODEL_CHOICES))
-    train.add_argument("--data", required=True, help="training dataset, .npz or .csv")
-    train.add_argument("--val", help="validation dataset for early stopping")
+    train = sub.add_parser("train", help="train a model on a dataset or a log; write a model file")
+    train.add_argument("--model", required=True, choices=list(MODEL_CHOICES),
+                       help="niim, iim: the paper's networks; rigid-body: least squares on the robot's "
+                            "kinematics (needs --robot); pd-niim, pd-iim: the paper's forms with a positive "
+                            "definite inertia; lagrangian: M positive definite, Coriolis from M, gravity "
+                            "from a potential (the neural kind that identifies a robot without its URDF)")
+    train.add_argument("--data", required=True, help="training data: a dataset (.npz, .csv) or a log "
+                                                     "(.csv with --columns, .parquet, a ROS 2 bag)")
+    train.add_argument("--val", help="validation data for early stopping (same kinds as --data)")
+    add_split_options(train)
     train.add_argument("--epochs", type=_integer(1, MAX_EPOCHS), default=None,
-                       help="Levenberg-Marquardt epoch limit (default 1000, the paper's)")
+                       help="Levenberg-Marquardt epoch limit (default 1000, the paper's, for niim/iim; "
+                            "200 for the physically structured kinds)")
     train.add_argument("--seed", type=_integer(0, 2**32 - 1), default=0)
-    train.add_argument("--hidden", type=_integer(1, MAX_HIDDEN), nargs="+", default=[2],
-                       help="hidden layer widths of each sub-network (default: 2)")
+    train.add_argument("--hidden", type=_integer(1, MAX_HIDDEN), nargs="+", default=None,
+                       help="hidden layer widths of each sub-network (default 2 for niim/iim); of the "
+                            "inertia's factor L(q) for pd-niim, pd-iim, lagrangian (default 16)")
+    train.add_argument("--hidden-bias", type=_integer(1, MAX_HIDDEN), nargs="+", default=None,
+                       help="pd-niim, pd-iim: widths of the h (p) network; lagrangian: of the potential "
+                            "V(q) whose gradient is gravity (default 32)")
+    train.add_argument("--stride", type=_integer(1, 1000), default=None,
+                       help="pd-niim, pd-iim, lagrangian: fit every STRIDE-th sample (default 1)")
+    train.add_argument("--friction-law", choices=["none", "viscous", "coulomb", "viscous+coulomb"],
+                       default=None, help="lagrangian: the joint friction terms (default none)")
     train.add_argument("--robot", help="rigid-body: the robot whose kinematics the model uses (" + robot_help + ")")
     train.add_argument("--weighting", choices=["ols", "wls"], default="ols",
                        help="rigid-body: ordinary or weighted (per-joint noise) least squares")
     train.add_argument("--no-friction", action="store_true", help="rigid-body: no viscous and Coulomb columns")
-    train.add_argument("--discretisation", choices=["paper", "zoh"], default="paper",
-                       help="torque input of the discrete model: paper = tau(k) (eqs. 7, 13), "
-                            "zoh = (tau(k-1) + tau(k))/2")
-    train.add_argument("--degrees", action="store_true", help="CSV q columns are in degrees")
+    train.add_argument("--discretisation", choices=["paper", "zoh"], default=None,
+                       help="torque input of the discrete model: paper = tau(k) (eqs. 7, 13; the default of "
+                            "niim, iim, rigid-body), zoh = (tau(k-1) + tau(k))/2 (the default of the others)")
+    add_log_options(train)
     train.add_argument("--out", required=True, help="model file, .npz")
 
     ev = sub.add_parser("evaluate", help="one-step Qav/Qmax of a model on a dataset, with floors")
@@ -134,7 +159,7 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--data", required=True)
     ev.add_argument("--robot", help="the robot that recorded the data (puma560, planar2 or a URDF path), "
                                     "for the oracle floor")
-    ev.add_argument("--degrees", action="store_true", help="CSV q columns are in degrees")
+    add_log_options(ev)
     ev.add_argument("--closed-loop", action="store_true",
                     help="also run the model as the plant under the data's controller along its reference")
     ev.add_argument("--computed-torque", action="store_true",
@@ -148,7 +173,7 @@ def build_parser() -> argparse.ArgumentParser:
     pr = sub.add_parser("predict", help="one-step predictions of a model; write a CSV")
     pr.add_argument("--model", required=True)
     pr.add_argument("--data", required=True)
-    pr.add_argument("--degrees", action="store_true", help="CSV q columns are in degrees")
+    add_log_options(pr)
     pr.add_argument("--out", required=True, help="predictions, .csv: index,q1..qn (rad)")
 
     rep = sub.add_parser("reproduce", help="the whole paper: simulate, train, evaluate, report")
@@ -163,176 +188,64 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-# ------------------------------------------------------------------------------ checks
-
-
-def _check_output(path: str, suffixes: tuple[str, ...], what: str, *inputs) -> None:
-    """An output path of the right kind, not one of the inputs, writable: before any work."""
-    from .io.atomic import check_writable
-
-    if Path(path).suffix.lower() not in suffixes:
-        shown = " or ".join(suffixes)
-        raise SettingsError(f"{path[:80]}: {what} are written as {shown}; fix: name the output with a "
-                            f"{shown} extension")
-    check_writable(path)
-    target = Path(path).resolve()
-    for source in inputs:
-        if source and Path(source).resolve() == target:
-            raise SettingsError(f"{path[:80]}: the output would overwrite the input {source[:80]}; "
-                                "fix: choose another output path")
-
-
-def _robot(spec: str, **kwargs):
-    """A robot from the command line: a built-in name or the path of a URDF file."""
-    from . import robots
-
-    if spec.lower().endswith(".urdf") or os.sep in spec:
-        return robots.from_urdf(spec, **kwargs)
-    if spec == "urdf":
-        raise SettingsError("--robot urdf needs the file: pass --robot PATH.urdf instead")
-    return robots.get(spec, **kwargs)
+# Output checks and the robot of --robot: robodyn.cli_common (check_output, robot_from_spec);
+# simulate and excite: robodyn.cli_motion.
+_check_output = check_output
+_robot = robot_from_spec
 
 
 # ------------------------------------------------------------------------------ verbs
 
 
-def _reference(args, robot):
-    """The reference trajectory and the simulated duration (s) of ``simulate``."""
-    if args.preset:
-        from .paper import DURATION, preset_trajectory
-
-        return preset_trajectory(args.preset), args.duration or DURATION, args.preset
-    from .identification import load_trajectory
-
-    trajectory = load_trajectory(args.trajectory)
-    return trajectory, args.duration or trajectory.period, Path(args.trajectory).name
+#: Options of ``train`` that only some kinds take: option -> kinds
+_KIND_OPTIONS = {
+    "hidden_bias": ("pd-niim", "pd-iim", "lagrangian"), "stride": ("pd-niim", "pd-iim", "lagrangian"),
+    "friction_law": ("lagrangian",), "robot": ("rigid-body",),
+}
 
 
-def _cmd_simulate(args) -> None:
-    import numpy as np
-
-    from .control import controller_from_name
-    from .data import check_output_path
-    from .paper import TP
-    from .simulation import Measurement, simulate
-
-    check_output_path(args.out)
-    if args.plot:
-        _check_output(args.plot, (".png",), "figures", args.out)
-    if args.trajectory:
-        _refuse_same(args.out, args.trajectory)
-    robot = _robot(args.robot, friction=True) if args.friction else _robot(args.robot)
-    trajectory, duration, label = _reference(args, robot)
-    if trajectory.n != robot.n:
-        raise SettingsError(f"the trajectory {label!r} is for a {trajectory.n}-joint robot but robot "
-                            f"{args.robot[:60]!r} has {robot.n} joints; fix: use a trajectory made for this robot "
-                            "('robodyn excite --robot ...')")
-    # The controller's model is the plant's, friction included: without its friction the
-    # PUMA's Coulomb torques (~25 N·m at joint 1) stall it far from the reference.
-    controller = controller_from_name(args.controller, robot)
-    measurement = None
-    if args.noise_deg or args.quantum_deg:
-        measurement = Measurement(noise_std=np.deg2rad(args.noise_deg), quantum=np.deg2rad(args.quantum_deg),
-                                  seed=args.seed)
-    meta = {"controller_name": args.controller, "seed": args.seed}
-    meta["preset" if args.preset else "trajectory_file"] = label
-    dataset = simulate(robot, trajectory, controller, Tp=TP, T=duration, measurement=measurement, meta=meta)
-    dataset.save(args.out)
-    if args.plot:
-        from .report import plot_dataset
-
-        plot_dataset(dataset, trajectory, args.plot, title=f"{label}, {args.controller}")
-    print(f"wrote {args.out}: {dataset.N} samples, {dataset.n} joints, Tp = {dataset.Tp:g} s")
-
-
-def _refuse_same(out: str, source: str) -> None:
-    if Path(out).resolve() == Path(source).resolve():
-        raise SettingsError(f"{out[:80]}: the output would overwrite the input {source[:80]}; "
-                            "fix: choose another output path")
-
-
-def _excitation_limits(args, robot):
-    import numpy as np
-
-    from .identification import ExcitationLimits, limits_from_robot, paper_box
-
-    if (args.q_min_deg is None) != (args.q_max_deg is None):
-        raise SettingsError("--q-min-deg and --q-max-deg go together; fix: give both, one value per joint")
-    if args.q_min_deg is not None:
-        for name, values in (("--q-min-deg", args.q_min_deg), ("--q-max-deg", args.q_max_deg)):
-            if len(values) != robot.n:
-                raise SettingsError(f"{name} has {len(values)} values but the robot has {robot.n} joints; "
-                                    "fix: give one value per joint, in degrees")
-        for j, (lo, hi) in enumerate(zip(args.q_min_deg, args.q_max_deg)):
-            if not hi > lo:
-                raise SettingsError(f"--q-max-deg for joint {j + 1} ({hi:g}°) is not above --q-min-deg ({lo:g}°); "
-                                    "fix: give each joint a box with upper end > lower end")
-        return ExcitationLimits(q_min=tuple(np.deg2rad(args.q_min_deg)), q_max=tuple(np.deg2rad(args.q_max_deg)),
-                                qd_max=(args.qd_max,) * robot.n, qdd_max=(args.qdd_max,) * robot.n)
-    if args.robot == "puma560":
-        # the union of the paper's Table 1 boxes (the PUMA model carries no joint limits)
-        return paper_box(qd_max=args.qd_max, qdd_max=args.qdd_max)
-    try:
-        return limits_from_robot(robot, qd_max=args.qd_max, qdd_max=args.qdd_max)
-    except SettingsError as exc:
-        if "no finite position limits" not in str(exc):
-            raise
-        raise SettingsError(f"robot {args.robot[:60]!r} has joints without position limits; fix: pass a box with "
-                            "--q-min-deg and --q-max-deg (one value per joint, degrees)") from None
-
-
-def _cmd_excite(args) -> None:
-    from .identification import optimise_excitation, save_trajectory
-    from .progress import progress_bar
-
-    _check_output(args.out, (".json",), "trajectories")
-    robot = _robot(args.robot)
-    limits = _excitation_limits(args, robot)
-    with progress_bar(total=args.starts, desc="excite", unit="start", leave=False, disable=None) as bar:
-        def advance(done, total, best):
-            bar.update(done - bar.n)
-            bar.set_postfix(cond=f"{best:.3g}")
-
-        trajectory, info = optimise_excitation(robot, limits, harmonics=args.harmonics, period=args.period,
-                                               starts=args.starts, seed=args.seed,
-                                               time_budget=args.time_budget, progress=advance)
-    save_trajectory(trajectory, args.out, condition_number=info.condition_number, robot=robot.describe(),
-                    limits=limits.describe(), seed=args.seed,
-                    matrix="base regressor (rigid body, armature, viscous, Coulomb columns), SI units, "
-                           "no column scaling, 1000 samples per period")
-    if info.condition_number > 1e3:
-        import sys
-
-        print(f"robodyn: warning: the condition number {info.condition_number:.3g} is high: the limits leave the "
-              "robot little room to move; widen the box or raise --qd-max/--qdd-max", file=sys.stderr)
-    print(f"wrote {args.out}: condition number {info.condition_number:.4g} of the base regressor "
-          f"({info.base.rank} base parameters; the start was {info.start_condition_number:.4g}), "
-          f"{len(info.starts)} starts in {info.wall_time:.1f} s ({info.reason})")
-
-
-def _cmd_train(args) -> None:
-    from .data import load_dataset
+def _make_model(args):
+    """The estimator ``train`` fits, from the options (each checked against the kind)."""
     from .models import model_class
     from .parallel import cli_n_jobs
 
-    _check_output(args.out, (".npz",), "model files", args.data, args.val)
+    for option, kinds in _KIND_OPTIONS.items():
+        if getattr(args, option) is not None and args.model not in kinds:
+            flag = "--" + option.replace("_", "-")
+            raise SettingsError(f"{flag} applies to {', '.join(kinds)}, not to {args.model}; fix: drop {flag}")
     cls = model_class(args.model)
     if args.model == "rigid-body":
         if not args.robot:
             raise SettingsError("a rigid-body model needs the robot's kinematics; fix: pass --robot "
                                 "(puma560, planar2 or the path of a URDF file)")
-        if args.val:
-            raise SettingsError("--val is for the networks' early stopping; a least-squares fit has none; "
-                                "fix: evaluate the model on the validation data instead")
-        robot = _robot(args.robot)
-        model = cls(robot=robot, weighting=args.weighting, viscous=not args.no_friction,
-                    coulomb=not args.no_friction, discretisation=args.discretisation)
-    else:
-        model = cls(hidden=tuple(args.hidden), epochs=args.epochs, seed=args.seed,
-                    discretisation=args.discretisation, n_jobs=cli_n_jobs())
+        if args.val or args.val_fraction is not None or args.val_episodes is not None:
+            raise SettingsError("--val, --val-fraction and --val-episodes are for the networks' early stopping; "
+                                "a least-squares fit has none; fix: evaluate the model on the validation data instead")
+        return cls(robot=_robot(args.robot), weighting=args.weighting, viscous=not args.no_friction,
+                   coulomb=not args.no_friction, discretisation=args.discretisation or "paper")
+    if args.weighting != "ols" or args.no_friction:
+        raise SettingsError("--weighting and --no-friction apply to rigid-body; fix: drop them")
+    if args.model in ("niim", "iim"):
+        return cls(hidden=tuple(args.hidden or (2,)), epochs=args.epochs, seed=args.seed,
+                   discretisation=args.discretisation or "paper", n_jobs=cli_n_jobs())
+    options = {"epochs": args.epochs, "seed": args.seed}
+    if args.hidden:
+        options["hidden"] = tuple(args.hidden)
+    if args.hidden_bias:
+        options["hidden_potential" if args.model == "lagrangian" else "hidden_bias"] = tuple(args.hidden_bias)
+    for name in ("stride", "friction_law", "discretisation"):
+        if getattr(args, name) is not None:
+            options[name] = getattr(args, name)
+    return cls(**options)
+
+
+def _cmd_train(args) -> None:
+    from .cli_data import load_training_data
+
+    _check_output(args.out, (".npz",), "model files", args.data, args.val)
+    model = _make_model(args)
     model._validate_params()
-    data = load_dataset(args.data, degrees=args.degrees)
-    validation = load_dataset(args.val, degrees=args.degrees) if args.val else None
+    data, validation = load_training_data(args)
     model.fit(data) if validation is None else model.fit(data, validation=validation)
     model.save(args.out)
     print(f"wrote {args.out}: {model.kind}, {_training_summary(model)}")
@@ -342,6 +255,9 @@ def _training_summary(model) -> str:
     if hasattr(model, "network_"):
         return (f"{model.network_.n_params} weights per joint, {model.fit_time_:.1f} s; "
                 f"stop: {', '.join(map(str, model.stop_reason_))}")
+    if hasattr(model, "layout_"):
+        return (f"{model.layout_.n_params} weights, {model.n_episodes_} episodes, {model.n_samples_} samples "
+                f"fitted, {model.n_iter_} epochs in {model.fit_time_:.1f} s; stop: {model.stop_reason_}")
     if hasattr(model, "base_parameters_"):
         return (f"{len(model.base_parameters_)} base parameters, condition number of the regressor "
                 f"{getattr(model, 'condition_number_', float('nan')):.3g}, {model.fit_time_:.2f} s")
@@ -349,11 +265,11 @@ def _training_summary(model) -> str:
 
 
 def _load_model_and_data(args):
-    from .data import load_dataset
+    from .cli_data import load_data
     from .models import load_model
 
     model = load_model(args.model)
-    data = load_dataset(args.data, degrees=args.degrees)
+    data = load_data(args.data, args)
     model.check_compatible(data)
     return model, data
 
@@ -429,8 +345,8 @@ def _cmd_reproduce(args) -> None:
 
 
 COMMANDS = {
-    "simulate": _cmd_simulate,
-    "excite": _cmd_excite,
+    "simulate": cmd_simulate,
+    "excite": cmd_excite,
     "train": _cmd_train,
     "evaluate": _cmd_evaluate,
     "predict": _cmd_predict,

@@ -39,6 +39,7 @@ __all__ = [
     "load_dataset",
     "validate_arrays",
     "check_output_path",
+    "join_episodes",
     "UNIFORM_RTOL",
     "UNIFORM_ATOL",
 ]
@@ -309,6 +310,50 @@ class Dataset:
         q = self.q
         return (q[2:] - 2.0 * q[1:-1] + q[:-2]) / self.Tp**2
 
+    @property
+    def episode_starts(self) -> tuple[int, ...]:
+        """The first sample of each episode: ``meta["episodes"]``, or ``(0,)`` for one record.
+
+        Raises
+        ------
+        DataError
+            If ``meta["episodes"]`` does not start at 0, is not strictly increasing, leaves an
+            episode of fewer than 3 samples or points past the end.
+        """
+        starts = self.meta.get("episodes")
+        if starts is None:
+            return (0,)
+        ok = (isinstance(starts, (list, tuple)) and len(starts) >= 1
+              and all(isinstance(s, (int, np.integer)) and not isinstance(s, bool) for s in starts))
+        bounds = np.append(np.asarray(starts if ok else [0], dtype=np.int64), self.N)
+        if not ok or starts[0] != 0 or np.any(np.diff(bounds) < 3):
+            raise DataError(f"{_ARRAY_SOURCE}: meta['episodes'] = {str(starts)[:60]} is not a list of "
+                            f"episode starts (0 first, increasing, each episode ≥ 3 of the {self.N} samples); "
+                            "fix: give the first sample index of each episode, or remove the key")
+        return tuple(int(s) for s in starts)
+
+    def episodes(self) -> list[Dataset]:
+        """The episodes of a dataset that joins several records (``meta["episodes"]``).
+
+        Each is a :meth:`slice` with ``meta`` kept but ``episodes`` removed, and, where the
+        dataset records them, its own ``episode_meta`` entry merged in. A dataset without
+        ``meta["episodes"]`` is one episode: ``[self]``.
+        """
+        starts = self.episode_starts
+        if len(starts) == 1:
+            return [self]
+        bounds = list(starts) + [self.N]
+        per_episode = self.meta.get("episode_meta")
+        out = []
+        for i in range(len(starts)):
+            part = self.slice(bounds[i], bounds[i + 1])
+            meta = {k: v for k, v in self.meta.items() if k not in ("episodes", "episode_meta")}
+            if isinstance(per_episode, list) and len(per_episode) == len(starts) and isinstance(per_episode[i], dict):
+                meta.update(per_episode[i])
+            meta["episode"] = i
+            out.append(Dataset(part.t, part.q, part.tau, meta))
+        return out
+
     def slice(self, start: int | None, stop: int | None) -> Dataset:
         """The samples ``start:stop`` (Python slice semantics) as a new Dataset, meta kept.
 
@@ -325,7 +370,26 @@ class Dataset:
         sel = slice(start, stop)
         t, q, tau = self.t[sel], self.q[sel], self.tau[sel]
         validate_arrays(t, q, tau, source=f"Dataset.slice({start}, {stop})")
-        return Dataset(t, q, tau, dict(self.meta))
+        meta = dict(self.meta)
+        if "episodes" in meta:
+            # the episodes the range touches, renumbered from its first sample
+            first, last, _ = sel.indices(self.N)
+            starts = self.episode_starts
+            inside = [i for i, s in enumerate(starts) if first < s < last]
+            current = max(i for i, s in enumerate(starts) if s <= first)
+            kept = [current] + inside
+            meta["episodes"] = [0] + [starts[i] - first for i in inside]
+            if isinstance(meta.get("episode_meta"), list) and len(meta["episode_meta"]) == len(starts):
+                meta["episode_meta"] = [meta["episode_meta"][i] for i in kept]
+            else:
+                meta.pop("episode_meta", None)
+            if len(kept) == 1:
+                meta.pop("episodes")
+                meta.update(meta.pop("episode_meta", [{}])[0])
+            elif min(np.diff(meta["episodes"] + [last - first])) < 3:
+                raise DataError(f"Dataset.slice({start}, {stop}): the range keeps fewer than 3 samples of an "
+                                "episode; fix: slice at episode boundaries (Dataset.episode_starts)")
+        return Dataset(t, q, tau, meta)
 
     # ---------------------------------------------------------------------- saving
 
@@ -364,6 +428,50 @@ class Dataset:
         The extension is not checked here: use :meth:`save` for that. Raises as :meth:`save`.
         """
         write_csv(path, self.t, self.q, self.tau, _meta_json(self.meta, str(path)))
+
+
+def join_episodes(episodes: list[Dataset], meta: Mapping[str, Any] | None = None) -> Dataset:
+    """One dataset holding several episodes of one robot, with their boundaries.
+
+    The samples are stacked in order on one uniform time grid (``t = t₀ + k·Tp``, so the
+    file formats hold it unchanged); ``meta["episodes"]`` records the first sample of each
+    episode and ``meta["episode_meta"]`` the keys of each episode's meta that differ from
+    the first episode's. :meth:`Dataset.episodes` splits it again, and every model forms
+    q̇ and γ within an episode, never across a seam.
+
+    Parameters
+    ----------
+    episodes : list of Dataset
+        At least one; same n and Tp (relative 1e-6).
+    meta : dict, optional
+        The joined dataset's meta (default: the first episode's).
+
+    Raises
+    ------
+    DataError
+        If the list is empty or the episodes differ in n or Tp.
+    """
+    if not episodes:
+        raise DataError("<argument>: no episodes to join; fix: pass a non-empty list of Datasets")
+    first = episodes[0]
+    for i, e in enumerate(episodes):
+        if e.n != first.n or abs(e.Tp - first.Tp) > UNIFORM_RTOL * first.Tp:
+            raise DataError(f"<argument>: episode {i} has n = {e.n}, Tp = {e.Tp:g} s but episode 0 has "
+                            f"n = {first.n}, Tp = {first.Tp:g} s; fix: join records of one robot at one Tp")
+    parts = [e for ep in episodes for e in ep.episodes()]
+    lengths = [p.N for p in parts]
+    t = float(first.t[0]) + first.Tp * np.arange(sum(lengths))
+    # what all episodes share stays at the top; what differs (each one's reference, its
+    # duration T, ...) goes to episode_meta
+    per_episode = ("episode", "T")
+    shared = {k: v for k, v in parts[0].meta.items()
+              if k not in per_episode and all(k in p.meta and p.meta[k] == v for p in parts[1:])}
+    out_meta = dict(shared if meta is None else meta)
+    out_meta["episodes"] = [int(s) for s in np.concatenate([[0], np.cumsum(lengths)[:-1]])]
+    out_meta["episode_meta"] = [{k: v for k, v in p.meta.items() if k != "episode" and k not in shared}
+                                for p in parts]
+    out_meta["T"] = float(len(t) * first.Tp)
+    return Dataset(t, np.vstack([p.q for p in parts]), np.vstack([p.tau for p in parts]), out_meta)
 
 
 # ------------------------------------------------------------------------- file I/O

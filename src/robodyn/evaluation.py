@@ -336,6 +336,8 @@ def evaluate(model, dataset: Dataset, *, robot=None, oracle_reason: str = "", fr
     _check_model(model)
     dataset = check_dataset(dataset)
     model.check_compatible(dataset)
+    if len(dataset.episode_starts) > 1:
+        return _evaluate_episodes(model, dataset, robot=robot, oracle_reason=oracle_reason)
     q_true = dataset.q[2:]
     with warnings.catch_warnings(record=True) as caught, np.errstate(all="ignore"):
         warnings.simplefilter("always")
@@ -392,4 +394,52 @@ def evaluate(model, dataset: Dataset, *, robot=None, oracle_reason: str = "", fr
     result["beats_naive_Qav"] = (np.isfinite(ours) & (ours < np.asarray(result["naive"]["Qav_deg"]))).tolist()
     if keep_series:
         result["series"] = series
+    return result
+
+
+def _pooled(parts: list[dict], weights: np.ndarray) -> dict:
+    """Qav (sample-weighted mean) and Qmax (max) of the episodes' scores ``parts``."""
+    qav = np.array([p["Qav_deg"] for p in parts], dtype=float)
+    qmax = np.array([p["Qmax_deg"] for p in parts], dtype=float)
+    return {"Qav_deg": (weights @ qav / weights.sum()).tolist(), "Qmax_deg": qmax.max(axis=0).tolist()}
+
+
+def _evaluate_episodes(model, dataset: Dataset, *, robot, oracle_reason: str) -> dict:
+    """:func:`evaluate` of a dataset that joins several episodes: the one-step and torque
+    scores of each episode (γ never across a seam), pooled over all samples; the protocols
+    that follow a reference (free run, closed loop, computed torque) need one record."""
+    parts = [evaluate(model, episode, robot=robot, oracle_reason=oracle_reason, free_run=False)
+             for episode in dataset.episodes()]
+    N = np.array([p["N"] for p in parts], dtype=float)
+    result: dict[str, Any] = _pooled(parts, N)
+    result["naive"] = _pooled([p["naive"] for p in parts], N)
+    if all("oracle" in p for p in parts):
+        result["oracle"] = _pooled([p["oracle"] for p in parts], N)
+        result["oracle"]["discretisation"] = parts[0]["oracle"]["discretisation"]
+    else:
+        result["oracle_unavailable"] = parts[0].get("oracle_unavailable", "the data name no robot")
+    with np.errstate(all="ignore"):
+        result["skill"] = (np.array(result["Qav_deg"]) / np.array(result["naive"]["Qav_deg"])).tolist()
+        # pooled relative RMS torque error: 100·sqrt(Σ‖e‖²)/sqrt(Σ‖τ‖²) from each episode's
+        # RMS error and relative error
+        rms = np.array([p["torque"]["torque_rms_error"] for p in parts], dtype=float)
+        rel = np.array([p["torque"]["torque_rel_rms_pct"] for p in parts], dtype=float) / 100.0
+        rows = np.array([p["torque"]["N"] for p in parts], dtype=float)[:, None]
+        pooled = 100.0 * np.sqrt((rows * rms**2).sum(0) / (rows * (rms / rel) ** 2).sum(0))
+    result["torque"] = {"torque_rel_rms_pct": pooled.tolist(),
+                        "torque_rms_error": np.sqrt((rows * rms**2).sum(0) / rows.sum()).tolist(),
+                        "discretisation": parts[0]["torque"]["discretisation"], "N": int(rows.sum())}
+    result["torque_rel_rms_pct"] = result["torque"]["torque_rel_rms_pct"]
+    result["spd_fraction"] = float(N @ np.array([p["spd_fraction"] for p in parts], dtype=float) / N.sum())
+    result["unavailable"] = {"multi_step": f"the data join {len(parts)} episodes; free run, closed loop and "
+                                           "computed torque follow one reference: evaluate one record"}
+    result["episodes"] = [{"N": p["N"], "skill": p["skill"], "torque_rel_rms_pct": p["torque_rel_rms_pct"]}
+                          for p in parts]
+    result["warnings"] = sorted({w for p in parts for w in p["warnings"]})
+    result["protocol"] = (f"one-step: q(k+1) predicted from measured q(k), q(k-1), tau(k), k = 1..N_e-2 within "
+                          f"each of {len(parts)} episodes, pooled")
+    result["N"] = int(N.sum())
+    result["model"] = model.kind
+    ours_q = np.asarray(result["Qav_deg"], dtype=float)
+    result["beats_naive_Qav"] = (np.isfinite(ours_q) & (ours_q < np.asarray(result["naive"]["Qav_deg"]))).tolist()
     return result

@@ -4,7 +4,8 @@ Units: SI and radians (rad, rad/s, rad/s², N·m, s).
 
 Modules: :mod:`.regressor` (``tau = Y @ pi``, base parameters, condition number),
 :mod:`.fourier` (periodic Fourier trajectories, the limits box), :mod:`.excitation`
-(optimised excitation), :mod:`.trajectory_file` (``TRAJ.json`` files, read as untrusted).
+(optimised excitation), :mod:`.coverage` (many short random episodes across the box),
+:mod:`.trajectory_file` (``TRAJ.json`` files, read as untrusted).
 
 The function :func:`robodyn.identification.regressor.regressor` is not re-exported here:
 its name would shadow its own module (the package keeps module and function names apart).
@@ -16,6 +17,7 @@ its name would shadow its own module (the package keeps module and function name
 (6, 78)
 """
 
+from .coverage import episode_excitations, random_excitation
 from .excitation import (
     ExcitationInfo,
     optimise_excitation,
@@ -37,7 +39,7 @@ from .regressor import (
     parameter_vector,
     pinocchio_model,
 )
-from .trajectory_file import load_trajectory, save_trajectory
+from .trajectory_file import load_trajectories, load_trajectory, save_episodes, save_trajectory
 
 __all__ = [
     "BaseParameters",
@@ -46,14 +48,18 @@ __all__ = [
     "FourierTrajectory",
     "base_parameters",
     "condition_number",
+    "episode_excitations",
     "fourier_basis",
     "limits_from_robot",
+    "load_trajectories",
     "load_trajectory",
     "optimise_excitation",
     "paper_box",
     "parameter_names",
     "parameter_vector",
     "pinocchio_model",
+    "random_excitation",
+    "save_episodes",
     "save_trajectory",
     "structural_base",
     "trajectory_condition_number",

@@ -36,7 +36,9 @@ __all__ = [
     "MAX_DEPTH",
     "MAX_HARMONICS",
     "MAX_JOINTS",
+    "load_trajectories",
     "load_trajectory",
+    "save_episodes",
     "save_trajectory",
 ]
 
@@ -47,6 +49,8 @@ MAX_DEPTH = 16
 #: Most joints, and most harmonics, accepted.
 MAX_JOINTS = 64
 MAX_HARMONICS = 100
+#: Most episodes in one episode set.
+MAX_EPISODES = 10_000
 
 _ROOT = "trajectory"
 
@@ -97,15 +101,15 @@ def _refuse(path: str | os.PathLike[str], problem: str, fix: str) -> DataError:
     return DataError(f"{clean_source(path)}: {problem}; fix: {fix}")
 
 
-def _rows(path: Any, doc: dict, key: str, n: int) -> list[list[float]]:
+def _rows(path: Any, doc: dict, key: str, n: int, root: str = _ROOT) -> list[list[float]]:
     """``doc[key]``: 1 … MAX_HARMONICS rows of n finite numbers."""
-    where = f"{_ROOT}.{key}"
-    rows = get(doc, key, list, source=str(path), root=_ROOT, required=True,
+    where = f"{root}.{key}"
+    rows = get(doc, key, list, source=str(path), root=root, required=True,
                fix=f"set {where} to a list of L rows (one per harmonic) of {n} numbers")
     if not 1 <= len(rows) <= MAX_HARMONICS:
         raise _refuse(path, f"{where} has {len(rows)} rows (harmonics)",
                       f"give 1 … {MAX_HARMONICS} rows")
-    fix = f"give every row of {_ROOT}.a and {_ROOT}.b {n} numbers, one per joint (as q0)"
+    fix = f"give every row of {root}.a and {root}.b {n} numbers, one per joint (as q0)"
     out = []
     for l, row in enumerate(rows):
         if not isinstance(row, list):
@@ -127,26 +131,8 @@ def _kind(value: object) -> str:
     return names.get(type(value), type(value).__name__)
 
 
-def load_trajectory(path: str | os.PathLike[str]) -> FourierTrajectory:
-    """Read a trajectory file written by :func:`save_trajectory` (or by hand), untrusted.
-
-    Parameters
-    ----------
-    path : str or path-like
-
-    Returns
-    -------
-    FourierTrajectory
-
-    Raises
-    ------
-    DataError
-        One line naming the file, the key and the fix: a missing or unreadable file, one
-        larger than :data:`MAX_BYTES`, not UTF-8, not JSON, nested deeper than
-        :data:`MAX_DEPTH`, holding NaN/Infinity or duplicated keys, not an object;
-        ``kind`` not ``"fourier"``; a missing key; wrong types or shapes; non-finite
-        values; ``period <= 0``.
-    """
+def _document(path: str | os.PathLike[str]) -> dict:
+    """The file's JSON object, read within the bounds (see the module docstring)."""
     p = Path(path)
     source = str(path)
     try:
@@ -169,18 +155,101 @@ def load_trajectory(path: str | os.PathLike[str]) -> FourierTrajectory:
     doc = parse_json_object(raw, source=source, where="the file", max_bytes=MAX_BYTES,
                             max_depth=MAX_DEPTH,
                             fix="give a file written by 'robodyn excite' or save_trajectory")
-    common: dict[str, Any] = {"source": source, "root": _ROOT}
-    get(doc, "kind", str, required=True, choices=("fourier",),
-        fix=f'set {_ROOT}.kind to "fourier" (the only trajectory file kind)', **common)
+    return doc
+
+
+def _trajectory(path: Any, doc: dict, root: str) -> FourierTrajectory:
+    """One Fourier trajectory from the object ``doc`` found at ``root`` of the file."""
+    common: dict[str, Any] = {"source": str(path), "root": root}
     period = get(doc, "period", float, required=True, positive=True, **common)
     q0 = get(doc, "q0", "number-list", required=True, **common)
     if not 1 <= len(q0) <= MAX_JOINTS:
-        raise _refuse(path, f"{_ROOT}.q0 has {len(q0)} joints",
+        raise _refuse(path, f"{root}.q0 has {len(q0)} joints",
                       f"give 1 … {MAX_JOINTS} numbers, one per joint")
-    a = _rows(path, doc, "a", len(q0))
-    b = _rows(path, doc, "b", len(q0))
+    a = _rows(path, doc, "a", len(q0), root)
+    b = _rows(path, doc, "b", len(q0), root)
     if len(a) != len(b):
-        raise _refuse(path, f"{_ROOT}.b has {len(b)} rows but {_ROOT}.a has {len(a)}",
+        raise _refuse(path, f"{root}.b has {len(b)} rows but {root}.a has {len(a)}",
                       "give a and b one row per harmonic each")
-    get(doc, "condition_number", float, minimum=1.0, **common)  # null or absent: unknown
     return FourierTrajectory(period=period, q0=tuple(q0), a=a, b=b)  # type: ignore[arg-type]
+
+
+def load_trajectory(path: str | os.PathLike[str]) -> FourierTrajectory:
+    """Read a trajectory file written by :func:`save_trajectory` (or by hand), untrusted.
+
+    Parameters
+    ----------
+    path : str or path-like
+
+    Returns
+    -------
+    FourierTrajectory
+
+    Raises
+    ------
+    DataError
+        One line naming the file, the key and the fix: a missing or unreadable file, one
+        larger than :data:`MAX_BYTES`, not UTF-8, not JSON, nested deeper than
+        :data:`MAX_DEPTH`, holding NaN/Infinity or duplicated keys, not an object;
+        ``kind`` not ``"fourier"`` (an episode set: use :func:`load_trajectories`); a
+        missing key; wrong types or shapes; non-finite values; ``period <= 0``.
+    """
+    doc = _document(path)
+    get(doc, "kind", str, required=True, choices=("fourier",), source=str(path), root=_ROOT,
+        fix=f'set {_ROOT}.kind to "fourier" (one trajectory; an episode set is read by '
+            "load_trajectories)")
+    get(doc, "condition_number", float, minimum=1.0, source=str(path), root=_ROOT)  # null: unknown
+    return _trajectory(path, doc, _ROOT)
+
+
+def load_trajectories(path: str | os.PathLike[str]) -> list[FourierTrajectory]:
+    """Read a trajectory file of either kind: one trajectory, or an episode set.
+
+    An episode set (:func:`save_episodes`) is ``{"kind": "fourier-episodes", "episodes":
+    [{"period", "q0", "a", "b"}, …], …}``; each episode is checked as a trajectory file is
+    (see :func:`load_trajectory`), at most :data:`MAX_EPISODES` of them, all with one n.
+
+    Returns
+    -------
+    list of FourierTrajectory
+        One entry for a ``"fourier"`` file.
+    """
+    doc = _document(path)
+    kind = get(doc, "kind", str, required=True, choices=("fourier", "fourier-episodes"), source=str(path),
+               root=_ROOT, fix=f'set {_ROOT}.kind to "fourier" or "fourier-episodes"')
+    if kind == "fourier":
+        return [_trajectory(path, doc, _ROOT)]
+    items = get(doc, "episodes", list, source=str(path), root=_ROOT, required=True,
+                fix=f"set {_ROOT}.episodes to a list of trajectory objects")
+    if not 1 <= len(items) <= MAX_EPISODES:
+        raise _refuse(path, f"{_ROOT}.episodes has {len(items)} entries", f"give 1 … {MAX_EPISODES} episodes")
+    out = []
+    for i, item in enumerate(items):
+        where = f"{_ROOT}.episodes[{i}]"
+        if not isinstance(item, dict):
+            raise _refuse(path, f"{where} must be an object, got {_kind(item)}",
+                          "give each episode as {\"period\": …, \"q0\": […], \"a\": [[…]], \"b\": [[…]]}")
+        out.append(_trajectory(path, item, where))
+        if out[-1].n != out[0].n:
+            raise _refuse(path, f"{where} has {out[-1].n} joints but episode 0 has {out[0].n}",
+                          "give every episode of a set the same joints")
+    return out
+
+
+def save_episodes(trajectories: list[FourierTrajectory], path: str | os.PathLike[str], **extra: Any) -> Path:
+    """Write several trajectories (one per episode) to one ``.json`` file atomically.
+
+    The file is read back by :func:`load_trajectories`; `extra` as in :func:`save_trajectory`.
+    """
+    if not trajectories or not all(isinstance(t, FourierTrajectory) for t in trajectories):
+        raise SettingsError(f"{path}: an episode set is a non-empty list of FourierTrajectory; fix: pass "
+                            "the trajectories of episode_excitations")
+    if Path(path).suffix.lower() != ".json":
+        raise SettingsError(f"{path}: a trajectory file is JSON; fix: give a name ending in .json")
+    head = {"kind": "fourier-episodes", "count": len(trajectories), **extra}
+    episodes = [{k: v for k, v in t.to_json_dict().items() if k in ("period", "q0", "a", "b")}
+                for t in trajectories]
+    lines = [f" {dumps_json(k)}: {dumps_json(v)}" for k, v in head.items()]
+    lines.append(' "episodes": [\n' + ",\n".join(f"  {dumps_json(e)}" for e in episodes) + "\n ]")
+    text = "{\n" + ",\n".join(lines) + "\n}\n"
+    return atomic_write(path, lambda f: f.write(text), text=True)

@@ -7,6 +7,11 @@ across the joint box). Each episode is a :class:`~robodyn.data.Dataset` of its o
 discrete signals (:mod:`robodyn.discretisation`: q(k), q̇(k), γ(k) and the torque input, for
 k = 1 … N−2) are formed inside each episode and only then stacked, so no γ(k) or q̇(k) ever
 uses samples of two episodes: the seam between two records is not a motion.
+
+With ``filter=`` (:class:`~robodyn.filtering.FilterSettings`) each episode is filtered on
+its own (:func:`robodyn.filtering.filtered_signals`) and ``q_prev`` is the q(k−1) that the
+filtered backward velocity implies, q(k) − Tp·q̇_b(k) (q̇_b the "paper" velocity, which the
+"zoh" one is q̇_b + (Tp/2) γ): what :func:`robodyn.discretisation.predict_gamma` needs.
 """
 
 from __future__ import annotations
@@ -18,6 +23,7 @@ import numpy as np
 from ..data import Dataset
 from ..discretisation import check_discretisation, torque_input, velocity
 from ..errors import DataError
+from ..filtering import FilterSettings, filtered_signals
 from .base import TP_RTOL, check_dataset
 
 __all__ = ["EpisodeSignals", "as_episodes", "episode_signals"]
@@ -27,16 +33,24 @@ MAX_EPISODES = 100_000
 
 
 def as_episodes(data, what: str = "dataset") -> list[Dataset]:
-    """``data`` as a non-empty list of Datasets: one Dataset, or a list or tuple of them."""
-    if isinstance(data, (list, tuple)):
-        if not data:
-            raise DataError(f"<argument>: {what} is an empty list; fix: pass one Dataset or a list of "
-                            "Datasets (one per episode)")
-        if len(data) > MAX_EPISODES:
-            raise DataError(f"<argument>: {what} has {len(data)} episodes (at most {MAX_EPISODES}); "
+    """``data`` as a non-empty list of single-episode Datasets.
+
+    ``data`` is one Dataset or a list or tuple of them; a Dataset that joins several
+    episodes (``meta["episodes"]``, :func:`robodyn.data.join_episodes`) counts as its
+    episodes.
+    """
+    items = list(data) if isinstance(data, (list, tuple)) else [data]
+    if not items:
+        raise DataError(f"<argument>: {what} is an empty list; fix: pass one Dataset or a list of "
+                        "Datasets (one per episode)")
+    out: list[Dataset] = []
+    for i, d in enumerate(items):
+        label = what if not isinstance(data, (list, tuple)) else f"{what}[{i}]"
+        out.extend(check_dataset(d, label).episodes())
+        if len(out) > MAX_EPISODES:
+            raise DataError(f"<argument>: {what} has more than {MAX_EPISODES} episodes; "
                             "fix: join short records of one run before fitting")
-        return [check_dataset(d, f"{what}[{i}]") for i, d in enumerate(data)]
-    return [check_dataset(data, what)]
+    return out
 
 
 @dataclass(frozen=True)
@@ -79,17 +93,22 @@ class EpisodeSignals:
 
 
 def episode_signals(episodes: list[Dataset], discretisation: str, *, n: int | None = None,
-                    Tp: float | None = None, what: str = "dataset") -> EpisodeSignals:
+                    Tp: float | None = None, what: str = "dataset",
+                    filter: FilterSettings | None = None) -> EpisodeSignals:  # noqa: A002
     """The stacked discrete signals of ``episodes`` (see the module).
 
     Every episode must have the same number of joints and sampling time as the first (or
     as ``n``, ``Tp`` where given: validation data are checked against the training data).
+    ``filter`` (default none: the raw signals, exactly) filters each episode on its own.
 
     Raises
     ------
     DataError
         Naming the episode and the fix where n or Tp differ.
+    SettingsError
+        A cut-off at or above the Nyquist frequency, a window longer than an episode.
     """
+    raw = filter is None or filter.kind == "none"
     d = check_discretisation(discretisation)
     n = episodes[0].n if n is None else int(n)
     Tp = episodes[0].Tp if Tp is None else float(Tp)
@@ -102,8 +121,14 @@ def episode_signals(episodes: list[Dataset], discretisation: str, *, n: int | No
         if abs(data.Tp - Tp) > TP_RTOL * Tp:
             raise DataError(f"<argument>: {label} has Tp = {data.Tp:g} s but the training data {Tp:g} s "
                             f"(relative tolerance {TP_RTOL:g}); fix: resample the episodes to one Tp")
-        q = data.q
-        parts.append((q[1:-1], q[:-2], velocity(q, Tp, d), data.gamma(), torque_input(data.tau, d),
-                      np.full(data.N - 2, index, dtype=np.int64)))
+        index_column = np.full(data.N - 2, index, dtype=np.int64)
+        if raw:
+            q = data.q
+            parts.append((q[1:-1], q[:-2], velocity(q, Tp, d), data.gamma(), torque_input(data.tau, d),
+                          index_column))
+            continue
+        q_k, qd, gamma, tau = filtered_signals(data, filter, d)
+        backward = qd if d == "paper" else qd - 0.5 * Tp * gamma
+        parts.append((q_k, q_k - Tp * backward, qd, gamma, tau, index_column))
     stacked = [np.ascontiguousarray(np.concatenate(arrays)) for arrays in zip(*parts)]
     return EpisodeSignals(*stacked, n=n, Tp=Tp, lengths=tuple(int(e.N) for e in episodes))

@@ -46,9 +46,18 @@ class Signals:
 
 
 def discrete_signals(dataset: Dataset, discretisation: str = "paper") -> Signals:
-    """q(k), q(k−1), γ(k) and the torque input for k = 1 … N−2 (see :class:`Signals`)."""
-    q = dataset.q
-    return Signals(q[1:-1], q[:-2], dataset.gamma(), torque_input(dataset.tau, discretisation))
+    """q(k), q(k−1), γ(k) and the torque input for k = 1 … N−2 (see :class:`Signals`).
+
+    A dataset of several episodes (``meta["episodes"]``) gives each episode's rows,
+    stacked: no γ(k) uses samples of two episodes.
+    """
+    parts = []
+    for episode in dataset.episodes():
+        q = episode.q
+        parts.append((q[1:-1], q[:-2], episode.gamma(), torque_input(episode.tau, discretisation)))
+    if len(parts) == 1:
+        return Signals(*parts[0])
+    return Signals(*(np.vstack(column) for column in zip(*parts)))
 
 
 def _range_scaling(values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -30,6 +30,9 @@ CLI_NAMES: dict[str, str] = {
     "niim": "NIIM",
     "iim": "IIM",
     "rigid-body": "RigidBody",
+    "pd-niim": "PDNIIM",
+    "pd-iim": "PDIIM",
+    "lagrangian": "Lagrangian",
 }
 
 

@@ -54,6 +54,16 @@ class SingularInertiaWarning(RuntimeWarning):
 
 
 
+def _one_dataset(data, what: str = "dataset") -> Dataset:
+    """A Dataset, or a list of them joined with their boundaries kept."""
+    if isinstance(data, (list, tuple)):
+        from ..data import join_episodes
+        from .episodes import as_episodes
+
+        return join_episodes(as_episodes(data, what))
+    return check_dataset(data, what)
+
+
 class StructuredModel(IdentifiedModel):
     """Common machinery of NIIM and IIM. Use :class:`NIIM` or :class:`IIM`.
 
@@ -144,9 +154,10 @@ class StructuredModel(IdentifiedModel):
 
         Parameters
         ----------
-        dataset : Dataset
-            Training data, N ≥ 3 samples.
-        validation : Dataset, optional
+        dataset : Dataset or list of Dataset
+            Training data, N ≥ 3 samples; several episodes (a list, or a dataset joining
+            them) give each its own q̇ and γ, never across a seam.
+        validation : Dataset or list of Dataset, optional
             Enables early stopping after ``lm.max_fail`` epochs without improvement of the
             validation loss; the best-validation weights are kept.
 
@@ -154,10 +165,10 @@ class StructuredModel(IdentifiedModel):
         -------
         self
         """
-        dataset = check_dataset(dataset)
+        dataset = _one_dataset(dataset)
         settings = self.lm_settings()
         if validation is not None:
-            validation = check_dataset(validation, "validation")
+            validation = _one_dataset(validation, "validation")
             try:
                 self.check_compatible(validation, n=dataset.n, Tp=dataset.Tp)
             except ValueError as exc:

@@ -1,0 +1,193 @@
+"""The verbs that make motion: ``simulate`` (a dataset from a reference) and ``excite``
+(excitation trajectories: one optimised, or many short random episodes).
+
+Units: SI and radians inside; the box options of ``excite`` in degrees (they say so).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from .cli_common import check_output, refuse_same, robot_from_spec
+from .errors import SettingsError
+
+__all__ = ["cmd_excite", "cmd_simulate"]
+
+
+def _reference(args, robot):
+    """The reference trajectory and the simulated duration (s) of ``simulate``."""
+    if args.preset:
+        from .paper import DURATION, preset_trajectory
+
+        return preset_trajectory(args.preset), args.duration or DURATION, args.preset
+    from .identification import load_trajectories
+
+    trajectories = load_trajectories(args.trajectory)
+    if len(trajectories) > 1:
+        return trajectories, args.duration, Path(args.trajectory).name
+    return trajectories[0], args.duration or trajectories[0].period, Path(args.trajectory).name
+
+
+def cmd_simulate(args) -> None:
+    import numpy as np
+
+    from .control import controller_from_name
+    from .data import check_output_path
+    from .paper import TP
+    from .simulation import Measurement, simulate
+
+    check_output_path(args.out)
+    if args.plot:
+        check_output(args.plot, (".png",), "figures", args.out)
+    if args.trajectory:
+        refuse_same(args.out, args.trajectory)
+    robot = robot_from_spec(args.robot, friction=True) if args.friction else robot_from_spec(args.robot)
+    trajectory, duration, label = _reference(args, robot)
+    if isinstance(trajectory, list):
+        return _simulate_episodes(args, robot, trajectory, duration, label)
+    if trajectory.n != robot.n:
+        raise SettingsError(f"the trajectory {label!r} is for a {trajectory.n}-joint robot but robot "
+                            f"{args.robot[:60]!r} has {robot.n} joints; fix: use a trajectory made for this robot "
+                            "('robodyn excite --robot ...')")
+    # The controller's model is the plant's, friction included: without its friction the
+    # PUMA's Coulomb torques (~25 N·m at joint 1) stall it far from the reference.
+    controller = controller_from_name(args.controller, robot)
+    measurement = None
+    if args.noise_deg or args.quantum_deg:
+        measurement = Measurement(noise_std=np.deg2rad(args.noise_deg), quantum=np.deg2rad(args.quantum_deg),
+                                  seed=args.seed)
+    meta = {"controller_name": args.controller, "seed": args.seed}
+    meta["preset" if args.preset else "trajectory_file"] = label
+    dataset = simulate(robot, trajectory, controller, Tp=TP, T=duration, measurement=measurement, meta=meta)
+    dataset.save(args.out)
+    if args.plot:
+        from .report import plot_dataset
+
+        plot_dataset(dataset, trajectory, args.plot, title=f"{label}, {args.controller}")
+    print(f"wrote {args.out}: {dataset.N} samples, {dataset.n} joints, Tp = {dataset.Tp:g} s")
+
+
+def _simulate_episodes(args, robot, trajectories: list, duration, label: str) -> None:
+    """``simulate`` of an episode set: each episode from its own reference, joined into one
+    dataset whose meta keeps the boundaries (``robodyn.data.join_episodes``)."""
+    import numpy as np
+
+    from .control import controller_from_name
+    from .data import join_episodes
+    from .paper import TP
+    from .parallel import cli_n_jobs, parallel_map
+    from .progress import progress_bar
+    from .simulation import Measurement, simulate
+
+    if trajectories[0].n != robot.n:
+        raise SettingsError(f"the episodes of {label!r} are for a {trajectories[0].n}-joint robot but robot "
+                            f"{args.robot[:60]!r} has {robot.n} joints; fix: make them for this robot "
+                            "('robodyn excite --robot ... --episodes K')")
+    if args.plot:
+        raise SettingsError("--plot draws one reference; fix: drop --plot for an episode set "
+                            "(or simulate one episode's trajectory file)")
+    controller = controller_from_name(args.controller, robot)
+
+    def run(index: int):
+        measurement = None
+        if args.noise_deg or args.quantum_deg:
+            measurement = Measurement(noise_std=np.deg2rad(args.noise_deg), quantum=np.deg2rad(args.quantum_deg),
+                                      seed=[args.seed, index])
+        trajectory = trajectories[index]
+        meta = {"controller_name": args.controller, "seed": args.seed, "trajectory_file": label,
+                "trajectory_episode": index}
+        return simulate(robot, trajectory, controller, Tp=TP, T=duration or trajectory.period,
+                        measurement=measurement, meta=meta, progress=False)
+
+    with progress_bar(total=len(trajectories), desc="simulate", unit="episode", leave=False, disable=None) as bar:
+        episodes = parallel_map(run, range(len(trajectories)), n_jobs=cli_n_jobs(),
+                                poll=lambda k: bar.update(k - bar.n))
+    dataset = join_episodes(episodes)
+    dataset.save(args.out)
+    print(f"wrote {args.out}: {len(episodes)} episodes, {dataset.N} samples in all, {dataset.n} joints, "
+          f"Tp = {dataset.Tp:g} s")
+
+
+def _excitation_limits(args, robot):
+    import numpy as np
+
+    from .identification import ExcitationLimits, limits_from_robot, paper_box
+
+    if (args.q_min_deg is None) != (args.q_max_deg is None):
+        raise SettingsError("--q-min-deg and --q-max-deg go together; fix: give both, one value per joint")
+    if args.q_min_deg is not None:
+        for name, values in (("--q-min-deg", args.q_min_deg), ("--q-max-deg", args.q_max_deg)):
+            if len(values) != robot.n:
+                raise SettingsError(f"{name} has {len(values)} values but the robot has {robot.n} joints; "
+                                    "fix: give one value per joint, in degrees")
+        for j, (lo, hi) in enumerate(zip(args.q_min_deg, args.q_max_deg)):
+            if not hi > lo:
+                raise SettingsError(f"--q-max-deg for joint {j + 1} ({hi:g}°) is not above --q-min-deg ({lo:g}°); "
+                                    "fix: give each joint a box with upper end > lower end")
+        return ExcitationLimits(q_min=tuple(np.deg2rad(args.q_min_deg)), q_max=tuple(np.deg2rad(args.q_max_deg)),
+                                qd_max=(args.qd_max,) * robot.n, qdd_max=(args.qdd_max,) * robot.n)
+    if args.robot == "puma560":
+        # the union of the paper's Table 1 boxes (the PUMA model carries no joint limits)
+        return paper_box(qd_max=args.qd_max, qdd_max=args.qdd_max)
+    try:
+        return limits_from_robot(robot, qd_max=args.qd_max, qdd_max=args.qdd_max)
+    except SettingsError as exc:
+        if "no finite position limits" not in str(exc):
+            raise
+        raise SettingsError(f"robot {args.robot[:60]!r} has joints without position limits; fix: pass a box with "
+                            "--q-min-deg and --q-max-deg (one value per joint, degrees)") from None
+
+
+def _excite_episodes(args, robot, limits) -> None:
+    import time
+
+    from .identification import episode_excitations, save_episodes
+    from .identification.coverage import episodes_condition_number
+
+    if not args.intensity_min <= 1:
+        raise SettingsError(f"--intensity-min {args.intensity_min:g} is above 1; fix: give a share in (0, 1]")
+    started = time.perf_counter()
+    period, harmonics = args.period or 2.0, args.harmonics or 3
+    trajectories = episode_excitations(limits, args.episodes, period, seed=args.seed, harmonics=harmonics,
+                                       intensity_min=args.intensity_min)
+    # how well the set identifies the rigid body, all episodes' regressors stacked
+    cond = episodes_condition_number(robot, trajectories, limits)
+    save_episodes(trajectories, args.out, seed=args.seed, harmonics=harmonics, period=period,
+                  intensity_min=args.intensity_min, robot=robot.describe(), limits=limits.describe(),
+                  condition_number=cond, matrix="base regressor (rigid body, armature, viscous, Coulomb "
+                  "columns) of all episodes stacked, SI units, no column scaling, 200 samples per episode")
+    print(f"wrote {args.out}: {args.episodes} random episodes of {period:g} s ({args.episodes * period:g} s of "
+          f"motion, {harmonics} harmonics, seed {args.seed}); condition number of the stacked base regressor "
+          f"{cond:.4g}; {time.perf_counter() - started:.1f} s")
+
+
+def cmd_excite(args) -> None:
+    from .identification import optimise_excitation, save_trajectory
+    from .progress import progress_bar
+
+    check_output(args.out, (".json",), "trajectories")
+    robot = robot_from_spec(args.robot)
+    limits = _excitation_limits(args, robot)
+    if args.episodes > 1:
+        return _excite_episodes(args, robot, limits)
+    args.period, args.harmonics = args.period or 10.0, args.harmonics or 5
+    with progress_bar(total=args.starts, desc="excite", unit="start", leave=False, disable=None) as bar:
+        def advance(done, total, best):
+            bar.update(done - bar.n)
+            bar.set_postfix(cond=f"{best:.3g}")
+
+        trajectory, info = optimise_excitation(robot, limits, harmonics=args.harmonics, period=args.period,
+                                               starts=args.starts, seed=args.seed,
+                                               time_budget=args.time_budget, progress=advance)
+    save_trajectory(trajectory, args.out, condition_number=info.condition_number, robot=robot.describe(),
+                    limits=limits.describe(), seed=args.seed,
+                    matrix="base regressor (rigid body, armature, viscous, Coulomb columns), SI units, "
+                           "no column scaling, 1000 samples per period")
+    if info.condition_number > 1e3:
+        import sys
+
+        print(f"robodyn: warning: the condition number {info.condition_number:.3g} is high: the limits leave the "
+              "robot little room to move; widen the box or raise --qd-max/--qdd-max", file=sys.stderr)
+    print(f"wrote {args.out}: condition number {info.condition_number:.4g} of the base regressor "
+          f"({info.base.rank} base parameters; the start was {info.start_condition_number:.4g}), "
+          f"{len(info.starts)} starts in {info.wall_time:.1f} s ({info.reason})")
