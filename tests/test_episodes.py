@@ -15,9 +15,10 @@ import robodyn as rd
 from robodyn.cli import main
 from robodyn.data import Dataset, join_episodes
 from robodyn.errors import DataError
-from robodyn.identification import (episode_excitations, load_trajectories, load_trajectory, paper_box,
+from robodyn.identification import (ExcitationLimits, episode_excitations, load_trajectories, load_trajectory, paper_box,
                                     save_episodes)
 from robodyn.models.problem import discrete_signals
+from robodyn.models.rigid_body import RigidBody
 
 
 def run(capsys, argv) -> tuple[int, str, str]:
@@ -82,7 +83,7 @@ def test_no_gamma_across_the_seam():
 @pytest.fixture(scope="module")
 def planar_episodes():
     robot = rd.robots.planar2()
-    box = rd.identification.ExcitationLimits(q_min=(-1.0, -1.5), q_max=(1.0, 1.5), qd_max=(2.0, 2.0),
+    box = ExcitationLimits(q_min=(-1.0, -1.5), q_max=(1.0, 1.5), qd_max=(2.0, 2.0),
                                              qdd_max=(10.0, 10.0))
     controller = rd.SlidingMode(robot, switching="saturation")
     trajectories = episode_excitations(box, 4, 1.0, seed=3)
@@ -98,7 +99,7 @@ def test_niim_on_a_list_equals_niim_on_the_joined_dataset(planar_episodes):
 
 def test_evaluate_pools_the_episodes_by_samples(planar_episodes):
     robot, episodes = planar_episodes
-    model = rd.models.rigid_body.RigidBody(robot=robot, discretisation="zoh").fit(episodes[0])
+    model = RigidBody(robot=robot, discretisation="zoh").fit(episodes[0])
     pooled = rd.evaluate(model, join_episodes(episodes), robot=robot)
     each = [rd.evaluate(model, e, robot=robot, free_run=False) for e in episodes]
     weights = np.array([e["N"] for e in each], dtype=float)
@@ -174,3 +175,14 @@ def test_train_refuses_options_of_other_kinds(tmp_path, capsys, argv, match):
     code, out, err = run(capsys, ["train", *argv, "--data", tmp_path / "d.npz", "--out", tmp_path / "m.npz"])
     assert code == 2 and match in err and err.count("\n") == 1 and "fix:" in err
     assert not (tmp_path / "m.npz").exists()
+
+
+def test_train_warns_when_the_model_is_no_use_and_not_when_it_is(planar_episodes, tmp_path, capsys):
+    _, episodes = planar_episodes
+    join_episodes(episodes).save(tmp_path / "d.npz")
+    code, _, err = run(capsys, ["train", "--model", "niim", "--epochs", "1", "--data", tmp_path / "d.npz",
+                                "--out", tmp_path / "niim.npz"])
+    assert code == 0 and "robodyn: warning: on the training data, the model loses to the naive predictor" in err
+    code, _, err = run(capsys, ["train", "--model", "rigid-body", "--robot", "planar2", "--discretisation", "zoh",
+                                "--data", tmp_path / "d.npz", "--out", tmp_path / "rb.npz"])
+    assert code == 0 and "warning" not in err, err

@@ -7,6 +7,7 @@ starts any work; then it calls the Python API. :mod:`robodyn.cli` runs them.
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
 from .cli_common import check_output, robot_from_spec
@@ -249,6 +250,22 @@ def _cmd_train(args) -> None:
     model.fit(data) if validation is None else model.fit(data, validation=validation)
     model.save(args.out)
     print(f"wrote {args.out}: {model.kind}, {_training_summary(model)}")
+    _training_warnings(model, data if validation is None else validation,
+                       "validation" if validation is not None else "training")
+
+
+def _training_warnings(model, data, which: str) -> None:
+    """What a person should know before using the model, judged on ``data`` (one step and
+    torque only: the quick protocols), printed as warning lines."""
+    import warnings
+
+    from .evaluation import advice, evaluate
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        scores = evaluate(model, data, free_run=False, inertia=False, robot=None, oracle_reason="not needed")
+    for line in advice(scores):
+        print(f"robodyn: warning: on the {which} data, {line}", file=sys.stderr)
 
 
 def _training_summary(model) -> str:

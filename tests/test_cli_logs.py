@@ -1,0 +1,114 @@
+"""A robot's own logs through the command line: ``train`` and ``evaluate`` read CSV (with a
+column mapping), Parquet and ROS 2 bags written by the real libraries, print the loader's
+warnings, and refuse bad logs with one line, exit 2 and nothing written.
+
+Units: t s, q rad (deg where a log says so), τ N·m.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from test_logs import MAPPING, robot_csv, write_bag, write_parquet
+
+import robodyn as rd
+from robodyn.identification import FourierTrajectory
+from robodyn.models.rigid_body import RigidBody
+from robodyn.cli import main
+
+
+def run(capsys, argv) -> tuple[int, str, str]:
+    code = main([str(a) for a in argv])
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+@pytest.fixture(scope="module")
+def planar_log():
+    """10 s of the two-link arm on a Fourier excitation, as a logger would stamp it."""
+    robot = rd.robots.planar2()
+    trajectory = FourierTrajectory.from_coefficients(
+        5.0, [0.2, -0.3], np.array([[0.3, 0.2], [0.1, -0.2], [0.15, 0.1], [-0.05, 0.1]]))
+    data = rd.simulate(robot, trajectory, rd.SlidingMode(robot, switching="saturation"), T=10.0, progress=False)
+    return data
+
+
+def fit_from_cli(capsys, tmp_path, data_args):
+    model = tmp_path / "rb.npz"
+    code, out, err = run(capsys, ["train", "--model", "rigid-body", "--robot", "planar2", "--discretisation", "zoh",
+                                  *data_args, "--out", model])
+    assert code == 0, err
+    return rd.load_model(model), out, err
+
+
+def test_csv_log_with_a_mapping_and_jitter_trains_and_evaluates(planar_log, tmp_path, capsys):
+    rng = np.random.default_rng(0)
+    t = planar_log.t + rng.uniform(-1e-5, 1e-5, planar_log.N)  # 10 µs of stamp jitter
+    path = tmp_path / "log.csv"
+    robot_csv(path, t, planar_log.q, planar_log.tau)
+    code, _, err = run(capsys, ["train", "--model", "rigid-body", "--robot", "planar2", "--data", path,
+                                "--columns", MAPPING, "--out", tmp_path / "x.npz"])
+    assert code == 2 and "--resample" in err and not (tmp_path / "x.npz").exists()  # not uniform: says how
+    model, _, _ = fit_from_cli(capsys, tmp_path, ["--data", path, "--columns", MAPPING, "--resample", "0.01"])
+    # resampled by spline from stamps 10 µs off: on the clean record the torque is still within 1 %
+    scores = rd.evaluate(model, planar_log, robot=rd.robots.planar2(), free_run=False, inertia=False)
+    assert max(scores["torque_rel_rms_pct"]) < 1.0, scores["torque_rel_rms_pct"]
+    code, out, err = run(capsys, ["evaluate", "--model", tmp_path / "rb.npz", "--data", path, "--columns", MAPPING,
+                                  "--resample", "0.01", "--robot", "planar2", "--no-free-run"])
+    assert code == 0, err
+    assert "torque error (%)" in out
+
+
+def test_parquet_log_trains_like_its_csv(planar_log, tmp_path, capsys):
+    path = tmp_path / "log.parquet"
+    write_parquet(path, planar_log.t, planar_log.q, planar_log.tau)
+    model, _, _ = fit_from_cli(capsys, tmp_path, ["--data", path, "--columns", MAPPING])
+    direct = RigidBody(robot="planar2", discretisation="zoh").fit(planar_log)
+    np.testing.assert_allclose(model.base_parameters_, direct.base_parameters_, rtol=1e-9, atol=1e-12)
+
+
+def test_bag_log_trains_with_its_topic(planar_log, tmp_path, capsys):
+    path = tmp_path / "bag"
+    write_bag(path, planar_log.t, planar_log.q, planar_log.tau, topic="/arm/joint_states")
+    model, _, _ = fit_from_cli(capsys, tmp_path, ["--data", path, "--topic", "/arm/joint_states"])
+    direct = RigidBody(robot="planar2", discretisation="zoh").fit(planar_log)
+    np.testing.assert_allclose(model.base_parameters_, direct.base_parameters_, rtol=1e-6, atol=1e-9)
+    code, _, err = run(capsys, ["train", "--model", "rigid-body", "--robot", "planar2", "--data", path,
+                                "--topic", "/nope", "--out", tmp_path / "y.npz"])
+    assert code == 2 and "/arm/joint_states" in err and err.count("\n") == 1  # lists the topics found
+    assert not (tmp_path / "y.npz").exists()
+
+
+def test_a_log_with_a_gap_becomes_episodes(planar_log, tmp_path, capsys):
+    keep = np.ones(planar_log.N, dtype=bool)
+    keep[400:410] = False  # 0.1 s missing: split, not bridged
+    path = tmp_path / "gap.csv"
+    robot_csv(path, planar_log.t[keep], planar_log.q[keep], planar_log.tau[keep])
+    model, _, _ = fit_from_cli(capsys, tmp_path, ["--data", path, "--columns", MAPPING])
+    assert model.n_samples_ == keep.sum()
+    code, out, err = run(capsys, ["evaluate", "--model", tmp_path / "rb.npz", "--data", path, "--columns", MAPPING,
+                                  "--robot", "planar2"])
+    assert code == 0, err
+    assert "within each of 2 episodes" in out
+
+
+@pytest.mark.parametrize("extra, needle", [
+    (["--columns", "t=time,q=pos{i},tau=joint{i}_effort"], "columns found: 'time'"),
+    (["--columns", "t=time,q=joint{i}_pos,tau=joint{i}_effort", "--resample", "0.05"], "coarser"),
+    (["--columns", "t=time,q=joint{i}_pos,tau=joint{i}_effort", "--resample", "-1"], "--resample"),
+    ([], "--columns t=time"),  # a foreign header without a mapping: the message shows the option
+])
+def test_bad_logs_are_one_line_exit_2_nothing_written(planar_log, tmp_path, capsys, extra, needle):
+    path = tmp_path / "log.csv"
+    robot_csv(path, planar_log.t, planar_log.q, planar_log.tau)
+    code, _, err = run(capsys, ["train", "--model", "rigid-body", "--robot", "planar2", "--data", path, *extra,
+                                "--out", tmp_path / "m.npz"])
+    assert code == 2 and needle in err and err.count("\n") == 1 and "fix" in err, err
+    assert not (tmp_path / "m.npz").exists()
+
+
+def test_degrees_read_as_radians_is_a_printed_warning(planar_log, tmp_path, capsys):
+    path = tmp_path / "deg.csv"
+    robot_csv(path, planar_log.t, planar_log.q, planar_log.tau, q_scale=180 / np.pi * 20)  # 20 turns: degrees
+    _, _, err = fit_from_cli(capsys, tmp_path, ["--data", path, "--columns", MAPPING])
+    assert err.startswith("robodyn: warning:") and "degrees" in err
