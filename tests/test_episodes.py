@@ -155,10 +155,11 @@ def test_cli_excite_simulate_train_evaluate_on_episodes(tmp_path, capsys):
     assert data.episode_starts == (0, 100, 200, 300, 400, 500)
     code, out, err = run(capsys, ["train", "--model", "lagrangian", "--data", tmp_path / "train.npz",
                                   "--val-episodes", "-1", "--epochs", "3", "--hidden", "4", "--hidden-bias", "4",
-                                  "--out", tmp_path / "lag.npz"])
+                                  "--target", "acceleration", "--out", tmp_path / "lag.npz"])
     assert code == 0, err
     model = rd.load_model(tmp_path / "lag.npz")
     assert model.kind == "Lagrangian" and model.n_episodes_ == 5 and model.hidden == (4,)
+    assert model.hidden_potential == (4,) and model.target == "acceleration"
     code, out, err = run(capsys, ["evaluate", "--model", tmp_path / "lag.npz", "--data", tmp_path / "train.npz"])
     assert code == 0, err
     assert "within each of 6 episodes" in out
@@ -166,6 +167,7 @@ def test_cli_excite_simulate_train_evaluate_on_episodes(tmp_path, capsys):
 
 @pytest.mark.parametrize("argv, match", [
     (["--model", "niim", "--stride", "2"], "--stride applies to"),
+    (["--model", "pd-iim", "--target", "acceleration"], "--target applies to lagrangian"),
     (["--model", "pd-niim", "--friction-law", "viscous"], "--friction-law applies to lagrangian"),
     (["--model", "lagrangian", "--val", "x.npz", "--val-fraction", "0.2"], "--val and --val-fraction"),
     (["--model", "lagrangian", "--weighting", "wls"], "apply to rigid-body"),

@@ -145,6 +145,9 @@ def build_parser() -> argparse.ArgumentParser:
                        help="pd-niim, pd-iim, lagrangian: fit every STRIDE-th sample (default 1)")
     train.add_argument("--friction-law", choices=["none", "viscous", "coulomb", "viscous+coulomb"],
                        default=None, help="lagrangian: the joint friction terms (default none)")
+    train.add_argument("--target", choices=["torque", "acceleration"], default=None,
+                       help="lagrangian: fit the inverse dynamics (torque, the default) or the forward "
+                            "dynamics (acceleration, through a Cholesky solve of M)")
     train.add_argument("--robot", help="rigid-body: the robot whose kinematics the model uses (" + robot_help + ")")
     train.add_argument("--weighting", choices=["ols", "wls"], default="ols",
                        help="rigid-body: ordinary or weighted (per-joint noise) least squares")
@@ -201,7 +204,7 @@ _robot = robot_from_spec
 #: Options of ``train`` that only some kinds take: option -> kinds
 _KIND_OPTIONS = {
     "hidden_bias": ("pd-niim", "pd-iim", "lagrangian"), "stride": ("pd-niim", "pd-iim", "lagrangian"),
-    "friction_law": ("lagrangian",), "robot": ("rigid-body",),
+    "friction_law": ("lagrangian",), "target": ("lagrangian",), "robot": ("rigid-body",),
 }
 
 
@@ -234,7 +237,7 @@ def _make_model(args):
         options["hidden"] = tuple(args.hidden)
     if args.hidden_bias:
         options["hidden_potential" if args.model == "lagrangian" else "hidden_bias"] = tuple(args.hidden_bias)
-    for name in ("stride", "friction_law", "discretisation"):
+    for name in ("stride", "friction_law", "target", "discretisation"):
         if getattr(args, name) is not None:
             options[name] = getattr(args, name)
     return cls(**options)
