@@ -97,7 +97,8 @@ def test_simulate_writes_npz_and_png(ws, puma):
     np.testing.assert_array_equal(data.q, api.q)
     np.testing.assert_array_equal(data.tau, api.tau)
     height, width = assert_png(ws["fig"])
-    assert (height, width) == (round((1.9 * 6 + 0.8) * 110), 11 * 110)  # 6 rows of panels at 110 dpi
+    # 6 rows of panels at 110 dpi; 3 columns (q, tracking error q − q_d, τ): 15 in wide
+    assert (height, width) == (round((1.9 * 6 + 0.8) * 110), 15 * 110)
 
 
 def test_simulate_csv_smc_sat(tmp_path, capsys):

@@ -36,17 +36,19 @@ def read_png(path):
     return image
 
 
-def figure_size(n: int) -> tuple[int, int]:
-    """(height, width) in pixels of the n-joint figures: 11 in × (1.9 n + 0.8) in at 110 dpi."""
-    return round((1.9 * n + 0.8) * DPI), 11 * DPI
+def figure_size(n: int, columns: int = 2) -> tuple[int, int]:
+    """(height, width) in pixels of the n-joint figures: (4 columns + 3) in × (1.9 n + 0.8) in
+    at 110 dpi (11 in wide for two columns, 15 in for three)."""
+    return round((1.9 * n + 0.8) * DPI), (4 * columns + 3) * DPI
 
 
 @pytest.mark.parametrize("with_reference", [True, False])
 def test_plot_dataset_writes_png(planar_run, tmp_path, with_reference):
+    # with a reference: q, the tracking error q − q_d and τ; without: q and τ
     data, traj = planar_run
     path = tmp_path / "fig2.png"
     plot_dataset(data, traj if with_reference else None, path, title="planar")
-    assert read_png(path).shape[:2] == figure_size(2)
+    assert read_png(path).shape[:2] == figure_size(2, 3 if with_reference else 2)
     assert [p.name for p in tmp_path.iterdir()] == ["fig2.png"]  # no temporary file left
 
 

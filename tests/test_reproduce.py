@@ -1,6 +1,8 @@
-"""The reproduction: files, keys, the computed finding about the paper's IIM rows."""
+"""The reproduction: files, keys, the computed finding about the paper's IIM rows, the
+figures' captions and seeds, the provenance."""
 
 import json
+import re
 
 import numpy as np
 import pytest
@@ -12,7 +14,7 @@ from robodyn.reproduce import ReproductionSettings, reproduce
 @pytest.fixture(scope="module")
 def short_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("reproduce")
-    outcome = reproduce(ReproductionSettings(seeds=2, epochs=3, beyond=None), out, progress=False)
+    outcome = reproduce(ReproductionSettings(seeds=3, epochs=3, beyond=None), out, progress=False)
     return out, outcome
 
 
@@ -28,14 +30,62 @@ def test_writes_results_report_and_figures(short_run):
         for split in ("train", "test"):
             entry = results["robodyn"][kind][split]
             assert len(entry["Qav_deg"]) == 6 and len(entry["Qmax_deg"]) == 6
-            assert [run["seed"] for run in entry["seeds"]] == [0, 1]
+            assert [run["seed"] for run in entry["seeds"]] == [0, 1, 2]
             runs = np.array([run["Qav_deg"] for run in entry["seeds"]])
             np.testing.assert_allclose(entry["Qav_deg"], np.median(runs, axis=0))
     for floor in ("naive", "oracle"):
         for split in ("train", "test"):
             assert len(results["floors"][floor][split]["Qmax_deg"]) == 6
-    assert results["settings"]["seeds"] == 2 and results["settings"]["epochs"] == 3
+    assert results["settings"]["seeds"] == 3 and results["settings"]["epochs"] == 3
     assert "Qav, train" in outcome["table"]
+
+
+def test_report_lists_exactly_the_figures_written_with_the_median_seeds(short_run):
+    out, _ = short_run
+    results = json.loads((out / "results.json").read_text())
+    written = sorted(p.name for p in out.glob("*.png"))
+    assert written == ["fig2_test.png", "fig2_train.png", "predictions_test.png", "predictions_train.png"]
+    assert sorted(entry["file"] for entry in results["figures"]) == written
+    report = (out / "report.md").read_text()
+    section = report[report.index("## Figures"):report.index("## Provenance")]
+    assert sorted(re.findall(r"^- `([^`]+\.png)`: ", section, flags=re.MULTILINE)) == written
+    for entry in results["figures"]:
+        assert f"- `{entry['file']}`: {entry['caption']}" in section
+        if entry["file"].startswith("fig2_"):
+            assert entry["seeds"] is None and "no seed" in entry["caption"]
+            continue
+        split = entry["file"][len("predictions_"):-len(".png")]
+        for kind in ("NIIM", "IIM"):
+            # the oracle: the seed whose Qav averaged over the joints is the median of the three
+            runs = results["robodyn"][kind][split]["seeds"]
+            averages = [np.mean(run["Qav_deg"]) for run in runs]
+            median = runs[int(np.argsort(averages, kind="stable")[1])]["seed"]
+            assert np.isclose(np.mean(runs[median]["Qav_deg"]), np.median(averages))
+            assert entry["seeds"][kind] == median
+            assert f"{kind} seed {median}" in entry["title"] and f"{kind} seed {median}" in entry["caption"]
+
+
+def test_results_and_report_record_the_environment(short_run):
+    import numpy
+    import pinocchio
+    import scipy
+
+    from robodyn.provenance import environment
+
+    out, _ = short_run
+    results = json.loads((out / "results.json").read_text())
+    env = results["environment"]
+    now = environment()
+    for key in ("robodyn", "python", "numpy", "scipy", "pinocchio", "matplotlib", "platform"):
+        assert env[key] == now[key], key
+    # (the commit may have moved on since the run: only its form is checked)
+    assert env["commit"] is None or re.fullmatch(r"[0-9a-f]{40}", env["commit"])
+    assert (env["numpy"], env["scipy"], env["pinocchio"]) == (numpy.__version__, scipy.__version__,
+                                                               pinocchio.__version__)
+    assert env["robodyn"] == results["settings"]["robodyn_version"]  # the older keys stay
+    report = (out / "report.md").read_text()
+    assert f"- NumPy: {numpy.__version__}" in report and f"- Pinocchio: {pinocchio.__version__}" in report
+    assert (f"`{env['commit']}`" if env["commit"] else "git commit: not known") in report
 
 
 def test_paper_iim_rows_equal_the_error_of_predicting_q_k_minus_1(short_run):
@@ -95,3 +145,6 @@ def test_beyond_part_measures_every_kind_with_every_protocol(tmp_path):
         assert key in iim, key
     report = (out / "report.md").read_text()
     assert "Beyond the paper" in report and "held-out excitation, controller `smc-sat`" in report
+    # the beyond part comes before the figures and the provenance, and names its matrix
+    assert report.index("Beyond the paper") < report.index("## Figures") < report.index("## Provenance")
+    assert f"2-norm condition number (σ_max/σ_min) of the {ex['matrix']}" in report

@@ -10,9 +10,10 @@ from pathlib import Path
 import numpy as np
 
 from .io.atomic import atomic_path
+from .report_captions import environment_markdown, figures_markdown
 
-__all__ = ["format_number", "format_scores", "format_table", "plot_dataset", "plot_evaluation", "plot_predictions",
-           "report_markdown", "table2_text"]
+__all__ = ["CONDITION_MATRICES", "format_number", "format_scores", "format_table", "plot_dataset", "plot_evaluation",
+           "plot_predictions", "report_markdown", "table2_text", "tracking_error_deg"]
 
 
 def format_number(v: float, digits: int = 4) -> str:
@@ -143,34 +144,66 @@ def _save(fig, path) -> None:
         fig.savefig(tmp, dpi=110, format="png")
 
 
-def plot_dataset(dataset, trajectory, path, *, title: str = "") -> None:
-    """The paper's Fig. 2: per joint, measured and reference q (deg) and the torque τ (N·m).
+def tracking_error_deg(dataset, trajectory) -> np.ndarray:
+    """The tracking error q − q_d along the data, (N, n) degrees.
+
+    Parameters
+    ----------
+    dataset : Dataset
+        Measured q (N, n) rad at times t (N,) s.
+    trajectory : Trajectory
+        The reference q_d(t) the controller tracked (rad).
+    """
+    q_ref = np.asarray(trajectory.evaluate(dataset.t)[0], dtype=float)
+    return np.rad2deg(dataset.q - q_ref)
+
+
+def plot_dataset(dataset, trajectory, path, *, title: str = ""):
+    """The paper's Fig. 2: per joint, measured and reference q (deg), the tracking error
+    q − q_d (deg, its largest magnitude in the legend) and the torque τ (N·m).
 
     Parameters
     ----------
     dataset : Dataset
     trajectory : Trajectory or None
-        Reference drawn beside the measured trajectory when given.
+        Reference drawn beside the measured trajectory, and the tracking-error column,
+        when given; without it the figure has the q and τ columns only.
     path : str or Path
         PNG file, written atomically.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure as written (already closed), for inspection: ``fig.axes`` row by row.
     """
     plt = _pyplot()
     n = dataset.n
-    fig, axes = plt.subplots(n, 2, figsize=(11, 1.9 * n + 0.8), sharex=True, squeeze=False)
+    columns = 3 if trajectory is not None else 2
+    fig, axes = plt.subplots(n, columns, figsize=(4 * columns + 3, 1.9 * n + 0.8), sharex=True, squeeze=False)
     t = dataset.t
     q_ref = trajectory.evaluate(t)[0] if trajectory is not None else None
+    error = tracking_error_deg(dataset, trajectory) if trajectory is not None else None
     for j in range(n):
-        ax_q, ax_tau = axes[j]
+        ax_q, ax_tau = axes[j, 0], axes[j, -1]
         if q_ref is not None:
-            ax_q.plot(t, np.rad2deg(q_ref[:, j]), color="0.6", lw=2.5, label="reference")
-        ax_q.plot(t, np.rad2deg(dataset.q[:, j]), color="C0", lw=1.0, label="measured")
+            ax_q.plot(t, np.rad2deg(q_ref[:, j]), color="0.6", lw=2.5, label="reference q_d")
+        ax_q.plot(t, np.rad2deg(dataset.q[:, j]), color="C0", lw=1.0, label="measured q")
         ax_q.set_ylabel(f"q{j + 1} (deg)")
+        if error is not None:
+            ax_e = axes[j, 1]
+            ax_e.plot(t, error[:, j], color="C2", lw=0.8,
+                      label=f"max |e{j + 1}| = {format_number(float(np.max(np.abs(error[:, j]))), 3)}°")
+            ax_e.axhline(0.0, color="0.6", lw=0.6)
+            ax_e.set_ylabel(f"e{j + 1} (deg)")
+            ax_e.legend(loc="upper right", fontsize=7)
         ax_tau.plot(t, dataset.tau[:, j], color="C3", lw=0.6)
         ax_tau.set_ylabel(f"τ{j + 1} (N·m)")
-        for ax in (ax_q, ax_tau):
+        for ax in axes[j]:
             ax.grid(alpha=0.3)
     axes[0, 0].legend(loc="best", fontsize=8)
-    _finish(plt, fig, axes, ("joint positions", "control signals"), title, path)
+    titles = ("joint positions", "tracking error q − q_d", "control signals")
+    _finish(plt, fig, axes, titles if columns == 3 else (titles[0], titles[2]), title, path)
+    return fig
 
 
 def plot_evaluation(model, dataset, scores: dict, path, *, robot=None, title: str = "") -> None:
@@ -240,16 +273,22 @@ _ERROR_CEILING_DEG = 360.0
 _ERROR_FLOOR_DEG = 1e-7
 
 
-def plot_predictions(dataset, predictions: dict, path, *, title: str = "") -> None:
+def plot_predictions(dataset, predictions: dict, path, *, title: str = ""):
     """Per joint, measured q (deg) and the one-step prediction error of each model (deg).
 
     Parameters
     ----------
     dataset : Dataset
     predictions : dict
-        label -> (N−2, n) predicted q(k+1), rad (models and floors alike).
+        label -> (N−2, n) predicted q(k+1), rad (models and floors alike). The labels are
+        the legend's: name the run shown (e.g. ``"NIIM (median seed 2)"``).
     path : str or Path
         PNG file, written atomically.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure as written (already closed), for inspection.
     """
     plt = _pyplot()
     n = dataset.n
@@ -273,12 +312,24 @@ def plot_predictions(dataset, predictions: dict, path, *, title: str = "") -> No
     axes[0, 1].legend(loc="best", fontsize=7)
     _finish(plt, fig, axes, ("measured and predicted q(k+1)", "one-step absolute error (log scale)"),
             title, path)
+    return fig
 
 
 # ------------------------------------------------------------------ the reproduction's report
 
 SPLITS = ("train", "test")
 INDEXES = ("Qav_deg", "Qmax_deg")
+
+#: The matrix behind the condition number the report prints for each of the paper's kinds
+#: (``condition_number`` of :func:`robodyn.evaluation.evaluate`: the model's own
+#: ``condition_number(q)``)
+CONDITION_MATRICES = {
+    "NIIM": "the inertia matrix M_NN(q) identified by NIIM (n×n, kg·m²)",
+    "IIM": "the inverse inertia matrix M̄_NN(q) identified by IIM (its m̄_ij, n×n, 1/(kg·m²))",
+}
+#: How that condition number is taken
+CONDITION_NOTE = ("2-norm condition number (largest over smallest singular value) in SI units with no scaling, "
+                  "at every measured q(k), k = 1…N−2, of the split; the largest over the samples and the seeds")
 
 
 def _range_row(stats: dict, index: str) -> list[str]:
@@ -309,7 +360,20 @@ def _markdown_table(header: list[str], rows: list[list[str]]) -> str:
     return "\n".join(lines)
 
 
-def report_markdown(results: dict, table: str) -> str:
+def report_markdown(results: dict, table: str, *, more: str = "") -> str:
+    """``report.md``: Table 2 beside ours and the floors, what the numbers say, ``more``
+    (e.g. the part beyond the paper), then the figures written (``results["figures"]``,
+    captioned) and the provenance (``results["environment"]``) where ``results`` holds them.
+
+    Parameters
+    ----------
+    results : dict
+        The content of ``results.json``.
+    table : str
+        :func:`table2_text` of the results.
+    more : str, optional
+        Markdown sections placed after the paper's and before the figures.
+    """
     settings = results["settings"]
     n = len(results["floors"]["naive"]["train"]["Qav_deg"])
     header = ["row"] + [f"q{j + 1} (deg)" for j in range(n)]
@@ -355,6 +419,14 @@ def report_markdown(results: dict, table: str) -> str:
             sections.append(
                 f"- {kind} on {split}: Qav below the naive floor's for {beats_pairs} of {pairs} "
                 f"(seed, joint) pairs, on every joint for {beats_all} of {len(runs)} seeds; "
-                f"largest condition number of the identified matrix {worst_cond:.3g}.")
-    sections += ["", "Plain-text table:", "", "```", table, "```", ""]
+                f"condition number of {CONDITION_MATRICES.get(kind, 'the matrix the model identifies')}: "
+                f"{worst_cond:.3g}.")
+    sections += [f"- Condition numbers above: {CONDITION_NOTE}.",
+                 "", "Plain-text table:", "", "```", table, "```", ""]
+    if more:
+        sections += [more.rstrip("\n"), ""]
+    if "figures" in results:
+        sections += [figures_markdown(results["figures"]), ""]
+    if "environment" in results:
+        sections += [environment_markdown(results["environment"]), ""]
     return "\n".join(sections)

@@ -3,6 +3,9 @@
 Units as in the tables' headers: skill dimensionless, torque error in percent, angles in
 degrees, times in s. Medians over the networks' seeds, with the range beside where there is
 more than one seed.
+
+Every table is built from what the results hold: one row per model kind present (new kinds
+appear without a change here) and one oracle row per ``oracle_<discretisation>`` floor.
 """
 
 from __future__ import annotations
@@ -25,7 +28,7 @@ def _array(values) -> np.ndarray:
 
 
 def _median_cells(runs: list[dict], test: str, key: str) -> list[str]:
-    values = [run[test].get(key) for run in runs if run[test].get(key) is not None]
+    values = [run.get(test, {}).get(key) for run in runs if run.get(test, {}).get(key) is not None]
     if not values:
         return []
     stack = _array(values)
@@ -37,7 +40,7 @@ def _median_cells(runs: list[dict], test: str, key: str) -> list[str]:
 
 
 def _worst(run: dict, test: str, key: str, pick=np.nanmax) -> str:
-    values = run[test].get(key)
+    values = run.get(test, {}).get(key)
     if values is None:
         return "–"
     return format_number(float(pick(np.array([np.nan if v is None else v for v in values], dtype=float))), 3)
@@ -55,8 +58,10 @@ def _per_joint_table(beyond: dict, ctrl: str, test: str, key: str, n: int, floor
         floor = beyond["floors"][ctrl][test]
         naive = np.asarray(floor["naive"], dtype=float)
         rows.append(["naive floor"] + ["1"] * n)
-        for d in ("paper", "zoh"):
-            rows.append([f"oracle floor, {d}"] + [format_number(v, 3) for v in np.asarray(floor[f"oracle_{d}"]) / naive])
+        for name, values in floor.items():
+            if name.startswith("oracle_"):
+                rows.append([f"oracle floor, {name[len('oracle_'):]}"]
+                            + [format_number(v, 3) for v in np.asarray(values, dtype=float) / naive])
     return _table(header, rows)
 
 
@@ -69,9 +74,9 @@ def _multi_step_table(beyond: dict, ctrl: str, test: str) -> str:
     for d, kinds in beyond["models"][ctrl].items():
         for kind, runs in kinds.items():
             first = runs[0]
-            m_data = [r[test].get("M_rel_error_median") for r in runs]
-            m_rand = [r[test].get("M_rel_error_random_median") for r in runs]
-            spd = first[test].get("M_spd_fraction_random")
+            m_data = [r.get(test, {}).get("M_rel_error_median") for r in runs]
+            m_rand = [r.get(test, {}).get("M_rel_error_random_median") for r in runs]
+            spd = first.get(test, {}).get("M_spd_fraction_random")
             rows.append([
                 f"{kind}, {d}",
                 format_number(float(np.median(m_data)), 3) if None not in m_data else "–",
@@ -80,7 +85,7 @@ def _multi_step_table(beyond: dict, ctrl: str, test: str) -> str:
                 _worst(first, test, "free_run_s", np.nanmin),
                 _worst(first, test, "closed_loop_max_deg") + (
                     f" (diverged at {first[test]['closed_loop_diverged_at_s']:.2f} s)"
-                    if first[test].get("closed_loop_diverged_at_s") is not None else ""),
+                    if first.get(test, {}).get("closed_loop_diverged_at_s") is not None else ""),
                 _worst(first, test, "computed_torque_max_deg"),
             ])
     rows.append(["the true robot (floor)", "0", "0", "100%", "–", _worst({test: floors}, test, "closed_loop_true_deg"),
@@ -89,8 +94,39 @@ def _multi_step_table(beyond: dict, ctrl: str, test: str) -> str:
     return _table(header, rows)
 
 
+def _kinds(beyond: dict) -> dict[str, list[int]]:
+    """The model kinds the results hold (in their first order of appearance) -> their seeds."""
+    kinds: dict[str, set[int]] = {}
+    for by_discretisation in beyond["models"].values():
+        for by_kind in by_discretisation.values():
+            for kind, runs in by_kind.items():
+                kinds.setdefault(kind, set()).update(int(run.get("seed", 0)) for run in runs)
+    return {kind: sorted(seeds) for kind, seeds in kinds.items()}
+
+
+def _models_text(beyond: dict) -> str:
+    """"NIIM (seeds 0…2), RigidBody (least squares, no seed), ..." for the kinds present."""
+    parts = []
+    for kind, seeds in _kinds(beyond).items():
+        if kind == "RigidBody":
+            parts.append(f"{kind} (least squares, no seed)")
+        elif len(seeds) == 1:
+            parts.append(f"{kind} (seed {seeds[0]})")
+        elif seeds == list(range(seeds[0], seeds[-1] + 1)):
+            parts.append(f"{kind} (seeds {seeds[0]}…{seeds[-1]})")
+        else:
+            parts.append(f"{kind} (seeds {', '.join(map(str, seeds))})")
+    return ", ".join(parts)
+
+
 def beyond_markdown(beyond: dict) -> str:
-    """The second part's section of ``report.md``."""
+    """The second part's section of ``report.md``.
+
+    Parameters
+    ----------
+    beyond : dict
+        The ``beyond`` entry of ``results.json`` (:func:`robodyn.beyond.run_beyond`).
+    """
     ex = beyond["excitation"]
     settings = beyond["settings"]
     any_ctrl = next(iter(beyond["floors"].values()))
@@ -98,12 +134,16 @@ def beyond_markdown(beyond: dict) -> str:
     lines = [
         "## Beyond the paper: identification that generalises",
         "",
-        f"Protocol: {beyond['protocol']} Networks: seeds 0…{settings['seeds'] - 1}, {settings['epochs']} LM "
-        "epochs; cells are medians over the seeds with [min–max].",
+        f"Protocol: {beyond['protocol']} Models: {_models_text(beyond)}; the paper's networks with "
+        f"{settings['epochs']} LM epochs. Cells are medians over a kind's seeds with [min–max] where it has "
+        "more than one.",
         "",
         "### Excitation",
         "",
-        f"Condition number of the {ex['matrix']} ({ex['base_parameters']} base parameters):",
+        f"2-norm condition number (σ_max/σ_min) of the {ex['matrix']} ({ex['base_parameters']} base "
+        "parameters). Rows: the paper's training line, sampled at the paper's Tp over its first 1000 "
+        "samples (it has no period); each optimised excitation; and, for each, the random start it was "
+        "optimised from, before optimisation:",
         "",
         _table(["trajectory", "condition number", "its random start", "optimiser"], [
             ["paper-train (the paper's line)", format_number(ex["paper_train_line"], 3), "–", "–"],

@@ -10,9 +10,9 @@ from __future__ import annotations
 
 import dataclasses
 import os
+import platform
 import shutil
 import tempfile
-import platform
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -31,8 +31,10 @@ from .models import IIM, NIIM
 from .parallel import parallel_map
 from .progress import progress_bar
 from .paper import DURATION, TABLE2, TP, test_trajectory, train_trajectory
+from .provenance import environment
 from .report import INDEXES, SPLITS, plot_dataset, plot_predictions, report_markdown, table2_text
 from .report_beyond import beyond_markdown
+from .report_captions import dataset_figure, predictions_figure
 from .simulation import simulate
 
 __all__ = ["ReproductionSettings", "reproduce"]
@@ -136,7 +138,11 @@ def reproduce(settings: ReproductionSettings, out_dir, *, progress: bool | None 
     Returns
     -------
     dict
-        ``{"results": <results.json content>, "table": <text table>}``.
+        ``{"results": <results.json content>, "table": <text table>}``. Besides the tables'
+        keys, ``results.json`` holds ``"figures"`` (every PNG written: file, title, caption
+        and, for the networks' figures, the median seed shown; see
+        :mod:`robodyn.report_captions`) and ``"environment"``
+        (:func:`robodyn.provenance.environment`).
     """
     out, staging = _prepare(out_dir)
     try:
@@ -153,6 +159,9 @@ def _run(settings: ReproductionSettings, out: Path, progress: bool | None, n_job
     robot = robots.get(settings.robot)
     trajectories = {"train": train_trajectory(), "test": test_trajectory()}
 
+    # every figure is described before it is drawn: report.md lists exactly these
+    figures = [dataset_figure(split, settings.controller, TP, DURATION) for split in SPLITS]
+
     def simulate_split(split: str):
         trajectory = trajectories[split]
         controller = controller_from_name(settings.controller, robot)
@@ -160,8 +169,8 @@ def _run(settings: ReproductionSettings, out: Path, progress: bool | None, n_job
         dataset = simulate(robot, trajectory, controller, Tp=TP, T=DURATION, progress=False,
                            meta={"preset": f"paper-{split}", "controller_name": settings.controller})
         dataset.save(out / f"{split}.npz")
-        plot_dataset(dataset, trajectory, out / f"fig2_{split}.png",
-                     title=f"paper-{split}, {settings.controller} (cf. the paper's Fig. 2)")
+        entry = figures[SPLITS.index(split)]
+        plot_dataset(dataset, trajectory, out / entry["file"], title=entry["title"])
         return dataset
 
     # the two simulations are independent: one process each where there are two cores
@@ -213,8 +222,7 @@ def _run(settings: ReproductionSettings, out: Path, progress: bool | None, n_job
     ours: dict = {}
     fitted: dict = {}
     for (cls, seed), (model, runs) in zip(tasks, outcomes):
-        if seed == 0:
-            fitted[cls.kind] = model
+        fitted[cls.kind, seed] = model
         for split in SPLITS:
             ours.setdefault(cls.kind, {s: [] for s in SPLITS})[split].append(runs[split])
     ours = {kind: {split: _median_and_runs(per_split[split]) for split in SPLITS}
@@ -223,6 +231,8 @@ def _run(settings: ReproductionSettings, out: Path, progress: bool | None, n_job
 
     lag_check = {"reference": _lag_check(lagged_reference), "measured": _lag_check(floors["lagged"]),
                  "lagged_reference": lagged_reference}
+    # the figures of the networks show each kind's median seed on that split
+    figures += [predictions_figure(split, {kind: ours[kind][split]["seeds"] for kind in ours}) for split in SPLITS]
     results = {
         "paper": TABLE2,
         "robodyn": ours,
@@ -241,17 +251,20 @@ def _run(settings: ReproductionSettings, out: Path, progress: bool | None, n_job
             "numpy": np.__version__,
         },
         "timing_s": {"simulate": simulated - started, "train_and_evaluate": trained - simulated},
+        "figures": figures,
+        "environment": environment(),
     }
     table = table2_text(results)
 
     def plot_split(split: str) -> None:
-        predictions = {f"{kind} (seed 0)": model.predict(data[split]) for kind, model in fitted.items()}
+        entry = figures[len(SPLITS) + SPLITS.index(split)]
+        predictions = {entry["labels"][kind]: fitted[kind, seed].predict(data[split])
+                       for kind, seed in entry["seeds"].items()}
         predictions.update(floor_predictions[split])
-        plot_predictions(data[split], predictions, out / f"predictions_{split}.png",
-                         title=f"one-step prediction, paper-{split}")
+        plot_predictions(data[split], predictions, out / entry["file"], title=entry["title"])
 
     parallel_map(plot_split, SPLITS, n_jobs=n_jobs)
-    report = report_markdown(results, table)
+    beyond_text = ""
     if settings.beyond is not None:
         with progress_bar(total=1, desc="beyond the paper", unit="fit", leave=False,
                           disable=None if progress is None else not progress) as bar:
@@ -260,11 +273,22 @@ def _run(settings: ReproductionSettings, out: Path, progress: bool | None, n_job
                 bar.update(done - bar.n)
 
             results["beyond"] = run_beyond(robot, settings.beyond, n_jobs=n_jobs, progress=advance)
-        report += "\n" + beyond_markdown(results["beyond"])
+        beyond_text = beyond_markdown(results["beyond"])
+    _check_figures(figures, out)
+    report = report_markdown(results, table, more=beyond_text)
     text = dumps_json(results, indent=2)
     atomic_write(out / "results.json", lambda f: f.write(text), text=True)
     atomic_write(out / "report.md", lambda f: f.write(report), text=True)
     return {"results": results, "table": table}
+
+
+def _check_figures(figures: list[dict], out: Path) -> None:
+    """The figures listed are the PNG files written, no more and no fewer."""
+    listed = sorted(entry["file"] for entry in figures)
+    written = sorted(p.name for p in out.glob("*.png"))
+    if listed != written:
+        # robodyn's own inconsistency, not the user's: an internal error
+        raise RuntimeError(f"{out}: the figures written {written} are not those described {listed}")
 
 
 def _lag_check(lagged: dict) -> dict:
