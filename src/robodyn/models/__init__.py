@@ -4,11 +4,15 @@ Layout: :mod:`.network` (sub-networks and analytic Jacobians, :mod:`._kernels` c
 :mod:`.problem` (the least-squares problem built from a dataset), :mod:`.training` (LM on
 every joint, in parallel), :mod:`.base` (what every estimator shares), :mod:`.structured`
 (NIIM, IIM), :mod:`.rigid_body` (the rigid-body least-squares model, the reference),
-:mod:`.registry` (kinds by name, ``load_model``).
+:mod:`.cholesky` (PDNIIM, PDIIM: the paper's forms with a positive definite inertia),
+:mod:`.lagrangian` (Lagrangian: M, Coriolis and gravity tied by physics), :mod:`.neural`
+and :mod:`.episodes` (what those share), :mod:`.registry` (kinds by name, ``load_model``).
 """
 
 from ..io.model_files import FORMAT_VERSION
 from .base import IdentifiedModel
+from .cholesky import PDIIM, PDNIIM
+from .lagrangian import Lagrangian
 from .network import StructuredNetwork
 from .registry import CLI_NAMES, MODEL_KINDS, load_model, model_class
 from .rigid_body import RigidBody
@@ -20,6 +24,6 @@ def save_model(model: IdentifiedModel, path) -> None:
     model.save(path)
 
 
-__all__ = ["NIIM", "IIM", "RigidBody", "CLI_NAMES", "IdentifiedModel", "StructuredModel", "StructuredNetwork",
+__all__ = ["NIIM", "IIM", "RigidBody", "PDNIIM", "PDIIM", "Lagrangian", "CLI_NAMES", "IdentifiedModel", "StructuredModel", "StructuredNetwork",
            "SingularInertiaWarning", "MODEL_KINDS", "load_model", "model_class", "save_model",
            "FORMAT_VERSION"]
