@@ -250,8 +250,10 @@ def _run_protocols(result: dict, series: dict, unavailable: dict, model, dataset
             series[key] = found
         result[key] = out
 
-    protocol("torque", lambda: protocols.torque_error(model, dataset, keep_series=keep_series))
+    protocol("torque", lambda: protocols.torque_error(model, dataset, keep_series=keep_series, robot=robot))
     result["torque_rel_rms_pct"] = result["torque"]["torque_rel_rms_pct"]
+    if "oracle_torque_rel_rms_pct" in result["torque"]:  # the true model through the model's pipeline
+        result["oracle_torque_rel_rms_pct"] = result["torque"]["oracle_torque_rel_rms_pct"]
     if options["free_run"]:
         protocol("free_run", lambda: protocols.free_run(model, dataset, keep_series=keep_series))
     if options["closed_loop"]:
@@ -430,6 +432,12 @@ def _evaluate_episodes(model, dataset: Dataset, *, robot, oracle_reason: str) ->
                         "torque_rms_error": np.sqrt((rows * rms**2).sum(0) / rows.sum()).tolist(),
                         "discretisation": parts[0]["torque"]["discretisation"], "N": int(rows.sum())}
     result["torque_rel_rms_pct"] = result["torque"]["torque_rel_rms_pct"]
+    if all("oracle_torque_rel_rms_pct" in p for p in parts):  # pooled as the model's, same τ
+        with np.errstate(all="ignore"):
+            orms = np.array([p["torque"]["oracle_torque_rms_error"] for p in parts], dtype=float)
+            tau2 = (rows * (rms / rel) ** 2).sum(0)
+            result["oracle_torque_rel_rms_pct"] = (100.0 * np.sqrt((rows * orms**2).sum(0) / tau2)).tolist()
+        result["torque"]["oracle_torque_rel_rms_pct"] = result["oracle_torque_rel_rms_pct"]
     result["spd_fraction"] = float(N @ np.array([p["spd_fraction"] for p in parts], dtype=float) / N.sum())
     result["unavailable"] = {"multi_step": f"the data join {len(parts)} episodes; free run, closed loop and "
                                            "computed torque follow one reference: evaluate one record"}

@@ -51,6 +51,11 @@ middle; the tests state the numbers.
 
 Episodes. A :class:`~robodyn.data.Dataset` is one episode; a list of them is filtered
 episode by episode and the rows concatenated, never filtered across a boundary.
+
+Models. ``filter=`` of :class:`~robodyn.models.rigid_body.RigidBody` and of the physically
+structured kinds (:mod:`robodyn.models.neural`) runs these filters in the fit and in the
+models' own predictions; the text form :meth:`FilterSettings.parse` (``"butterworth:8"``)
+is the command line's.
 """
 
 from __future__ import annotations
@@ -68,7 +73,8 @@ from .discretisation import check_discretisation, torque_input, velocity
 from .errors import SettingsError
 from .io.meta import get
 
-__all__ = ["FilterSettings", "FILTER_KINDS", "default_cutoff", "filtered_signals", "smooth"]
+__all__ = ["FilterSettings", "FILTER_KINDS", "NO_FILTER", "check_filter", "default_cutoff", "filtered_signals",
+           "smooth"]
 
 #: The kinds of filter.
 FILTER_KINDS = ("none", "butterworth", "savgol")
@@ -201,7 +207,7 @@ class FilterSettings:
             return self
         nyquist = 0.5 / Tp
         cutoff = self.cutoff_hz if self.cutoff_hz is not None else default_cutoff(Tp)
-        if self.window is None and cutoff >= nyquist:
+        if self.window is None and cutoff >= nyquist * (1.0 - 1e-9):  # Tp = median(diff(t)) has rounding
             raise _bad(f"cutoff_hz = {cutoff:g} Hz is at or above the Nyquist frequency {nyquist:g} Hz "
                        f"of data sampled every {Tp:g} s", f"give a cut-off below {nyquist:g} Hz "
                        f"(default {default_cutoff(Tp):g} Hz)")
@@ -213,6 +219,39 @@ class FilterSettings:
             raise _bad(f"the Savitzky–Golay window of {window} samples is longer than an episode of "
                        f"{n_samples} samples", "give a shorter window, or a longer episode")
         return replace(self, cutoff_hz=None, order=order, window=window)
+
+    @classmethod
+    def parse(cls, text: str) -> FilterSettings:
+        """Settings from their text form (the command line's): ``"none"``, ``"butterworth"``,
+        ``"butterworth:8"`` (cut-off 8 Hz), ``"savgol"``, ``"savgol:8"`` (window for an 8 Hz
+        γ band); case and spaces around the parts do not matter.
+
+        Raises
+        ------
+        SettingsError
+            One line naming the accepted forms, for any other text or a cut-off that is
+            not a positive number of Hz (the Nyquist check needs the data: at fit time).
+        """
+        forms = "'none', 'butterworth', 'butterworth:HZ', 'savgol' or 'savgol:HZ' (e.g. 'butterworth:8')"
+        if not isinstance(text, str):
+            raise _bad(f"the filter must be given as text, got {type(text).__name__}", f"write {forms}")
+        kind, sep, rest = (part.strip() for part in text.strip().lower().partition(":"))
+        if kind not in FILTER_KINDS or (sep and (kind == "none" or not rest)):
+            raise _bad(f"{text.strip()[:40]!r} is not a filter", f"write {forms}")
+        if not sep:
+            return cls(kind)
+        try:
+            cutoff = float(rest)
+        except ValueError:
+            cutoff = math.nan
+        if not (math.isfinite(cutoff) and cutoff > 0):
+            raise _bad(f"the cut-off {rest[:20]!r} in {text.strip()[:40]!r} is not a positive frequency",
+                       f"give it in Hz, e.g. '{kind}:8'")
+        return cls(kind, cutoff_hz=cutoff)
+
+    def text(self) -> str:
+        """The :meth:`parse` form of these settings (order and window, if set, are not in it)."""
+        return self.kind if self.cutoff_hz is None else f"{self.kind}:{self.cutoff_hz:g}"
 
     def describe(self) -> dict[str, Any]:
         """JSON-ready form (for model files): every field, ``None`` where defaulted."""
@@ -236,6 +275,20 @@ class FilterSettings:
         return cls(kind=kind, cutoff_hz=cutoff, order=order, window=window)
 
 
+#: No filter: the default of the models' ``filter=`` (the signals of :mod:`robodyn.discretisation`).
+NO_FILTER = FilterSettings()
+
+
+def check_filter(value: Any) -> FilterSettings:
+    """``value`` if it is a :class:`FilterSettings` (a model's ``filter=``); else a one-line
+    SettingsError naming the fix."""
+    if isinstance(value, FilterSettings):
+        return value
+    hint = f"FilterSettings.parse({value!r})" if isinstance(value, str) else "FilterSettings('butterworth')"
+    raise _bad(f"filter must be a FilterSettings, got {type(value).__name__}",
+               f"pass robodyn.filtering.{hint}")
+
+
 def smooth(x: np.ndarray, Tp: float, settings: FilterSettings, deriv: int = 0) -> np.ndarray:
     """`x` (N, m) filtered along time (deriv 1, 2: Savitzky–Golay derivatives, /s, /s²)."""
     from scipy import signal
@@ -246,7 +299,7 @@ def smooth(x: np.ndarray, Tp: float, settings: FilterSettings, deriv: int = 0) -
     if s.kind == "butterworth":
         sos = signal.butter(s.order, s.cutoff_hz, btype="low", fs=1.0 / Tp, output="sos")
         fit = int(round(EDGE_FIT / (s.cutoff_hz * Tp)))  # samples per 1/f_c
-        pad = int(math.ceil(EDGE_PAD / (s.cutoff_hz * Tp)))
+        pad = int(math.ceil(EDGE_PAD / (s.cutoff_hz * Tp) - 1e-9))  # not one more for Tp's rounding
         extended = _extend(np.asarray(x, dtype=float), fit, pad)
         return signal.sosfiltfilt(sos, extended, axis=0, padtype=None)[pad:pad + len(x)]
     return signal.savgol_filter(x, s.window, s.order, deriv=deriv, delta=Tp, axis=0, mode="interp")

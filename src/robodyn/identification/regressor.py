@@ -196,10 +196,13 @@ def regressor_batch(
     qd: NDArray[np.float64],
     qdd: NDArray[np.float64],
     flags: tuple[bool, bool, bool] = (True, True, True),
+    coulomb: NDArray[np.float64] | None = None,
 ) -> NDArray[np.float64]:
     """The kernel of :func:`regressor`, without validation: (N, n) float64 in, (N, n, p) out.
 
-    `flags` switches the armature, viscous and Coulomb columns.
+    `flags` switches the armature, viscous and Coulomb columns; `coulomb` (N, n), if given,
+    fills the Coulomb columns instead of ``sign(qd)`` (e.g.
+    :func:`robodyn.identification.friction.window_sign`).
     """
     N, n = q.shape
     p_rigid = 10 * (model.njoints - 1)
@@ -210,7 +213,7 @@ def regressor_batch(
         rigid[k] = regress(model, data, q[k], qd[k], qdd[k])
     diag = np.arange(n)
     col = p_rigid
-    for on, values in zip(flags, (qdd, qd, np.sign(qd))):
+    for on, values in zip(flags, (qdd, qd, np.sign(qd) if coulomb is None else coulomb)):
         if on:
             Y[:, diag, col + diag] = values
             col += n

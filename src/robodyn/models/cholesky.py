@@ -27,6 +27,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from ..filtering import NO_FILTER, FilterSettings
 from ..lm import LMSettings
 from .episodes import EpisodeSignals
 from .mlp import MLP, joint_features
@@ -85,6 +86,9 @@ class _CholeskyModel(NeuralModel):
         Default "zoh": the torque (τ(k−1) + τ(k))/2 and the central velocity, consistent
         with a torque held over each sample; with "paper" (τ(k), eq. 7) even the true
         model errs by ~1 % of the torque on the PUMA excitations (``docs/paper.md``, finding 4).
+    filter : FilterSettings
+        Filter of q and τ before the differences, in the fit and the predictions (default
+        none; :mod:`robodyn.filtering`, :mod:`.neural`).
     progress : bool, optional
         A progress bar over the epochs; default only on a terminal.
     """
@@ -98,7 +102,8 @@ class _CholeskyModel(NeuralModel):
                  activation: str = "tanh", features: str = "trig", epochs: int | None = None,
                  seed: int = 0, lm: LMSettings | None = None, weight_decay: float = 0.0, stride: int = 1,
                  chunk_size: int = 1000,
-                 discretisation: str = "zoh", progress: bool | None = None):
+                 discretisation: str = "zoh", filter: FilterSettings = NO_FILTER,
+                 progress: bool | None = None):
         self.hidden = hidden
         self.hidden_bias = hidden_bias
         self.activation = activation
@@ -110,6 +115,7 @@ class _CholeskyModel(NeuralModel):
         self.stride = stride
         self.chunk_size = chunk_size
         self.discretisation = discretisation
+        self.filter = filter
         self.progress = progress
 
     # -- structure -------------------------------------------------------------------------------

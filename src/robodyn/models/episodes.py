@@ -94,7 +94,7 @@ class EpisodeSignals:
 
 def episode_signals(episodes: list[Dataset], discretisation: str, *, n: int | None = None,
                     Tp: float | None = None, what: str = "dataset",
-                    filter: FilterSettings | None = None) -> EpisodeSignals:  # noqa: A002
+                    filter: FilterSettings | None = None) -> EpisodeSignals:
     """The stacked discrete signals of ``episodes`` (see the module).
 
     Every episode must have the same number of joints and sampling time as the first (or

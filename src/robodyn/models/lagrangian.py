@@ -41,6 +41,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import SettingsError
+from ..filtering import NO_FILTER, FilterSettings
 from ..lm import LMSettings
 from .cholesky import INITIAL_D, INITIAL_OUTPUT_SCALE, fit_common_scales
 from .episodes import EpisodeSignals
@@ -95,6 +96,9 @@ class Lagrangian(NeuralModel):
         Default "zoh": the torque (τ(k−1) + τ(k))/2 and the central velocity, consistent
         with a torque held over each sample; with "paper" (τ(k), eq. 7) even the true
         model errs by ~1 % of the torque on the PUMA excitations (``docs/paper.md``, finding 4).
+    filter : FilterSettings
+        Filter of q and τ before the differences, in the fit and the predictions (default
+        none; :mod:`robodyn.filtering`, :mod:`.neural`).
     progress : bool, optional
     """
 
@@ -107,7 +111,8 @@ class Lagrangian(NeuralModel):
                  coulomb_velocity: float = 0.01, target: str = "torque", epochs: int | None = None,
                  seed: int = 0, lm: LMSettings | None = None, weight_decay: float = 0.0, stride: int = 1,
                  chunk_size: int = 1000,
-                 discretisation: str = "zoh", progress: bool | None = None):
+                 discretisation: str = "zoh", filter: FilterSettings = NO_FILTER,
+                 progress: bool | None = None):
         self.hidden = hidden
         self.hidden_potential = hidden_potential
         self.activation = activation
@@ -122,6 +127,7 @@ class Lagrangian(NeuralModel):
         self.stride = stride
         self.chunk_size = chunk_size
         self.discretisation = discretisation
+        self.filter = filter
         self.progress = progress
 
     @property

@@ -16,6 +16,12 @@ training data), so that each joint counts alike whatever its torque range.
 and ``validation=`` likewise, for early stopping after ``lm.max_fail`` epochs without a
 better validation loss (the best-validation weights are kept). Prediction is the
 continuous model's, one step, through :func:`robodyn.discretisation.predict_gamma`.
+
+``filter=`` (:class:`~robodyn.filtering.FilterSettings`, default none) filters every
+episode's q and τ before the differences, in the fit and in the model's own predictions
+(γ̂ from the filtered q(k), q̇(k), τ; the one-step q(k+1) adds the measured 2q(k) − q(k−1)).
+The filter is zero-phase, so a filtered "prediction" uses later samples of q and τ: it
+scores the identified dynamics, not a causal predictor. The filter is kept in model files.
 """
 
 from __future__ import annotations
@@ -33,6 +39,7 @@ from ..parallel import single_threaded_blas
 from ..progress import progress_bar
 from .base import IdentifiedModel, check_dataset, check_lm_params, finite_positive, is_int, lm_settings_of
 from .episodes import EpisodeSignals, as_episodes, episode_signals
+from .filter_param import FilterParam
 from .mlp import ACTIVATIONS, FEATURES
 
 __all__ = ["CoupledProblem", "DEFAULT_EPOCHS", "DEFAULT_MAX_FAIL", "Layout", "NeuralModel", "MAX_TRAINING_BYTES"]
@@ -131,7 +138,7 @@ class CoupledProblem:
         return jtj[None], jte[None], np.array([sse / self.count])
 
 
-class NeuralModel(IdentifiedModel):
+class NeuralModel(FilterParam, IdentifiedModel):
     """Common machinery of :class:`~.cholesky.PDNIIM`, :class:`~.cholesky.PDIIM` and
     :class:`~.lagrangian.Lagrangian`; see those for the settings."""
 
@@ -159,6 +166,7 @@ class NeuralModel(IdentifiedModel):
         if not is_int(self.chunk_size) or self.chunk_size < 1:
             raise SettingsError(f"chunk_size must be a positive integer, got {self.chunk_size!r}")
         disc.check_discretisation(self.discretisation)
+        self._check_filter()
 
     def lm_settings(self) -> LMSettings:
         """The LM settings ``fit`` uses: ``lm`` (default ``LMSettings(epochs=200, max_fail=25)``),
@@ -199,11 +207,11 @@ class NeuralModel(IdentifiedModel):
         """
         settings = self.lm_settings()
         episodes = as_episodes(dataset)
-        signals = episode_signals(episodes, self.discretisation).every(int(self.stride))
+        signals = episode_signals(episodes, self.discretisation, filter=self.filter).every(int(self.stride))
         vsignals = None
         if validation is not None:
             vsignals = episode_signals(as_episodes(validation, "validation"), self.discretisation,
-                                       n=signals.n, Tp=signals.Tp, what="validation")
+                                       n=signals.n, Tp=signals.Tp, what="validation", filter=self.filter)
         self._build(signals.n)
         self._check_size(signals.n, signals.K)
         self.scales_ = self._fit_scales(signals)
@@ -267,31 +275,35 @@ class NeuralModel(IdentifiedModel):
         return self._by_chunks(lambda sl: np.linalg.cond(self.inertia(states[sl])), len(states))
 
     # -- prediction ----------------------------------------------------------------------------
-    def predict_gamma(self, dataset: Dataset) -> np.ndarray:
-        """γ(k) of the continuous model for k = 1 … N−2, (N−2, n) rad/s²
-        (:func:`robodyn.discretisation.predict_gamma`)."""
+    def _signals(self, dataset: Dataset) -> EpisodeSignals:
+        """The model's signals along ``dataset`` (each episode on its own, filtered as set)."""
         self._check_fitted()
         dataset = check_dataset(dataset)
         self.check_compatible(dataset)
-        q = dataset.q
-        tau_in = disc.torque_input(dataset.tau, self.discretisation)
+        return episode_signals(as_episodes(dataset), self.discretisation, filter=self.filter)
+
+    def predict_gamma(self, dataset: Dataset) -> np.ndarray:
+        """γ(k) of the continuous model for k = 1 … N−2 of each episode, (Σ N_e−2, n) rad/s²
+        (:func:`robodyn.discretisation.predict_gamma` on the model's signals)."""
+        s = self._signals(dataset)
         return self._by_chunks(lambda sl: disc.predict_gamma(
-            self.inertia, self.bias, q[1:-1][sl], q[:-2][sl], tau_in[sl], dataset.Tp, self.discretisation),
-            len(tau_in))
+            self.inertia, self.bias, s.q[sl], s.q_prev[sl], s.tau[sl], s.Tp, self.discretisation), s.K)
 
     def predict(self, dataset: Dataset) -> np.ndarray:
-        """One-step predictions q(k+1) = Tp² γ(k) + 2q(k) − q(k−1), k = 1 … N−2, (N−2, n) rad."""
-        gamma = self.predict_gamma(dataset)
-        q = dataset.q
-        return dataset.Tp**2 * gamma + 2.0 * q[1:-1] - q[:-2]
+        """One-step predictions q(k+1) = Tp² γ(k) + 2q(k) − q(k−1) (measured q), k = 1 … N−2 of
+        each episode, (Σ N_e−2, n) rad."""
+        gamma, Tp = self.predict_gamma(dataset), dataset.Tp
+        episodes = as_episodes(dataset)
+        if len(episodes) == 1:
+            return Tp**2 * gamma + 2.0 * dataset.q[1:-1] - dataset.q[:-2]
+        rows = np.cumsum([e.N - 2 for e in episodes])[:-1]
+        return np.concatenate([Tp**2 * g + 2.0 * e.q[1:-1] - e.q[:-2]
+                               for g, e in zip(np.split(gamma, rows), episodes, strict=True)])
 
     def predict_torque(self, dataset: Dataset) -> np.ndarray:
         """Inverse dynamics along the data, τ̂(k) = M(q(k)) γ(k) + bias(q(k), q̇(k)),
         (N−2, n) N·m, with q̇ and the torque of the model's discretisation."""
-        self._check_fitted()
-        dataset = check_dataset(dataset)
-        self.check_compatible(dataset)
-        s = episode_signals([dataset], self.discretisation)
+        s = self._signals(dataset)
 
         def torque(sl: slice) -> np.ndarray:
             return np.einsum("kij,kj->ki", self.inertia(s.q[sl]), s.gamma[sl]) + self.bias(s.q[sl], s.qd[sl])
@@ -304,7 +316,7 @@ class NeuralModel(IdentifiedModel):
 
     def true_target(self, dataset: Dataset) -> np.ndarray:
         """The measured counterpart of :meth:`predict_target`, (N−2, n)."""
-        s = episode_signals([check_dataset(dataset)], self.discretisation)
+        s = self._signals(dataset)
         return s.tau if self.target_name == "tau" else s.gamma
 
     # -- files ----------------------------------------------------------------------------------
@@ -323,7 +335,7 @@ class NeuralModel(IdentifiedModel):
     def from_state(cls, params, arrays, state, *, n, Tp, source):
         from ..io.meta import get
 
-        model = cls(**params)
+        model = cls(**cls.decode_filter(params, source))
         model._build(n)
         P = model.layout_.n_params
         weights = arrays.get("weights")

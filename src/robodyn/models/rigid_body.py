@@ -6,7 +6,13 @@ parameters in the units of their regressor columns (kg, kg·m, kg·m², N·m·s/
 ``τ = Y(q, q̇, q̈) π = M q̈ + C q̇ + G + viscous·q̇ + coulomb·sign(q̇) [+ offset·|sign(q̇)|]``
 (:mod:`robodyn.identification.regressor`), of which only the base combinations
 ``π_b = π_ind + β π_dep`` act on τ. ``fit`` solves ``Y_b(q(k), q̇(k), γ(k)) π_b ≈ τ_in(k)``,
-k = 1 … N−2, by least squares on the signals of :mod:`robodyn.discretisation`.
+k = 1 … N−2 of each episode, by least squares on the signals of
+:mod:`robodyn.discretisation`, or of :mod:`robodyn.filtering` with ``filter=``.
+
+Episodes (a list, or a Dataset joining several): signals and filter stay within each, no
+chunk straddles a seam; ``predict*`` and ``torque_input`` are per episode, stacked.
+Friction on sampled data: ``coulomb_column="window"`` (:mod:`robodyn.identification.friction`);
+what it, a filter and WLS buy on a PUMA log with friction: ``docs/noise.md``, section 3.
 
 The base columns are the robot's *structural* base (pivoted QR at seeded random states),
 not the data's: fits on different data then have parameters that mean the same thing, and
@@ -39,8 +45,13 @@ import numpy as np
 from .. import discretisation as disc
 from ..data import Dataset
 from ..errors import DataError, ModelFileError, RobodynError, SettingsError
+from ..filtering import NO_FILTER, FilterSettings, filtered_signals
 from ..robots.base import Robot
-from .base import IdentifiedModel, check_dataset, finite_positive
+from .base import TP_RTOL, IdentifiedModel, finite_positive
+from .episodes import as_episodes
+from .filter_param import FilterParam
+from .qr_solve import joint_rss, solve_factors
+from .rigid_body_signals import chunk_signals, episode_columns, predict_gamma_columns
 
 __all__ = ["RigidBody", "RankDeficientWarning"]
 
@@ -58,36 +69,7 @@ class RankDeficientWarning(RuntimeWarning):
     """The data do not excite every base parameter of the robot's structure."""
 
 
-def _chunk_signals(qe: np.ndarray, te: np.ndarray, Tp: float, d: str):
-    """q(k), q̇(k), γ(k), τ_in(k) for the samples inside ``qe``, ``te`` (rows k−1 … k+1)."""
-    gamma = (qe[2:] - 2.0 * qe[1:-1] + qe[:-2]) / Tp**2  # as Dataset.gamma
-    return qe[1:-1], disc.velocity(qe, Tp, d), gamma, disc.torque_input(te, d)
-
-
-def _solve(Rj: np.ndarray, weights: np.ndarray, rcond: float | None, rows: int):
-    """Weighted LS from per-joint R factors (n, r+1, r+1): π (r,), (YᵀWY)⁺ (r, r), the rank,
-    each parameter's share in the data's null space (r,), and R (r, r) of W^½ Y."""
-    n, r1, _ = Rj.shape
-    r = r1 - 1
-    S = np.linalg.qr((Rj * np.sqrt(weights)[:, None, None]).reshape(n * r1, r1), mode="r")
-    R, z = S[:r, :r], S[:r, r]
-    scale = np.linalg.norm(R, axis=0)
-    scale[scale == 0] = 1.0  # a column the data never excite: singular value 0
-    U, s, Vt = np.linalg.svd(R / scale)
-    tol = (max(rows, r) * np.finfo(float).eps if rcond is None else rcond) * s[0]
-    k = int(np.sum(s > tol)) if s[0] > 0 else 0
-    V = Vt[:k].T
-    pi = (V @ ((U[:, :k].T @ z) / s[:k])) / scale
-    cov = (V / s[:k] ** 2) @ V.T / np.outer(scale, scale)
-    return pi, cov, k, 1.0 - np.sum(V**2, axis=1), R
-
-
-def _joint_rss(Rj: np.ndarray, pi: np.ndarray) -> np.ndarray:
-    """‖Y_j π − τ_j‖² per joint (n,), exactly, from the R factors of [Y_j τ_j]."""
-    return np.sum((Rj @ np.append(pi, -1.0)) ** 2, axis=1)
-
-
-class RigidBody(IdentifiedModel):
+class RigidBody(FilterParam, IdentifiedModel):
     """Rigid-body model ``τ = Y(q, q̇, q̈) π`` identified by least squares on base parameters.
 
     Parameters
@@ -104,6 +86,13 @@ class RigidBody(IdentifiedModel):
         Ordinary LS, or two-step weighted LS with per-joint weights 1/σ_j² of an OLS fit.
     discretisation : {"paper", "zoh"}
         Torque input and velocity of the discrete model (:mod:`robodyn.discretisation`).
+    filter : FilterSettings
+        Filter of q and τ before the differences (:mod:`robodyn.filtering`), in the fit and
+        in the model's own predictions; default none (the raw signals, exactly). With a
+        filter the Coulomb and offset columns pass through it too.
+    coulomb_column : {"sign", "window"}
+        The Coulomb column: sign(q̇(k)) (default), or its mean over the window of γ(k)
+        (:mod:`robodyn.identification.friction`).
     min_speed : float
         rad/s; samples where |q̇_j| is below it are left out of joint j's equations, where
         sign(q̇) is unreliable (reversals within a sample, sticking). Default 0: all samples.
@@ -111,7 +100,8 @@ class RigidBody(IdentifiedModel):
         Relative threshold on the singular values of the column-scaled base regressor on the
         data below which a direction counts as not excited. Default ``max(rows, r)·eps``.
     chunk_size : int
-        Samples per regressor chunk (about ``chunk_size·n·p·8`` bytes each).
+        Samples per regressor chunk (about ``chunk_size·n·p·8`` bytes each); with a filter,
+        each episode's filtered signals (six arrays of its size) are held whole as well.
     progress : bool, optional
         Progress bar over chunks; default only on a terminal.
     n_jobs : int, optional
@@ -138,13 +128,15 @@ class RigidBody(IdentifiedModel):
 
     def __init__(self, *, robot: str | dict | Robot | None = None, armature: bool = True,
                  viscous: bool = True, coulomb: bool = True, coulomb_offset: bool = False,
-                 weighting: str = "ols", discretisation: str = "paper", min_speed: float = 0.0,
-                 rcond: float | None = None, chunk_size: int = 20000, progress: bool | None = None,
-                 n_jobs: int | None = None):
+                 weighting: str = "ols", discretisation: str = "paper",
+                 filter: FilterSettings = NO_FILTER, coulomb_column: str = "sign",
+                 min_speed: float = 0.0, rcond: float | None = None, chunk_size: int = 20000,
+                 progress: bool | None = None, n_jobs: int | None = None):
         self._robot_instance = robot if isinstance(robot, Robot) else None
         self.robot = robot.describe() if isinstance(robot, Robot) else robot
         self.armature, self.viscous, self.coulomb, self.coulomb_offset = armature, viscous, coulomb, coulomb_offset
         self.weighting, self.discretisation, self.min_speed = weighting, discretisation, min_speed
+        self.filter, self.coulomb_column = filter, coulomb_column
         self.rcond, self.chunk_size, self.progress, self.n_jobs = rcond, chunk_size, progress, n_jobs
 
     # -- settings and the regressor ------------------------------------------------------------
@@ -163,6 +155,10 @@ class RigidBody(IdentifiedModel):
             raise SettingsError(f"<settings>: weighting must be 'ols' or 'wls', got {self.weighting!r}; "
                                 "fix: 'wls' weights each joint by 1/σ² of an OLS fit")
         disc.check_discretisation(self.discretisation)
+        from ..identification.friction import check_coulomb_column
+
+        self._check_filter()
+        check_coulomb_column(self.coulomb_column)
         speed = self.min_speed
         if isinstance(speed, bool) or not isinstance(speed, (int, float)) or not 0 <= speed < np.inf:
             raise SettingsError(f"<settings>: min_speed must be a number >= 0 (rad/s), got {speed!r}")
@@ -203,17 +199,35 @@ class RigidBody(IdentifiedModel):
         joints = list(pinocchio_model(robot).names)[1:] if self.coulomb_offset else []
         return names + [f"{j}.coulomb_offset" for j in joints]
 
-    def _regress(self, model, data, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
-        """The regressor (N, n, p) at (N, n) states: Pinocchio's, plus the offset columns."""
+    def _regress(self, model, data, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray,
+                 coulomb: np.ndarray | None = None, offset: np.ndarray | None = None) -> np.ndarray:
+        """The regressor (N, n, p) at (N, n) states: Pinocchio's, plus the offset columns;
+        ``coulomb``, ``offset`` (N, n) replace sign(q̇), |sign(q̇)| where given."""
         from ..identification.regressor import regressor_batch
 
-        Y = regressor_batch(model, data, q, qd, qdd, (bool(self.armature), bool(self.viscous), bool(self.coulomb)))
+        flags = (bool(self.armature), bool(self.viscous), bool(self.coulomb))
+        Y = regressor_batch(model, data, q, qd, qdd, flags, coulomb=coulomb)
         if not self.coulomb_offset:
             return Y
         diag = np.arange(q.shape[1])
         extra = np.zeros(Y.shape[:2] + (q.shape[1],))
-        extra[:, diag, diag] = np.abs(np.sign(qd))
+        extra[:, diag, diag] = np.abs(np.sign(qd)) if offset is None else offset
         return np.concatenate([Y, extra], axis=2)
+
+    # -- the signals of one episode --------------------------------------------------------------
+    def _raw(self) -> bool:
+        """No filter: the signals are formed chunk by chunk from the samples (as they always were)."""
+        return self.filter.kind == "none"
+
+    def _chunk(self, qe: np.ndarray, te: np.ndarray, Tp: float) -> tuple[np.ndarray, ...]:
+        """Unfiltered signals and columns of the samples in ``qe``, ``te`` (:func:`chunk_signals`)."""
+        return chunk_signals(qe, te, Tp, self.discretisation, self.coulomb_column)
+
+    def _episode(self, episode: Dataset, Tp: float) -> tuple[np.ndarray, ...]:
+        """The signals and columns of one episode (:func:`episode_columns`), (N−2, n) each."""
+        if self._raw():
+            return self._chunk(episode.q, episode.tau, Tp)
+        return episode_columns(episode, Tp, self.discretisation, self.coulomb_column, self.filter)
 
     def _structural_base(self, model):
         """The base columns from seeded random states (see the module docstring)."""
@@ -226,8 +240,14 @@ class RigidBody(IdentifiedModel):
         return base_parameters(self._regress(model, model.createData(), q, qd, qdd))
 
     # -- fitting -------------------------------------------------------------------------------
-    def fit(self, dataset: Dataset) -> "RigidBody":
+    def fit(self, dataset: Dataset | list[Dataset]) -> "RigidBody":
         """Identify π_b from ``dataset`` (q (N, n) rad, τ (N, n) N·m) by least squares.
+
+        Parameters
+        ----------
+        dataset : Dataset or list of Dataset
+            One record, a Dataset joining several episodes, or a list of them (same n and
+            Tp): each episode's signals are its own (see the module).
 
         Returns
         -------
@@ -236,29 +256,44 @@ class RigidBody(IdentifiedModel):
         Raises
         ------
         SettingsError, DataError
-            No robot or unusable settings; data of another n than the robot's, or exciting nothing.
+            No robot or unusable settings (a filter cut-off at or above the data's Nyquist
+            frequency); data of another n than the robot's or another Tp than the first
+            episode's, or exciting nothing.
         """
         from ..identification.regressor import pinocchio_model
         from ..parallel import parallel_map, single_threaded_blas
         from ..progress import progress_bar
 
-        dataset = check_dataset(dataset)
+        episodes = as_episodes(dataset)
         self._validate_params()
         robot = self._make_robot(SettingsError, "<settings>")
-        if robot.n != dataset.n:
-            raise DataError(f"<data>: the data have {dataset.n} joints but the robot {robot.name} has "
-                            f"{robot.n}; fix: pass data of this robot, or its robot=")
+        Tp, n, step = episodes[0].Tp, robot.n, int(self.chunk_size)
+        for i, episode in enumerate(episodes):
+            label = "the data" if len(episodes) == 1 else f"episode {i} of the data"
+            if episode.n != n:
+                raise DataError(f"<data>: {label} have {episode.n} joints but the robot {robot.name} has "
+                                f"{n}; fix: pass data of this robot, or its robot=")
+            if abs(episode.Tp - Tp) > TP_RTOL * Tp:
+                raise DataError(f"<data>: {label} have Tp = {episode.Tp:g} s but episode 0 has {Tp:g} s; "
+                                "fix: resample the episodes to one Tp")
+        self.filter.resolve(Tp, min(e.N for e in episodes))  # a cut-off above Nyquist: SettingsError now
         started = time.perf_counter()
-        d, Tp, n, step = self.discretisation, dataset.Tp, dataset.n, int(self.chunk_size)
         model = pinocchio_model(robot)
         base = self._structural_base(model)
-        cols, r, rows = list(base.independent), base.rank, dataset.N - 2
-        items = [(dataset.q[a:min(a + step, rows) + 2], dataset.tau[a:min(a + step, rows) + 2])
-                 for a in range(0, rows, step)]
+        cols, r = list(base.independent), base.rank
+        items: list[tuple[np.ndarray, ...]] = []  # chunks of one episode each: none straddles a seam
+        for episode in episodes:
+            rows = episode.N - 2
+            if self._raw():  # the samples k−1 … k+1 of each chunk; the signals are formed in it
+                items += [(episode.q[a:min(a + step, rows) + 2], episode.tau[a:min(a + step, rows) + 2])
+                          for a in range(0, rows, step)]
+            else:  # the filter runs over the whole episode first
+                signals = self._episode(episode, Tp)
+                items += [tuple(x[a:a + step] for x in signals) for a in range(0, rows, step)]
 
-        def factor(item: tuple[np.ndarray, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
-            qk, qd, gamma, tau_in = _chunk_signals(*item, Tp, d)
-            Y = self._regress(model, model.createData(), qk, qd, gamma)
+        def factor(item: tuple[np.ndarray, ...]) -> tuple[np.ndarray, np.ndarray]:
+            qk, qd, gamma, tau_in, coulomb, offset = self._chunk(*item, Tp) if len(item) == 2 else item
+            Y = self._regress(model, model.createData(), np.ascontiguousarray(qk), qd, gamma, coulomb, offset)
             used = np.abs(qd) >= self.min_speed  # (c, n): the rows each joint's equations keep
             A = np.zeros((n, max(len(qk), r + 1), r + 1))
             for j in range(n):
@@ -276,16 +311,16 @@ class RigidBody(IdentifiedModel):
             for Rc, used in factors[1:]:  # merged in order: the same sums for any n_jobs
                 Rj, counts = np.linalg.qr(np.concatenate([Rj, Rc], axis=1), mode="r"), counts + used
             total = int(counts.sum())
-            pi, cov, rank, null, R = _solve(Rj, np.ones(n), self.rcond, total)
+            pi, cov, rank, null, R = solve_factors(Rj, np.ones(n), self.rcond, total)
             if rank == 0:
                 raise DataError("<data>: the data excite none of the robot's base parameters (no motion, "
                                 "no torque); fix: record a moving trajectory")
-            rss = _joint_rss(Rj, pi)
+            rss = joint_rss(Rj, pi)
             floor = (np.finfo(float).eps * np.linalg.norm(Rj[:, :, r], axis=1)) ** 2 + 1e-300
             sigma2 = np.maximum(rss / np.maximum(counts - rank / n, 1.0), floor)
             if self.weighting == "wls":
-                pi, cov, rank, null, R = _solve(Rj, 1.0 / sigma2, self.rcond, total)
-                rss = _joint_rss(Rj, pi)
+                pi, cov, rank, null, R = solve_factors(Rj, 1.0 / sigma2, self.rcond, total)
+                rss = joint_rss(Rj, pi)
             else:
                 cov = cov * (rss.sum() / max(total - rank, 1))
             s = np.linalg.svd(R, compute_uv=False)
@@ -304,8 +339,9 @@ class RigidBody(IdentifiedModel):
         self.condition_number_ = float(s[0] / s[-1]) if s[-1] > 0 else float("inf")
         self.residual_rms_ = np.sqrt(rss / np.maximum(counts, 1))
         self.joint_sigma_, self.rows_used_ = np.sqrt(sigma2), counts
-        self.n_, self.Tp_, self.n_samples_ = n, Tp, dataset.N
-        self.training_data_meta_ = dict(dataset.meta)
+        self.n_, self.Tp_, self.n_samples_ = n, Tp, sum(e.N for e in episodes)
+        self.n_episodes_ = len(episodes)
+        self.training_data_meta_ = dict(episodes[0].meta)
         self._set_weights()
         self.fit_time_ = time.perf_counter() - started
         return self
@@ -325,15 +361,19 @@ class RigidBody(IdentifiedModel):
         self._w_drive = {k: w[rigid + i * n: rigid + (i + 1) * n] for i, k in enumerate(names)}
 
     # -- the identified model ------------------------------------------------------------------
-    def _torque(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
-        """``Y(q, q̇, q̈) π`` for (N, n) states, without building Y: (N, n) N·m."""
+    def _torque(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray, coulomb: np.ndarray | None = None,
+                offset: np.ndarray | None = None) -> np.ndarray:
+        """``Y(q, q̇, q̈) π`` for (N, n) states, without building Y: (N, n) N·m; ``coulomb``,
+        ``offset`` replace sign(q̇), |sign(q̇)| where given."""
         from pinocchio import computeJointTorqueRegressor as regress
 
         model, data, w = self._model, self._data, self._w_rigid
         out = np.empty(q.shape)
         for k in range(len(q)):
             out[k] = regress(model, data, q[k], qd[k], qdd[k]) @ w
-        signals = {"armature": qdd, "viscous": qd, "coulomb": np.sign(qd), "coulomb_offset": np.abs(np.sign(qd))}
+        signals = {"armature": qdd, "viscous": qd,
+                   "coulomb": np.sign(qd) if coulomb is None else coulomb,
+                   "coulomb_offset": np.abs(np.sign(qd)) if offset is None else offset}
         for name, coefficient in self._w_drive.items():
             out += coefficient * signals[name]
         return out
@@ -375,28 +415,55 @@ class RigidBody(IdentifiedModel):
         self.check_compatible(dataset)
         return dataset
 
-    def predict(self, dataset: Dataset) -> np.ndarray:
-        """One-step predictions ``q(k+1) = Tp² γ + 2q(k) − q(k−1)``, k = 1 … N−2, (N−2, n) rad;
-        γ by :func:`robodyn.discretisation.predict_gamma` on the identified M and bias."""
+    def _per_episode(self, dataset: Dataset, one) -> np.ndarray:
+        """``one(episode, Tp)`` (rows k = 1 … N_e−2) for each episode of ``dataset``, stacked."""
         dataset = self._checked(dataset)
-        q, Tp, tau_in = dataset.q, dataset.Tp, disc.torque_input(dataset.tau, self.discretisation)
-        gamma = np.empty_like(tau_in)
-        for a in range(0, len(tau_in), int(self.chunk_size)):
-            sl = slice(a, a + int(self.chunk_size))
-            gamma[sl] = disc.predict_gamma(self.inertia, self.bias, q[1:-1][sl], q[:-2][sl], tau_in[sl],
-                                           Tp, self.discretisation)
+        episodes, Tp = as_episodes(dataset), dataset.Tp
+        if len(episodes) == 1:
+            return one(dataset, Tp)
+        return np.concatenate([one(episode, Tp) for episode in episodes])
+
+    def predict(self, dataset: Dataset) -> np.ndarray:
+        """One-step predictions ``q(k+1) = Tp² γ + 2q(k) − q(k−1)`` (measured q), k = 1 … N−2
+        of each episode, (Σ N_e−2, n) rad; γ of the identified model from the (filtered)
+        signals, by :func:`robodyn.discretisation.predict_gamma` where the Coulomb column is
+        sign(q̇) of the unfiltered velocity, else by
+        :func:`~robodyn.models.rigid_body_signals.predict_gamma_columns`."""
+        return self._per_episode(dataset, self._predict_episode)
+
+    def _predict_episode(self, episode: Dataset, Tp: float) -> np.ndarray:
+        q, step, d = episode.q, int(self.chunk_size), self.discretisation
+        if self._raw() and self.coulomb_column == "sign":
+            tau_in = disc.torque_input(episode.tau, d)
+            gamma = np.empty_like(tau_in)
+            for a in range(0, len(tau_in), step):
+                sl = slice(a, a + step)
+                gamma[sl] = disc.predict_gamma(self.inertia, self.bias, q[1:-1][sl], q[:-2][sl], tau_in[sl], Tp, d)
+        else:
+            q_k, qd, gamma_measured, tau_in = self._episode(episode, Tp)[:4]
+            backward = qd if d == "paper" else qd - 0.5 * Tp * gamma_measured  # the (filtered) (q(k) − q(k−1))/Tp
+            gamma = predict_gamma_columns(self, np.ascontiguousarray(q_k), backward, tau_in, Tp)
         return Tp**2 * gamma + 2.0 * q[1:-1] - q[:-2]
 
     def predict_torque(self, dataset: Dataset) -> np.ndarray:
         """τ̂(k) = Y(q(k), q̇(k), γ(k)) π, the torque input the model says moved the measured q,
-        k = 1 … N−2: (N−2, n) N·m (compare with :meth:`torque_input`)."""
-        dataset = self._checked(dataset)
-        qk, qd, gamma, _ = _chunk_signals(dataset.q, dataset.tau, dataset.Tp, self.discretisation)
-        return self._torque(np.ascontiguousarray(qk), qd, gamma)
+        k = 1 … N−2 of each episode, on the model's (filtered) signals: (Σ N_e−2, n) N·m
+        (compare with :meth:`torque_input`)."""
+        def one(episode: Dataset, Tp: float) -> np.ndarray:
+            qk, qd, gamma, _, coulomb, offset = self._episode(episode, Tp)
+            return self._torque(np.ascontiguousarray(qk), qd, gamma, coulomb, offset)
+
+        return self._per_episode(dataset, one)
 
     def torque_input(self, dataset: Dataset) -> np.ndarray:
-        """The measured torque input of the discrete model, (N−2, n) N·m."""
-        return disc.torque_input(self._checked(dataset).tau, self.discretisation)
+        """The measured torque input of the discrete model (filtered, with a filter), k = 1 … N−2
+        of each episode, (Σ N_e−2, n) N·m."""
+        def one(episode: Dataset, Tp: float) -> np.ndarray:
+            if self._raw():
+                return disc.torque_input(episode.tau, self.discretisation)
+            return filtered_signals(episode, self.filter, self.discretisation)[3]
+
+        return self._per_episode(dataset, one)
 
     predict_target = predict_torque
     true_target = torque_input
@@ -411,7 +478,7 @@ class RigidBody(IdentifiedModel):
                           "names": list(self.base_names_), "unexcited": np.flatnonzero(~finite).tolist()},
                  "robot": self.robot_.describe(), "rank": self.rank_, "condition_number": self.condition_number_,
                  "training": {"residual_rms": self.residual_rms_.tolist(), "rows_used": self.rows_used_.tolist(),
-                              "n_samples": self.n_samples_, "fit_time_s": self.fit_time_,
+                              "n_samples": self.n_samples_, "episodes": self.n_episodes_, "fit_time_s": self.fit_time_,
                               "training_data": self.training_data_meta_}}
         return arrays, state
 
@@ -423,7 +490,7 @@ class RigidBody(IdentifiedModel):
         def fail(problem: str) -> ModelFileError:
             return ModelFileError(f"{source}: {problem}; fix: the file is damaged, retrain the model")
 
-        model = cls(**params)
+        model = cls(**cls.decode_filter(params, source))
         try:
             model._validate_params()
         except SettingsError as exc:
@@ -463,6 +530,7 @@ class RigidBody(IdentifiedModel):
         model.residual_rms_, model.rows_used_ = np.asarray(residual, dtype=float), np.asarray(used)
         model.joint_sigma_, model.n_, model.Tp_ = a["joint_sigma"], n, Tp
         model.n_samples_ = get(training, "n_samples", int, default=0, minimum=0, **opts)
+        model.n_episodes_ = get(training, "episodes", int, default=1, minimum=1, **opts)
         fit_time, data_meta = training.get("fit_time_s"), training.get("training_data")
         model.fit_time_ = float(fit_time) if finite_positive(fit_time) else float("nan")
         model.training_data_meta_ = data_meta if isinstance(data_meta, dict) else {}

@@ -11,8 +11,9 @@ from typing import Any
 import numpy as np
 
 from ..data import Dataset
-from ..discretisation import check_discretisation, torque_input, velocity
+from ..discretisation import check_discretisation
 from ..errors import SettingsError
+from ..filtering import FilterSettings, filtered_signals
 from .plant import check_compatible
 
 __all__ = ["skill", "torque_error", "CHUNK"]
@@ -54,14 +55,21 @@ def skill(scores: Any, naive: Any) -> dict[str, Any]:
 
 
 def torque_error(model: Any, dataset: Dataset, *, discretisation: str | None = None,
-                 chunk: int = CHUNK, keep_series: bool = False) -> dict[str, Any]:
+                 chunk: int = CHUNK, keep_series: bool = False, robot: Any = None) -> dict[str, Any]:
     """Relative RMS torque error of the model's inverse dynamics along the data, per joint.
 
-    ``τ̂(k) = M(q(k)) γ(k) + bias(q(k), q̇(k))`` for k = 1 … N−2 (or the model's own
-    ``predict_torque(dataset)`` where it has one and no discretisation is forced), with γ(k) the central
-    second difference and q̇(k), τ(k) as the model's discretisation has them
-    (:mod:`robodyn.discretisation`): "paper" the backward difference and τ(k), "zoh" the
-    central difference and (τ(k−1) + τ(k))/2.
+    ``τ̂(k) = M(q(k)) γ(k) + bias(q(k), q̇(k))`` for k = 1 … N−2 of each episode (or the
+    model's own ``predict_torque(dataset)`` where it has one and no discretisation is
+    forced), with γ(k) the central second difference and q̇(k), τ(k) as the model's
+    discretisation has them (:mod:`robodyn.discretisation`): "paper" the backward
+    difference and τ(k), "zoh" the central difference and (τ(k−1) + τ(k))/2. A model with
+    a ``filter`` (:class:`~robodyn.filtering.FilterSettings`) is measured on its filtered
+    signals and against its filtered τ, as it was fitted.
+
+    With ``robot``, the true model goes through the same pipeline as a floor:
+    ``M γ + C q̇ + G − F`` of the robot on the same signals, its friction F at q̇(k), or,
+    for a model with ``coulomb_column="window"``, F's mean over the γ window, and through
+    the model's filter (:func:`robodyn.identification.friction.friction_torque`).
 
     Parameters
     ----------
@@ -69,27 +77,31 @@ def torque_error(model: Any, dataset: Dataset, *, discretisation: str | None = N
         ``inertia``, ``bias``; its ``discretisation`` attribute ("paper" if absent) is used
         unless ``discretisation`` is given.
     dataset : Dataset
+        One record or several episodes joined (:func:`robodyn.data.join_episodes`).
     discretisation : {"paper", "zoh"}, optional
     chunk : int
         Samples per chunk (memory bound).
     keep_series : bool
-        Also return ``series``: ``t`` (N−2,) s, ``tau_hat`` and ``tau`` (N−2, n) N·m.
+        Also return ``series``: ``t`` (K,) s, ``tau_hat`` and ``tau`` (K, n) N·m.
+    robot : Robot, optional
+        The true robot (same n), for the floor.
 
     Returns
     -------
     dict
         ``torque_rel_rms_pct`` [n]: 100·‖τ̂_i − τ_i‖₂ / ‖τ_i‖₂ over the samples, percent
         (inf where τ_i is zero throughout); ``torque_rms_error`` [n], N·m;
-        ``discretisation``; ``N`` (samples compared).
+        ``discretisation``; ``filter`` (its text form); ``N`` (samples compared); with a
+        robot, ``oracle_torque_rel_rms_pct`` and ``oracle_torque_rms_error`` [n], the same
+        figures of the true model.
     """
     check_compatible(model, dataset)
     d = check_discretisation(getattr(model, "discretisation", "paper") if discretisation is None
                              else discretisation)
-    q, Tp = dataset.q, dataset.Tp
-    gamma = dataset.gamma()
-    qd = velocity(q, Tp, d)
-    tau = torque_input(dataset.tau, d)
-    q_k = q[1:-1]
+    flt = getattr(model, "filter", None)
+    flt = flt if isinstance(flt, FilterSettings) else FilterSettings()
+    episodes = dataset.episodes()
+    q_k, qd, gamma, tau = filtered_signals(dataset if len(episodes) == 1 else episodes, flt, d)
     step = max(1, int(chunk))
     with np.errstate(all="ignore"):
         own = getattr(model, "predict_torque", None)
@@ -103,12 +115,39 @@ def torque_error(model: Any, dataset: Dataset, *, discretisation: str | None = N
                 sl = slice(start, start + step)
                 M = np.asarray(model.inertia(q_k[sl]), dtype=float)
                 tau_hat[sl] = np.einsum("kij,kj->ki", M, gamma[sl]) + model.bias(q_k[sl], qd[sl])
-        error = tau_hat - tau
-        rms = np.sqrt(np.mean(error**2, axis=0))
-        rel = 100.0 * np.linalg.norm(error, axis=0) / np.linalg.norm(tau, axis=0)
-    out: dict[str, Any] = {"torque_rel_rms_pct": rel.tolist(), "torque_rms_error": rms.tolist(),
-                           "discretisation": d, "N": int(len(tau)),
-                           "units": {"torque_rel_rms_pct": "%", "torque_rms_error": "N·m"}}
+        out: dict[str, Any] = _errors(tau_hat, tau, "")
+    out.update({"discretisation": d, "filter": flt.text(), "N": int(len(tau)),
+                "units": {"torque_rel_rms_pct": "%", "torque_rms_error": "N·m"}})
+    if robot is not None:
+        if robot.n != dataset.n:
+            raise SettingsError(f"the robot has {robot.n} joints but the data have {dataset.n}; "
+                                "fix: pass the robot that recorded the data")
+        column = getattr(model, "coulomb_column", "sign")
+        with np.errstate(all="ignore"):
+            oracle = np.concatenate([_true_torque(robot, e, flt, d, column, step) for e in episodes])
+            out.update(_errors(oracle, tau, "oracle_"))
+        out["units"].update({"oracle_torque_rel_rms_pct": "%", "oracle_torque_rms_error": "N·m"})
     if keep_series:
-        out["series"] = {"t": dataset.t[1:-1], "tau_hat": tau_hat, "tau": tau}
+        t = np.concatenate([e.t[1:-1] for e in episodes])
+        out["series"] = {"t": t, "tau_hat": tau_hat, "tau": tau}
     return out
+
+
+def _errors(tau_hat: np.ndarray, tau: np.ndarray, prefix: str) -> dict[str, list[float]]:
+    error = tau_hat - tau
+    rms = np.sqrt(np.mean(error**2, axis=0))
+    rel = 100.0 * np.linalg.norm(error, axis=0) / np.linalg.norm(tau, axis=0)
+    return {f"{prefix}torque_rel_rms_pct": rel.tolist(), f"{prefix}torque_rms_error": rms.tolist()}
+
+
+def _true_torque(robot: Any, episode: Dataset, flt: FilterSettings, d: str, column: str, step: int) -> np.ndarray:
+    """The true robot's torque on one episode's (filtered) signals, (N−2, n) N·m."""
+    from ..identification.friction import friction_torque
+
+    q_k, qd, gamma, _ = filtered_signals(episode, flt, d)
+    out = np.empty_like(q_k)
+    for start in range(0, len(q_k), step):
+        sl = slice(start, start + step)
+        M = np.asarray(robot.inertia(q_k[sl]), dtype=float)
+        out[sl] = np.einsum("kij,kj->ki", M, gamma[sl]) + robot.bias(q_k[sl], qd[sl])
+    return out - friction_torque(robot.friction, qd, gamma, episode.Tp, d, column, flt)
