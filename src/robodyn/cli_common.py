@@ -35,10 +35,19 @@ def refuse_same(out: str, *sources) -> None:
                                 "fix: choose another output path")
 
 
-def robot_from_spec(spec: str, **kwargs):
-    """A robot from the command line: a built-in name or the path of a URDF file."""
+def robot_from_spec(spec, **kwargs):
+    """A robot from the command line: a built-in name or the path of a URDF file.
+
+    ``spec`` is ``--robot``'s text, or the parsed arguments: then the robot options
+    (``--joints``, ``--lock``, ``--armature``, ``--viscous``, ``--coulomb``) apply too
+    (:func:`robodyn.cli_robot.robot_from_args`).
+    """
     from . import robots
 
+    if not isinstance(spec, str):
+        from .cli_robot import robot_from_args
+
+        return robot_from_args(spec, **kwargs)
     if spec.lower().endswith(".urdf") or os.sep in spec:
         return robots.from_urdf(spec, **kwargs)
     if spec == "urdf":

@@ -9,6 +9,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from .cli_common import check_output, refuse_same, robot_from_spec
+from .cli_robot import warn_tracking
 from .errors import SettingsError
 
 __all__ = ["cmd_excite", "cmd_simulate"]
@@ -41,7 +42,7 @@ def cmd_simulate(args) -> None:
         check_output(args.plot, (".png",), "figures", args.out)
     if args.trajectory:
         refuse_same(args.out, args.trajectory)
-    robot = robot_from_spec(args.robot, friction=True) if args.friction else robot_from_spec(args.robot)
+    robot = robot_from_spec(args, friction=True) if args.friction else robot_from_spec(args)
     trajectory, duration, label = _reference(args, robot)
     if isinstance(trajectory, list):
         return _simulate_episodes(args, robot, trajectory, duration, label)
@@ -65,6 +66,7 @@ def cmd_simulate(args) -> None:
 
         plot_dataset(dataset, trajectory, args.plot, title=f"{label}, {args.controller}")
     print(f"wrote {args.out}: {dataset.N} samples, {dataset.n} joints, Tp = {dataset.Tp:g} s")
+    warn_tracking(dataset, robot, args.controller)
 
 
 def _simulate_episodes(args, robot, trajectories: list, duration, label: str) -> None:
@@ -106,6 +108,7 @@ def _simulate_episodes(args, robot, trajectories: list, duration, label: str) ->
     dataset.save(args.out)
     print(f"wrote {args.out}: {len(episodes)} episodes, {dataset.N} samples in all, {dataset.n} joints, "
           f"Tp = {dataset.Tp:g} s")
+    warn_tracking(list(episodes), robot, args.controller)
 
 
 def _excitation_limits(args, robot):
@@ -166,7 +169,7 @@ def cmd_excite(args) -> None:
     from .progress import progress_bar
 
     check_output(args.out, (".json",), "trajectories")
-    robot = robot_from_spec(args.robot)
+    robot = robot_from_spec(args)
     limits = _excitation_limits(args, robot)
     if args.episodes > 1:
         return _excite_episodes(args, robot, limits)

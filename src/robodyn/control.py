@@ -9,19 +9,34 @@ reference; the simulator holds its torque over the sampling period.
 
 from __future__ import annotations
 
+import math
 from typing import Protocol
 
 import numpy as np
 
 from .errors import SettingsError
-__all__ = ["Controller", "SlidingMode", "ComputedTorque", "controller_from_name", "CONTROLLERS"]
+
+__all__ = ["CONTROLLERS", "ComputedTorque", "Controller", "SlidingMode", "controller_from_name",
+           "sliding_mode_gains"]
 
 # Defaults sized for the PUMA 560 along the paper's Table 1 trajectories; per-joint values
 # follow the diagonal of its inertia (≈ 2.5–4.5 kg·m² for joints 1–3 with motor inertia,
-# ≈ 0.2 kg·m² for the wrist).
+# ≈ 0.2 kg·m² for the wrist). The paper reproduction depends on them: kept as they are.
 _PUMA_LAMBDA = (10.0, 10.0, 10.0, 10.0, 10.0, 10.0)
 _PUMA_K = (4.0, 4.0, 2.0, 0.2, 0.2, 0.2)
 _PUMA_BOUNDARY = (0.05, 0.05, 0.05, 0.05, 0.05, 0.05)
+
+# The rule for every other robot (see sliding_mode_gains).
+#: Λ, 1/s: Λ·Tp = 0.6 at SAMPLING_PERIOD.
+GENERIC_LAMBDA = 60.0
+#: The sampling period the default gains are sized for, s (robodyn.paper.TP, simulate's default).
+SAMPLING_PERIOD = 0.01
+#: The sign law's position ripple the switching gain is sized for, rad (0.1°).
+CHATTER_BUDGET = math.radians(0.1)
+#: K/φ over the mean M_jj, 1/s: the rate of the switching term inside the boundary layer.
+LAYER_RATE = 4.0
+#: Configurations (drawn once, seed 0, inside the joint limits) the inertia is averaged over.
+GAIN_CONFIGURATIONS = 64
 
 
 class Controller(Protocol):
@@ -55,8 +70,98 @@ def _per_joint(value, n: int, label: str) -> np.ndarray:
     return arr
 
 
-def _default_gain(robot, puma_value, generic: float) -> tuple:
-    return puma_value if robot.n == 6 else (generic,) * robot.n
+def _joint_box(model) -> tuple[np.ndarray, np.ndarray]:
+    """Each joint's position limits, rad (m if prismatic); ±π where the model has none."""
+    n = model.n
+    lo, hi = np.full(n, -np.pi), np.full(n, np.pi)
+    pin_model = getattr(model, "model", None)
+    lower = getattr(pin_model, "lowerPositionLimit", None)
+    upper = getattr(pin_model, "upperPositionLimit", None)
+    if lower is not None and upper is not None and len(lower) == n == len(upper):
+        lower, upper = np.asarray(lower, dtype=float), np.asarray(upper, dtype=float)
+        bounded = np.isfinite(lower) & np.isfinite(upper) & (np.abs(lower) < 1e300) & (np.abs(upper) < 1e300)
+        bounded &= upper > lower
+        lo, hi = np.where(bounded, lower, lo), np.where(bounded, upper, hi)
+    return lo, hi
+
+
+def sliding_mode_gains(model, *, inertia: bool = True) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The default sliding-mode gains (Λ, K, φ) for ``model``, each of shape (n,).
+
+    The built-in PUMA 560 (``model.name == "puma560"``) keeps the gains the paper
+    reproduction was tuned with: Λ = 10 1/s, K = (4, 4, 2, 0.2, 0.2, 0.2) N·m,
+    φ = 0.05 rad/s (K is 0.9–2.1 rad/s² times its mean M_jj). Every other robot gets
+    gains from its own inertia over its joint limits. With ``M̄_j`` the mean of M_jj
+    (armature included) over 64 configurations drawn uniformly (seed 0) inside the joint
+    limits (±π for a joint without limits), and ``ε`` the median over them of the largest
+    eigenvalue of ``M(q)⁻¹ diag(M̄)`` (1 for decoupled joints; how much the coupling speeds
+    up the fastest direction of the switching term):
+
+    - ``Λ = 60 1/s``: ``Λ·Tp = 0.6`` at the 10 ms sampling of the paper and of
+      :func:`robodyn.simulation.simulate` (for a slower sampling pass ``lam ≈ 0.6/Tp``).
+      The equivalent control weights Λ by M̂, so it acts alike on every joint, and a large
+      Λ is what rejects the torque the sample-and-hold misses between samples, which
+      limits tracking when the controller's model is exact.
+    - ``K_j = a M̄_j`` N·m with ``a = r Λ / (ε Tp)``, ``r = 0.1° = 1.75 mrad``,
+      ``Tp = 10 ms``: every joint gets the same acceleration ``a`` from the switching
+      term, so light joints neither chatter nor lag behind heavy ones, and the sign law's
+      position ripple, about ``a ε Tp / Λ``, stays at r. ``a`` is 4.5 rad/s² for the
+      default planar2 arm (ε = 2.3), 2.4 for the KUKA KR16 (ε = 4.4), 0.71 for the Panda
+      with its fingers locked (ε = 15).
+    - ``φ = a / 4`` rad/s: inside the layer the switching term damps s at
+      ``K/φ = 4 s⁻¹ × M̄_j``.
+
+    Measured with ``benchmarks/bench_tracking.py`` (10 s Fourier excitations, |q̇| ≤ 2
+    rad/s and |q̈| ≤ 10 rad/s², the plant as the controller's model, URDFs as shipped,
+    without armature; table in ``benchmarks/README.md``): the KUKA KR16, UR5, UR10, Panda
+    (fingers locked) and SO-100 (gripper locked) track to 0.03–0.25° under ``smc-sat``
+    and 0.19–0.39° under ``smc-sign``, where the previous fixed gains gave 0.3–466° and
+    0.6–459°. The Kinova stays at 0.56° and 0.82°: its M is nearly singular along the
+    motion (light wrist links whose axes line up), which none of the diagonal gain rules
+    tried while tuning this one overcame at 10 ms; with 0.05 kg·m² of motor inertia per
+    joint (``--armature 0.05``) it tracks to 0.05° and 0.13°, and every other arm to
+    within 0.23°.
+
+    Parameters
+    ----------
+    model : Robot
+        Anything with ``n``, ``name`` and ``inertia(q)`` (N, n, n); joint limits are read
+        from ``model.model`` (a Pinocchio model) when there is one.
+    inertia : bool
+        Compute K and φ (False: they are NaN, for callers that set both themselves).
+
+    Returns
+    -------
+    lam : ndarray, shape (n,)
+        Λ, 1/s.
+    K : ndarray, shape (n,)
+        Switching gain, N·m.
+    boundary : ndarray, shape (n,)
+        φ, rad/s.
+    """
+    n = int(model.n)
+    if getattr(model, "name", None) == "puma560" and n == len(_PUMA_K):
+        return np.array(_PUMA_LAMBDA), np.array(_PUMA_K), np.array(_PUMA_BOUNDARY)
+    lam = np.full(n, GENERIC_LAMBDA)
+    if not inertia:
+        return lam, np.full(n, np.nan), np.full(n, np.nan)
+    lo, hi = _joint_box(model)
+    q = lo + (hi - lo) * np.random.default_rng(0).uniform(size=(GAIN_CONFIGURATIONS, n))
+    with np.errstate(all="ignore"):
+        M = np.asarray(model.inertia(q), dtype=float)
+        mean = np.einsum("kii->ki", M).mean(axis=0)
+        ok = bool(np.all(np.isfinite(M)) and np.all(mean > 0))
+        if ok:
+            # eig(M⁻¹ D) = 1 / eig(D^-½ M D^-½), symmetric: no complex arithmetic
+            scaled = M / np.sqrt(np.multiply.outer(mean, mean))
+            smallest = np.linalg.eigvalsh(0.5 * (scaled + scaled.transpose(0, 2, 1)))[:, 0]
+            ok = bool(np.all(smallest > 0))
+    if not ok:
+        raise SettingsError(f"<robot>: the inertia of {getattr(model, 'name', 'the model')} is not positive "
+                            "definite inside its joint limits; fix: pass the gains lam=..., K=..., boundary=...")
+    coupling = float(np.median(1.0 / smallest))
+    acceleration = CHATTER_BUDGET * GENERIC_LAMBDA / (coupling * SAMPLING_PERIOD)
+    return lam, acceleration * mean, np.full(n, acceleration / LAYER_RATE)
 
 
 class SlidingMode:
@@ -81,11 +186,13 @@ class SlidingMode:
         The switching function. ``"sign"`` is the default, as the paper says "sliding mode
         control" without a boundary layer.
     lam : float or array_like, shape (n,)
-        Λ, 1/s. Default 10 for each joint.
+        Λ, 1/s. Default (:func:`sliding_mode_gains`): 10 for the PUMA 560, else 60.
     K : float or array_like, shape (n,)
-        Switching gain, N·m. Default for the PUMA 560: (4, 4, 2, 0.2, 0.2, 0.2); else 1.
+        Switching gain, N·m. Default (:func:`sliding_mode_gains`): for the PUMA 560
+        (4, 4, 2, 0.2, 0.2, 0.2); else one acceleration times the mean diagonal of M.
     boundary : float or array_like, shape (n,)
-        Boundary-layer width φ in rad/s (``"saturation"`` only). Default 0.05.
+        Boundary-layer width φ in rad/s (``"saturation"`` only). Default
+        (:func:`sliding_mode_gains`): 0.05 for the PUMA 560, else that acceleration / 4 s⁻¹.
     """
 
     def __init__(self, model, *, switching: str = "sign", lam=None, K=None, boundary=None):
@@ -94,16 +201,21 @@ class SlidingMode:
         n = model.n
         self.model = model
         self.switching = switching
-        self.lam = _per_joint(_default_gain(model, _PUMA_LAMBDA, 10.0) if lam is None else lam, n, "lam")
+        if K is None or boundary is None:
+            lam_d, K_d, boundary_d = sliding_mode_gains(model)
+        else:  # the rule's Λ needs no inertia
+            lam_d, K_d, boundary_d = sliding_mode_gains(model, inertia=False)
+        lam = lam_d if lam is None else lam
+        K = K_d if K is None else K
+        boundary = boundary_d if boundary is None else boundary
+        self.lam = _per_joint(lam, n, "lam")
         if np.any(self.lam <= 0):
             # Λ = 0 leaves s = ė: on the sliding surface the position error would not decay.
             raise SettingsError(
                 f"lam must be positive (the error decays as exp(-lam t) on s = 0), got {self.lam.tolist()}"
             )
-        self.K = _per_joint(_default_gain(model, _PUMA_K, 1.0) if K is None else K, n, "K")
-        self.boundary = _per_joint(
-            _default_gain(model, _PUMA_BOUNDARY, 0.05) if boundary is None else boundary, n, "boundary"
-        )
+        self.K = _per_joint(K, n, "K")
+        self.boundary = _per_joint(boundary, n, "boundary")
         if switching == "saturation" and np.any(self.boundary <= 0):
             raise SettingsError("boundary must be positive for switching='saturation'")
 
@@ -149,7 +261,10 @@ class ComputedTorque:
         Anything with ``inertia(q)`` (n, n) and ``bias(q, qd)`` (n,): a robot, or later an
         identified model.
     omega_n : float
-        Closed-loop natural frequency, rad/s; ``Kp = ω_n²``, ``Kd = 2 ζ ω_n``. Default 20.
+        Closed-loop natural frequency, rad/s; ``Kp = ω_n²``, ``Kd = 2 ζ ω_n``. Default 20
+        for every robot: the PD acts on accelerations through M̂, so it scales with the
+        robot by construction (``ω_n·Tp = 0.2`` at 10 ms). The arms of
+        :func:`sliding_mode_gains` track to 0.07–0.48° under it, the Kinova to 6.2°.
     zeta : float
         Damping ratio. Default 1 (critically damped).
     """

@@ -19,7 +19,36 @@ from ._version import __version__
 from .data import Dataset
 from .errors import SettingsError, SimulationError
 
-__all__ = ["Measurement", "SimulationError", "simulate"]
+__all__ = ["TRACKING_TOLERANCE_DEG", "Measurement", "SimulationError", "simulate", "tracking_error_deg"]
+
+#: How closely a simulated robot should follow its reference, degrees (max |q − q_d|).
+TRACKING_TOLERANCE_DEG = 0.5
+
+
+def tracking_error_deg(dataset, reference) -> np.ndarray:
+    """Per-joint worst tracking error ``max_k |q(k) − q_d(t_k)|`` of a dataset, degrees.
+
+    Parameters
+    ----------
+    dataset : Dataset
+        ``t`` (N,) s and ``q`` (N, n) rad, e.g. from :func:`simulate` (its recorded q, so
+        with any measurement noise; ``meta["tracking_error_deg"]`` is the noise-free value).
+    reference : Trajectory or array_like, shape (N, n)
+        The reference (``evaluate(t)`` gives q_d), or q_d itself, rad.
+
+    Returns
+    -------
+    error : ndarray, shape (n,)
+        Degrees (for a prismatic joint: its error in m times 180/π).
+    """
+    q = np.asarray(dataset.q, dtype=float)
+    evaluate = getattr(reference, "evaluate", None)
+    q_d = np.asarray(evaluate(np.asarray(dataset.t, dtype=float))[0] if callable(evaluate) else reference,
+                     dtype=float)
+    if q_d.shape != q.shape:
+        raise SettingsError(f"<array>: the reference has shape {q_d.shape} but the data's q has shape {q.shape}; "
+                            "fix: pass the reference the data were made with")
+    return np.rad2deg(np.abs(q - q_d).max(axis=0))
 
 
 @dataclass(frozen=True)
@@ -135,7 +164,9 @@ def simulate(
     Returns
     -------
     Dataset
-        ``t`` (N,), ``q`` (N, n) rad, ``tau`` (N, n) N·m, ``meta`` with every setting.
+        ``t`` (N,), ``q`` (N, n) rad, ``tau`` (N, n) N·m, ``meta`` with every setting and
+        ``"tracking_error_deg"``: the per-joint max |q − q_d| of the true motion (before
+        any measurement noise), degrees.
 
     Raises
     ------
@@ -190,6 +221,7 @@ def simulate(
                 raise
             q, qd = q_next, qd_next
 
+    tracking = np.rad2deg(np.abs(q_log - q_ref).max(axis=0))
     if measurement is not None:
         q_log = measurement.apply(q_log)
     info = {
@@ -206,6 +238,7 @@ def simulate(
             "seed": measurement.seed,
         },
         "source": "simulation",
+        "tracking_error_deg": tracking.tolist(),
     }
     if meta:
         info.update(meta)

@@ -18,6 +18,7 @@ from collections.abc import Callable
 from typing import Any
 
 from .base import Robot, RobotError
+from .locking import reduce_model
 from .pinocchio_robot import PinocchioRobot
 from .planar2 import Planar2, planar2
 from .puma560 import PUMA560_LINKS, DHLink, Puma560, dh_model, puma560
@@ -37,6 +38,7 @@ __all__ = [
     "get",
     "planar2",
     "puma560",
+    "reduce_model",
     "to_urdf",
 ]
 

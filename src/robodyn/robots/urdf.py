@@ -16,6 +16,7 @@ import hashlib
 import math
 import os
 import xml.etree.ElementTree as ET
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -25,6 +26,7 @@ from numpy.typing import ArrayLike
 
 from ..io.atomic import atomic_write
 from .base import RobotError
+from .locking import reduce_model
 from .pinocchio_robot import PinocchioRobot
 
 __all__ = ["URDFRobot", "from_urdf", "to_urdf"]
@@ -56,8 +58,12 @@ def _fail(path: str | os.PathLike[str], problem: str, fix: str) -> RobotError:
 def from_urdf(
     path: str | os.PathLike[str],
     *,
+    joints: Sequence[str] | None = None,
+    locked: Mapping[str, float] | None = None,
     motor_inertia: ArrayLike | None = None,
     friction: bool = False,
+    viscous: ArrayLike | None = None,
+    coulomb: ArrayLike | None = None,
     gravity: float = 9.81,
     sha256: str | None = None,
 ) -> URDFRobot:
@@ -66,13 +72,28 @@ def from_urdf(
     Parameters
     ----------
     path : str or path-like
-        The URDF file.
+        The URDF file. Meshes it names are not read.
+    joints : sequence of str, optional
+        Keep only these moving joints, by name; lock every other one (see ``locked``).
+        The kept joints stay in the file's (Pinocchio's depth-first) order, which is the
+        order of q (``robot.joint_names``). Default: keep every joint not in ``locked``.
+    locked : mapping of str to float, optional
+        Positions of locked joints, rad (m for prismatic joints), within their limits. A
+        joint neither kept nor listed is locked at 0 clipped into its limits. A locked
+        joint is rigid: its links are merged into its parent at that position
+        (:func:`robodyn.robots.locking.reduce_model`).
     motor_inertia : float or array_like, shape (n,), optional
-        Motor inertia reflected to each joint (``Jm G²``), kg·m², added to the diagonal of M.
-        URDF has no field for it; default none.
+        Motor inertia (armature) reflected to each kept joint (``Jm G²``), kg·m², added to
+        the diagonal of M. URDF has no field for it; default none.
     friction : bool
         Use each joint's ``<dynamics damping="…" friction="…"/>`` as viscous
         (N·m·s/rad) and symmetric Coulomb (N·m) friction. Default off.
+    viscous : float or array_like, shape (n,), optional
+        Viscous friction of each kept joint, N·m·s/rad (≥ 0); replaces the file's
+        ``damping`` (with or without ``friction``).
+    coulomb : float or array_like, shape (n,), optional
+        Symmetric Coulomb friction of each kept joint, N·m (≥ 0); replaces the file's
+        ``friction`` (with or without ``friction``).
     gravity : float
         Magnitude of gravity along -z of the base, m/s².
     sha256 : str, optional
@@ -82,14 +103,19 @@ def from_urdf(
     -------
     robot : URDFRobot
         ``robot.name`` is the URDF's robot name; ``robot.describe()`` holds
-        ``{"name": "urdf", "path", "sha256", "motor_inertia", "friction", "gravity"}``.
+        ``{"name": "urdf", "path", "sha256", "motor_inertia", "friction", "gravity"}``,
+        plus ``"joints"`` (kept names) and ``"locked"`` (every locked joint's position)
+        when joints are locked, and ``"viscous"``/``"coulomb"`` (lists) when given, so
+        that ``robots.get(**robot.describe())`` rebuilds the same plant.
 
     Raises
     ------
     RobotError (a ValueError)
         The file is missing or unreadable, is not URDF, has no revolute, prismatic or
         continuous joint, has a floating or planar joint, has no mass anywhere, its M(q) is
-        singular, or its hash differs from ``sha256``. The message names the file.
+        singular, or its hash differs from ``sha256``; a joint name it does not have (the
+        message lists the joints it has), a locked position outside the joint's limits, or
+        plant options that do not fit the kept joints. The message names the file.
     """
     path = Path(path)
     if not path.is_file():
@@ -159,7 +185,15 @@ def from_urdf(
         )
     if sum(model.inertias[i].mass for i in range(1, model.njoints)) <= 0:
         raise _fail(path, "every link has zero mass", "give the moving links <inertial> data")
+    name = model.name or path.stem
+    if joints is not None or locked:
+        model, positions = reduce_model(model, joints=joints, locked=locked, source=str(path))
+    else:
+        positions = {}
 
+    armature = _per_joint(path, "motor_inertia", motor_inertia, model.nv, "kg·m²")
+    viscous_v = _per_joint(path, "viscous", viscous, model.nv, "N·m·s/rad")
+    coulomb_v = _per_joint(path, "coulomb", coulomb, model.nv, "N·m")
     kwargs: dict[str, Any] = {}
     if friction:
         kwargs = dict(
@@ -167,29 +201,25 @@ def from_urdf(
             coulomb_pos=np.array(model.upperDryFrictionLimit),
             coulomb_neg=np.array(model.lowerDryFrictionLimit),
         )
-    armature = None
-    if motor_inertia is not None:
-        armature = np.asarray(motor_inertia, dtype=float)
-        if armature.ndim > 1 or armature.size not in (1, model.nv) or np.any(armature < 0):
-            raise _fail(
-                path,
-                f"motor_inertia {motor_inertia!r} does not fit its {model.nv} joints",
-                f"pass one number or {model.nv} numbers ≥ 0, kg·m², one per joint",
-            )
-    robot = URDFRobot(
-        model,
-        name=model.name or path.stem,
-        armature=armature,
-        gravity=gravity,
-        settings={
-            "path": str(path.resolve()),
-            "sha256": digest,
-            "motor_inertia": None if armature is None else np.broadcast_to(armature, (model.nv,)).tolist(),
-            "friction": bool(friction),
-            "gravity": float(gravity),
-        },
-        **kwargs,
-    )
+    if viscous_v is not None:
+        kwargs["viscous"] = viscous_v
+    if coulomb_v is not None:
+        kwargs.update(coulomb_pos=coulomb_v, coulomb_neg=-coulomb_v)
+    settings: dict[str, Any] = {
+        "path": str(path.resolve()),
+        "sha256": digest,
+        "motor_inertia": None if armature is None else armature.tolist(),
+        "friction": bool(friction),
+        "gravity": float(gravity),
+    }
+    if positions:
+        settings["joints"] = list(model.names)[1:]
+        settings["locked"] = positions
+    if viscous_v is not None:
+        settings["viscous"] = viscous_v.tolist()
+    if coulomb_v is not None:
+        settings["coulomb"] = coulomb_v.tolist()
+    robot = URDFRobot(model, name=name, armature=armature, gravity=gravity, settings=settings, **kwargs)
     robot.path = str(path.resolve())
 
     # A joint that moves no mass gives a singular M; test at a generic configuration.
@@ -205,6 +235,20 @@ def from_urdf(
             "add <inertial> data to the links that joint carries, or pass motor_inertia",
         ) from None
     return robot
+
+
+def _per_joint(path: Path, what: str, value: ArrayLike | None, n: int, unit: str) -> np.ndarray | None:
+    """One number for every joint or one per joint, finite and ≥ 0, as shape (n,); or None."""
+    if value is None:
+        return None
+    try:
+        v = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        v = np.full(n + 1, np.nan)
+    if v.ndim > 1 or v.size not in (1, n) or not np.all(np.isfinite(v)) or np.any(v < 0):
+        raise _fail(path, f"{what} {value!r} does not fit its {n} joints",
+                    f"pass one number or {n} numbers ≥ 0, {unit}, one per joint")
+    return np.broadcast_to(v.reshape(-1), (n,)).copy()
 
 
 def _joint_kind(joint: pin.JointModel) -> tuple[str, np.ndarray]:
