@@ -112,3 +112,28 @@ def test_degrees_read_as_radians_is_a_printed_warning(planar_log, tmp_path, caps
     robot_csv(path, planar_log.t, planar_log.q, planar_log.tau, q_scale=180 / np.pi * 20)  # 20 turns: degrees
     _, _, err = fit_from_cli(capsys, tmp_path, ["--data", path, "--columns", MAPPING])
     assert err.startswith("robodyn: warning:") and "degrees" in err
+
+
+def test_filter_and_window_column_from_the_command_line(planar_log, tmp_path, capsys):
+    path = tmp_path / "log.csv"
+    robot_csv(path, planar_log.t, planar_log.q, planar_log.tau)
+    model, _, _ = fit_from_cli(capsys, tmp_path, ["--data", path, "--columns", MAPPING, "--filter", "butterworth:8",
+                                                  "--coulomb-column", "window", "--weighting", "wls"])
+    assert model.filter.kind == "butterworth" and model.filter.cutoff_hz == 8.0
+    assert model.coulomb_column == "window" and model.weighting == "wls"
+
+
+@pytest.mark.parametrize("extra, needle", [
+    (["--filter", "median"], "butterworth"),  # names the forms it accepts
+    (["--filter", "butterworth:60"], "Nyquist"),  # 60 Hz at 100 Hz sampling
+])
+def test_bad_filters_are_refused(planar_log, tmp_path, capsys, extra, needle):
+    path = tmp_path / "log.csv"
+    robot_csv(path, planar_log.t, planar_log.q, planar_log.tau)
+    code, _, err = run(capsys, ["train", "--model", "rigid-body", "--robot", "planar2", "--data", path,
+                                "--columns", MAPPING, *extra, "--out", tmp_path / "m.npz"])
+    assert code == 2 and needle in err and err.count("\n") == 1, err
+    assert not (tmp_path / "m.npz").exists()
+    code, _, err = run(capsys, ["train", "--model", "niim", "--data", path, "--columns", MAPPING,
+                                "--filter", "butterworth", "--out", tmp_path / "m.npz"])
+    assert code == 2 and "--filter applies to" in err

@@ -154,7 +154,7 @@ def test_cli_excite_simulate_train_evaluate_on_episodes(tmp_path, capsys):
     data = rd.load_dataset(tmp_path / "train.npz")
     assert data.episode_starts == (0, 100, 200, 300, 400, 500)
     code, out, err = run(capsys, ["train", "--model", "lagrangian", "--data", tmp_path / "train.npz",
-                                  "--val-episodes", "-1", "--epochs", "3", "--hidden", "4", "--hidden-bias", "4",
+                                  "--val-episodes", "5:", "--epochs", "3", "--hidden", "4", "--hidden-bias", "4",
                                   "--target", "acceleration", "--out", tmp_path / "lag.npz"])
     assert code == 0, err
     model = rd.load_model(tmp_path / "lag.npz")

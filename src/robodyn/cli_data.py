@@ -14,7 +14,8 @@ boundaries (:func:`robodyn.data.join_episodes`). Warnings are printed as
 
 Validation (``train``): ``--val FILE`` (any of the above), or a split of ``--data`` by time
 (``--val-fraction F``: the last F of every episode) or by episode (``--val-episodes
-I,J``: indices, negative from the end, or episode names such as ``log.csv#2``), by
+I,J``: indices, negative from the end, ranges such as ``52:``, or episode names such as
+``log.csv#2``), by
 :func:`robodyn.logs.split`.
 """
 
@@ -54,7 +55,8 @@ def add_split_options(parser) -> None:
     parser.add_argument("--val-fraction", type=float, metavar="F",
                         help="validation = the last F (0 < F < 1) of every episode of --data")
     parser.add_argument("--val-episodes", metavar="I,J",
-                        help="validation = these episodes of --data: indices (negative from the end) or names")
+                        help="validation = these episodes of --data: indices (negative from the end), ranges "
+                             "a:b (e.g. 52: for 52 to the last) or names, separated by commas")
 
 
 def _is_log(path: str, args) -> bool:
@@ -109,6 +111,27 @@ def load_data(path: str, args, *, what: str = "--data"):
     return join_episodes(episodes)
 
 
+def _episode_choice(text: str, count: int) -> list:
+    """``--val-episodes``: indices (negative from the end), ranges ``a:b`` (Python's slice
+    rule, e.g. ``52:`` for 52 to the last) or names, separated by commas."""
+    out: list = []
+    for item in (part.strip() for part in text.split(",")):
+        if ":" in item and all(p.strip().lstrip("-").isdigit() or not p.strip() for p in item.split(":")[:2]) \
+                and item.count(":") == 1:
+            lo, hi = (int(p) if p.strip() else None for p in item.split(":"))
+            chosen = list(range(count))[slice(lo, hi)]
+            if not chosen:
+                raise SettingsError(f"--val-episodes {item!r} selects none of the {count} episodes; fix: give a "
+                                    f"range inside 0:{count}")
+            out.extend(chosen)
+            continue
+        try:
+            out.append(int(item))
+        except ValueError:
+            out.append(item)
+    return out
+
+
 def load_training_data(args):
     """The training data and the validation data (or None) of ``train``."""
     from .data import join_episodes
@@ -122,14 +145,7 @@ def load_training_data(args):
         return data, (load_data(args.val, args, what="--val") if args.val else None)
     from .logs import split
 
-    names = None
-    if chosen is not None:
-        names = []
-        for item in chosen.split(","):
-            item = item.strip()
-            try:
-                names.append(int(item))
-            except ValueError:
-                names.append(item)
-    train, val = split(data.episodes(), val_fraction=fraction, val_episodes=names)
+    episodes = data.episodes()
+    names = None if chosen is None else _episode_choice(chosen, len(episodes))
+    train, val = split(episodes, val_fraction=fraction, val_episodes=names)
     return join_episodes(train), join_episodes(val)

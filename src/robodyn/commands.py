@@ -13,6 +13,7 @@ from pathlib import Path
 from .cli_common import check_output, robot_from_spec
 from .cli_data import add_log_options, add_split_options
 from .cli_motion import cmd_excite, cmd_simulate
+from .cli_robot import add_robot_options
 from .errors import SettingsError
 
 __all__ = ["COMMANDS", "build_parser"]
@@ -88,6 +89,7 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--duration", type=_positive_float, default=None,
                      help="simulated time, s (default: 10 s for a preset, one period for --trajectory)")
     sim.add_argument("--robot", default="puma560", help=robot_help)
+    add_robot_options(sim)
     sim.add_argument("--controller", default="smc-sign", choices=["smc-sign", "smc-sat", "computed-torque"],
                      help="smc-sign: classic chattering sliding mode (default); smc-sat: boundary layer")
     sim.add_argument("--seed", type=_integer(0, 2**32 - 1), default=0, help="seed of the measurement noise")
@@ -101,6 +103,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     ex = sub.add_parser("excite", help="optimise a periodic Fourier excitation for identification; write TRAJ.json")
     ex.add_argument("--robot", default="puma560", help=robot_help)
+    add_robot_options(ex)
     ex.add_argument("--harmonics", type=_integer(1, 50), default=None,
                     help="harmonics L per joint (default 5; 3 with --episodes)")
     ex.add_argument("--period", type=_positive_float, default=None,
@@ -149,9 +152,17 @@ def build_parser() -> argparse.ArgumentParser:
                        help="lagrangian: fit the inverse dynamics (torque, the default) or the forward "
                             "dynamics (acceleration, through a Cholesky solve of M)")
     train.add_argument("--robot", help="rigid-body: the robot whose kinematics the model uses (" + robot_help + ")")
+    add_robot_options(train)
     train.add_argument("--weighting", choices=["ols", "wls"], default="ols",
                        help="rigid-body: ordinary or weighted (per-joint noise) least squares")
     train.add_argument("--no-friction", action="store_true", help="rigid-body: no viscous and Coulomb columns")
+    train.add_argument("--coulomb-column", choices=["sign", "window"], default=None,
+                       help="rigid-body: Coulomb friction as sign(qd(k)) (default) or its mean over the samples' "
+                            "window (better where the velocity reverses inside a sampling period)")
+    train.add_argument("--filter", default=None, metavar="FILTER",
+                       help="rigid-body, pd-niim, pd-iim, lagrangian: zero-phase low-pass filter of q and tau "
+                            "before the differences: none (default), butterworth[:CUTOFF_HZ], savgol[:CUTOFF_HZ] "
+                            "(default cut-off min(10 Hz, 0.4 x Nyquist)); recorded in the model file")
     train.add_argument("--discretisation", choices=["paper", "zoh"], default=None,
                        help="torque input of the discrete model: paper = tau(k) (eqs. 7, 13; the default of "
                             "niim, iim, rigid-body), zoh = (tau(k-1) + tau(k))/2 (the default of the others)")
@@ -163,6 +174,7 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--data", required=True)
     ev.add_argument("--robot", help="the robot that recorded the data (puma560, planar2 or a URDF path), "
                                     "for the oracle floor")
+    add_robot_options(ev)
     add_log_options(ev)
     ev.add_argument("--closed-loop", action="store_true",
                     help="also run the model as the plant under the data's controller along its reference")
@@ -205,6 +217,8 @@ _robot = robot_from_spec
 _KIND_OPTIONS = {
     "hidden_bias": ("pd-niim", "pd-iim", "lagrangian"), "stride": ("pd-niim", "pd-iim", "lagrangian"),
     "friction_law": ("lagrangian",), "target": ("lagrangian",), "robot": ("rigid-body",),
+    "coulomb_column": ("rigid-body",), "filter": ("rigid-body", "pd-niim", "pd-iim", "lagrangian"),
+    "lock": ("rigid-body",), "armature": ("rigid-body",), "viscous": ("rigid-body",), "coulomb": ("rigid-body",),
 }
 
 
@@ -218,6 +232,11 @@ def _make_model(args):
             flag = "--" + option.replace("_", "-")
             raise SettingsError(f"{flag} applies to {', '.join(kinds)}, not to {args.model}; fix: drop {flag}")
     cls = model_class(args.model)
+    extra = {}
+    if args.filter is not None:
+        from .filtering import FilterSettings
+
+        extra["filter"] = FilterSettings.parse(args.filter)
     if args.model == "rigid-body":
         if not args.robot:
             raise SettingsError("a rigid-body model needs the robot's kinematics; fix: pass --robot "
@@ -225,14 +244,15 @@ def _make_model(args):
         if args.val or args.val_fraction is not None or args.val_episodes is not None:
             raise SettingsError("--val, --val-fraction and --val-episodes are for the networks' early stopping; "
                                 "a least-squares fit has none; fix: evaluate the model on the validation data instead")
-        return cls(robot=_robot(args.robot), weighting=args.weighting, viscous=not args.no_friction,
-                   coulomb=not args.no_friction, discretisation=args.discretisation or "paper")
+        return cls(robot=_robot(args), weighting=args.weighting, viscous=not args.no_friction,
+                   coulomb=not args.no_friction, discretisation=args.discretisation or "paper",
+                   coulomb_column=args.coulomb_column or "sign", **extra)
     if args.weighting != "ols" or args.no_friction:
         raise SettingsError("--weighting and --no-friction apply to rigid-body; fix: drop them")
     if args.model in ("niim", "iim"):
         return cls(hidden=tuple(args.hidden or (2,)), epochs=args.epochs, seed=args.seed,
                    discretisation=args.discretisation or "paper", n_jobs=cli_n_jobs())
-    options = {"epochs": args.epochs, "seed": args.seed}
+    options = {"epochs": args.epochs, "seed": args.seed, **extra}
     if args.hidden:
         options["hidden"] = tuple(args.hidden)
     if args.hidden_bias:
@@ -304,7 +324,7 @@ def _cmd_evaluate(args) -> None:
         _check_output(args.json, (".json",), "scores", args.model, args.data)
     if args.plot:
         _check_output(args.plot, (".png",), "figures", args.model, args.data, args.json)
-    robot = _robot(args.robot) if args.robot else None
+    robot = _robot(args) if args.robot else None
     model, data = _load_model_and_data(args)
     reason = ""
     if robot is None:
