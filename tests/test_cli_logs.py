@@ -56,7 +56,7 @@ def test_csv_log_with_a_mapping_and_jitter_trains_and_evaluates(planar_log, tmp_
     code, out, err = run(capsys, ["evaluate", "--model", tmp_path / "rb.npz", "--data", path, "--columns", MAPPING,
                                   "--resample", "0.01", "--robot", "planar2", "--no-free-run"])
     assert code == 0, err
-    assert "torque error (%)" in out
+    assert "torque error (%)" in out and "torque error, true (%)" in out  # the floor beside it
 
 
 def test_parquet_log_trains_like_its_csv(planar_log, tmp_path, capsys):

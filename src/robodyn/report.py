@@ -77,6 +77,12 @@ def _protocol_lines(scores: dict) -> list[str]:
         lines.append(_fmt_row("skill (Qav / naive Qav)", _values(scores["skill"])))
     if "torque_rel_rms_pct" in scores:
         lines.append(_fmt_row("torque error (%)", _values(scores["torque_rel_rms_pct"]), digits=3))
+        floor = scores.get("torque", {}).get("oracle_torque_rel_rms_pct")
+        if floor is not None:
+            lines.append(_fmt_row("torque error, true (%)", _values(floor), digits=3))
+        filtered = scores.get("torque", {}).get("filter")
+        if filtered and filtered != "none":
+            lines.append(f"torque error: q and tau filtered ({filtered}) as the model was trained")
     free = scores.get("free_run")
     if free:
         lines.append(_fmt_row("free run: s to 1 deg", _values(free["time_to_threshold_s"]), digits=2))
