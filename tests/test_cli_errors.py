@@ -44,6 +44,8 @@ def _verbs(files, out: str) -> list[list[str]]:
         ["evaluate", "--model", model, "--data", data, "--json", out + ".json"],
         ["predict", "--model", model, "--data", data, "--out", out + ".csv"],
         ["reproduce", "--out", out],
+        ["excite", "--robot", "planar2", "--q-min-deg", "-40", "-80", "--q-max-deg", "40", "80", "--out", out + ".json"],
+        ["export", "--model", model, "--out", out + ".urdf"],
     ]
 
 
@@ -52,7 +54,8 @@ def test_an_output_name_too_long_for_the_file_system_is_bad_input_on_every_verb(
         raise AssertionError("work started before the output name was checked")
 
     for target in ("robodyn.simulation.simulate", "robodyn.models.structured.StructuredModel.fit",
-                   "robodyn.reproduce._run"):
+                   "robodyn.reproduce._run", "robodyn.identification.optimise_excitation",
+                   "robodyn.export.export_urdf"):
         monkeypatch.setattr(target, no_work)
     long_name = str(files / ("x" * 300))
     for argv in _verbs(files, long_name):

@@ -188,3 +188,62 @@ def test_train_warns_when_the_model_is_no_use_and_not_when_it_is(planar_episodes
     code, _, err = run(capsys, ["train", "--model", "rigid-body", "--robot", "planar2", "--discretisation", "zoh",
                                 "--data", tmp_path / "d.npz", "--out", tmp_path / "rb.npz"])
     assert code == 0 and "warning" not in err, err
+
+
+def test_predict_numbers_the_samples_of_every_episode(planar_episodes, tmp_path, capsys):
+    _, episodes = planar_episodes
+    joined = join_episodes(episodes)
+    joined.save(tmp_path / "d.npz")
+    model = rd.NIIM(epochs=2, progress=False).fit(episodes)
+    expected = np.concatenate([model.predict(e) for e in episodes])
+    assert np.array_equal(model.predict(joined), expected)  # per episode, no row across a seam
+    model.save(tmp_path / "niim.npz")
+    code, out, err = run(capsys, ["predict", "--model", tmp_path / "niim.npz", "--data", tmp_path / "d.npz",
+                                  "--out", tmp_path / "p.csv"])
+    assert code == 0, err
+    table = np.loadtxt(tmp_path / "p.csv", delimiter=",", skiprows=1)
+    index = table[:, 0].astype(int)
+    assert len(index) == joined.N - 2 * len(episodes) and 100 not in index and 101 not in index
+    assert np.allclose(table[:, 1:], expected)
+
+
+@pytest.mark.parametrize("meta, needle", [
+    ({"episodes": [0, 10**30]}, "meta['episodes']"),
+    ({"episodes": [0, 5], "episode_meta": [1, 2]}, "episode_meta"),
+    ({"episodes": [0, 9]}, "meta['episodes']"),
+    ({"episode_meta": [{}]}, "without meta['episodes']"),
+])
+def test_hostile_episode_meta_in_a_file_is_one_line_naming_it(tmp_path, capsys, meta, needle):
+    record(10, **meta).to_npz(tmp_path / "d.npz")
+    code, _, err = run(capsys, ["train", "--model", "niim", "--epochs", "1", "--data", tmp_path / "d.npz",
+                                "--out", tmp_path / "m.npz"])
+    assert code == 2 and needle in err and str(tmp_path / "d.npz") in err and err.count("\n") == 1, err
+    assert not (tmp_path / "m.npz").exists()
+
+
+@pytest.mark.parametrize("argv, needle", [
+    (["train", "--model", "rigid-body", "--robot", "planar2", "--seed", "3"], "--seed set the networks"),
+    (["train", "--model", "lagrangian", "--joints", "a,b"], "--joints selects"),
+    (["train", "--model", "rigid-body", "--robot", "planar2", "--filter", "butterworth:1e-6"], "edge extension"),
+    (["evaluate", "--model", "MODEL", "--armature", "0.1"], "--armature shape the robot of --robot"),
+    (["evaluate", "--model", "MODEL", "--closed-loop"], "follow one record"),
+])
+def test_options_that_would_be_ignored_are_refused(planar_episodes, tmp_path, capsys, argv, needle):
+    _, episodes = planar_episodes
+    join_episodes(episodes).save(tmp_path / "d.npz")
+    RigidBody(robot="planar2").fit(episodes).save(tmp_path / "rb.npz")
+    argv = [str(tmp_path / "rb.npz") if a == "MODEL" else a for a in argv]
+    out = [] if argv[0] == "evaluate" else ["--out", tmp_path / "m.npz"]
+    code, _, err = run(capsys, [*argv, "--data", tmp_path / "d.npz", *out])
+    assert code == 2 and needle in err and err.count("\n") == 1, err
+    assert not (tmp_path / "m.npz").exists()
+
+
+def test_excite_refuses_options_of_the_other_mode(tmp_path, capsys):
+    code, _, err = run(capsys, ["excite", "--robot", "planar2", "--episodes", "3", "--starts", "4",
+                                "--q-min-deg", "-40", "-80", "--q-max-deg", "40", "80", "--out", tmp_path / "s.json"])
+    assert code == 2 and "--starts" in err
+    code, _, err = run(capsys, ["excite", "--robot", "planar2", "--intensity-min", "0.5",
+                                "--q-min-deg", "-40", "-80", "--q-max-deg", "40", "80", "--out", tmp_path / "s.json"])
+    assert code == 2 and "--intensity-min applies to --episodes" in err
+    assert not (tmp_path / "s.json").exists()

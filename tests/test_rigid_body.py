@@ -336,7 +336,9 @@ def test_it_drives_computed_torque(planar_data, planar_fits):
     q, qd, q_d, qd_d, qdd_d = (np.array(v) for v in ([0.3, -0.2], [0.5, 1.0], [0.31, -0.18], [0.4, 1.1], [2.0, -3.0]))
     tau = controller.torque(0.0, q, qd, q_d, qd_d, qdd_d)
     qdd_cmd = qdd_d - 2 * controller.zeta * controller.omega_n * (qd - qd_d) - controller.omega_n**2 * (q - q_d)
-    np.testing.assert_allclose(tau, model.inertia(q) @ qdd_cmd + model.bias(q, qd), rtol=1e-12)
+    # its friction (in bias, at the measured q̇) is fed forward at the reference velocity instead
+    expected = model.inertia(q) @ qdd_cmd + model.bias(q, qd) + model.friction(qd) - model.friction(qd_d)
+    np.testing.assert_allclose(tau, expected, rtol=1e-12)
     np.testing.assert_allclose(tau, robot.inverse_dynamics(q, qd, qdd_cmd), rtol=1e-3)
     # in closed loop it tracks as computed torque with the true model does (to 1e-6 rad)
     tracked, ideal = (rd.simulate(robot, random_fourier(PLANAR_BOX, 2), c, T=3)

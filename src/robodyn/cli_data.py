@@ -27,7 +27,7 @@ from pathlib import Path
 
 from .errors import DataError, SettingsError
 
-__all__ = ["add_log_options", "add_split_options", "load_data", "load_training_data"]
+__all__ = ["add_log_options", "add_split_options", "is_bag", "load_data", "load_training_data"]
 
 #: Suffixes that are always logs (never robodyn datasets).
 _LOG_ONLY = (".parquet", ".pq", ".db3", ".mcap")
@@ -57,6 +57,12 @@ def add_split_options(parser) -> None:
     parser.add_argument("--val-episodes", metavar="I,J",
                         help="validation = these episodes of --data: indices (negative from the end), ranges "
                              "a:b (e.g. 52: for 52 to the last) or names, separated by commas")
+
+
+def is_bag(path: str) -> bool:
+    """A ROS 2 bag: a directory, or a ``.db3`` or ``.mcap`` file."""
+    p = Path(path)
+    return p.is_dir() or p.suffix.lower() in (".db3", ".mcap")
 
 
 def _is_log(path: str, args) -> bool:
@@ -100,9 +106,7 @@ def load_data(path: str, args, *, what: str = "--data"):
             raise
     from .logs import load_log
 
-    p = Path(path)
-    is_bag = p.is_dir() or p.suffix.lower() in (".db3", ".mcap")
-    joints = getattr(args, "joints", None) if is_bag else None
+    joints = getattr(args, "joints", None) if is_bag(path) else None
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         episodes = load_log(path, mapping=args.columns, topic=args.topic, joints=joints,

@@ -147,6 +147,10 @@ def _excite_episodes(args, robot, limits) -> None:
     from .identification import episode_excitations, save_episodes
     from .identification.coverage import episodes_condition_number
 
+    if args.starts is not None or args.time_budget is not None:
+        raise SettingsError("--starts and --time-budget set the optimiser, and --episodes makes random "
+                            "excitations without one; fix: drop them")
+    args.intensity_min = 0.15 if args.intensity_min is None else args.intensity_min
     if not args.intensity_min <= 1:
         raise SettingsError(f"--intensity-min {args.intensity_min:g} is above 1; fix: give a share in (0, 1]")
     started = time.perf_counter()
@@ -173,7 +177,11 @@ def cmd_excite(args) -> None:
     limits = _excitation_limits(args, robot)
     if args.episodes > 1:
         return _excite_episodes(args, robot, limits)
+    if args.intensity_min is not None:
+        raise SettingsError("--intensity-min applies to --episodes K (K > 1); fix: drop it, or ask for episodes")
     args.period, args.harmonics = args.period or 10.0, args.harmonics or 5
+    args.starts = 16 if args.starts is None else args.starts
+    args.time_budget = 60.0 if args.time_budget is None else args.time_budget
     with progress_bar(total=args.starts, desc="excite", unit="start", leave=False, disable=None) as bar:
         def advance(done, total, best):
             bar.update(done - bar.n)

@@ -11,7 +11,7 @@ import sys
 from pathlib import Path
 
 from .cli_common import check_output, robot_from_spec
-from .cli_data import add_log_options, add_split_options
+from .cli_data import add_log_options, add_split_options, is_bag
 from .cli_motion import cmd_excite, cmd_simulate
 from .cli_robot import add_robot_options
 from .errors import SettingsError
@@ -111,12 +111,14 @@ def build_parser() -> argparse.ArgumentParser:
     ex.add_argument("--episodes", type=_integer(1, 10_000), default=1,
                     help="1 (default): one optimised excitation; K > 1: K short random excitations across the "
                          "box, one episode each (data for the neural kinds)")
-    ex.add_argument("--intensity-min", type=_positive_float, default=0.15,
+    ex.add_argument("--intensity-min", type=_positive_float, default=None,
                     help="with --episodes: the least share of the speed and acceleration limits an episode uses "
                          "(each draws one in [this, 1]; default 0.15)")
     ex.add_argument("--seed", type=_integer(0, 2**32 - 1), default=0, help="seed of the random starts")
-    ex.add_argument("--starts", type=_integer(1, 1000), default=16, help="optimiser starts (default 16)")
-    ex.add_argument("--time-budget", type=_positive_float, default=60.0, help="wall time limit, s (default 60)")
+    ex.add_argument("--starts", type=_integer(1, 1000), default=None,
+                    help="optimiser starts (default 16; not with --episodes)")
+    ex.add_argument("--time-budget", type=_positive_float, default=None,
+                    help="wall time limit of the optimiser, s (default 60; not with --episodes)")
     ex.add_argument("--qd-max", type=_positive_float, default=2.0, help="joint speed limit, rad/s (default 2)")
     ex.add_argument("--qdd-max", type=_positive_float, default=10.0,
                     help="joint acceleration limit, rad/s^2 (default 10)")
@@ -137,7 +139,8 @@ def build_parser() -> argparse.ArgumentParser:
     train.add_argument("--epochs", type=_integer(1, MAX_EPOCHS), default=None,
                        help="Levenberg-Marquardt epoch limit (default 1000, the paper's, for niim/iim; "
                             "200 for the physically structured kinds)")
-    train.add_argument("--seed", type=_integer(0, 2**32 - 1), default=0)
+    train.add_argument("--seed", type=_integer(0, 2**32 - 1), default=None,
+                       help="seed of the networks' initial weights (default 0)")
     train.add_argument("--hidden", type=_integer(1, MAX_HIDDEN), nargs="+", default=None,
                        help="hidden layer widths of each sub-network (default 2 for niim/iim); of the "
                             "inertia's factor L(q) for pd-niim, pd-iim, lagrangian (default 16)")
@@ -192,6 +195,12 @@ def build_parser() -> argparse.ArgumentParser:
     add_log_options(pr)
     pr.add_argument("--out", required=True, help="predictions, .csv: index,q1..qn (rad)")
 
+    exp = sub.add_parser("export", help="write a rigid-body model's physically consistent parameters as a URDF")
+    exp.add_argument("--model", required=True, help="a rigid-body model file, .npz")
+    exp.add_argument("--urdf", help="the URDF to copy, with the kinematics of the model's robot (default: the "
+                                    "model's own URDF, or the built-in robot's)")
+    exp.add_argument("--out", required=True, help="the URDF to write, .urdf (never the input)")
+
     rep = sub.add_parser("reproduce", help="the whole paper: simulate, train, evaluate, report")
     rep.add_argument("--out", default="results", help="output directory (default ./results)")
     rep.add_argument("--seeds", type=_integer(1, MAX_SEEDS), default=5, help="training seeds per model (default 5)")
@@ -237,7 +246,15 @@ def _make_model(args):
         from .filtering import FilterSettings
 
         extra["filter"] = FilterSettings.parse(args.filter)
+    if args.joints is not None and args.model != "rigid-body" and not is_bag(args.data):
+        raise SettingsError("--joints selects the joints of a URDF (rigid-body) or of a ROS 2 bag, and --data is "
+                            "no bag; fix: drop --joints")
     if args.model == "rigid-body":
+        networks = [flag for flag, value in (("--hidden", args.hidden), ("--epochs", args.epochs),
+                                             ("--seed", args.seed)) if value is not None]
+        if networks:
+            raise SettingsError(f"{', '.join(networks)} set the networks' training; a least-squares fit has no "
+                                "weights, epochs or seed; fix: drop them")
         if not args.robot:
             raise SettingsError("a rigid-body model needs the robot's kinematics; fix: pass --robot "
                                 "(puma560, planar2 or the path of a URDF file)")
@@ -250,9 +267,9 @@ def _make_model(args):
     if args.weighting != "ols" or args.no_friction:
         raise SettingsError("--weighting and --no-friction apply to rigid-body; fix: drop them")
     if args.model in ("niim", "iim"):
-        return cls(hidden=tuple(args.hidden or (2,)), epochs=args.epochs, seed=args.seed,
+        return cls(hidden=tuple(args.hidden or (2,)), epochs=args.epochs, seed=args.seed or 0,
                    discretisation=args.discretisation or "paper", n_jobs=cli_n_jobs())
-    options = {"epochs": args.epochs, "seed": args.seed, **extra}
+    options = {"epochs": args.epochs, "seed": args.seed or 0, **extra}
     if args.hidden:
         options["hidden"] = tuple(args.hidden)
     if args.hidden_bias:
@@ -271,15 +288,18 @@ def _cmd_train(args) -> None:
     model._validate_params()
     data, validation = load_training_data(args)
     model.fit(data) if validation is None else model.fit(data, validation=validation)
+    # judged before the file is written: a failure here leaves no model file behind
+    advice = _training_warnings(model, data if validation is None else validation,
+                                "validation" if validation is not None else "training")
     model.save(args.out)
     print(f"wrote {args.out}: {model.kind}, {_training_summary(model)}")
-    _training_warnings(model, data if validation is None else validation,
-                       "validation" if validation is not None else "training")
+    for line in advice:
+        print(f"robodyn: warning: {line}", file=sys.stderr)
 
 
-def _training_warnings(model, data, which: str) -> None:
+def _training_warnings(model, data, which: str) -> list[str]:
     """What a person should know before using the model, judged on ``data`` (one step and
-    torque only: the quick protocols), printed as warning lines."""
+    torque only: the quick protocols), as warning lines."""
     import warnings
 
     from .evaluation import advice, evaluate
@@ -287,8 +307,7 @@ def _training_warnings(model, data, which: str) -> None:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         scores = evaluate(model, data, free_run=False, inertia=False, robot=None, oracle_reason="not needed")
-    for line in advice(scores):
-        print(f"robodyn: warning: on the {which} data, {line}", file=sys.stderr)
+    return [f"on the {which} data, {line}" for line in advice(scores)]
 
 
 def _training_summary(model) -> str:
@@ -324,8 +343,19 @@ def _cmd_evaluate(args) -> None:
         _check_output(args.json, (".json",), "scores", args.model, args.data)
     if args.plot:
         _check_output(args.plot, (".png",), "figures", args.model, args.data, args.json)
+    shaping = [f"--{key}" for key in ("lock", "armature", "viscous", "coulomb") if getattr(args, key) is not None]
+    if shaping and not args.robot:
+        raise SettingsError(f"{', '.join(shaping)} shape the robot of --robot, and none is given; fix: pass --robot "
+                            "(the URDF of the robot that recorded the data), or drop them")
     robot = _robot(args) if args.robot else None
     model, data = _load_model_and_data(args)
+    if len(data.episode_starts) > 1:
+        asked = [flag for flag, on in (("--closed-loop", args.closed_loop), ("--computed-torque", args.computed_torque),
+                                       ("--plot", args.plot)) if on]
+        if asked:
+            raise SettingsError(f"{args.data[:80]}: the data join {len(data.episode_starts)} episodes, and "
+                                f"{', '.join(asked)} follow one record; fix: evaluate one record (a single "
+                                "'simulate' run or log) for them, or drop them")
     reason = ""
     if robot is None:
         robot, reason = oracle_robot(data.meta, base_dir=Path(args.data).parent)
@@ -361,14 +391,28 @@ def _cmd_predict(args) -> None:
     with np.errstate(all="ignore"):
         q_next = model.predict(data)
     header = "index," + ",".join(f"q{j + 1}" for j in range(data.n))
-    table = np.column_stack([np.arange(2, data.N), q_next])
+    # the sample each row predicts: 2 … N_e−1 of every episode, numbered in the whole file
+    bounds = [*data.episode_starts, data.N]
+    index = np.concatenate([np.arange(a + 2, b) for a, b in zip(bounds[:-1], bounds[1:])])
+    table = np.column_stack([index, q_next])
 
     def write(f) -> None:
         f.write(header + "\n")
         np.savetxt(f, table, fmt=["%d"] + ["%.17g"] * data.n, delimiter=",")
 
     atomic_write(args.out, write, text=True)
-    print(f"wrote {args.out}: {data.N - 2} one-step predictions (samples 2..{data.N - 1}), rad")
+    episodes = len(bounds) - 1
+    where = f"samples 2..{data.N - 1}" if episodes == 1 else f"samples 2..N_e-1 of each of {episodes} episodes"
+    print(f"wrote {args.out}: {len(index)} one-step predictions ({where}), rad")
+
+
+def _cmd_export(args) -> None:
+    from .export import export_urdf
+    from .models import load_model
+
+    _check_output(args.out, (".urdf",), "robot descriptions", args.model, args.urdf)
+    report = export_urdf(load_model(args.model), args.urdf, args.out)
+    print(report.summary())
 
 
 def _cmd_reproduce(args) -> None:
@@ -390,5 +434,6 @@ COMMANDS = {
     "train": _cmd_train,
     "evaluate": _cmd_evaluate,
     "predict": _cmd_predict,
+    "export": _cmd_export,
     "reproduce": _cmd_reproduce,
 }

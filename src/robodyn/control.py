@@ -253,7 +253,10 @@ class ComputedTorque:
 
     ``τ = M̂(q) (q̈_d − Kd ė − Kp e) + Ĥ(q, q̇) − F̂(q̇_d)`` with ``Ĥ = Ĉ q̇ + Ĝ`` from
     ``model`` and ``F̂`` its friction (``model.friction`` if it has one, fed forward at the
-    reference velocity; zero for a frictionless model).
+    reference velocity; zero for a frictionless model). A model whose ``bias`` already holds
+    its friction (``bias_includes_friction``, the identified rigid-body model) has it taken
+    out at the measured velocity first: Coulomb friction switched by the measured q̇ chatters
+    at every reversal, while at q̇_d it switches once.
 
     Parameters
     ----------
@@ -282,7 +285,11 @@ class ComputedTorque:
         qdd_cmd = qdd_d - kd * (qd - qd_d) - kp * (q - q_d)
         tau = self.model.inertia(q) @ qdd_cmd + self.model.bias(q, qd)
         friction = getattr(self.model, "friction", None)
-        return tau - friction(qd_d) if friction is not None else tau
+        if friction is None:
+            return tau
+        if getattr(self.model, "bias_includes_friction", False):
+            tau = tau + friction(qd)  # an identified model's bias holds it at the measured q̇: take it out
+        return tau - friction(qd_d)
 
     def describe(self) -> dict:
         describe = getattr(self.model, "describe", None)

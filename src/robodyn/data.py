@@ -33,6 +33,7 @@ from numpy.typing import ArrayLike, NDArray
 from robodyn.errors import DataError, UsageError
 from robodyn.io.atomic import check_writable
 from robodyn.io.dataset_files import read_csv, read_npz_dataset, write_csv, write_npz
+from robodyn.io.episode_meta import RESERVED_META, episode_starts
 
 __all__ = [
     "Dataset",
@@ -318,19 +319,10 @@ class Dataset:
         ------
         DataError
             If ``meta["episodes"]`` does not start at 0, is not strictly increasing, leaves an
-            episode of fewer than 3 samples or points past the end.
+            episode of fewer than 3 samples or points past the end, or ``meta["episode_meta"]``
+            is not one object per episode.
         """
-        starts = self.meta.get("episodes")
-        if starts is None:
-            return (0,)
-        ok = (isinstance(starts, (list, tuple)) and len(starts) >= 1
-              and all(isinstance(s, (int, np.integer)) and not isinstance(s, bool) for s in starts))
-        bounds = np.append(np.asarray(starts if ok else [0], dtype=np.int64), self.N)
-        if not ok or starts[0] != 0 or np.any(np.diff(bounds) < 3):
-            raise DataError(f"{_ARRAY_SOURCE}: meta['episodes'] = {str(starts)[:60]} is not a list of "
-                            f"episode starts (0 first, increasing, each episode ≥ 3 of the {self.N} samples); "
-                            "fix: give the first sample index of each episode, or remove the key")
-        return tuple(int(s) for s in starts)
+        return episode_starts(self.meta, self.N, _ARRAY_SOURCE)
 
     def episodes(self) -> list[Dataset]:
         """The episodes of a dataset that joins several records (``meta["episodes"]``).
@@ -348,8 +340,8 @@ class Dataset:
         for i in range(len(starts)):
             part = self.slice(bounds[i], bounds[i + 1])
             meta = {k: v for k, v in self.meta.items() if k not in ("episodes", "episode_meta")}
-            if isinstance(per_episode, list) and len(per_episode) == len(starts) and isinstance(per_episode[i], dict):
-                meta.update(per_episode[i])
+            if isinstance(per_episode, list):
+                meta.update({k: v for k, v in per_episode[i].items() if k not in RESERVED_META})
             meta["episode"] = i
             out.append(Dataset(part.t, part.q, part.tau, meta))
         return out
@@ -552,5 +544,6 @@ def load_dataset(path: str | os.PathLike[str], *, degrees: bool = False) -> Data
     else:
         raw = read_npz_dataset(p, source)
     validate_arrays(raw.t, raw.q, raw.tau, source=source)
+    episode_starts(raw.meta, len(raw.t), source)
     return Dataset(raw.t, raw.q, raw.tau, raw.meta)
 

@@ -339,7 +339,7 @@ def evaluate(model, dataset: Dataset, *, robot=None, oracle_reason: str = "", fr
     dataset = check_dataset(dataset)
     model.check_compatible(dataset)
     if len(dataset.episode_starts) > 1:
-        return _evaluate_episodes(model, dataset, robot=robot, oracle_reason=oracle_reason)
+        return _evaluate_episodes(model, dataset, robot=robot, oracle_reason=oracle_reason, inertia=inertia)
     q_true = dataset.q[2:]
     with warnings.catch_warnings(record=True) as caught, np.errstate(all="ignore"):
         warnings.simplefilter("always")
@@ -406,11 +406,16 @@ def _pooled(parts: list[dict], weights: np.ndarray) -> dict:
     return {"Qav_deg": (weights @ qav / weights.sum()).tolist(), "Qmax_deg": qmax.max(axis=0).tolist()}
 
 
-def _evaluate_episodes(model, dataset: Dataset, *, robot, oracle_reason: str) -> dict:
+def _evaluate_episodes(model, dataset: Dataset, *, robot, oracle_reason: str, inertia: bool) -> dict:
     """:func:`evaluate` of a dataset that joins several episodes: the one-step and torque
     scores of each episode (γ never across a seam), pooled over all samples; the protocols
     that follow a reference (free run, closed loop, computed torque) need one record."""
-    parts = [evaluate(model, episode, robot=robot, oracle_reason=oracle_reason, free_run=False)
+    from . import protocols
+
+    if robot is None:
+        robot, reason = oracle_robot(dataset.meta)
+        oracle_reason = oracle_reason or reason
+    parts = [evaluate(model, episode, robot=robot, oracle_reason=oracle_reason, free_run=False, inertia=False)
              for episode in dataset.episodes()]
     N = np.array([p["N"] for p in parts], dtype=float)
     result: dict[str, Any] = _pooled(parts, N)
@@ -443,6 +448,15 @@ def _evaluate_episodes(model, dataset: Dataset, *, robot, oracle_reason: str) ->
                                            "computed torque follow one reference: evaluate one record"}
     result["episodes"] = [{"N": p["N"], "skill": p["skill"], "torque_rel_rms_pct": p["torque_rel_rms_pct"]}
                           for p in parts]
+    # what needs configurations only, not q̇ or γ, runs on all samples at once
+    if inertia and robot is not None:
+        with warnings.catch_warnings(), np.errstate(all="ignore"):
+            warnings.simplefilter("ignore")
+            result["inertia"] = protocols.inertia_errors(model, robot, dataset)
+    if hasattr(model, "condition_number"):
+        with np.errstate(all="ignore"):
+            cond = model.condition_number(dataset.q)
+        result["condition_number"] = {"max": float(np.max(cond)), "median": float(np.median(cond))}
     result["warnings"] = sorted({w for p in parts for w in p["warnings"]})
     result["protocol"] = (f"one-step: q(k+1) predicted from measured q(k), q(k-1), tau(k), k = 1..N_e-2 within "
                           f"each of {len(parts)} episodes, pooled")

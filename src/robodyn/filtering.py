@@ -89,6 +89,8 @@ MAX_WINDOW = 10_001
 #: Butterworth edges: a polynomial of this degree, least-squares fitted to EDGE_FIT/f_c s of
 #: samples at each end, extends the signal by EDGE_PAD/f_c s before filtering.
 EDGE_DEGREE, EDGE_FIT, EDGE_PAD = 3, 1.0, 6.0
+#: Longest edge extension, samples: the lowest cut-off accepted is EDGE_PAD/(Tp·this).
+MAX_PAD_SAMPLES = 10**6
 _SOURCE = "filter"
 
 
@@ -211,6 +213,12 @@ class FilterSettings:
             raise _bad(f"cutoff_hz = {cutoff:g} Hz is at or above the Nyquist frequency {nyquist:g} Hz "
                        f"of data sampled every {Tp:g} s", f"give a cut-off below {nyquist:g} Hz "
                        f"(default {default_cutoff(Tp):g} Hz)")
+        # the edge extension is EDGE_PAD/f_c s long: bound it (memory, time)
+        lowest = EDGE_PAD / (Tp * MAX_PAD_SAMPLES)
+        if self.window is None and cutoff < lowest:
+            raise _bad(f"cutoff_hz = {cutoff:g} Hz is below {lowest:.3g} Hz, where the filter's edge extension "
+                       f"({EDGE_PAD:g}/cut-off s) would pass {MAX_PAD_SAMPLES} samples",
+                       f"give a cut-off of at least {lowest:.3g} Hz (default {default_cutoff(Tp):g} Hz)")
         order = self.order if self.order is not None else DEFAULT_ORDER[self.kind]
         if self.kind == "butterworth":
             return replace(self, cutoff_hz=cutoff, order=order)

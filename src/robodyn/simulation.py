@@ -19,6 +19,9 @@ from ._version import __version__
 from .data import Dataset
 from .errors import SettingsError, SimulationError
 
+#: Most samples one simulation makes (10⁷: 28 hours at 100 Hz, 1.4 GB of q, τ and q̇ for 6 joints).
+MAX_SAMPLES = 10**7
+
 __all__ = ["TRACKING_TOLERANCE_DEG", "Measurement", "SimulationError", "simulate", "tracking_error_deg"]
 
 #: How closely a simulated robot should follow its reference, degrees (max |q − q_d|).
@@ -179,9 +182,12 @@ def simulate(
         raise SettingsError(f"Tp and T must be positive, got Tp={Tp}, T={T}")
     if int(substeps) < 1:
         raise SettingsError(f"substeps must be at least 1, got {substeps}")
-    n_samples = int(round(T / Tp))
+    n_samples = int(round(T / Tp)) if T / Tp < 10 * MAX_SAMPLES else 10 * MAX_SAMPLES
     if n_samples < 3:
-        raise SettingsError(f"T/Tp gives {n_samples} samples; at least 3 are needed (raise T or lower Tp)")
+        raise SettingsError(f"T/Tp gives {n_samples} samples, and at least 3 are needed; fix: raise T or lower Tp")
+    if n_samples > MAX_SAMPLES:
+        raise SettingsError(f"T = {T:.4g} s at Tp = {Tp:g} s is more than {MAX_SAMPLES} samples; fix: simulate a "
+                            "shorter duration (a trajectory file's period sets it unless --duration is given)")
     if trajectory.n != robot.n:
         raise SettingsError(f"the trajectory has {trajectory.n} joints but the robot has {robot.n}")
     substeps = int(substeps)

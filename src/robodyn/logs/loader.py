@@ -72,7 +72,7 @@ def read_log(path: str | os.PathLike[str], *, mapping: Any = None, topic: str | 
         return raw
     if topic is not None or joints is not None:
         raise SettingsError(f"{source}: topic and joints apply to ROS 2 bags; fix: map the columns "
-                            "of a CSV or Parquet log with mapping= (--mapping)")
+                            "of a CSV or Parquet log with mapping= (--columns)")
     cols = as_mapping(mapping)
     if degrees:
         if cols.units.get("q", "deg") != "deg":

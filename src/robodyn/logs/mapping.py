@@ -189,7 +189,7 @@ class ColumnMapping:
 
     # ----------------------------------------------------------------- construction
     @classmethod
-    def parse(cls, text: str, *, source: str = "--mapping") -> ColumnMapping:
+    def parse(cls, text: str, *, source: str = "--columns") -> ColumnMapping:
         """A mapping from the text form ``t=time:ms,q=joint{i}_pos:deg,tau=...``."""
         def bad(problem: str) -> SettingsError:
             return SettingsError(f"{clean_source(source)}: {problem}; fix: write it like {_EXAMPLE}")

@@ -405,6 +405,22 @@ class RigidBody(FilterParam, IdentifiedModel):
         H = self._torque(states, velocities, np.zeros_like(states))
         return H[0] if single else H
 
+    #: ``bias`` holds the friction too (a robot's does not): see :meth:`friction`
+    bias_includes_friction = True
+
+    def friction(self, qd: Any) -> np.ndarray:
+        """The identified friction torque on the joints, N·m, as a robot's ``friction`` (it
+        opposes the motion): −(viscous·q̇ + coulomb·sign(q̇) [+ offset·|sign(q̇)|]); zero
+        without friction columns. Controllers feed it forward at the reference velocity."""
+        velocities, single = self._as_states(qd, "qd")
+        signals = {"viscous": velocities, "coulomb": np.sign(velocities),
+                   "coulomb_offset": np.abs(np.sign(velocities))}
+        out = np.zeros_like(velocities)
+        for name, coefficient in self._w_drive.items():
+            if name in signals:
+                out -= coefficient * signals[name]
+        return out[0] if single else out
+
     def condition_number(self, q: Any) -> np.ndarray:
         """2-norm condition number of the identified M at each q, (N,)."""
         states, _ = self._as_states(q)

@@ -244,11 +244,14 @@ class StructuredModel(IdentifiedModel):
         raise NotImplementedError
 
     def predict(self, dataset: Dataset) -> np.ndarray:
-        """One-step predictions q_NN(k+1) for k = 1 … N−2, (N−2, n) rad (eqs. 7 and 13)."""
+        """One-step predictions q_NN(k+1) for k = 1 … N−2, (N−2, n) rad (eqs. 7 and 13); for a
+        dataset of several episodes, k = 1 … N_e−2 of each, stacked (Σ N_e−2 rows)."""
         self._check_fitted()
         self.check_compatible(dataset)
-        q = dataset.q
-        return dataset.Tp**2 * self.predict_gamma(dataset) + 2.0 * q[1:-1] - q[:-2]
+        gamma = self.predict_gamma(dataset)
+        previous = np.concatenate([e.q[:-2] for e in dataset.episodes()])
+        current = np.concatenate([e.q[1:-1] for e in dataset.episodes()])
+        return dataset.Tp**2 * gamma + 2.0 * current - previous
 
     def _roles(self, s) -> tuple[np.ndarray, np.ndarray]:
         """(u, y): the multiplied input and the target of the networks."""
