@@ -24,3 +24,27 @@ def test_identified_friction_and_computed_torque_match_the_true_robot():
         errors[label] = np.abs(run.q - reference.evaluate(run.t)[0]).max()
     # fed forward at the measured velocity instead, the Coulomb term chatters: 0.67° here
     assert errors["identified"] <= 2 * errors["true"] + np.deg2rad(0.01), errors
+
+
+def test_export_reads_the_robots_joints_not_those_of_a_transmission(tmp_path):
+    """ROS URDFs (a UR5's, say) name every joint again inside <transmission> elements."""
+    from robodyn.export import export_urdf
+    from robodyn.robots.urdf import to_urdf
+
+    text = to_urdf(rd.robots.puma560(motor_inertia=False))
+    joints = [line.split('"')[1] for line in text.splitlines() if "<joint name=" in line]
+    block = "".join(f'<transmission name="t{i}"><type>x</type><joint name="{name}">'
+                    f"<hardwareInterface>h</hardwareInterface></joint></transmission>"
+                    for i, name in enumerate(joints))
+    (tmp_path / "arm.urdf").write_text(text.replace("</robot>", block + "</robot>"))
+    robot = rd.robots.from_urdf(tmp_path / "arm.urdf")
+    from robodyn.identification import optimise_excitation, paper_box
+
+    reference, _ = optimise_excitation(robot, paper_box(), harmonics=3, period=4.0, starts=1, time_budget=2.0)
+    data = rd.simulate(robot, reference, rd.ComputedTorque(robot), T=4.0, progress=False)
+    model = RigidBody(robot=robot, discretisation="zoh", armature=False).fit(data)
+    report = export_urdf(model, tmp_path / "arm.urdf", tmp_path / "out.urdf")
+    assert report.base_residual < 1e-4
+    exported = report.load()
+    q = data.q[::50]
+    np.testing.assert_allclose(exported.inertia(q), model.inertia(q), rtol=1e-3, atol=1e-4)

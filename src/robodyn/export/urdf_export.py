@@ -200,7 +200,7 @@ def _input(model, urdf_in, out: Path) -> tuple[ET.Element, str, list[str]]:
 
 def _bodies(root: ET.Element, joint_names: list[str], source: str) -> tuple[dict[str, str], dict[str, list[str]]]:
     """Each moving joint's child link, and the links fixed to it (merged into its body)."""
-    joints = {j.get("name"): j for j in root.iter("joint")}
+    joints = {j.get("name"): j for j in root.findall("joint")}  # not the <transmission> ones
     children: dict[str, list[tuple[str, str]]] = {}
     for j in joints.values():
         parent, child = j.find("parent"), j.find("child")
@@ -239,8 +239,8 @@ def _edit(root: ET.Element, params: PhysicalParameters, joint_names: list[str], 
             if child.tag is ET.Comment and (child.text or "").strip().startswith(TAG):
                 parent.remove(child)
     links, merged = _bodies(root, joint_names, source)
-    by_name = {link.get("name"): link for link in root.iter("link")}
-    joints = {j.get("name"): j for j in root.iter("joint")}
+    by_name = {link.get("name"): link for link in root.findall("link")}
+    joints = {j.get("name"): j for j in root.findall("joint")}  # not the <transmission> ones
     n = len(joint_names)
     viscous = params.drive.get("viscous", np.zeros(n))
     coulomb = params.drive.get("coulomb", np.zeros(n))

@@ -148,7 +148,7 @@ def from_urdf(
         )
 
     moving = 0
-    for joint in root.iter("joint"):
+    for joint in root.findall("joint"):  # the robot's joints, not those named inside <transmission>
         kind = joint.get("type", "")
         if kind in _UNSUPPORTED:
             raise _fail(
