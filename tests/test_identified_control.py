@@ -48,3 +48,26 @@ def test_export_reads_the_robots_joints_not_those_of_a_transmission(tmp_path):
     exported = report.load()
     q = data.q[::50]
     np.testing.assert_allclose(exported.inertia(q), model.inertia(q), rtol=1e-3, atol=1e-4)
+
+
+def test_export_of_a_robot_with_locked_fingers(tmp_path):
+    """Fingers locked: their links ride in the last body, and the exported file, read with
+    the same joints kept, has the identified model's inertia."""
+    from test_robot_options import ARM_JOINTS, gripper_arm_urdf
+
+    from robodyn.export import export_urdf
+    from robodyn.identification import optimise_excitation
+    from robodyn.identification.fourier import limits_from_robot
+
+    (tmp_path / "arm.urdf").write_text(gripper_arm_urdf())
+    robot = rd.robots.from_urdf(tmp_path / "arm.urdf", joints=ARM_JOINTS, locked={"finger_left": 0.01})
+    limits = limits_from_robot(robot, qd_max=2.0, qdd_max=10.0)
+    reference, _ = optimise_excitation(robot, limits, harmonics=3, period=4.0, starts=1, time_budget=2.0)
+    data = rd.simulate(robot, reference, rd.ComputedTorque(robot), T=4.0, progress=False)
+    model = RigidBody(robot=robot, discretisation="zoh", armature=False).fit(data)
+    report = export_urdf(model, tmp_path / "arm.urdf", tmp_path / "out.urdf")
+    exported = report.load()
+    assert exported.n == 3 and report.joints == tuple(ARM_JOINTS)
+    q = data.q[::40]
+    np.testing.assert_allclose(exported.inertia(q), model.inertia(q), rtol=1e-3, atol=1e-6)
+    np.testing.assert_allclose(exported.gravity(q), model.bias(q, np.zeros_like(q)), rtol=1e-3, atol=1e-6)

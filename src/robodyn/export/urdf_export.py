@@ -67,6 +67,8 @@ class ExportReport:
     links: dict[str, str]
     cleared: tuple[str, ...]
     gravity: float
+    joints: tuple[str, ...] | None = None
+    locked: dict[str, float] | None = None
 
     @property
     def armature(self) -> NDArray[np.float64] | None:
@@ -91,7 +93,8 @@ class ExportReport:
         offset (the URDF keeps that in a comment only)."""
         from ..robots.urdf import from_urdf
 
-        return from_urdf(self.path, motor_inertia=self.armature, friction=True, gravity=self.gravity)
+        return from_urdf(self.path, motor_inertia=self.armature, friction=True, gravity=self.gravity,
+                         joints=self.joints, locked=self.locked)
 
     def summary(self) -> str:
         """Two lines for people: the file, the residual and the verdict."""
@@ -193,19 +196,26 @@ def _input(model, urdf_in, out: Path) -> tuple[ET.Element, str, list[str]]:
     if expected is not None and digest != expected:
         raise RobotError(f"{path}: the model's URDF has changed since the model was made (its SHA-256 differs); "
                          "fix: restore the file, or pass --urdf with a URDF of the same robot")
-    other = from_urdf(path, sha256=digest)  # every check of the loader, on these very bytes
+    # every check of the loader, on these very bytes, with the model's joints kept and locked
+    settings = robot.describe() if isinstance(robot, URDFRobot) else {}
+    other = from_urdf(path, sha256=digest, joints=settings.get("joints"), locked=settings.get("locked"))
     _check_kinematics(robot, pin_model, other.model, str(path))
     return _parse(raw, str(path)), str(path), other.joint_names
 
 
 def _bodies(root: ET.Element, joint_names: list[str], source: str) -> tuple[dict[str, str], dict[str, list[str]]]:
-    """Each moving joint's child link, and the links fixed to it (merged into its body)."""
+    """Each moving joint's child link, and the links fixed to it (merged into its body).
+
+    A joint the model does not keep (locked: a gripper's fingers, say) counts as fixed: the
+    identified body holds its links at the locked position, and they are left massless."""
     joints = {j.get("name"): j for j in root.findall("joint")}  # not the <transmission> ones
+    kept = set(joint_names)
     children: dict[str, list[tuple[str, str]]] = {}
-    for j in joints.values():
+    for name, j in joints.items():
         parent, child = j.find("parent"), j.find("child")
         if parent is not None and child is not None:
-            children.setdefault(parent.get("link", ""), []).append((j.get("type", ""), child.get("link", "")))
+            kind = j.get("type", "") if name in kept else "fixed"
+            children.setdefault(parent.get("link", ""), []).append((kind, child.get("link", "")))
     links, merged = {}, {}
     for name in joint_names:
         element = joints.get(name)
@@ -285,12 +295,12 @@ def _header(params: PhysicalParameters, gravity: float) -> ET.Element:
     return _comment(text)
 
 
-def _round_trip(text: str, params: PhysicalParameters) -> None:
+def _round_trip(text: str, params: PhysicalParameters, joint_names: list[str]) -> None:
     """The written file holds the solved parameters (a self-check, not an input check)."""
     import pinocchio as pin
 
     model = pin.buildModelFromXML(text)
-    written = np.array([model.inertias[i].toDynamicParameters() for i in range(1, model.njoints)])
+    written = np.array([model.inertias[model.getJointId(name)].toDynamicParameters() for name in joint_names])
     scale = np.abs(params.standard).max(axis=1, keepdims=True)
     if not np.all(np.abs(written - params.standard) <= ROUND_TRIP_RTOL * scale):
         raise RuntimeError("the exported URDF does not hold the solved parameters (a bug in robodyn.export)")
@@ -343,6 +353,9 @@ def export_urdf(model: Any, urdf_in: str | os.PathLike[str] | None, out_path: st
     root.insert(0, _header(params, gravity))
     ET.indent(root)
     text = '<?xml version="1.0"?>\n' + ET.tostring(root, encoding="unicode") + "\n"
-    _round_trip(text, params)
+    _round_trip(text, params, joint_names)
     atomic_write(out, lambda f: f.write(text), text=True)
-    return ExportReport(path=out, source=source, parameters=params, links=links, cleared=cleared, gravity=gravity)
+    settings = robot.describe() if hasattr(robot, "describe") else {}
+    kept = settings.get("joints")
+    return ExportReport(path=out, source=source, parameters=params, links=links, cleared=cleared, gravity=gravity,
+                        joints=None if kept is None else tuple(kept), locked=settings.get("locked"))
