@@ -21,6 +21,7 @@ I,J``: indices, negative from the end, ranges such as ``52:``, or episode names 
 
 from __future__ import annotations
 
+import re
 import sys
 import warnings
 from pathlib import Path
@@ -92,7 +93,7 @@ def _print_warnings(caught) -> None:
             print(f"robodyn: warning: {text}", file=sys.stderr)
 
 
-def load_data(path: str, args, *, what: str = "--data"):
+def load_data(path: str, args):
     """``path`` as one Dataset (a log's episodes joined), by the options in ``args``."""
     from .data import join_episodes, load_dataset
 
@@ -120,9 +121,9 @@ def _episode_choice(text: str, count: int) -> list:
     rule, e.g. ``52:`` for 52 to the last) or names, separated by commas."""
     out: list = []
     for item in (part.strip() for part in text.split(",")):
-        if ":" in item and all(p.strip().lstrip("-").isdigit() or not p.strip() for p in item.split(":")[:2]) \
-                and item.count(":") == 1:
-            lo, hi = (int(p) if p.strip() else None for p in item.split(":"))
+        bounds = re.fullmatch(r"(-?\d*):(-?\d*)", item)
+        if bounds:
+            lo, hi = (int(b) if b else None for b in bounds.groups())
             chosen = list(range(count))[slice(lo, hi)]
             if not chosen:
                 raise SettingsError(f"--val-episodes {item!r} selects none of the {count} episodes; fix: give a "
@@ -146,7 +147,7 @@ def load_training_data(args):
         raise SettingsError("--val and --val-fraction/--val-episodes both choose the validation data; "
                             "fix: give one of them")
     if fraction is None and chosen is None:
-        return data, (load_data(args.val, args, what="--val") if args.val else None)
+        return data, (load_data(args.val, args) if args.val else None)
     from .logs import split
 
     episodes = data.episodes()
