@@ -247,3 +247,16 @@ def test_excite_refuses_options_of_the_other_mode(tmp_path, capsys):
                                 "--q-min-deg", "-40", "-80", "--q-max-deg", "40", "80", "--out", tmp_path / "s.json"])
     assert code == 2 and "--intensity-min applies to --episodes" in err
     assert not (tmp_path / "s.json").exists()
+
+
+def test_pooled_torque_error_is_the_error_over_all_samples(planar_episodes):
+    """Σ‖e‖²/Σ‖τ‖² over every episode's rows, also where one episode's error is exactly zero."""
+    robot, episodes = planar_episodes
+    model = RigidBody(robot=robot, discretisation="zoh").fit(episodes[0])
+    pooled = rd.evaluate(model, join_episodes(episodes), robot=robot, inertia=False)
+    from robodyn.protocols import torque_error
+
+    parts = [torque_error(model, e, keep_series=True)["series"] for e in episodes]
+    e2 = sum(((p["tau_hat"] - p["tau"]) ** 2).sum(axis=0) for p in parts)
+    t2 = sum((p["tau"] ** 2).sum(axis=0) for p in parts)
+    np.testing.assert_allclose(pooled["torque_rel_rms_pct"], 100 * np.sqrt(e2 / t2), rtol=1e-10)

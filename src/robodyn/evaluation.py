@@ -427,20 +427,21 @@ def _evaluate_episodes(model, dataset: Dataset, *, robot, oracle_reason: str, in
         result["oracle_unavailable"] = parts[0].get("oracle_unavailable", "the data name no robot")
     with np.errstate(all="ignore"):
         result["skill"] = (np.array(result["Qav_deg"]) / np.array(result["naive"]["Qav_deg"])).tolist()
-        # pooled relative RMS torque error: 100·sqrt(Σ‖e‖²)/sqrt(Σ‖τ‖²) from each episode's
-        # RMS error and relative error
+        # pooled relative RMS torque error: 100·sqrt(Σ‖e‖²)/sqrt(Σ‖τ‖²) over all episodes
         rms = np.array([p["torque"]["torque_rms_error"] for p in parts], dtype=float)
-        rel = np.array([p["torque"]["torque_rel_rms_pct"] for p in parts], dtype=float) / 100.0
+        trms = np.array([p["torque"]["torque_rms"] for p in parts], dtype=float)
         rows = np.array([p["torque"]["N"] for p in parts], dtype=float)[:, None]
-        pooled = 100.0 * np.sqrt((rows * rms**2).sum(0) / (rows * (rms / rel) ** 2).sum(0))
+        tau2 = (rows * trms**2).sum(0)
+        pooled = 100.0 * np.sqrt((rows * rms**2).sum(0) / tau2)
     result["torque"] = {"torque_rel_rms_pct": pooled.tolist(),
                         "torque_rms_error": np.sqrt((rows * rms**2).sum(0) / rows.sum()).tolist(),
-                        "discretisation": parts[0]["torque"]["discretisation"], "N": int(rows.sum())}
+                        "torque_rms": np.sqrt(tau2 / rows.sum()).tolist(),
+                        "discretisation": parts[0]["torque"]["discretisation"],
+                        "filter": parts[0]["torque"].get("filter", "none"), "N": int(rows.sum())}
     result["torque_rel_rms_pct"] = result["torque"]["torque_rel_rms_pct"]
     if all("oracle_torque_rel_rms_pct" in p for p in parts):  # pooled as the model's, same τ
         with np.errstate(all="ignore"):
             orms = np.array([p["torque"]["oracle_torque_rms_error"] for p in parts], dtype=float)
-            tau2 = (rows * (rms / rel) ** 2).sum(0)
             result["oracle_torque_rel_rms_pct"] = (100.0 * np.sqrt((rows * orms**2).sum(0) / tau2)).tolist()
         result["torque"]["oracle_torque_rel_rms_pct"] = result["oracle_torque_rel_rms_pct"]
     result["spd_fraction"] = float(N @ np.array([p["spd_fraction"] for p in parts], dtype=float) / N.sum())

@@ -117,7 +117,8 @@ def torque_error(model: Any, dataset: Dataset, *, discretisation: str | None = N
                 tau_hat[sl] = np.einsum("kij,kj->ki", M, gamma[sl]) + model.bias(q_k[sl], qd[sl])
         out: dict[str, Any] = _errors(tau_hat, tau, "")
     out.update({"discretisation": d, "filter": flt.text(), "N": int(len(tau)),
-                "units": {"torque_rel_rms_pct": "%", "torque_rms_error": "N·m"}})
+                "torque_rms": np.sqrt(np.mean(tau**2, axis=0)).tolist(),
+                "units": {"torque_rel_rms_pct": "%", "torque_rms_error": "N·m", "torque_rms": "N·m"}})
     if robot is not None:
         if robot.n != dataset.n:
             raise SettingsError(f"the robot has {robot.n} joints but the data have {dataset.n}; "
