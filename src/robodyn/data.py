@@ -339,7 +339,8 @@ class Dataset:
         out = []
         for i in range(len(starts)):
             part = self.slice(bounds[i], bounds[i + 1])
-            meta = {k: v for k, v in self.meta.items() if k not in ("episodes", "episode_meta")}
+            # the joined duration T is not an episode's: only its own (from episode_meta) is kept
+            meta = {k: v for k, v in self.meta.items() if k not in ("episodes", "episode_meta", "T")}
             if isinstance(per_episode, list):
                 meta.update({k: v for k, v in per_episode[i].items() if k not in RESERVED_META})
             meta["episode"] = i
