@@ -49,7 +49,9 @@ def test_csv_log_with_a_mapping_and_jitter_trains_and_evaluates(planar_log, tmp_
     code, _, err = run(capsys, ["train", "--model", "rigid-body", "--robot", "planar2", "--data", path,
                                 "--columns", MAPPING, "--out", tmp_path / "x.npz"])
     assert code == 2 and "--resample" in err and not (tmp_path / "x.npz").exists()  # not uniform: says how
-    model, _, _ = fit_from_cli(capsys, tmp_path, ["--data", path, "--columns", MAPPING, "--resample", "0.01"])
+    model, out, _ = fit_from_cli(capsys, tmp_path, ["--data", path, "--columns", MAPPING, "--resample", "0.01"])
+    jitter = float(out.split("jitter ")[1].split(" µs")[0])
+    assert "resampled onto Tp = 0.01 s" in out and 7 < jitter < 9.5  # steps of stamps ±10 µs: 8.2 µs RMS
     # resampled by spline from stamps 10 µs off: on the clean record the torque is still within 1 %
     scores = rd.evaluate(model, planar_log, robot=rd.robots.planar2(), free_run=False, inertia=False)
     assert max(scores["torque_rel_rms_pct"]) < 1.0, scores["torque_rel_rms_pct"]

@@ -113,6 +113,13 @@ def load_data(path: str, args):
         episodes = load_log(path, mapping=args.columns, topic=args.topic, joints=joints,
                             resample=_resample(args.resample), degrees=args.degrees, max_gap=args.max_gap)
     _print_warnings(caught)
+    info = episodes[0].meta.get("resampling", {})
+    samples = sum(e.N for e in episodes)
+    how = (f"resampled onto Tp = {info['Tp']:g} s" if info.get("resampled")
+           else f"uniform at Tp = {info.get('Tp', episodes[0].Tp):g} s")
+    print(f"read {Path(path).name[:60]}: {samples} samples in {len(episodes)} episode(s), {how}; time-stamp "
+          f"jitter {info.get('jitter_std_us', 0.0):.3g} µs RMS, {info.get('jitter_max_us', 0.0):.3g} µs at most; "
+          f"{info.get('gaps', 0)} gap(s) split")
     return join_episodes(episodes)
 
 
