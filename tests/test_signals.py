@@ -43,8 +43,24 @@ def _session_members(sid: int) -> list[int]:
     return members
 
 
+def _handles(pid: int, signum: int) -> bool:
+    """Whether the process has a handler for ``signum`` (its SigCgt mask in /proc)."""
+    try:
+        for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+            if line.startswith("SigCgt:"):
+                return bool(int(line.split()[1], 16) >> (signum - 1) & 1)
+    except OSError:
+        pass
+    return False
+
+
 def _interrupt(process: subprocess.Popen, signum: int, after: float) -> tuple[int, str, float]:
-    """Send ``signum`` after ``after`` seconds; return the exit code, stderr, seconds to exit."""
+    """Send ``signum`` ``after`` seconds after robodyn has installed its handler for it (a
+    signal before that finds a Python still starting, on a loaded machine for over a
+    second, and kills it as the default would); return the exit code, stderr, seconds to exit."""
+    deadline = time.time() + 30
+    while process.poll() is None and not _handles(process.pid, signum) and time.time() < deadline:
+        time.sleep(0.01)
     time.sleep(after)
     sent = time.perf_counter()
     if process.poll() is None:
