@@ -137,6 +137,18 @@ def table(title: str, rows: list[tuple[str, list]], n: int) -> str:
     return "\n".join(lines)
 
 
+def setup():
+    """The plant (PUMA 560 with armature and friction), the model's robot (its URDF's
+    kinematics only) and the two excitations (seed 0 fitted, seed 1 held out)."""
+    plant = robots.puma560(friction=True)
+    folder = Path(tempfile.mkdtemp(prefix="robodyn-friction-"))
+    robots.urdf.to_urdf(robots.puma560(), folder / "puma560.urdf")
+    kinematics = robots.from_urdf(folder / "puma560.urdf")
+    excitations = [optimise_excitation(plant, paper_box(), harmonics=5, period=10.0, starts=2, time_budget=30.0,
+                                       seed=seed)[0] for seed in (0, 1)]
+    return plant, kinematics, excitations
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--duration", type=float, default=60.0, help="s of each log (default 60)")
@@ -144,12 +156,7 @@ def main() -> None:
     parser.add_argument("--out", help="also write the Markdown here")
     args = parser.parse_args()
     start = time.perf_counter()
-    plant = robots.puma560(friction=True)
-    folder = Path(tempfile.mkdtemp(prefix="robodyn-friction-"))
-    robots.urdf.to_urdf(robots.puma560(), folder / "puma560.urdf")
-    kinematics = robots.from_urdf(folder / "puma560.urdf")
-    excitations = [optimise_excitation(plant, paper_box(), harmonics=5, period=10.0, starts=2, time_budget=30.0,
-                                       seed=seed)[0] for seed in (0, 1)]
+    plant, kinematics, excitations = setup()
 
     def logs(controller) -> list[Dataset]:
         return [simulate(plant, e, controller, Tp=TP, T=args.duration, progress=False) for e in excitations]

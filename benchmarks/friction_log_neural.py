@@ -46,17 +46,15 @@ from __future__ import annotations
 
 import argparse
 import sys
-import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
-from friction_log import BUTTER10, LEVELS, NONE, TP, measured, row, skill
+from friction_log import BUTTER10, LEVELS, NONE, TP, measured, row, setup, skill
 
-from robodyn import robots
 from robodyn.control import ComputedTorque
 from robodyn.data import Dataset
-from robodyn.identification import episode_excitations, optimise_excitation, paper_box
+from robodyn.identification import episode_excitations, paper_box
 from robodyn.lm import LMSettings
 from robodyn.models.lagrangian import Lagrangian
 from robodyn.protocols import torque_error
@@ -120,12 +118,7 @@ def main() -> None:
     parser.add_argument("--out", help="also write the Markdown here")
     args = parser.parse_args()
     start = time.perf_counter()
-    plant = robots.puma560(friction=True)
-    folder = Path(tempfile.mkdtemp(prefix="robodyn-friction-"))
-    robots.urdf.to_urdf(robots.puma560(), folder / "puma560.urdf")
-    kinematics = robots.from_urdf(folder / "puma560.urdf")
-    excitations = [optimise_excitation(plant, paper_box(), harmonics=5, period=10.0, starts=2, time_budget=30.0,
-                                       seed=seed)[0] for seed in (0, 1)]
+    plant, kinematics, excitations = setup()
     name, quantum, noise = LEVELS[1]
     log, test = (measured(simulate(plant, e, ComputedTorque(plant), Tp=TP, T=args.duration, progress=False),
                           quantum, noise, seed) for seed, e in enumerate(excitations))
