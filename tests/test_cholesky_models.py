@@ -8,11 +8,12 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from planar_episodes import episodes, excitation
 
 import robodyn as rd
 from robodyn.errors import DataError, ModelFileError, SettingsError
 from robodyn.evaluation import naive_prediction, quality_indexes
-from robodyn.identification import FourierTrajectory, fourier_basis
+from robodyn.identification import FourierTrajectory
 from robodyn.models import load_model, model_class
 from robodyn.models.cholesky import PDIIM, PDNIIM
 from robodyn.models.episodes import episode_signals
@@ -20,28 +21,6 @@ from robodyn.models.spd import CholeskyField, quadratic_cotangent
 
 H = 1e-6
 #: the planar arm's box for excitation, rad, rad/s, rad/s²
-BOX = (np.array([-1.2, -2.0]), np.array([1.2, 2.0]), 2.5, 12.0)
-
-
-def excitation(rng, n=2, period=3.0, harmonics=3, box=BOX) -> FourierTrajectory:
-    """A random Fourier excitation scaled into the box (positions, speeds, accelerations)."""
-    q_lo, q_hi, qd_max, qdd_max = box
-    C = rng.standard_normal((2 * harmonics, n))
-    Bq, Bqd, Bqdd = fourier_basis(np.arange(256) * period / 256, harmonics, period)
-    osc = Bq @ C
-    lo, hi = osc.min(0), osc.max(0)
-    s = 0.9 * np.minimum.reduce([(q_hi - q_lo) / (hi - lo), qd_max / np.abs(Bqd @ C).max(0),
-                                 qdd_max / np.abs(Bqdd @ C).max(0)])
-    return FourierTrajectory.from_coefficients(period, (q_hi + q_lo) / 2 - s * (hi + lo) / 2, C * s)
-
-
-def episodes(robot, count, seed, T=3.0):
-    """``count`` episodes of ``T`` s, each a different excitation under smooth SMC."""
-    rng = np.random.default_rng(seed)
-    control = rd.SlidingMode(robot, switching="saturation")
-    return [rd.simulate(robot, excitation(rng, period=T), control, T=T, progress=False) for _ in range(count)]
-
-
 @pytest.fixture(scope="module")
 def arm():
     return rd.robots.planar2()

@@ -8,34 +8,16 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from planar_episodes import episodes
 
 import robodyn as rd
 from robodyn.errors import SettingsError
 from robodyn.evaluation import naive_prediction, quality_indexes
-from robodyn.identification import FourierTrajectory, fourier_basis
 from robodyn.models import load_model
 from robodyn.models.episodes import episode_signals
 from robodyn.models.lagrangian import Lagrangian
 
 H = 1e-6
-
-
-def excitation(rng, period=3.0, harmonics=3, q_lo=(-1.2, -2.0), q_hi=(1.2, 2.0), qd_max=2.5, qdd_max=12.0):
-    """A random Fourier excitation of the planar arm scaled into the box."""
-    q_lo, q_hi = np.array(q_lo), np.array(q_hi)
-    C = rng.standard_normal((2 * harmonics, 2))
-    Bq, Bqd, Bqdd = fourier_basis(np.arange(256) * period / 256, harmonics, period)
-    osc = Bq @ C
-    lo, hi = osc.min(0), osc.max(0)
-    s = 0.9 * np.minimum.reduce([(q_hi - q_lo) / (hi - lo), qd_max / np.abs(Bqd @ C).max(0),
-                                 qdd_max / np.abs(Bqdd @ C).max(0)])
-    return FourierTrajectory.from_coefficients(period, (q_hi + q_lo) / 2 - s * (hi + lo) / 2, C * s)
-
-
-def episodes(robot, count, seed, T=3.0):
-    rng = np.random.default_rng(seed)
-    control = rd.SlidingMode(robot, switching="saturation")
-    return [rd.simulate(robot, excitation(rng, period=T), control, T=T, progress=False) for _ in range(count)]
 
 
 @pytest.fixture(scope="module")
