@@ -213,10 +213,7 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-# Output checks and the robot of --robot: robodyn.cli_common (check_output, robot_from_spec);
-# simulate and excite: robodyn.cli_motion.
-_check_output = check_output
-_robot = robot_from_spec
+# simulate and excite: robodyn.cli_motion; output checks and --robot: robodyn.cli_common.
 
 
 # ------------------------------------------------------------------------------ verbs
@@ -261,7 +258,7 @@ def _make_model(args):
         if args.val or args.val_fraction is not None or args.val_episodes is not None:
             raise SettingsError("--val, --val-fraction and --val-episodes are for the networks' early stopping; "
                                 "a least-squares fit has none; fix: evaluate the model on the validation data instead")
-        return cls(robot=_robot(args), weighting=args.weighting, viscous=not args.no_friction,
+        return cls(robot=robot_from_spec(args), weighting=args.weighting, viscous=not args.no_friction,
                    coulomb=not args.no_friction, discretisation=args.discretisation or "paper",
                    coulomb_column=args.coulomb_column or "sign", **extra)
     if args.weighting != "ols" or args.no_friction:
@@ -283,7 +280,7 @@ def _make_model(args):
 def _cmd_train(args) -> None:
     from .cli_data import load_training_data
 
-    _check_output(args.out, (".npz",), "model files", args.data, args.val)
+    check_output(args.out, (".npz",), "model files", args.data, args.val)
     model = _make_model(args)
     model._validate_params()
     data, validation = load_training_data(args)
@@ -340,14 +337,14 @@ def _cmd_evaluate(args) -> None:
     from .report import format_scores
 
     if args.json:
-        _check_output(args.json, (".json",), "scores", args.model, args.data)
+        check_output(args.json, (".json",), "scores", args.model, args.data)
     if args.plot:
-        _check_output(args.plot, (".png",), "figures", args.model, args.data, args.json)
+        check_output(args.plot, (".png",), "figures", args.model, args.data, args.json)
     shaping = [f"--{key}" for key in ("lock", "armature", "viscous", "coulomb") if getattr(args, key) is not None]
     if shaping and not args.robot:
         raise SettingsError(f"{', '.join(shaping)} shape the robot of --robot, and none is given; fix: pass --robot "
                             "(the URDF of the robot that recorded the data), or drop them")
-    robot = _robot(args) if args.robot else None
+    robot = robot_from_spec(args) if args.robot else None
     model, data = _load_model_and_data(args)
     if len(data.episode_starts) > 1:
         asked = [flag for flag, on in (("--closed-loop", args.closed_loop), ("--computed-torque", args.computed_torque),
@@ -386,7 +383,7 @@ def _cmd_predict(args) -> None:
 
     from .io.atomic import atomic_write
 
-    _check_output(args.out, (".csv",), "predictions", args.model, args.data)
+    check_output(args.out, (".csv",), "predictions", args.model, args.data)
     model, data = _load_model_and_data(args)
     with np.errstate(all="ignore"):
         q_next = model.predict(data)
@@ -410,7 +407,7 @@ def _cmd_export(args) -> None:
     from .export import export_urdf
     from .models import load_model
 
-    _check_output(args.out, (".urdf",), "robot descriptions", args.model, args.urdf)
+    check_output(args.out, (".urdf",), "robot descriptions", args.model, args.urdf)
     report = export_urdf(load_model(args.model), args.urdf, args.out)
     print(report.summary())
 

@@ -327,7 +327,7 @@ class Dataset:
     def episodes(self) -> list[Dataset]:
         """The episodes of a dataset that joins several records (``meta["episodes"]``).
 
-        Each is a :meth:`slice` with ``meta`` kept but ``episodes`` removed, and, where the
+        Each holds its samples with ``meta`` kept but ``episodes`` removed, and, where the
         dataset records them, its own ``episode_meta`` entry merged in. A dataset without
         ``meta["episodes"]`` is one episode: ``[self]``.
         """
@@ -336,15 +336,15 @@ class Dataset:
             return [self]
         bounds = list(starts) + [self.N]
         per_episode = self.meta.get("episode_meta")
+        # the joined duration T is not an episode's: only its own (from episode_meta) is kept
+        shared = {k: v for k, v in self.meta.items() if k not in ("episodes", "episode_meta", "T")}
         out = []
-        for i in range(len(starts)):
-            part = self.slice(bounds[i], bounds[i + 1])
-            # the joined duration T is not an episode's: only its own (from episode_meta) is kept
-            meta = {k: v for k, v in self.meta.items() if k not in ("episodes", "episode_meta", "T")}
+        for i, (a, b) in enumerate(zip(bounds[:-1], bounds[1:])):
+            meta = dict(shared)
             if isinstance(per_episode, list):
                 meta.update({k: v for k, v in per_episode[i].items() if k not in RESERVED_META})
             meta["episode"] = i
-            out.append(Dataset(part.t, part.q, part.tau, meta))
+            out.append(Dataset(self.t[a:b], self.q[a:b], self.tau[a:b], meta))  # validated once, here
         return out
 
     def slice(self, start: int | None, stop: int | None) -> Dataset:

@@ -249,8 +249,9 @@ class StructuredModel(IdentifiedModel):
         self._check_fitted()
         self.check_compatible(dataset)
         gamma = self.predict_gamma(dataset)
-        previous = np.concatenate([e.q[:-2] for e in dataset.episodes()])
-        current = np.concatenate([e.q[1:-1] for e in dataset.episodes()])
+        episodes = dataset.episodes()
+        current = np.concatenate([e.q[1:-1] for e in episodes])
+        previous = np.concatenate([e.q[:-2] for e in episodes])
         return dataset.Tp**2 * gamma + 2.0 * current - previous
 
     def _roles(self, s) -> tuple[np.ndarray, np.ndarray]:
