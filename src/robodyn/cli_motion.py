@@ -30,12 +30,11 @@ def _reference(args, robot):
 
 
 def cmd_simulate(args) -> None:
-    import numpy as np
 
     from .control import controller_from_name
     from .data import check_output_path
     from .paper import TP
-    from .simulation import Measurement, simulate
+    from .simulation import simulate
 
     check_output_path(args.out)
     if args.plot:
@@ -46,17 +45,11 @@ def cmd_simulate(args) -> None:
     trajectory, duration, label = _reference(args, robot)
     if isinstance(trajectory, list):
         return _simulate_episodes(args, robot, trajectory, duration, label)
-    if trajectory.n != robot.n:
-        raise SettingsError(f"the trajectory {label!r} is for a {trajectory.n}-joint robot but robot "
-                            f"{args.robot[:60]!r} has {robot.n} joints; fix: use a trajectory made for this robot "
-                            "('robodyn excite --robot ...')")
+    _check_joints(trajectory.n, robot, args, label)
     # The controller's model is the plant's, friction included: without its friction the
     # PUMA's Coulomb torques (~25 N·m at joint 1) stall it far from the reference.
     controller = controller_from_name(args.controller, robot)
-    measurement = None
-    if args.noise_deg or args.quantum_deg:
-        measurement = Measurement(noise_std=np.deg2rad(args.noise_deg), quantum=np.deg2rad(args.quantum_deg),
-                                  seed=args.seed)
+    measurement = _measurement(args, args.seed)
     meta = {"controller_name": args.controller, "seed": args.seed}
     meta["preset" if args.preset else "trajectory_file"] = label
     dataset = simulate(robot, trajectory, controller, Tp=TP, T=duration, measurement=measurement, meta=meta)
@@ -69,32 +62,42 @@ def cmd_simulate(args) -> None:
     warn_tracking(dataset, robot, args.controller)
 
 
+def _check_joints(n: int, robot, args, label: str) -> None:
+    if n != robot.n:
+        raise SettingsError(f"the trajectory {label!r} is for a {n}-joint robot but robot {args.robot[:60]!r} has "
+                            f"{robot.n} joints; fix: use a trajectory made for this robot ('robodyn excite --robot ...')")
+
+
+def _measurement(args, seed):
+    """The recorded q's noise and quantisation of ``--noise-deg``/``--quantum-deg`` (None: exact)."""
+    import numpy as np
+
+    from .simulation import Measurement
+
+    if not (args.noise_deg or args.quantum_deg):
+        return None
+    return Measurement(noise_std=np.deg2rad(args.noise_deg), quantum=np.deg2rad(args.quantum_deg), seed=seed)
+
+
 def _simulate_episodes(args, robot, trajectories: list, duration, label: str) -> None:
     """``simulate`` of an episode set: each episode from its own reference, joined into one
     dataset whose meta keeps the boundaries (``robodyn.data.join_episodes``)."""
-    import numpy as np
 
     from .control import controller_from_name
     from .data import join_episodes
     from .paper import TP
     from .parallel import cli_n_jobs, parallel_map
     from .progress import progress_bar
-    from .simulation import Measurement, simulate
+    from .simulation import simulate
 
-    if trajectories[0].n != robot.n:
-        raise SettingsError(f"the episodes of {label!r} are for a {trajectories[0].n}-joint robot but robot "
-                            f"{args.robot[:60]!r} has {robot.n} joints; fix: make them for this robot "
-                            "('robodyn excite --robot ... --episodes K')")
+    _check_joints(trajectories[0].n, robot, args, label)
     if args.plot:
         raise SettingsError("--plot draws one reference; fix: drop --plot for an episode set "
                             "(or simulate one episode's trajectory file)")
     controller = controller_from_name(args.controller, robot)
 
     def run(index: int):
-        measurement = None
-        if args.noise_deg or args.quantum_deg:
-            measurement = Measurement(noise_std=np.deg2rad(args.noise_deg), quantum=np.deg2rad(args.quantum_deg),
-                                      seed=[args.seed, index])
+        measurement = _measurement(args, [args.seed, index])
         trajectory = trajectories[index]
         meta = {"controller_name": args.controller, "seed": args.seed, "trajectory_file": label,
                 "trajectory_episode": index}
