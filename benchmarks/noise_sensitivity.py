@@ -12,7 +12,7 @@ encoder; ``Measurement(quantum=...)``) and white Gaussian noise of 1 % of each j
 RMS torque added to τ.
 
 Figure: the true model's relative torque error per joint, ``100·‖τ̂ − τ‖/‖τ‖`` %, with
-``τ̂ = M(q) γ + C(q, q̇) q̇ + G(q) − F(q̇)`` (``robot.inverse_dynamics``) evaluated on the
+``τ̂ = M(q) γ + C(q, q̇) q̇ + G(q) + F(q̇)`` (``robot.inverse_dynamics``) evaluated on the
 signals of :func:`robodyn.filtering.filtered_signals` (q(k), the discretisation's q̇(k),
 γ(k)), and τ the discretisation's torque input from the same pipeline (what a fit would
 be asked to match). A second table compares τ̂ with the noise-free torque instead, to

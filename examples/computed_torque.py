@@ -7,9 +7,9 @@ rigid-body model by least squares, exports it as a URDF with physically consiste
 inertial parameters (in a temporary folder), loads that URDF back as a robot, and drives
 the true arm along a different trajectory under computed torque with (a) the true model,
 (b) the identified model and (c) the exported URDF's robot. Each controller needs only
-``inertia(q)`` and ``bias(q, qd)`` (and ``friction(qd)`` if it has one: a robot's friction
-is fed forward at the reference velocity, while the identified model's bias holds its
-friction at the measured one, so (b) and (c) differ a little). It exits with status 1 if
+``inertia(q)``, ``bias(q, qd)`` and ``friction(qd)`` (``robodyn.dynamics``); each has its
+friction fed forward at the reference velocity, so (b) and (c) differ only by the
+identified parameters. It exits with status 1 if
 (b) or (c) tracks more than twice as badly as (a), plus 0.01 degrees. A few seconds.
 """
 

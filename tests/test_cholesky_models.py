@@ -160,11 +160,26 @@ def test_pdniim_recovers_the_planar_arm_from_a_few_episodes(arm, identified):
     assert np.all(np.array(ours) < np.array(naive))
 
 
-def test_validation_by_episode_keeps_the_best_validation_weights(identified):
-    model, _ = identified
+def test_validation_by_episode_keeps_the_best_validation_weights(arm):
+    """Validated on an arm whose forearm is 20 % heavier, the validation loss falls, then
+    rises as the fit settles on the training arm (best at epoch 6 of 31 here): the model
+    must keep the weights of the best validation epoch, i.e. those a fit stopped at that
+    epoch ends with (LM's path does not depend on the validation set: bit for bit, same build),
+    and stop lm.max_fail epochs after it."""
+    train = episodes(arm, 4, 0)
+    heavier = episodes(rd.robots.planar2(m2=1.2 * arm.m2), 1, 7)
+    settings = dict(hidden=(12,), hidden_bias=(12,), stride=2, discretisation="zoh", seed=1)
+    model = PDNIIM(epochs=40, **settings).fit(train, validation=heavier)
     history = model.val_loss_history_
-    assert history is not None and np.isfinite(history[0])
-    assert model.stop_reason_ in ("max_fail", "epochs", "mu_max", "min_grad")
+    best = int(np.nanargmin(history))
+    max_fail = model.lm_settings().max_fail
+    assert model.stop_reason_ == "max_fail" and model.n_iter_ == best + max_fail
+    assert 0 < best < model.n_iter_ and history[model.n_iter_] > history[best]  # restoring matters
+    at_best = PDNIIM(epochs=best, **settings).fit(train)
+    np.testing.assert_array_equal(model.weights_, at_best.weights_)
+    assert model.loss_ == model.loss_history_[best] == at_best.loss_
+    last = PDNIIM(epochs=model.n_iter_, **settings).fit(train)
+    assert not np.array_equal(model.weights_, last.weights_)  # ... and are not the last epoch's
 
 
 @pytest.mark.parametrize("cls", [PDNIIM, PDIIM])

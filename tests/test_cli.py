@@ -173,27 +173,35 @@ def test_predict_csv(ws, tmp_path, kind):
     np.testing.assert_array_equal(values, expected)  # %.17g: exact round trip
 
 
+#: s: only a guard against a hung child, never a speed test. The children below do about 1 s
+#: of CPU work; on a machine loaded ten times over that is 10-60 s of wall time.
+HANG_GUARD = 600
+
+
 def test_console_script_runs(ws, tmp_path):
-    """One real process through the installed entry point."""
+    """One real process through the installed entry point, on a light verb: `predict` does
+    ~1 s of CPU work (`evaluate` ~40 s: free runs and floors, covered in process above)."""
     script = Path(sys.executable).with_name("robodyn")
     if not script.exists():
         script = Path(shutil.which("robodyn") or script)
     assert script.exists(), f"console script 'robodyn' not installed beside {sys.executable} nor on PATH"
-    out = tmp_path / "s.json"
+    out = tmp_path / "p.csv"
     env = {k: v for k, v in os.environ.items() if k != "ROBODYN_DEBUG"}
-    proc = subprocess.run([str(script), "evaluate", "--model", str(ws["iim"]), "--data", str(ws["data"]),
-                           "--json", str(out)], capture_output=True, text=True, timeout=120, env=env)
+    proc = subprocess.run([str(script), "predict", "--model", str(ws["iim"]), "--data", str(ws["data"]),
+                           "--out", str(out)], capture_output=True, text=True, timeout=HANG_GUARD, env=env)
     assert proc.returncode == 0, proc.stderr
-    assert "Qav model" in proc.stdout and "Traceback" not in proc.stderr
-    assert len(json.loads(out.read_text())["Qmax_deg"]) == 6
+    assert "998 one-step predictions" in proc.stdout and "Traceback" not in proc.stderr
+    values = np.loadtxt(out, delimiter=",", skiprows=1)[:, 1:]
+    expected = rd.load_model(ws["iim"]).predict(load_dataset(ws["data"]))
+    np.testing.assert_array_equal(values, expected)  # the same numbers as in this process
 
 
 def test_python_dash_m_robodyn_is_the_command():
     ok = subprocess.run([sys.executable, "-m", "robodyn", "--version"], capture_output=True, text=True,
-                        timeout=120)
+                        timeout=HANG_GUARD)
     assert ok.returncode == 0 and rd.__version__ in ok.stdout
     bad = subprocess.run([sys.executable, "-m", "robodyn", "simulate", "--preset", "nope", "--out", "x.npz"],
-                         capture_output=True, text=True, timeout=120)
+                         capture_output=True, text=True, timeout=HANG_GUARD)
     assert bad.returncode == 2 and "nope" in bad.stderr
 
 

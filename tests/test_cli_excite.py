@@ -107,10 +107,28 @@ def test_rigid_body_model_from_the_command_line(planar_excitation, capsys):
     assert scores["inertia"]["random"]["rel_frobenius_error"]["median"] < 1e-2
 
 
-@pytest.mark.parametrize("extra, token", [([], "--robot"), (["--robot", "planar2", "--val", "x.npz"], "--val")])
+# validation data are scored for a rigid-body model (its training error is printed on them), not refused
+@pytest.mark.parametrize("extra, token", [([], "--robot"), (["--robot", "planar2", "--epochs", "5"], "--epochs")])
 def test_rigid_body_refusals(planar_excitation, tmp_path, capsys, extra, token):
     folder, _ = planar_excitation
     code, _, err = run(capsys, ["train", "--model", "rigid-body", "--data", folder / "exc.npz", *extra,
                                 "--out", tmp_path / "m.npz"])
     assert code == 2 and token in err and err.count("\n") == 1, err
     assert not (tmp_path / "m.npz").exists()
+
+
+def test_excite_by_default_does_not_depend_on_the_machine_speed(tmp_path, monkeypatch):
+    """The default result is decided by the seed and a fixed number of starts: a machine so
+    slow that every clock reading is 100 s later than the last still runs every start and
+    writes the same file as a fast one (a default time budget used to stop the starts early
+    there, and the same command gave another excitation)."""
+    import robodyn.identification.excitation as excitation
+
+    argv = ["excite", "--robot", "planar2", *BOX, "--harmonics", "2", "--period", "4", "--seed", "3"]
+    assert main([*argv, "--out", str(tmp_path / "fast.json")]) == 0
+    ticks = iter(range(0, 10**9, 100))
+    monkeypatch.setattr(excitation.time, "perf_counter", lambda: float(next(ticks)))
+    assert main([*argv, "--out", str(tmp_path / "slow.json")]) == 0
+    fast, slow = (json.loads((tmp_path / name).read_text()) for name in ("fast.json", "slow.json"))
+    assert fast["a"] == slow["a"] and fast["b"] == slow["b"] and fast["q0"] == slow["q0"]
+    assert fast["condition_number"] == slow["condition_number"]

@@ -46,9 +46,12 @@ def test_csv_log_with_a_mapping_and_jitter_trains_and_evaluates(planar_log, tmp_
     t = planar_log.t + rng.uniform(-1e-5, 1e-5, planar_log.N)  # 10 µs of stamp jitter
     path = tmp_path / "log.csv"
     robot_csv(path, t, planar_log.q, planar_log.tau)
-    code, _, err = run(capsys, ["train", "--model", "rigid-body", "--robot", "planar2", "--data", path,
-                                "--columns", MAPPING, "--out", tmp_path / "x.npz"])
-    assert code == 2 and "--resample" in err and not (tmp_path / "x.npz").exists()  # not uniform: says how
+    # by default a log with jittery stamps is resampled onto its own nice grid, and says so
+    code, out, err = run(capsys, ["train", "--model", "rigid-body", "--robot", "planar2", "--data", path,
+                                  "--columns", MAPPING, "--out", tmp_path / "x.npz"])
+    assert code == 0, err
+    assert "is not uniform: resampled onto its own grid ('auto'), Tp = 0.01 s" in err
+    assert "resampled onto Tp = 0.01 s" in out and rd.load_model(tmp_path / "x.npz").Tp_ == pytest.approx(0.01)
     model, out, _ = fit_from_cli(capsys, tmp_path, ["--data", path, "--columns", MAPPING, "--resample", "0.01"])
     jitter = float(out.split("jitter ")[1].split(" µs")[0])
     assert "resampled onto Tp = 0.01 s" in out and 7 < jitter < 9.5  # steps of stamps ±10 µs: 8.2 µs RMS
@@ -78,6 +81,20 @@ def test_bag_log_trains_with_its_topic(planar_log, tmp_path, capsys):
     code, _, err = run(capsys, ["train", "--model", "rigid-body", "--robot", "planar2", "--data", path,
                                 "--topic", "/nope", "--out", tmp_path / "y.npz"])
     assert code == 2 and "/arm/joint_states" in err and err.count("\n") == 1  # lists the topics found
+    assert not (tmp_path / "y.npz").exists()
+
+
+def test_a_ros2_bag_folder_named_x_bag_trains_from_the_cli(planar_log, tmp_path, capsys):
+    path = tmp_path / "x.bag"
+    write_bag(path, planar_log.t, planar_log.q, planar_log.tau)
+    model, _, _ = fit_from_cli(capsys, tmp_path, ["--data", path])
+    direct = RigidBody(robot="planar2", discretisation="zoh").fit(planar_log)
+    np.testing.assert_allclose(model.base_parameters_, direct.base_parameters_, rtol=1e-6, atol=1e-9)
+    ros1 = tmp_path / "old.bag"
+    ros1.write_bytes(b"#ROSBAG V2.0\n" + bytes(64))
+    code, _, err = run(capsys, ["train", "--model", "rigid-body", "--robot", "planar2", "--data", ros1,
+                                "--out", tmp_path / "y.npz"])
+    assert code == 2 and "ROS 1 bags are not read" in err and err.count("\n") == 1
     assert not (tmp_path / "y.npz").exists()
 
 

@@ -202,8 +202,8 @@ VISCOUS, COULOMB = np.array([0.3, 0.15]), np.array([0.8, 0.4])
 
 
 def test_friction_of_the_model_is_compensated(planar):
-    """τ(with friction model) − τ(frictionless) = −F̂(q̇_r) for SMC and −F̂(q̇_d) for CT,
-    with F = −(b q̇ + c sign q̇) written out by hand."""
+    """τ(with friction model) − τ(frictionless) = F̂(q̇_r) for SMC and F̂(q̇_d) for CT,
+    with F = b q̇ + c sign q̇ written out by hand."""
     rough = robots.planar2(**PLANAR_PARAMS, viscous=VISCOUS, coulomb=COULOMB)
     qd = np.array([-0.2, -0.3])
     qd_r = QD_D - LAM * (Q - Q_D)
@@ -219,7 +219,7 @@ def test_friction_of_the_model_is_compensated(planar):
 
 @pytest.mark.parametrize("make", [SlidingMode, ComputedTorque], ids=["smc", "computed-torque"])
 def test_on_the_reference_with_friction_torque_is_inverse_dynamics(make):
-    """Zero error: the controller gives ID(q_d, q̇_d, q̈_d) = M q̈ + C q̇ + G − F(q̇), friction included."""
+    """Zero error: the controller gives ID(q_d, q̇_d, q̈_d) = M q̈ + C q̇ + G + F(q̇), friction included."""
     traj = paper.train_trajectory()
     for robot, (q_d, qd_d, qdd_d) in (
         (robots.puma560(friction=True), traj.evaluate(np.array([1.7, 6.3]))),

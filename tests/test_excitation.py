@@ -227,7 +227,8 @@ def test_objective_gradient_matches_finite_differences(robot, box) -> None:
 
 # ---------------------------------------------------------------- the optimiser
 def test_optimised_excitation_is_feasible_better_and_deterministic(tmp_path) -> None:
-    kwargs = dict(harmonics=3, period=10.0, samples=60, starts=2, seed=5, time_budget=20.0)
+    # no time budget: a loaded machine must not cut a start short (deterministic is the point)
+    kwargs = dict(harmonics=3, period=10.0, samples=60, starts=2, seed=5, time_budget=None)
     traj, info = optimise_excitation(ARM, ARM_BOX, **kwargs)
     assert ARM_BOX.slack(traj, np.linspace(0.0, 10.0, 100_001)) >= 0
     assert info.condition_number < 0.8 * info.start_condition_number
@@ -242,10 +243,11 @@ def test_optimised_excitation_is_feasible_better_and_deterministic(tmp_path) -> 
 
 
 def test_time_budget_stops_early() -> None:
-    t0 = time.perf_counter()
+    # Stopped early = fewer starts than asked (one start takes longer than 0.05 s); no bound on
+    # the wall time, which a loaded machine stretches without the budget being at fault.
     traj, info = optimise_excitation(ARM, ARM_BOX, harmonics=3, samples=60, starts=50,
                                      time_budget=0.05)
-    assert time.perf_counter() - t0 < 5.0 and info.reason == "time budget reached"
+    assert info.reason == "time budget reached"
     assert len(info.starts) < 50 and ARM_BOX.slack(traj, np.linspace(0, 10, 20_001)) >= 0
 
 

@@ -22,13 +22,9 @@ from robodyn import cli
 from robodyn.errors import RobotError, SettingsError
 from robodyn.export import export_urdf, physical_parameters
 from robodyn.export.physical import _regressor, _states
-from robodyn.export.pseudo_inertia import (
-    from_pseudo_inertia,
-    log_det_barrier,
-    pseudo_inertia,
-)
-from robodyn.export.solver import nearest
 from robodyn.identification import parameter_vector
+from robodyn.identification.consistent import nearest_consistent
+from robodyn.identification.pseudo_inertia import from_pseudo_inertia, pseudo_inertia
 from robodyn.models.registry import MODEL_KINDS
 from robodyn.models.rigid_body import RigidBody
 
@@ -87,43 +83,71 @@ def test_pseudo_inertia_is_the_consistency_test_of_textbook_bodies():
     assert np.linalg.eigvalsh(pseudo_inertia(link3)).min() < 0
 
 
-def test_the_barrier_derivatives_match_finite_differences():
-    rng = np.random.default_rng(1)
-    U = np.triu(rng.standard_normal((3, 4, 4))) + 2 * np.eye(4)
-    pi = from_pseudo_inertia(U @ U.transpose(0, 2, 1))
-    value, gradient, root = log_det_barrier(pi, 1e-3)
-    h = 1e-6
-    for i in range(3):
-        for k in range(10):
-            step = np.zeros_like(pi)
-            step[i, k] = h
-            up, down = log_det_barrier(pi + step, 1e-3), log_det_barrier(pi - step, 1e-3)
-            assert (up[0] - down[0]) / (2 * h) == pytest.approx(gradient[i, k], rel=1e-6, abs=1e-8)
-            np.testing.assert_allclose((up[1][i] - down[1][i]) / (2 * h), root[i] @ root[i][k], rtol=1e-5, atol=1e-7)
-    assert value == pytest.approx(-np.sum(np.log(np.linalg.eigvalsh(pseudo_inertia(pi) - 1e-3 * np.eye(4)))))
-    assert log_det_barrier(pi, 1e3) is None  # outside the margin
-
-
 def test_the_solver_finds_the_projection_when_it_is_inside():
     # one body near a solid sphere; the equality fixes m and the three first moments: the
     # nearest point is the Euclidean projection of the prior onto the affine set (interior)
     z0 = from_pseudo_inertia(np.diag([0.2, 0.2, 0.2, 1.0]))
     M = np.eye(10)[:4]
     t = np.array([1.5, 0.1, 0.0, -0.1])
-    solution = nearest(z0, z0.copy(), M, t, 1, np.zeros(10, bool))
-    assert solution.met and solution.mismatch < 1e-12
+    z, met, _ = nearest_consistent(M, t, z0, 1, np.zeros(10, bool))
+    assert met and np.linalg.norm(M @ z - t) < 1e-12
     expected = z0.copy()
     expected[:4] = t
-    np.testing.assert_allclose(solution.z, expected, atol=1e-8)
+    np.testing.assert_allclose(z, expected, atol=1e-8)
     # an impossible equality (negative mass): the least-mismatch consistent point, mass ~ 0
-    far = nearest(z0, z0.copy(), M, np.array([-1.0, 0, 0, 0]), 1, np.zeros(10, bool))
-    assert not far.met and far.mismatch == pytest.approx(1.0, abs=1e-3)
-    assert np.linalg.eigvalsh(pseudo_inertia(far.z)).min() > 0
+    far, met, _ = nearest_consistent(M, np.array([-1.0, 0, 0, 0]), z0, 1, np.zeros(10, bool))
+    assert not met and np.linalg.norm(M @ far - [-1.0, 0, 0, 0]) == pytest.approx(1.0, abs=1e-3)
+    assert np.linalg.eigvalsh(pseudo_inertia(far)).min() > 0
 
 
-def test_every_model_kind_gives_a_controller_M_and_H():
-    for kind, cls in MODEL_KINDS.items():
-        assert callable(getattr(cls, "inertia", None)) and callable(getattr(cls, "bias", None)), kind
+#: Small, quick fits of each kind ("paper", so that q̇(k) is the backward difference for all)
+QUICK = {"NIIM": dict(hidden=(3,), epochs=3), "IIM": dict(hidden=(3,), epochs=3),
+         "RigidBody": dict(robot="planar2"),
+         "PDNIIM": dict(hidden=(4,), hidden_bias=(4,), epochs=3, stride=3),
+         "PDIIM": dict(hidden=(4,), hidden_bias=(4,), epochs=3, stride=3),
+         "Lagrangian": dict(hidden=(4,), hidden_potential=(4,), friction_law="viscous+coulomb", epochs=3,
+                            stride=3),
+         # the hybrid takes its discretisation from its rigid-body part
+         "Hybrid": dict(hidden=(3,), epochs=3)}
+
+
+def quick_model(kind: str):
+    """A small estimator of ``kind`` on the "paper" discretisation."""
+    if kind == "Hybrid":
+        return MODEL_KINDS[kind](rigid_body=RigidBody(robot="planar2", discretisation="paper"), progress=False,
+                                 **QUICK[kind])
+    return MODEL_KINDS[kind](discretisation="paper", progress=False, **QUICK[kind])
+
+
+def test_every_kind_has_a_quick_fit_here():
+    assert set(QUICK) == set(MODEL_KINDS)  # a new kind must be added to the test below
+
+
+@pytest.mark.parametrize("kind", sorted(MODEL_KINDS))
+def test_every_model_kind_gives_a_controller_M_and_H(kind):
+    """The continuous interface a controller uses, M(q) (N, n, n) and H(q, q̇) (N, n), is the
+    model's own: at the data's samples it gives back the torque the model identified
+    (``predict_torque``) and its one-step prediction (eq. 7: q(k+1) = Tp² M⁻¹(τ(k) − H) +
+    2q(k) − q(k−1)). An inertia from another scaling, an IIM returning M̄ instead of its
+    inverse, a bias without its friction or at another velocity fail it."""
+    robot = rd.robots.planar2(**PLANAR_PARAMS, viscous=(0.3, 0.2), coulomb=(0.2, 0.1))
+    train, test = exact_data(robot, (1.3, 2.9), T=3.0), exact_data(robot, (1.1, 2.3), T=2.0, seed=1)
+    model = quick_model(kind).fit(train)
+    q_k, q_prev, Tp = test.q[1:-1], test.q[:-2], test.Tp
+    M, H = model.inertia(q_k), model.bias(q_k, (q_k - q_prev) / Tp)
+    assert M.shape == (test.N - 2, 2, 2) and H.shape == (test.N - 2, 2)
+    tau = np.einsum("kij,kj->ki", M, test.gamma()) + H
+    # rounding: M and H are formed from the networks' own factors (IIM: by an inverse), each
+    # within cond(M)·ε of them; 1e3 ε for the sums and scalings, relative to the torque
+    bound = 1e3 * np.finfo(float).eps * np.linalg.cond(M).max()
+    assert relative(tau, model.predict_torque(test)) < bound
+    q_next = Tp**2 * np.linalg.solve(M, (test.tau[1:-1] - H)[..., None])[..., 0] + 2 * q_k - q_prev
+    assert np.linalg.norm(q_next - model.predict(test)) < bound * Tp**2 * np.linalg.norm(test.gamma())
+    # and both checks see the velocity: H at q̇ = 0 is another torque
+    assert relative(model.bias(q_k, np.zeros_like(q_k)), H) > 1e3 * bound
+    if kind not in ("NIIM", "IIM"):  # the paper's networks are unstructured; these are SPD by design
+        np.testing.assert_allclose(M, M.transpose(0, 2, 1), rtol=0, atol=1e3 * np.finfo(float).eps * np.abs(M).max())
+        assert np.linalg.eigvalsh(M).min() > 0
 
 
 # -- built-in robots: exact reproduction -------------------------------------------------------
@@ -213,7 +237,11 @@ def test_a_urdf_robot_gets_its_own_parameters_back_and_the_input_is_untouched(ar
     before = (folder / "arm.urdf").read_bytes()
     report = export_urdf(model, None, tmp_path / "identified.urdf")
     assert (folder / "arm.urdf").read_bytes() == before and report.source == str(folder / "arm.urdf")
-    assert report.parameters.prior == "robot" and report.identified_consistent
+    # identified consistently (the default for a URDF robot): the export is the model's own set
+    assert report.parameters.prior == "fit" and report.identified_consistent
+    np.testing.assert_allclose(report.parameters.vector, model.full_parameters_, rtol=0, atol=0)
+    nearest = physical_parameters(model, prior="robot")  # the nearest to the URDF's: the same here
+    assert nearest.prior == "robot" and nearest.identified_consistent
     assert report.links == {"shoulder": "upper", "elbow": "fore"} and report.cleared == ("tool",)
     # the URDF's own set is consistent and has the identified base parameters: it is the answer
     truth = parameter_vector(robot, armature=False)

@@ -10,6 +10,29 @@ from robodyn.identification import FourierTrajectory
 from robodyn.models.rigid_body import RigidBody
 
 
+def assert_the_export_has_the_models_dynamics(report, model, q: np.ndarray) -> None:
+    """M(q) and G(q) of the exported URDF equal the model's to the export's own mismatch.
+
+    The identified set need not be physically consistent (the data are simulated, not in the
+    model's discrete terms): the export then moves to the nearest consistent set and reports
+    the relative torque mismatch that costs, `base_residual` (~4e-6 here). The comparison is
+    norm-wise over the states (an entry near zero, e.g. the gravity of a vertical axis, has
+    no relative error of its own); ×10 because the mismatch is measured at the export's own
+    states, and 1e-9 for the rounding of a consistent set (mismatch 0). Measured: 7e-7 for
+    M and 8e-7 for G against a bound of 4e-5 (locked fingers).
+    """
+    exported = report.load()
+    bound = 10 * report.base_residual + 1e-9
+    for ours, theirs in ((exported.inertia(q), model.inertia(q)),
+                         (exported.gravity(q), model.bias(q, np.zeros_like(q)))):
+        assert np.linalg.norm(ours - theirs) <= bound * np.linalg.norm(theirs)
+
+
+# The excitations below run SLSQP to its own stopping test (time_budget=None; ~1.5 s of CPU):
+# a wall-clock budget would stop it at another iteration on a loaded machine, and the fit,
+# the export and its mismatch would then change with the load.
+
+
 def test_identified_friction_and_computed_torque_match_the_true_robot():
     robot = rd.robots.planar2(viscous=(0.8, 0.5), coulomb=(1.5, 0.7))
     reference = FourierTrajectory.from_coefficients(
@@ -40,14 +63,12 @@ def test_export_reads_the_robots_joints_not_those_of_a_transmission(tmp_path):
     robot = rd.robots.from_urdf(tmp_path / "arm.urdf")
     from robodyn.identification import optimise_excitation, paper_box
 
-    reference, _ = optimise_excitation(robot, paper_box(), harmonics=3, period=4.0, starts=1, time_budget=2.0)
+    reference, _ = optimise_excitation(robot, paper_box(), harmonics=3, period=4.0, starts=1, time_budget=None)
     data = rd.simulate(robot, reference, rd.ComputedTorque(robot), T=4.0, progress=False)
     model = RigidBody(robot=robot, discretisation="zoh", armature=False).fit(data)
     report = export_urdf(model, tmp_path / "arm.urdf", tmp_path / "out.urdf")
     assert report.base_residual < 1e-4
-    exported = report.load()
-    q = data.q[::50]
-    np.testing.assert_allclose(exported.inertia(q), model.inertia(q), rtol=1e-3, atol=1e-4)
+    assert_the_export_has_the_models_dynamics(report, model, data.q[::50])
 
 
 def test_export_of_a_robot_with_locked_fingers(tmp_path):
@@ -62,12 +83,10 @@ def test_export_of_a_robot_with_locked_fingers(tmp_path):
     (tmp_path / "arm.urdf").write_text(gripper_arm_urdf())
     robot = rd.robots.from_urdf(tmp_path / "arm.urdf", joints=ARM_JOINTS, locked={"finger_left": 0.01})
     limits = limits_from_robot(robot, qd_max=2.0, qdd_max=10.0)
-    reference, _ = optimise_excitation(robot, limits, harmonics=3, period=4.0, starts=1, time_budget=2.0)
+    reference, _ = optimise_excitation(robot, limits, harmonics=3, period=4.0, starts=1, time_budget=None)
     data = rd.simulate(robot, reference, rd.ComputedTorque(robot), T=4.0, progress=False)
     model = RigidBody(robot=robot, discretisation="zoh", armature=False).fit(data)
     report = export_urdf(model, tmp_path / "arm.urdf", tmp_path / "out.urdf")
     exported = report.load()
     assert exported.n == 3 and report.joints == tuple(ARM_JOINTS)
-    q = data.q[::40]
-    np.testing.assert_allclose(exported.inertia(q), model.inertia(q), rtol=1e-3, atol=1e-6)
-    np.testing.assert_allclose(exported.gravity(q), model.bias(q, np.zeros_like(q)), rtol=1e-3, atol=1e-6)
+    assert_the_export_has_the_models_dynamics(report, model, data.q[::40])

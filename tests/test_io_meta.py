@@ -85,10 +85,13 @@ HOSTILE_JSON = {
 @pytest.mark.parametrize("case", sorted(HOSTILE_JSON))
 def test_hostile_json_is_refused_in_one_line(case):
     text, words = HOSTILE_JSON[case]
-    start = time.perf_counter()
+    # the refusals take milliseconds; the bound catches a parse whose cost grows faster than
+    # linearly on the 10⁵–10⁶-character cases. CPU time of this process, not the wall clock:
+    # other jobs on a busy machine do not count, and 1 s leaves a margin of 100 or more.
+    start = time.process_time()
     with pytest.raises(DataError) as info:
         parse_json_object(text, source=SOURCE, where=WHERE)
-    assert time.perf_counter() - start < 1.0
+    assert time.process_time() - start < 1.0
     assert words in check_refusal(info.value, WHERE)
 
 

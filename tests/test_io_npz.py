@@ -2,7 +2,8 @@
 
 Every refusal must be one line naming the file and the member, with a fix, never advising
 ``allow_pickle`` and never echoing more than 40 characters of what the file holds. Sizes in
-bytes; the bomb tests measure time (s) and peak memory (bytes) of the refusal.
+bytes; the bomb tests measure the bytes inflated and the peak memory (bytes) of the refusal
+(work, not time: a loaded machine slows the clock, not the count).
 """
 
 from __future__ import annotations
@@ -14,7 +15,6 @@ import os
 import struct
 import subprocess
 import sys
-import time
 import tracemalloc
 import warnings
 import zipfile
@@ -515,7 +515,7 @@ def test_npy_format_versions_2_and_3(tmp_path, version):
     np.testing.assert_array_equal(read_npz(path)["t"], data)
 
 
-# ---------------------------------------------------- the bomb: bounded memory and time
+# ---------------------------------------------------- the bomb: bounded memory and work
 
 BOMB_SHAPE = (2**27 + 2**19, 2)  # float64: 2 GiB + 8 MiB declared
 
@@ -574,9 +574,43 @@ def test_the_bomb_is_a_real_archive(bomb):
     assert m.nbytes == 2 * 2**30 + 8 * 2**20 and m.compressed_size < 2.5e6
 
 
-def _peak_during(call) -> tuple[int, float, Exception]:
+class _CountingInflater:
+    """A zlib decompressor that counts the bytes it inflates (the work a bomb makes costly)."""
+
+    def __init__(self, inner, counter: list[int]):
+        self._inner, self._counter = inner, counter
+
+    def decompress(self, *args, **kwargs):
+        out = self._inner.decompress(*args, **kwargs)
+        self._counter[0] += len(out)
+        return out
+
+    def flush(self, *args, **kwargs):
+        out = self._inner.flush(*args, **kwargs)
+        self._counter[0] += len(out)
+        return out
+
+    def __getattr__(self, name):  # eof, unconsumed_tail, unused_data
+        return getattr(self._inner, name)
+
+
+@pytest.fixture
+def inflated(monkeypatch) -> list[int]:
+    """[bytes inflated by zipfile so far]: zipfile asks zlib for a decompressor per member."""
+    counter = [0]
+    real = zlib.decompressobj
+    monkeypatch.setattr(zlib, "decompressobj", lambda *a, **k: _CountingInflater(real(*a, **k), counter))
+    return counter
+
+
+def test_the_inflation_counter_sees_zipfile_reads(bomb, inflated):
+    with zipfile.ZipFile(bomb) as zf, zf.open("q.npy") as fp:
+        fp.read(1 << 20)
+    assert 1 << 20 <= inflated[0] < 2 << 20  # so the bounds below mean something
+
+
+def _peak_during(call) -> tuple[int, Exception]:
     tracemalloc.start()
-    start = time.perf_counter()
     try:
         call()
     except Exception as exc:  # noqa: BLE001 - returned to the test
@@ -584,10 +618,9 @@ def _peak_during(call) -> tuple[int, float, Exception]:
     else:
         raise AssertionError("not refused")
     finally:
-        elapsed = time.perf_counter() - start
         peak = tracemalloc.get_traced_memory()[1]
         tracemalloc.stop()
-    return peak, elapsed, caught
+    return peak, caught
 
 
 def test_tracemalloc_sees_numpy_allocations():
@@ -605,23 +638,24 @@ def test_tracemalloc_sees_numpy_allocations():
         (NpzLimits(max_array_bytes=2**33, max_total_bytes=2**34), DATASET, "N = 100 from key 't'"),
     ],
 )
-def test_bomb_refused_fast_with_bounded_memory(bomb, limits, expect, words):
-    peak, elapsed, exc = _peak_during(lambda: read_npz(bomb, limits, expect=expect))
+def test_bomb_refused_fast_with_bounded_memory(bomb, limits, expect, words, inflated):
+    # fast = little work, whatever the machine's load: at most 1 MiB inflated of the 2 GiB
+    # the member declares (measured: 4 KiB, its header and a first block), and at most 8 MiB allocated
+    peak, exc = _peak_during(lambda: read_npz(bomb, limits, expect=expect))
     msg = check_refusal(exc, str(bomb), "'q'")
     assert words in msg
-    assert elapsed < 1.0, elapsed
+    assert inflated[0] <= 1 << 20, inflated[0]
     assert peak < 8 * 2**20, peak  # declared: 2 GiB + 8 MiB
 
 
-def test_bomb_under_an_unknown_key_is_never_inflated(bomb):
+def test_bomb_under_an_unknown_key_is_never_inflated(bomb, inflated):
     expect = {"t": ExpectedArray("f", ("N",))}
     tracemalloc.start()
-    start = time.perf_counter()
     out = read_npz(bomb, expect=expect)
-    elapsed = time.perf_counter() - start
     peak = tracemalloc.get_traced_memory()[1]
     tracemalloc.stop()
-    assert list(out) == ["t"] and elapsed < 1.0 and peak < 8 * 2**20
+    assert list(out) == ["t"] and peak < 8 * 2**20
+    assert inflated[0] <= 1 << 20, inflated[0]  # t's 100 samples and the headers, not q's zeros
 
 
 def test_bomb_peak_rss_in_a_fresh_process(bomb):
@@ -639,18 +673,18 @@ def test_bomb_peak_rss_in_a_fresh_process(bomb):
     pytest.importorskip("resource")
     env = {**os.environ, "PYTHONPATH": os.pathsep.join(p for p in sys.path if p)}
     out = subprocess.run([sys.executable, "-c", code, str(bomb)], capture_output=True,
-                         text=True, env=env, timeout=60, check=True).stdout.split()
+                         text=True, env=env, timeout=600, check=True).stdout.split()  # timeout: a hang guard only
     assert out[0] == "DataError"
     grown_kib = int(out[2]) - int(out[1])
     assert grown_kib < 64 * 1024, grown_kib  # < 64 MiB of RSS for a 2 GiB declaration
 
 
-def test_header_claiming_1e10_samples_names_member_and_limit(tmp_path):
+def test_header_claiming_1e10_samples_names_member_and_limit(tmp_path, inflated):
     path = write_zip(tmp_path / "log.npz", {"t.npy": npy_header((10**10,)),
                                             "q.npy": npy(np.ones((3, 1)))})
-    peak, elapsed, exc = _peak_during(lambda: read_npz(path, expect=DATASET))
+    peak, exc = _peak_during(lambda: read_npz(path, expect=DATASET))
     msg = check_refusal(exc, str(path), "'t'", "10000000000", "max_array_bytes")
-    assert elapsed < 1.0 and peak < 2**20
+    assert peak < 2**20 and inflated[0] <= 1 << 20  # refused from the header: little work, little memory
     with pytest.raises(DataError) as info:  # inspection alone: the entry cannot hold it
         inspect_npz(path)
     assert "holds 0 bytes" in check_refusal(info.value, str(path), "'t'")

@@ -93,9 +93,9 @@ def test_bias_is_coriolis_times_velocity_plus_gravity_plus_friction(short, state
     q, qd = states
     model = random_model(short, seed=1, friction_law="viscous+coulomb", hidden=(5,), hidden_potential=(4,))
     C = model.coriolis(q, qd)
-    expected = np.einsum("nij,nj->ni", C, qd) + model.gravity(q) - model.friction(qd)
+    expected = np.einsum("nij,nj->ni", C, qd) + model.gravity(q) + model.friction(qd)
     np.testing.assert_allclose(model.bias(q, qd), expected, atol=1e-10)
-    assert np.all(model.friction(qd) * qd <= 0)  # friction opposes motion
+    assert np.all(model.friction(qd) * qd >= 0)  # the torque that overcomes friction: it opposes motion
     np.testing.assert_allclose(model.forward_dynamics(q, qd, model.bias(q, qd)), 0.0, atol=1e-9)
 
 
@@ -164,8 +164,27 @@ def test_bad_settings_are_refused_by_name(setting, value, short):
 
 
 def test_evaluate_scores_the_model_beside_its_floors(short):
+    robot = rd.robots.planar2(viscous=0.2, coulomb=0.1)  # the robot that made `short`
     model = random_model(short, scale=0.05, target="acceleration", hidden=(4,), hidden_potential=(3,))
-    scores = rd.evaluate(model, short[0], robot=rd.robots.planar2(viscous=0.2, coulomb=0.1))
+    data = short[0]
+    scores = rd.evaluate(model, data, robot=robot)
     assert scores["model"] == "Lagrangian" and len(scores["Qav_deg"]) == 2
-    assert scores["target_error"]["unit"] == "rad/s²" and scores["condition_number"]["max"] >= 1
-    assert "naive" in scores and "oracle" in scores
+    # each score is the quantity it names, recomputed here from the model and the data (rel
+    # 1e-9: the same formulas rounded in another order, ~1e-15 apart)
+    q_k = data.q[1:-1]
+    cond = np.linalg.cond(model.inertia(q_k))  # 2-norm, of the model's M at the predicted samples
+    assert scores["condition_number"]["max"] == pytest.approx(cond.max(), rel=1e-9)
+    assert scores["condition_number"]["median"] == pytest.approx(np.median(cond), rel=1e-9)
+    assert scores["target_error"]["unit"] == "rad/s²"
+    error = model.predict_target(data) - model.true_target(data)
+    np.testing.assert_allclose(scores["target_error"]["rms"], np.sqrt(np.mean(error**2, axis=0)), rtol=1e-9)
+    naive = np.rad2deg(np.abs(data.q[2:] - 2 * q_k + data.q[:-2]))  # q(k+1) against 2q(k) − q(k−1)
+    np.testing.assert_allclose(scores["naive"]["Qav_deg"], naive.mean(axis=0), rtol=1e-9)
+    M, M_true = model.inertia(data.q), robot.inertia(data.q)
+    frobenius = np.linalg.norm(M - M_true, axis=(1, 2)) / np.linalg.norm(M_true, axis=(1, 2))
+    assert scores["inertia"]["data"]["rel_frobenius_error"]["median"] == pytest.approx(np.median(frobenius), rel=1e-9)
+    # and what the physics fixes: the robot that made the data is its own dynamics, to the
+    # discretisation's O(Tp²) error (0.14 / 0.29 % of the torque here), far inside the
+    # untrained model's (85 %) and the naive predictor's error
+    assert np.all(np.array(scores["oracle_torque_rel_rms_pct"]) < 1.0)
+    assert np.all(np.array(scores["oracle"]["Qav_deg"]) < 0.25 * np.array(scores["naive"]["Qav_deg"]))

@@ -11,6 +11,8 @@ import numpy as np
 import pytest
 from scipy.optimize import least_squares
 
+from tolerances import flat_minimum_atol
+
 from robodyn.lm import DenseProblem, LeastSquaresProblem, LMSettings, levenberg_marquardt
 
 # ----------------------------------------------------------------------------- problems
@@ -171,10 +173,16 @@ def test_freudenstein_roth_reaches_local_minimum():
 def test_linear_least_squares_matches_lstsq():
     # min_grad is absolute (||J^T e|| < 1e-7 already holds ~3e-10 from the solution), so
     # it is switched off: LM then walks on until no step lowers the loss, and stops on mu.
+    # Stopping because no step lowers the loss leaves LM where the loss stops resolving
+    # steps: ‖A Δx‖² ≲ ε‖r*‖², i.e. ‖Δx‖ ≲ √ε ‖r*‖/σ_min = 1.5e-8 here, ×10 for the constant (measured 1.3e-10 on
+    # one machine, more on others: the last steps depend on the rounding of the BLAS build).
+    # The loss itself is then within a few ulps of the minimum (10⁻¹² ≫ 20 ε).
     x_ref = np.linalg.lstsq(A_LIN, B_LIN, rcond=None)[0]
+    r_min = np.linalg.norm(A_LIN @ x_ref - B_LIN)
     res = solve(linear_r, linear_J, np.zeros(5), min_grad=0.0)
     assert res.stop_reason == ("mu_max",)
-    np.testing.assert_allclose(res.w[0], x_ref, rtol=0, atol=1e-10)
+    atol = flat_minimum_atol(r_min, np.linalg.svd(A_LIN, compute_uv=False)[-1])  # 1.5e-7
+    np.testing.assert_allclose(res.w[0], x_ref, rtol=0, atol=atol)
     np.testing.assert_allclose(res.loss[0], np.mean((A_LIN @ x_ref - B_LIN) ** 2), rtol=1e-12)
     g = A_LIN.T @ (A_LIN @ res.w[0] - B_LIN)
     assert np.linalg.norm(g) < 1e-7

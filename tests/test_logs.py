@@ -285,10 +285,12 @@ def test_degrees_read_as_radians_warns(tmp_path):
         warnings.simplefilter("always")
         episodes = load_log(path, mapping=MAPPING)
     said = [str(w.message) for w in caught if w.category is LogWarning]
-    turns = [line for line in said if "more than two turns; if the log is in degrees, pass "
-             "degrees=True" in line]
-    assert len(turns) == JOINTS  # (and a jump of more than π between samples, on a fast joint)
-    assert "joint joint1_pos: q spans" in said[0] and episodes[0].meta["warnings"] == said
+    turns = [line for line in said if "q spans more than two turns" in line and "if the log is in degrees, "
+             "pass degrees=True" in line]
+    # one line for all joints, naming each (it was one line per joint); and a jump of more
+    # than π between samples, on a fast joint
+    assert len(turns) == 1 and all(f"joint{j}_pos" in turns[0] for j in range(1, JOINTS + 1))
+    assert "joints joint1_pos, " in said[0] and episodes[0].meta["warnings"] == said
 
 
 # ------------------------------------------------------------------------- plausibility
@@ -300,7 +302,7 @@ def test_plausibility_patterns():
     assert check_plausibility(moving, moving) == []
     assert "two turns" in check_plausibility(np.degrees(moving) * 10)[0]
     still = check_plausibility(np.column_stack([np.sin(t), 1e-4 * t]), source="log")
-    assert len(still) == 1 and "joint q2: q moves over only" in still[0]
+    assert len(still) == 1 and "joint q2: q moves over only" in still[0] and "q1" not in still[0]
     as_deg = check_plausibility(np.radians(moving), degrees=True)
     assert len(as_deg) == 1 and "drop degrees=True" in as_deg[0]
     wrapped = check_plausibility(np.column_stack([np.angle(np.exp(3j * t)), np.sin(t)]))
@@ -430,6 +432,23 @@ def test_bag_joints_by_name_in_any_order(tmp_path, storage):
     np.testing.assert_array_equal(picked.q, q[:, [2, 0]])
     storage_file = next(path.glob("*.db3" if storage == "sqlite3" else "*.mcap"))
     np.testing.assert_array_equal(load_log(storage_file)[0].tau, tau)  # the file alone
+
+
+def test_a_ros2_bag_folder_named_like_a_ros1_bag_is_read_by_its_content(tmp_path):
+    t, q, tau = signals()
+    path = tmp_path / "x.bag"  # a ROS 2 bag folder (metadata.yaml inside) with a ROS 1 name
+    write_bag(path, t, q, tau)
+    assert (path / "metadata.yaml").is_file()
+    ds = load_log(path)[0]
+    np.testing.assert_array_equal(ds.q, q)
+    assert ds.meta["format"] == "rosbag2"
+    # a ROS 1 bag is known by its magic line whatever its name; a .bag file without it is no bag
+    (tmp_path / "recorded.log").write_bytes(b"#ROSBAG V2.0\n" + bytes(64))
+    with pytest.raises(SettingsError, match="ROS 1 bags are not read"):
+        load_log(tmp_path / "recorded.log")
+    (tmp_path / "notes.bag").write_text("not a bag\n")
+    with pytest.raises(DataError, match="unknown log type '.bag'"):
+        load_log(tmp_path / "notes.bag")
 
 
 def test_bag_unknown_topic_and_missing_joints_are_listed(tmp_path):
@@ -592,8 +611,10 @@ def _bench_module():
 @pytest.mark.slow
 @pytest.mark.parametrize("kind", ["csv", "parquet", "sqlite3", "mcap"])
 def test_million_samples_load_in_seconds_within_a_few_times_the_data(tmp_path, kind):
-    """10⁶ samples × 6 joints (104 MB of data), loaded in a fresh process: under 30 s and a
-    peak RSS under the interpreter's ~110 MB + 5 × the data (measured: 4–9 s, 300–410 MB)."""
+    """10⁶ samples × 6 joints (104 MB of data), loaded in a fresh process: under 30 s of CPU
+    time and a peak RSS under the interpreter's ~110 MB + 5 × the data (measured: 4–9 s,
+    300–410 MB). CPU time, not the wall clock: on a loaded machine the child waits for a
+    core without working more."""
     if kind == "parquet":
         pytest.importorskip("pyarrow", reason="pyarrow is not installed (pip install 'robodyn[logs]')")
     if kind in ("sqlite3", "mcap"):
@@ -604,9 +625,14 @@ def test_million_samples_load_in_seconds_within_a_few_times_the_data(tmp_path, k
     {"csv": bench.write_csv, "parquet": bench.write_parquet}.get(
         kind, lambda p, *a: bench.write_bag(p, *a, kind))(path, t, q, tau)
     del t, q, tau
+    import resource
+
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
     result = bench.measure(path, **({"mapping": MAPPING} if kind in ("csv", "parquet") else {}))
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)  # the child has been waited for
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
     assert result["N"] >= 999_998
-    assert result["seconds"] < 30.0
+    assert 0 < cpu < 30.0, cpu
     assert result["peak_mb"] < 110 + 5 * 104, result
 
 

@@ -103,3 +103,25 @@ def test_progress_board_is_shared_with_workers_and_removed_after():
         assert board.read().tolist() == [10, 20, 30, 40]
         path = board.path
     assert not os.path.exists(path)
+
+
+def test_after_a_stop_a_failure_in_the_pools_threads_is_not_printed(capsys, monkeypatch):
+    """Stopping the pool on a stop request can make loky's manager thread fail (a work item
+    gone from its queue: KeyError); that traceback reached the user beside "robodyn:
+    interrupted". Other threads' failures still reach the hook."""
+    import threading
+
+    from robodyn import parallel
+
+    seen = []
+    monkeypatch.setattr(threading, "excepthook", lambda args: seen.append(args.thread.name))
+    parallel._quiet_pool_threads()
+
+    def fail():
+        raise KeyError(1)
+
+    for name in ("ExecutorManagerThread", "other-thread"):
+        thread = threading.Thread(target=fail, name=name)
+        thread.start()
+        thread.join()
+    assert seen == ["other-thread"]

@@ -15,7 +15,7 @@ bar.close()
 
 def threads_after_a_bar(module: str, name: str) -> str:
     done = subprocess.run([sys.executable, "-c", SCRIPT.format(module=module, name=name)],
-                          capture_output=True, text=True, timeout=120)
+                          capture_output=True, text=True, timeout=600)  # a hang guard: the child runs for ~1 s
     assert done.returncode == 0, done.stderr
     return done.stdout.strip()
 

@@ -30,7 +30,7 @@ class TrueModel:
         return self.robot.inertia(q)
 
     def bias(self, q, qd):
-        return self.robot.bias(q, qd) - self.robot.friction(qd)
+        return self.robot.bias(q, qd)
 
 
 class WrongInertia(TrueModel):
@@ -147,6 +147,22 @@ def test_closed_loop_with_the_true_model_reproduces_the_record(puma):
     estimated = P.closed_loop(TrueModel(puma), data, rebuilt, controller, qd0=P.initial_velocity(data.q, data.Tp))
     assert max(estimated["max_deviation_deg"]) < 1e-3
     json.loads(dumps_json({k: v for k, v in out.items() if k != "series"}))
+
+
+def test_closed_loop_reads_the_reference_at_the_records_own_times(puma):
+    """A slice of a record starts later on its reference: the true robot replayed on it
+    deviates ~0, as on the whole record (63°/116° when the reference was read from t = 0)."""
+    data = rd.simulate(puma, rd.paper.test_trajectory(), rd.SlidingMode(puma, switching="saturation"), T=3.0)
+    reference, _ = P.reference_from_meta(data.meta, n=6)
+    controller, _ = P.controller_from_meta(data.meta, puma)
+    part = data.slice(150, None)
+    assert part.t[0] == pytest.approx(150 * data.Tp)
+    out = P.closed_loop(TrueModel(puma), part, reference, controller, robot=puma)
+    assert out["diverged_at_s"] is None  # q(0) is off the reference: q̇(0) by the difference
+    assert max(out["max_deviation_deg"]) < 1e-3
+    assert max(out["true_robot"]["max_deviation_deg"]) < 1e-3
+    floor = P.closed_loop_floor(puma, part, reference, controller)
+    assert max(floor["max_deviation_deg"]) < 1e-3
 
 
 def test_closed_loop_with_friction_planar(planar_sat, planar_friction):

@@ -72,8 +72,8 @@ def test_dropping_drive_columns_misses_exactly_their_torque() -> None:
     q, qd, qdd = states(6)
     tau = robot.inverse_dynamics(q, qd, qdd)
     rigid = regressor(robot, q, qd, qdd, **NO_DRIVE) @ parameter_vector(robot, **NO_DRIVE)
-    F = robot.friction(qd)  # tau = ... - F, F = -(viscous qd + coulomb sign qd)
-    assert rel(rigid + robot.armature * qdd - F, tau) < 1e-12
+    F = robot.friction(qd)  # tau = ... + F, F = viscous qd + coulomb sign qd
+    assert rel(rigid + robot.armature * qdd + F, tau) < 1e-12
 
 
 def test_asymmetric_coulomb_is_replaced_by_its_mean_magnitude() -> None:

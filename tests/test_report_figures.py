@@ -6,9 +6,11 @@ Units: data in SI/rad; the figures and captions in degrees.
 
 from __future__ import annotations
 
+import json
 import re
 import shutil
 import subprocess
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -229,13 +231,15 @@ def test_beyond_tables_show_every_kind_present_and_every_oracle_floor():
     text = beyond_markdown(synthetic_beyond())
     assert "Models: Lagrangian (seeds 0…2), PDNIIM (seed 0);" in text
     skill = table_rows(text, "One-step skill (Qav / naive Qav; below 1 beats the naive predictor):")
-    # the median of seeds 0, 1, 2 is seed 1's skill: 1.1 and 1.2, with the range beside
-    assert skill["Lagrangian, paper"] == ["1.100 [0.10–2.10]", "1.200 [0.20–2.20]"]
+    # the median of seeds 0, 1, 2 is seed 1's skill: 1.1 and 1.2, with the range beside (one
+    # number format in the whole table, issue 21.7)
+    assert skill["Lagrangian, paper"] == ["1.100 [0.100–2.100]", "1.200 [0.200–2.200]"]
     assert skill["PDNIIM, paper"] == ["0.500", "1.000"]
     for d, ratio in (("paper", "0.500"), ("zoh", "0.250"), ("rk4", "0.100")):
         assert skill[f"oracle floor, {d}"] == [ratio, ratio]
     multi = table_rows(text, "Inertia and multi-step protocols (seed 0 for the networks' multi-step columns):")
-    assert multi["Lagrangian, paper"][:3] == ["0.500", "0.750", "100%"]
+    # one format per table: the floors' tiny deviations put the whole table in exponent form
+    assert multi["Lagrangian, paper"][:3] == ["5.00e-01", "7.50e-01", "1.00e+02"]  # SPD in % (the header says so)
     assert multi["PDNIIM, paper"][:3] == ["–", "–", "–"]     # no inertia figures: shown as missing
     assert "2-norm condition number" in text and "base regressor (test columns)" in text
 
@@ -284,3 +288,32 @@ def test_git_state_reads_a_checkout_and_only_a_checkout(tmp_path):
     assert git_state(package)["dirty"] is False
     (package / "__init__.py").write_text("x = 2\n")
     assert git_state(package) == {"commit": head, "dirty": True}
+
+
+def test_git_state_reads_the_commit_recorded_at_build_time(tmp_path):
+    from robodyn.provenance import BUILD_COMMIT_FILE, git_state
+
+    sha = "0123456789abcdef0123456789abcdef01234567"
+    (tmp_path / BUILD_COMMIT_FILE).write_text(json.dumps({"commit": sha, "dirty": False}))
+    assert git_state(tmp_path) == {"commit": sha, "dirty": False}
+    for damaged in ('{"commit": "not a sha", "dirty": false}', '{"commit": "%s"}' % sha, "[1, 2]", "{",
+                    json.dumps({"commit": sha, "dirty": False, "pad": "x" * 2000})):
+        (tmp_path / BUILD_COMMIT_FILE).write_text(damaged)
+        assert git_state(tmp_path) == {"commit": None, "dirty": None}, damaged
+
+
+def test_the_commit_reported_is_the_checkouts_installed_or_not():
+    """``pip install .`` from a clone (as the README's commands and CI do): the installed copy
+    reports the clone's commit, read from the file the build wrote (the report said "git
+    commit: not known" for such an install); an editable install reads the checkout."""
+    import robodyn
+    from robodyn.provenance import environment
+
+    root = Path(__file__).resolve().parents[1]
+    if shutil.which("git") is None or not (root / ".git").exists():
+        pytest.skip("the tests do not run from a git checkout of robodyn")
+    head = subprocess.run(["git", "-C", str(root), "rev-parse", "HEAD"], check=True, capture_output=True,
+                          text=True).stdout.strip()
+    installed = root / "src" not in Path(robodyn.__file__).resolve().parents
+    env = environment()
+    assert env["commit"] == head, f"installed copy: {installed}, robodyn at {robodyn.__file__}"

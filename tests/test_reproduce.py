@@ -116,6 +116,7 @@ def test_naive_floor_is_below_every_table2_entry(short_run):
 
 
 @pytest.mark.slow
+@pytest.mark.full
 def test_full_reproduction_runs(tmp_path):
     outcome = reproduce(ReproductionSettings(), tmp_path, progress=False)
     assert len(outcome["results"]["robodyn"]["NIIM"]["test"]["seeds"]) == 5
@@ -125,7 +126,9 @@ def test_beyond_part_measures_every_kind_with_every_protocol(tmp_path):
     from robodyn.beyond import BeyondSettings
 
     # lean: one controller, short test sets, two of the kinds (the README command runs it all)
-    beyond = BeyondSettings(seeds=1, epochs=3, period=4.0, train_periods=2, starts=1, time_budget=5.0,
+    # time_budget None: the excitation's one start ends by its own test, not where a loaded
+    # machine's clock stops it (the bounds below depend on the excitation)
+    beyond = BeyondSettings(seeds=1, epochs=3, period=4.0, train_periods=2, starts=1, time_budget=None,
                             test_duration=1.5, controllers=("smc-sat",), kinds=("IIM", "RigidBody"))
     out = tmp_path / "results"
     reproduce(ReproductionSettings(seeds=1, epochs=2, beyond=beyond), out, progress=False)

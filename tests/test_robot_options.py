@@ -181,7 +181,7 @@ def test_armature_adds_to_the_diagonal_and_friction_is_as_given(arm_file):
     q, qd, qdd = states(3)
     np.testing.assert_allclose(robot.inertia(q) - bare.inertia(q), np.broadcast_to(np.diag(armature), (12, 3, 3)),
                                rtol=0, atol=1e-15)
-    np.testing.assert_allclose(robot.friction(qd), -(viscous * qd + coulomb * np.sign(qd)), rtol=1e-15)
+    np.testing.assert_allclose(robot.friction(qd), viscous * qd + coulomb * np.sign(qd), rtol=1e-15)
     np.testing.assert_allclose(robot.forward_dynamics(q, qd, robot.inverse_dynamics(q, qd, qdd)), qdd,
                                rtol=1e-9, atol=1e-9)
     d = robot.describe()
@@ -195,9 +195,9 @@ def test_given_friction_replaces_the_files_damping(tmp_path):
     path.write_text(gripper_arm_urdf(dynamics='<dynamics damping="0.3" friction="0.2"/>'))
     qd = np.array([0.5, -1.0, 2.0])
     from_file = robots.from_urdf(path, joints=ARM_JOINTS, friction=True)
-    np.testing.assert_allclose(from_file.friction(qd), -(0.3 * qd + 0.2 * np.sign(qd)), rtol=1e-15)
+    np.testing.assert_allclose(from_file.friction(qd), 0.3 * qd + 0.2 * np.sign(qd), rtol=1e-15)
     viscous_given = robots.from_urdf(path, joints=ARM_JOINTS, friction=True, viscous=[1.0, 2.0, 3.0])
-    np.testing.assert_allclose(viscous_given.friction(qd), -([1.0, 2.0, 3.0] * qd + 0.2 * np.sign(qd)), rtol=1e-15)
+    np.testing.assert_allclose(viscous_given.friction(qd), [1.0, 2.0, 3.0] * qd + 0.2 * np.sign(qd), rtol=1e-15)
     np.testing.assert_array_equal(robots.from_urdf(path, joints=ARM_JOINTS).friction(qd), 0.0)
 
 
@@ -421,3 +421,13 @@ def test_planar2_takes_friction_from_the_command_line(tmp_path, capsys):
     assert code == 0, err
     described = rd.load_dataset(tmp_path / "f.npz").meta["robot"]
     assert described["viscous"] == [0.4, 0.4] and described["coulomb"] == [0.1, 0.2]
+
+
+def test_repr_of_a_urdf_robot_with_given_friction_does_not_say_it_has_none(tmp_path):
+    from robodyn.robots.urdf import to_urdf
+
+    path = tmp_path / "arm.urdf"
+    path.write_text(to_urdf(rd.robots.puma560(motor_inertia=False)))
+    text = repr(rd.robots.from_urdf(path, viscous=0.5, coulomb=0.2))
+    assert " friction=False" not in text and "viscous=[0.5, 0.5," in text and "coulomb=[0.2, 0.2," in text
+    assert "urdf_dynamics_friction=False" in text  # the file's <dynamics> flag, named as such

@@ -89,8 +89,8 @@ class TestPlanar2HandComputed:
 
     def test_friction(self) -> None:
         r = robots.planar2(viscous=[0.5, 0.2], coulomb=[0.3, 0.1])
-        # F = -(b qd + c sign qd); zero Coulomb at rest
-        np.testing.assert_allclose(r.friction([2.0, -1.0]), [-1.3, 0.3], atol=1e-15)
+        # F = b qd + c sign qd, the torque friction adds (F qd >= 0); zero Coulomb at rest
+        np.testing.assert_allclose(r.friction([2.0, -1.0]), [1.3, -0.3], atol=1e-15)
         np.testing.assert_allclose(r.friction([0.0, 0.0]), [0.0, 0.0], atol=0)
         np.testing.assert_allclose(robots.planar2().friction([2.0, -1.0]), [0.0, 0.0], atol=0)
 
@@ -136,11 +136,12 @@ def test_Mdot_minus_2C_skew(robot: robots.Robot) -> None:
         assert abs(qdk @ S @ qdk) / (scale * qdk @ qdk) < 1e-7
 
 
-def test_bias_is_C_qd_plus_G(robot: robots.Robot) -> None:
+def test_bias_is_C_qd_plus_G_plus_friction(robot: robots.Robot) -> None:
     q, qd = states(robot, 20)
     C = robot.coriolis(q, qd)
     expected = np.einsum("kij,kj->ki", C, qd) + robot.gravity(q)
-    assert rel(robot.bias(q, qd), expected) < 1e-12
+    assert rel(robot.nonlinear_effects(q, qd), expected) < 1e-12
+    assert rel(robot.bias(q, qd), expected + robot.friction(qd)) < 1e-12
 
 
 def test_kinetic_energy_is_quadratic_form(robot: robots.Robot) -> None:
@@ -154,8 +155,8 @@ def test_inverse_dynamics_inverts_forward_dynamics(robot: robots.Robot) -> None:
     tau = np.random.default_rng(1).normal(0.0, 5.0, q.shape)
     qdd = robot.forward_dynamics(q, qd, tau)
     assert rel(robot.inverse_dynamics(q, qd, qdd), tau) < 1e-10
-    # and M qdd + bias - F = tau, the equation of motion written out
-    lhs = np.einsum("kij,kj->ki", robot.inertia(q), qdd) + robot.bias(q, qd) - robot.friction(qd)
+    # and M qdd + bias = tau, the equation of motion written out
+    lhs = np.einsum("kij,kj->ki", robot.inertia(q), qdd) + robot.bias(q, qd)
     assert rel(lhs, tau) < 1e-10
 
 
@@ -170,11 +171,11 @@ def test_inverse_forward_identity_with_friction(make) -> None:
     qd[0, 0] = 0.0  # zero velocity: no Coulomb torque
     tau = np.random.default_rng(2).normal(0.0, 5.0, q.shape)
     F = robot.friction(qd)
-    assert np.all(F * qd <= 0) and np.any(F != 0)  # friction dissipates
+    assert np.all(F * qd >= 0) and np.any(F != 0)  # the drive pays it: friction dissipates
     assert F[0, 0] == 0.0
     qdd = robot.forward_dynamics(q, qd, tau)
     assert rel(robot.inverse_dynamics(q, qd, qdd), tau) < 1e-10
-    qdd_by_hand = np.linalg.solve(robot.inertia(q), (tau + F - robot.bias(q, qd))[..., None])[..., 0]
+    qdd_by_hand = np.linalg.solve(robot.inertia(q), (tau - F - robot.nonlinear_effects(q, qd))[..., None])[..., 0]
     assert rel(qdd, qdd_by_hand) < 1e-10
     # the single-state fast path agrees with the batch path
     for k in range(5):

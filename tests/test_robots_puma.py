@@ -99,13 +99,13 @@ def test_friction_matches_toolbox(rtb_puma, samples) -> None:
     q, qd, _ = samples
     F = robot.friction(qd)
     for k in range(N_STATES):
-        assert rel(F[k], rtb_puma.friction(qd[k])) < TOL
+        assert rel(F[k], -rtb_puma.friction(qd[k])) < TOL  # the toolbox's: the torque friction exerts
     assert np.all(F[:3, 1] == 0.0)
     # off by default
     assert np.all(robots.puma560().friction(qd) == 0.0)
     # a hand value: joint 1 (G = -62.6111, B = 1.48e-3, Tc+ = 0.395) at qd = 1 rad/s
     qd1 = np.array([1.0, 0, 0, 0, 0, 0])
-    assert robot.friction(qd1)[0] == pytest.approx(-(1.48e-3 * 62.6111**2 + 62.6111 * 0.395), rel=1e-14)
+    assert robot.friction(qd1)[0] == pytest.approx(1.48e-3 * 62.6111**2 + 62.6111 * 0.395, rel=1e-14)
 
 
 def test_forward_dynamics_matches_toolbox_accel(rtb_puma, rtb_rigid, samples) -> None:

@@ -135,6 +135,8 @@ def test_puma_round_trip_through_urdf(tmp_path: Path) -> None:
 def test_describe_rebuilds_and_pins_the_file(arm_file: Path) -> None:
     robot = robots.from_urdf(arm_file, motor_inertia=0.1)
     d = robot.describe()
+    # a robot's description rebuilds it from anywhere: the absolute path (a model file names
+    # the URDF relative to itself instead, tests/test_urdf_names.py)
     assert d["name"] == "urdf" and d["path"] == str(arm_file.resolve()) and d["motor_inertia"] == [0.1, 0.1]
     assert json.loads(json.dumps(d)) == d
     again = robots.get(**d)

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -28,6 +29,10 @@ def _start(argv: list[str], cwd: Path) -> subprocess.Popen:
     return subprocess.Popen([sys.executable, "-m", "robodyn", *argv], cwd=cwd, stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True, start_new_session=True,
                             preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+
+
+#: one line per stage of ``robodyn reproduce`` when stderr is no terminal (robodyn.stages)
+STAGE_LINE = re.compile(r"robodyn reproduce: (\[\d+/\d+\]|done)")
 
 
 def _session_members(sid: int) -> list[int]:
@@ -71,7 +76,12 @@ def _interrupt(process: subprocess.Popen, signum: int, after: float) -> tuple[in
     while _session_members(process.pid) and time.time() < deadline:
         time.sleep(0.1)  # workers end with their caller; give them a moment
     assert not _session_members(process.pid), "worker processes were left behind"
-    return process.returncode, err, elapsed
+    return process.returncode, _without_stage_lines(err), elapsed
+
+
+def _without_stage_lines(err: str) -> str:
+    """stderr less reproduce's stage lines (printed when stderr is not a terminal, as here)."""
+    return "".join(line for line in err.splitlines(keepends=True) if not STAGE_LINE.match(line))
 
 
 def _no_temporaries(folder: Path) -> None:

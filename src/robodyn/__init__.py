@@ -39,6 +39,7 @@ _EXPORTS: dict[str, tuple[str, str | None]] = {
     "NIIM": ("robodyn.models", "NIIM"),
     "IIM": ("robodyn.models", "IIM"),
     "RigidBody": ("robodyn.models.rigid_body", "RigidBody"),
+    "Hybrid": ("robodyn.models.hybrid", "Hybrid"),
     "Lagrangian": ("robodyn.models.lagrangian", "Lagrangian"),
     "PDNIIM": ("robodyn.models.cholesky", "PDNIIM"),
     "PDIIM": ("robodyn.models.cholesky", "PDIIM"),

@@ -68,8 +68,9 @@ class BeyondSettings:
         Periods of the training excitation that are simulated.
     starts : int
         Optimiser starts per excitation.
-    time_budget : float
-        Wall time per excitation, s.
+    time_budget : float or None
+        Wall time per excitation, s; None (the default): every start runs, so the result
+        does not depend on the machine's speed.
     test_duration : float
         Simulated time of each test set (paper-test and the held-out excitation), s.
     controllers, discretisations, kinds : tuple of str
@@ -94,7 +95,7 @@ class BeyondSettings:
     period: float = 10.0
     train_periods: int = 2
     starts: int = 8
-    time_budget: float = 30.0
+    time_budget: float | None = None
     test_duration: float = 10.0
     controllers: tuple[str, ...] = CONTROLLERS
     discretisations: tuple[str, ...] = DISCRETISATIONS
@@ -113,7 +114,8 @@ class BeyondSettings:
             value = getattr(self, name)
             if not isinstance(value, int) or value < 1:
                 raise SettingsError(f"BeyondSettings.{name} must be a positive integer, got {value!r}")
-        if not (self.period > 0 and self.time_budget > 0 and self.test_duration > 0 and self.episode_period > 0):
+        budget_ok = self.time_budget is None or self.time_budget > 0
+        if not (self.period > 0 and budget_ok and self.test_duration > 0 and self.episode_period > 0):
             raise SettingsError("BeyondSettings.period, time_budget, test_duration and episode_period must be "
                                 "positive (s)")
         for name, known in (("controllers", CONTROLLERS), ("discretisations", DISCRETISATIONS), ("kinds", KINDS)):
@@ -214,10 +216,33 @@ def _summary(scores: dict) -> dict:
         out["free_run_s"] = scores["free_run"]["time_to_threshold_s"]
     if "closed_loop" in scores:
         out["closed_loop_max_deg"] = scores["closed_loop"]["max_deviation_deg"]
+        loop = scores.get("series", {}).get("closed_loop")
+        if loop is not None:
+            out["closed_loop_worst_series"] = worst_over_time(loop["t"], loop["error_deg"])
         out["closed_loop_diverged_at_s"] = scores["closed_loop"]["diverged_at_s"]
     if "control" in scores:
         out["computed_torque_max_deg"] = scores["control"]["model"]["max_error_deg"]
     return out
+
+
+def worst_over_time(t, error_deg, points: int = 200) -> dict:
+    """The worst joint's deviation against time, kept for the report's figure: ``t_s`` and
+    ``deg`` (≤ ``points`` windows, each the largest |error| of its samples and joints; NaN
+    once the run has diverged)."""
+    error = np.abs(np.asarray(error_deg, dtype=float))
+    error = error.reshape(len(error), -1)
+    with np.errstate(invalid="ignore"):
+        worst = np.where(np.all(np.isfinite(error), axis=1), np.max(error, axis=1), np.nan)
+    width = max(1, -(-len(worst) // points))
+    count = -(-len(worst) // width)
+    padded = np.full(count * width, np.nan)
+    padded[: len(worst)] = worst
+    blocks = padded.reshape(count, width)
+    t = np.asarray(t, dtype=float)[: len(worst)]
+    with np.errstate(invalid="ignore"):
+        peaks = [float(np.max(b)) if np.all(np.isfinite(b[: min(width, len(worst) - i * width)])) else float("nan")
+                 for i, b in enumerate(blocks)]
+    return {"t_s": t[::width].tolist(), "deg": peaks}
 
 
 def _multi_step_floors(robot, dataset) -> dict:
@@ -234,7 +259,7 @@ def _multi_step_floors(robot, dataset) -> dict:
             "pd_only_deg": control["pd_only"]["max_error_deg"]}
 
 
-def run_beyond(robot, settings: BeyondSettings, *, n_jobs=None, progress=None) -> dict:
+def run_beyond(robot, settings: BeyondSettings, *, n_jobs=None, progress=None, stage=None) -> dict:
     """Run the second part; returns the ``beyond`` entry of ``results.json``.
 
     Parameters
@@ -245,12 +270,19 @@ def run_beyond(robot, settings: BeyondSettings, *, n_jobs=None, progress=None) -
     n_jobs : int, optional
         Worker processes (scikit-learn's convention); the results do not depend on it.
     progress : callable, optional
-        ``progress(finished, total)`` as the fits finish.
+        ``progress(finished, total)`` as the fits finish (first called when they begin).
+    stage : callable, optional
+        ``stage(key, text)`` as each stage begins; keys ``"optimise two excitations"``,
+        ``"simulate"``, ``"floors (the true robot, every protocol)"``, ``"fit and evaluate"``.
     """
+    stage = stage or (lambda key, text=None: None)
     started = time.perf_counter()
+    stage("optimise two excitations")
     trajectories, excitation = _excitations(robot, settings, n_jobs)
+    stage("simulate")
     data = _simulations(robot, trajectories, settings, n_jobs)
     simulated = time.perf_counter()
+    stage("floors (the true robot, every protocol)")
 
     floors: dict = {}
     for ctrl in settings.controllers:
@@ -270,6 +302,10 @@ def run_beyond(robot, settings: BeyondSettings, *, n_jobs=None, progress=None) -
     tasks = [(settings.controllers[0], "zoh", kind, seed) for kind in settings.kinds if kind in EPISODE_KINDS
              for seed in range(settings.seeds if kind == "Lagrangian" else settings.pd_seeds)] + tasks
 
+    stage("fit and evaluate", f"fit and evaluate {len(tasks)} models")
+    if progress:
+        progress(0, len(tasks))
+
     def fit_and_evaluate(task):
         ctrl, d, kind, seed = task
         model = _make(kind, d, seed, settings, robot)
@@ -281,7 +317,7 @@ def run_beyond(robot, settings: BeyondSettings, *, n_jobs=None, progress=None) -
         out = {"fit_time_s": model.fit_time_}
         for test in TESTS:
             scores = evaluate(model, data[ctrl][test], robot=robot, free_run=full, closed_loop=full,
-                              computed_torque=full, floors=False)
+                              computed_torque=full, floors=False, keep_series=full)
             out[test] = _summary(scores)
         return out
 

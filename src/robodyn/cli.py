@@ -9,25 +9,65 @@ name with them, before any data is read or any work is done.
 
 from __future__ import annotations
 
+import os
 import signal
 import sys
 
+from . import interrupt
+
 EXIT_OK, EXIT_INTERNAL, EXIT_USAGE, EXIT_SIGINT, EXIT_SIGTERM = 0, 1, 2, 130, 143
+_HANDLED = (signal.SIGINT, signal.SIGTERM)
 
 
-class _Terminated(BaseException):
-    """SIGTERM, raised where the process is, so that clean-up (``finally``) runs."""
+def _on_signal(signum, frame):
+    """The first SIGINT/SIGTERM: record the stop request, which robodyn's loops honour at
+    their next safe point (:mod:`robodyn.interrupt`); it raises nothing here, so it cannot
+    be lost in whatever code the signal interrupted. A second one ends the process at once."""
+    if interrupt.requested() is not None:
+        _end_now(signum)
+    interrupt.request(signum)
 
 
-def _on_sigterm(signum, frame):
-    raise _Terminated()
+def _end_now(signum: int) -> None:
+    """End the process now: the temporary files and worker processes of the run go with it."""
+    interrupt.remove_temporaries()
+    _kill_children()
+    os.write(2, b"robodyn: interrupted\n")
+    os._exit(128 + signum)
 
 
-def _install_signal_handlers() -> None:
-    signal.signal(signal.SIGTERM, _on_sigterm)
-    if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
-        return  # started with SIGINT ignored (a background job): keep it so
-    signal.signal(signal.SIGINT, signal.default_int_handler)
+def _kill_children() -> None:
+    """SIGKILL this process's children (the workers), as listed by /proc (Linux only)."""
+    try:
+        tasks = os.listdir("/proc/self/task")
+    except OSError:
+        return
+    for task in tasks:
+        try:
+            with open(f"/proc/self/task/{task}/children") as f:
+                children = [int(pid) for pid in f.read().split()]
+        except (OSError, ValueError):
+            continue
+        for pid in children:
+            try:
+                os.kill(pid, signal.SIGKILL)
+            except OSError:
+                pass
+
+
+def _install_signal_handlers() -> dict:
+    """robodyn's handlers for SIGINT and SIGTERM; returns the ones they replace."""
+    previous = {signum: signal.getsignal(signum) for signum in _HANDLED}
+    for signum in _HANDLED:
+        if signum == signal.SIGINT and previous[signum] is signal.SIG_IGN:
+            continue  # started with SIGINT ignored (a background job): keep it so
+        signal.signal(signum, _on_signal)
+    return previous
+
+
+def _restore_signal_handlers(previous: dict) -> None:
+    for signum, handler in previous.items():
+        signal.signal(signum, signal.SIG_DFL if handler is None else handler)
 
 
 __all__ = ["main", "run"]
@@ -52,9 +92,8 @@ def _quiet_worker_bookkeeping() -> None:
 
 
 def _stop_workers() -> None:
-    """End the worker processes of an interrupted run before this process exits."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)  # a second Ctrl-C must not cut the clean-up short
-    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    """End the worker processes of an interrupted run before this process exits (a second
+    signal meanwhile ends everything at once, :func:`_on_signal`)."""
     if "robodyn.parallel" in sys.modules:
         sys.modules["robodyn.parallel"].shutdown_workers()
 
@@ -67,12 +106,27 @@ def _is_robodyn_error(exc: BaseException) -> bool:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Run the CLI; returns the exit status (also used as the console script)."""
-    import os
+    """Run the CLI; returns the exit status (also used as the console script).
+
+    SIGINT and SIGTERM are handled while it runs (see :func:`_on_signal`); the handlers it
+    replaced are back in place when it returns, after the clean-up.
+    """
+    from .cli_warnings import warning_channel
+
+    interrupt.clear()
+    previous = _install_signal_handlers()
+    try:
+        with warning_channel():
+            return _run_verb(argv)
+    finally:
+        _restore_signal_handlers(previous)
+        interrupt.clear()
+
+
+def _run_verb(argv: list[str] | None) -> int:
     import traceback
 
     try:
-        _install_signal_handlers()
         _quiet_worker_bookkeeping()
         # everything else is imported here, inside the handlers: an interrupt while robodyn
         # loads ends like any other, with one line
@@ -85,12 +139,17 @@ def main(argv: list[str] | None = None) -> int:
             if exc.code is None:
                 return EXIT_OK
             return exc.code if isinstance(exc.code, int) else EXIT_USAGE
+        interrupt.check()  # a signal while robodyn loaded: no work begins
         COMMANDS[args.command](args)
-    except (KeyboardInterrupt, _Terminated) as exc:
+    except interrupt.Interrupted as exc:
         _stop_workers()
         print("robodyn: interrupted", file=sys.stderr)
-        return EXIT_SIGINT if isinstance(exc, KeyboardInterrupt) else EXIT_SIGTERM
+        return EXIT_SIGINT if exc.signum == signal.SIGINT else EXIT_SIGTERM
     except Exception as exc:
+        if interrupt.requested() is not None:  # an error on the way out of an interrupted run
+            _stop_workers()
+            print("robodyn: interrupted", file=sys.stderr)
+            return EXIT_SIGINT if interrupt.requested() == signal.SIGINT else EXIT_SIGTERM
         if _is_robodyn_error(exc):
             print(f"robodyn: error: {_one_line(exc)}", file=sys.stderr)
             return EXIT_USAGE
@@ -100,6 +159,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"robodyn: internal error: {type(exc).__name__}: {_one_line(exc)[:300]} "
               "(set ROBODYN_DEBUG=1 for the traceback)", file=sys.stderr)
         return EXIT_INTERNAL
+    # a signal after the verb's last safe point: its work is done and its output in place
     return EXIT_OK
 
 
@@ -111,10 +171,12 @@ def run() -> None:
     leave the interpreter marked "interrupted", which would otherwise turn exit status 130
     into a death by SIGINT at shutdown.
     """
+    if signal.getsignal(signal.SIGINT) is signal.default_int_handler:
+        # the operating system's default until main's own handler is in: a Ctrl-C while
+        # Python loads robodyn ends it as any program, never with a KeyboardInterrupt trace
+        signal.signal(signal.SIGINT, signal.SIG_DFL)
     code = main()
     if code in (EXIT_SIGINT, EXIT_SIGTERM):
-        import os
-
         sys.stdout.flush()
         sys.stderr.flush()
         os._exit(code)

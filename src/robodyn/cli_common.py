@@ -48,6 +48,9 @@ def robot_from_spec(spec, **kwargs):
         from .cli_robot import robot_from_args
 
         return robot_from_args(spec, **kwargs)
+    from .cli_robot import check_robot_spec
+
+    check_robot_spec(spec)
     if spec.lower().endswith(".urdf") or os.sep in spec:
         return robots.from_urdf(spec, **kwargs)
     if spec == "urdf":

@@ -13,10 +13,18 @@ boundaries (:func:`robodyn.data.join_episodes`). Warnings are printed as
 ``robodyn: warning: ...`` lines on standard error.
 
 Validation (``train``): ``--val FILE`` (any of the above), or a split of ``--data`` by time
-(``--val-fraction F``: the last F of every episode) or by episode (``--val-episodes
-I,J``: indices, negative from the end, ranges such as ``52:``, or episode names such as
-``log.csv#2``), by
+(``--val-fraction F``: the last F of every episode; ``--val-window START:END``: that part of
+the log's own time) or by episode (``--val-episodes I,J``: indices, negative from the end,
+ranges such as ``52:``, or episode names such as ``log.csv#2``), by
 :func:`robodyn.logs.split`.
+
+What a real log carries (every verb that reads data): ``--effort-joints NAMES`` (the joints
+whose effort is recorded; the others' τ is 0.0, neither fitted nor scored), ``--window
+START:END`` (s of the log's own time), ``--decimate K`` or ``--Tp TP`` (every K-th sample
+after a zero-phase anti-aliasing low-pass, :mod:`robodyn.logs.windows`). A ``{name}`` in
+``--columns`` is filled with ``--joints`` (or, for ``evaluate`` and ``predict``, the model's
+own joints), and ``evaluate``/``predict`` resample a log that needs it onto the model's
+grid (its Tp) unless ``--resample`` says otherwise.
 """
 
 from __future__ import annotations
@@ -39,37 +47,68 @@ def add_log_options(parser) -> None:
     """The options that read a robot's own log (see the module docstring)."""
     parser.add_argument("--degrees", action="store_true", help="q is in degrees in the file (CSV, logs)")
     parser.add_argument("--columns", metavar="MAPPING",
-                        help="a log's columns: 'role=columns[:unit],...' with roles t, q, tau (columns a "
-                             "pattern with {i} = 1..n or names a|b|c; units t s|ms|us|ns, q rad|deg, tau "
-                             f"N.m|Nm|mN.m), e.g. {_COLUMNS_EXAMPLE[10:]}; or a JSON mapping file (.json)")
+                        help="a log's columns: 'role=columns[:unit],...' with roles t, q, tau and qd (measured "
+                             "velocity, optional; columns a pattern with {i} = 1..n, {name} = the joints' names "
+                             "(--joints) or names a|b|c; units t s|ms|us|ns, q rad|deg, tau N.m|Nm|mN.m, qd "
+                             f"rad/s|deg/s), e.g. {_COLUMNS_EXAMPLE[10:]}; or a JSON mapping file (.json)")
+    parser.add_argument("--effort-joints", type=_joint_names, metavar="NAMES",
+                        help="the joints whose effort is recorded (names, or 1-based numbers, separated by "
+                             "commas); the others' torque is 0.0, neither fitted nor scored (default: all)")
+    parser.add_argument("--window", metavar="START:END",
+                        help="use only the samples with START <= t < END, s of the log's own time (either may be "
+                             "empty: 60: is from 60 s to the end)")
+    parser.add_argument("--decimate", type=int, metavar="K",
+                        help="keep every K-th sample after a zero-phase anti-aliasing low-pass (0.8 x the new "
+                             "Nyquist frequency): e.g. 10 turns 1 kHz into 100 Hz")
+    parser.add_argument("--Tp", type=float, metavar="TP", dest="target_tp",
+                        help="decimate to this sampling period, s (a whole multiple of the data's; as --decimate)")
     parser.add_argument("--topic", help="ROS 2 bag: the sensor_msgs/JointState topic (default: the only one)")
     parser.add_argument("--resample", metavar="TP",
-                        help="resample a log onto a uniform grid of step TP s (or 'auto': its median step); "
-                             "positions by cubic spline, torques held")
+                        help="resample a log onto a uniform grid of step TP s, or 'auto': its median step rounded "
+                             "to a nice one (1 ms, 10 ms, ...) within the jitter, and for evaluate/predict the model's "
+                             "own Tp; positions by cubic spline, torques held. Default: a log whose stamps are not "
+                             "uniform is resampled ('auto' to train, the model's Tp to evaluate or predict)")
     parser.add_argument("--max-gap", type=float, metavar="S",
                         help="longest time step of a log bridged, s (default 3.5 median steps); longer "
                              "gaps split it into episodes")
 
 
 def add_split_options(parser) -> None:
-    """``--val-fraction`` and ``--val-episodes`` (``--val`` is the verb's own)."""
+    """``--val-fraction``, ``--val-episodes`` and ``--val-window`` (``--val`` is the verb's own)."""
+    parser.add_argument("--val-window", metavar="START:END",
+                        help="validation = the samples of --data with START <= t < END, s of the log's own time")
     parser.add_argument("--val-fraction", type=float, metavar="F",
-                        help="validation = the last F (0 < F < 1) of every episode of --data")
+                        help="validation = the last fraction F (0 < F < 1) of every episode of --data")
     parser.add_argument("--val-episodes", metavar="I,J",
                         help="validation = these episodes of --data: indices (negative from the end), ranges "
                              "a:b (e.g. 52: for 52 to the last) or names, separated by commas")
 
 
+def _joint_names(text: str) -> list[str]:
+    import argparse
+
+    names = [part.strip() for part in text.split(",")]
+    if not names or not all(names):
+        raise argparse.ArgumentTypeError(f"must be joint names separated by commas, got {text[:60]!r}")
+    return names
+
+
 def is_bag(path: str) -> bool:
-    """A ROS 2 bag: a directory, or a ``.db3`` or ``.mcap`` file."""
-    p = Path(path)
-    return p.is_dir() or p.suffix.lower() in (".db3", ".mcap")
+    """A ROS 2 bag, by content (:func:`robodyn.logs.bag_kind.bag_kind`): a directory, or a
+    ``.db3`` or ``.mcap`` file."""
+    from .logs.bag_kind import bag_kind
+
+    return bag_kind(path) == "ros2"
 
 
 def _is_log(path: str, args) -> bool:
     p = Path(path)
     asked = any(getattr(args, name, None) is not None for name in ("columns", "topic", "resample", "max_gap"))
-    return asked or p.is_dir() or p.suffix.lower() in _LOG_ONLY
+    if asked or p.suffix.lower() in _LOG_ONLY:
+        return True
+    from .logs.bag_kind import bag_kind
+
+    return bag_kind(p) is not None  # a bag of either ROS by content (ROS 1: refused, with the fix)
 
 
 def _resample(text: str | None):
@@ -84,43 +123,79 @@ def _resample(text: str | None):
     return value
 
 
-def _print_warnings(caught) -> None:
-    seen = set()
+def _print_warnings(caught, args=None) -> None:
+    # one channel: cli_warnings.say prints each of robodyn's warnings once per run
+    from .cli_warnings import say
+
     for w in caught:
-        text = " ".join(str(w.message).split())
-        if text not in seen:
-            seen.add(text)
-            print(f"robodyn: warning: {text}", file=sys.stderr)
+        say(w.message)
 
 
-def load_data(path: str, args):
-    """``path`` as one Dataset (a log's episodes joined), by the options in ``args``."""
-    from .data import join_episodes, load_dataset
+def load_data(path: str, args, *, model=None, window: str | None = None):
+    """``path`` as one Dataset (a log's episodes joined), by the options in ``args``; with
+    ``model`` (evaluate, predict) a log is read onto the model's grid and joints where it
+    needs them; ``window`` (default ``args.window``) the part of the log's time to keep."""
+    from .cli_logdata import dataset_episodes, finish
 
+    window = getattr(args, "window", None) if window is None else window
     if not _is_log(path, args):
+        from .data import load_dataset
+
         try:
-            return load_dataset(path, degrees=args.degrees)
+            data = load_dataset(path, degrees=args.degrees)
         except DataError as exc:
             if "header" in str(exc) and Path(path).suffix.lower() == ".csv":
                 raise DataError(f"{str(exc).split('; fix:')[0]}; fix: give robodyn's header t,q1..qn,tau1..taun, "
                                 f"or map the log's columns, e.g. {_COLUMNS_EXAMPLE}") from None
             raise
+        return finish(dataset_episodes(data, args), args, window)
     from .logs import load_log
 
-    joints = getattr(args, "joints", None) if is_bag(path) else None
+    joints, resample = _log_joints(path, args, model), _resample(args.resample)
+    if model is not None and resample == "auto":
+        resample = float(model.Tp_)  # the model's grid: what "auto" is for
+    options = dict(mapping=args.columns, topic=args.topic, joints=joints, degrees=args.degrees,
+                   max_gap=args.max_gap, effort_joints=getattr(args, "effort_joints", None))
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        episodes = load_log(path, mapping=args.columns, topic=args.topic, joints=joints,
-                            resample=_resample(args.resample), degrees=args.degrees, max_gap=args.max_gap)
-    _print_warnings(caught)
+        try:
+            episodes = load_log(path, resample=resample, **options)
+        except DataError as exc:
+            if resample is not None or "resample" not in str(exc):
+                raise
+            # a log with jittery stamps is resampled by default (the jitter is reported below):
+            # onto the model's grid to evaluate or predict, onto its own 'auto' grid to train
+            caught.clear()
+            grid = "auto" if model is None else float(model.Tp_)
+            episodes = load_log(path, resample=grid, **options)
+            where = "its own grid ('auto')" if model is None else "the model's grid"
+            print(f"robodyn: note: {Path(path).name[:60]} is not uniform: resampled onto {where}, "
+                  f"Tp = {episodes[0].Tp:g} s (--resample TP to choose another)", file=sys.stderr)
+    _print_warnings(caught, args)
     info = episodes[0].meta.get("resampling", {})
     samples = sum(e.N for e in episodes)
     how = (f"resampled onto Tp = {info['Tp']:g} s" if info.get("resampled")
            else f"uniform at Tp = {info.get('Tp', episodes[0].Tp):g} s")
     print(f"read {Path(path).name[:60]}: {samples} samples in {len(episodes)} episode(s), {how}; time-stamp "
           f"jitter {info.get('jitter_std_us', 0.0):.3g} µs RMS, {info.get('jitter_max_us', 0.0):.3g} µs at most; "
-          f"{info.get('gaps', 0)} gap(s) split")
-    return join_episodes(episodes)
+          f"{info.get('gaps', 0)} gap(s) split"
+          + (f"; {info['repeated_rows']} repeated row(s)" if info.get("repeated_rows") else ""))
+    return finish(episodes, args, window)
+
+
+def _log_joints(path: str, args, model) -> list[str] | None:
+    """The joint names for a bag or a ``{name}`` mapping: ``--joints``, else the model's."""
+    joints = getattr(args, "joints", None)
+    if is_bag(path):
+        return joints
+    from .logs import as_mapping
+
+    if args.columns is None or not as_mapping(args.columns).names_joints:
+        return None
+    if joints is None and model is not None:
+        robot = getattr(model, "robot_", None)
+        joints = list(getattr(robot, "joint_names", None) or []) or None
+    return joints
 
 
 def _episode_choice(text: str, count: int) -> list:
@@ -148,11 +223,17 @@ def load_training_data(args):
     """The training data and the validation data (or None) of ``train``."""
     from .data import join_episodes
 
+    fraction, chosen, val_window = args.val_fraction, args.val_episodes, getattr(args, "val_window", None)
+    given = [flag for flag, v in (("--val", args.val), ("--val-fraction", fraction), ("--val-episodes", chosen),
+                                  ("--val-window", val_window)) if v is not None]
+    if len(given) > 1:
+        raise SettingsError(f"{' and '.join(given)} all choose the validation data; fix: give one of them")
+    from .cli_logdata import check_windows
+
+    check_windows(args)
     data = load_data(args.data, args)
-    fraction, chosen = args.val_fraction, args.val_episodes
-    if args.val and (fraction is not None or chosen is not None):
-        raise SettingsError("--val and --val-fraction/--val-episodes both choose the validation data; "
-                            "fix: give one of them")
+    if val_window is not None:
+        return data, load_data(args.data, args, window=val_window)
     if fraction is None and chosen is None:
         return data, (load_data(args.val, args) if args.val else None)
     from .logs import split

@@ -173,6 +173,7 @@ def _excite_episodes(args, robot, limits) -> None:
 
 def cmd_excite(args) -> None:
     from .identification import optimise_excitation, save_trajectory
+    from .identification.excitation import DEFAULT_STARTS
     from .progress import progress_bar
 
     check_output(args.out, (".json",), "trajectories")
@@ -183,8 +184,7 @@ def cmd_excite(args) -> None:
     if args.intensity_min is not None:
         raise SettingsError("--intensity-min applies to --episodes K (K > 1); fix: drop it, or ask for episodes")
     args.period, args.harmonics = args.period or 10.0, args.harmonics or 5
-    args.starts = 16 if args.starts is None else args.starts
-    args.time_budget = 60.0 if args.time_budget is None else args.time_budget
+    args.starts = DEFAULT_STARTS if args.starts is None else args.starts
     with progress_bar(total=args.starts, desc="excite", unit="start", leave=False, disable=None) as bar:
         def advance(done, total, best):
             bar.update(done - bar.n)

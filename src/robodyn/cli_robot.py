@@ -18,7 +18,7 @@ from typing import Any
 
 from .errors import SettingsError
 
-__all__ = ["PLANT_OPTIONS", "add_robot_options", "robot_from_args", "warn_tracking"]
+__all__ = ["PLANT_OPTIONS", "add_robot_options", "check_robot_spec", "robot_from_args", "warn_tracking"]
 
 #: The options of :func:`add_robot_options`, as argparse ``dest`` names.
 PLANT_OPTIONS = ("joints", "lock", "armature", "viscous", "coulomb")
@@ -78,6 +78,52 @@ def _is_urdf(spec: str) -> bool:
     return spec.lower().endswith(".urdf") or os.sep in spec
 
 
+#: The built-in robots' names, for --robot's suggestions.
+_BUILT_IN = ("puma560", "planar2")
+#: The most entries of a folder looked at for a suggestion.
+_MOST_ENTRIES = 2000
+
+
+def check_robot_spec(spec: str) -> None:
+    """Refuse a ``--robot`` that is neither a built-in robot nor an existing file, naming the
+    closest built-in name or URDF file of its folder (a typo: ``ur10.udrf``, ``amr.urdf``).
+
+    Raises
+    ------
+    SettingsError
+        The file does not exist (the message suggests the closest name, or the .urdf suffix).
+    """
+    import difflib
+    from pathlib import Path
+
+    if spec in _BUILT_IN or spec == "urdf" or os.path.exists(spec):
+        return
+    path = Path(spec)
+    folder = path.parent
+    names: list[str] = []
+    try:
+        with os.scandir(folder) as entries:
+            for i, entry in enumerate(entries):
+                if i >= _MOST_ENTRIES:
+                    break
+                if entry.name.lower().endswith(".urdf"):
+                    names.append(entry.name)
+    except OSError:
+        pass
+    close = difflib.get_close_matches(path.name, names, n=1, cutoff=0.6)
+    built = difflib.get_close_matches(spec, _BUILT_IN, n=1, cutoff=0.6)
+    if path.with_suffix(".urdf").name in names:
+        fix = f"pass --robot {folder / path.with_suffix('.urdf').name}"
+    elif close:
+        fix = f"pass --robot {folder / close[0]} (the closest URDF file there)"
+    elif built and not _is_urdf(spec):
+        fix = f"pass --robot {built[0]} (a built-in robot)"
+    else:
+        fix = "give the path of an existing URDF file (.urdf), or puma560 or planar2"
+    raise SettingsError(f"--robot {spec[:80]}: the file {spec[:80]} does not exist, and it is not a built-in robot "
+                        f"(puma560, planar2); fix: {fix}")
+
+
 def _one_or_all(values: list[float]) -> float | list[float]:
     return values[0] if len(values) == 1 else values
 
@@ -102,6 +148,7 @@ def robot_from_args(args: argparse.Namespace, **kwargs: Any):
     from . import robots
 
     spec = args.robot
+    check_robot_spec(spec)
     given = {key: getattr(args, key, None) for key in PLANT_OPTIONS}
     named = [f"--{key}" for key, value in given.items() if value is not None]
     if _is_urdf(spec):

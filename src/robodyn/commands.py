@@ -7,25 +7,26 @@ starts any work; then it calls the Python API. :mod:`robodyn.cli` runs them.
 from __future__ import annotations
 
 import argparse
-import sys
 from pathlib import Path
 
 from .cli_common import check_output, robot_from_spec
 from .cli_data import add_log_options, add_split_options, is_bag
 from .cli_motion import cmd_excite, cmd_simulate
+from .cli_parser import DESCRIPTION, EXIT_USAGE, Parser
 from .cli_robot import add_robot_options
+from .cli_sweep import add_sweep_parser, cmd_sweep
+from . import defaults
+from .cli_warnings import say
 from .errors import SettingsError
 
 __all__ = ["COMMANDS", "build_parser"]
 
-EXIT_USAGE = 2
 
-
-class _Parser(argparse.ArgumentParser):
-    """argparse that exits with status 2 and one line, like the rest of the CLI."""
-
-    def error(self, message: str):
-        self.exit(EXIT_USAGE, f"robodyn: error: {message}; fix: see '{self.prog} --help'\n")
+def _joint_list(text: str) -> list[str]:
+    names = [part.strip() for part in text.split(",")]
+    if not all(names):
+        raise argparse.ArgumentTypeError(f"must be joint names separated by commas, got {text[:60]!r}")
+    return names
 
 
 def _integer(minimum: int, maximum: int):
@@ -65,23 +66,28 @@ def _number(*, positive: bool):
 _nonnegative_float = _number(positive=False)
 _positive_float = _number(positive=True)
 
+
 #: CLI names of the model kinds (robodyn.models.registry.CLI_NAMES, listed here so that
 #: --help needs no import of the models)
-MODEL_CHOICES = ("niim", "iim", "rigid-body", "pd-niim", "pd-iim", "lagrangian")
+MODEL_CHOICES = ("niim", "iim", "rigid-body", "pd-niim", "pd-iim", "lagrangian", "hybrid")
 #: Upper bounds of options that size the work (each refused above with a message naming it)
 MAX_EPOCHS = 10**7
 MAX_SEEDS = 1000
 MAX_HIDDEN = 1000
 
 
+def _widths(widths: tuple[int, ...]) -> str:
+    return " ".join(str(w) for w in widths)
+
+
 def build_parser() -> argparse.ArgumentParser:
     from ._version import __version__
 
-    parser = _Parser(prog="robodyn", description=__doc__.splitlines()[0])
+    parser = Parser(prog="robodyn", description=DESCRIPTION)
     parser.add_argument("--version", action="version", version=f"robodyn {__version__}")
-    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=Parser)
 
-    robot_help = "puma560 (default), planar2 or the path of a URDF file"
+    robot_help = "the robot: puma560, planar2 or the path of a URDF file (.urdf; default puma560)"
     sim = sub.add_parser("simulate", help="simulate a robot along a reference trajectory; write a dataset")
     reference = sim.add_mutually_exclusive_group(required=True)
     reference.add_argument("--preset", choices=["paper-test", "paper-train"], help="the paper's Table 1 trajectories")
@@ -92,7 +98,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_robot_options(sim)
     sim.add_argument("--controller", default="smc-sign", choices=["smc-sign", "smc-sat", "computed-torque"],
                      help="smc-sign: classic chattering sliding mode (default); smc-sat: boundary layer")
-    sim.add_argument("--seed", type=_integer(0, 2**32 - 1), default=0, help="seed of the measurement noise")
+    sim.add_argument("--seed", type=_integer(0, 2**32 - 1), default=0, help="seed of the measurement noise (default 0)")
     sim.add_argument("--noise-deg", type=_nonnegative_float, default=0.0,
                      help="std of Gaussian noise on recorded q, degrees (default 0)")
     sim.add_argument("--quantum-deg", type=_nonnegative_float, default=0.0,
@@ -105,20 +111,21 @@ def build_parser() -> argparse.ArgumentParser:
     ex.add_argument("--robot", default="puma560", help=robot_help)
     add_robot_options(ex)
     ex.add_argument("--harmonics", type=_integer(1, 50), default=None,
-                    help="harmonics L per joint (default 5; 3 with --episodes)")
+                    help="count of harmonics L per joint (default 5; 3 with --episodes)")
     ex.add_argument("--period", type=_positive_float, default=None,
                     help="period of the excitation, s (default 10; 2 with --episodes)")
     ex.add_argument("--episodes", type=_integer(1, 10_000), default=1,
-                    help="1 (default): one optimised excitation; K > 1: K short random excitations across the "
+                    help="count of episodes: 1 (default) one optimised excitation; K > 1: K short random excitations across the "
                          "box, one episode each (data for the neural kinds)")
     ex.add_argument("--intensity-min", type=_positive_float, default=None,
                     help="with --episodes: the least share of the speed and acceleration limits an episode uses "
                          "(each draws one in [this, 1]; default 0.15)")
-    ex.add_argument("--seed", type=_integer(0, 2**32 - 1), default=0, help="seed of the random starts")
+    ex.add_argument("--seed", type=_integer(0, 2**32 - 1), default=0, help="seed of the random starts (default 0)")
     ex.add_argument("--starts", type=_integer(1, 1000), default=None,
-                    help="optimiser starts (default 16; not with --episodes)")
+                    help="optimiser starts; they decide the result with --seed (default 8; not with --episodes)")
     ex.add_argument("--time-budget", type=_positive_float, default=None,
-                    help="wall time limit of the optimiser, s (default 60; not with --episodes)")
+                    help="wall time limit of the optimiser, s (default: none). A limit makes the result depend "
+                         "on the machine's speed and load (how many starts finish); not with --episodes")
     ex.add_argument("--qd-max", type=_positive_float, default=2.0, help="joint speed limit, rad/s (default 2)")
     ex.add_argument("--qdd-max", type=_positive_float, default=10.0,
                     help="joint acceleration limit, rad/s^2 (default 10)")
@@ -131,50 +138,72 @@ def build_parser() -> argparse.ArgumentParser:
                        help="niim, iim: the paper's networks; rigid-body: least squares on the robot's "
                             "kinematics (needs --robot); pd-niim, pd-iim: the paper's forms with a positive "
                             "definite inertia; lagrangian: M positive definite, Coriolis from M, gravity "
-                            "from a potential (the neural kind that identifies a robot without its URDF)")
+                            "from a potential (the neural kind that identifies a robot without its URDF); hybrid: "
+                            "rigid-body plus a bounded residual network on its torque (needs --robot)")
     train.add_argument("--data", required=True, help="training data: a dataset (.npz, .csv) or a log "
                                                      "(.csv with --columns, .parquet, a ROS 2 bag)")
     train.add_argument("--val", help="validation data for early stopping (same kinds as --data)")
     add_split_options(train)
     train.add_argument("--epochs", type=_integer(1, MAX_EPOCHS), default=None,
-                       help="Levenberg-Marquardt epoch limit (default 1000, the paper's, for niim/iim; "
-                            "200 for the physically structured kinds)")
+                       help=f"Levenberg-Marquardt epoch limit (default {defaults.PAPER_EPOCHS}, the paper's, "
+                            f"for niim/iim; {defaults.STRUCTURED_EPOCHS} for the physically structured kinds)")
     train.add_argument("--seed", type=_integer(0, 2**32 - 1), default=None,
-                       help="seed of the networks' initial weights (default 0)")
+                       help=f"seed of the networks' initial weights (default {defaults.SEED})")
     train.add_argument("--hidden", type=_integer(1, MAX_HIDDEN), nargs="+", default=None,
-                       help="hidden layer widths of each sub-network (default 2 for niim/iim); of the "
-                            "inertia's factor L(q) for pd-niim, pd-iim, lagrangian (default 16)")
+                       help=f"hidden layer widths of each sub-network (default {_widths(defaults.PAPER_HIDDEN)} for "
+                            "niim/iim); of the inertia's factor L(q) for pd-niim, pd-iim, lagrangian (default "
+                            f"{_widths(defaults.STRUCTURED_HIDDEN)})")
     train.add_argument("--hidden-bias", type=_integer(1, MAX_HIDDEN), nargs="+", default=None,
-                       help="pd-niim, pd-iim: widths of the h (p) network; lagrangian: of the potential "
-                            "V(q) whose gradient is gravity (default 32)")
+                       help="pd-niim, pd-iim: widths (count of neurons) of the h (p) network; lagrangian: of the potential "
+                            f"V(q) whose gradient is gravity (default {_widths(defaults.STRUCTURED_HIDDEN_BIAS)})")
     train.add_argument("--stride", type=_integer(1, 1000), default=None,
-                       help="pd-niim, pd-iim, lagrangian: fit every STRIDE-th sample (default 1)")
+                       help=f"pd-niim, pd-iim, lagrangian: fit every STRIDE-th sample, a count (default {defaults.STRIDE})")
     train.add_argument("--friction-law", choices=["none", "viscous", "coulomb", "viscous+coulomb"],
-                       default=None, help="lagrangian: the joint friction terms (default none)")
+                       default=None, help=f"lagrangian: the joint friction terms (default {defaults.LAGRANGIAN_FRICTION_LAW})")
     train.add_argument("--target", choices=["torque", "acceleration"], default=None,
-                       help="lagrangian: fit the inverse dynamics (torque, the default) or the forward "
-                            "dynamics (acceleration, through a Cholesky solve of M)")
-    train.add_argument("--robot", help="rigid-body: the robot whose kinematics the model uses (" + robot_help + ")")
+                       help="lagrangian: fit the inverse dynamics (torque) or the forward dynamics "
+                            f"(acceleration, through M^-1; default {defaults.LAGRANGIAN_TARGET})")
+    train.add_argument("--robot", help="rigid-body, hybrid (required there, no default): the robot whose kinematics "
+                                       "the model uses: puma560, planar2 or the path of a URDF file (.urdf)")
+    train.add_argument("--residual-inputs", choices=["joint", "velocity", "state"], default=None,
+                       help="hybrid: what the residual network sees: joint (default: one network per joint on its "
+                            "own qd), velocity (every qd), state (sin q, cos q, qd)")
     add_robot_options(train)
-    train.add_argument("--weighting", choices=["ols", "wls"], default="ols",
-                       help="rigid-body: ordinary or weighted (per-joint noise) least squares")
+    train.add_argument("--weighting", choices=["ols", "wls"], default=None,
+                       help="rigid-body: ordinary or weighted (per-joint noise) least squares "
+                            f"(default {defaults.RIGID_BODY_WEIGHTING})")
     train.add_argument("--no-friction", action="store_true", help="rigid-body: no viscous and Coulomb columns")
+    consistent = train.add_mutually_exclusive_group()
+    consistent.add_argument("--consistent", dest="consistent", action="store_const", const=True, default=None,
+                            help="rigid-body: physically consistent identification (every body's pseudo-inertia "
+                                 "positive definite, armature and friction >= 0, a prior toward the robot's own "
+                                 "parameters; M(q) positive definite); the default with a URDF --robot")
+    consistent.add_argument("--no-consistent", dest="consistent", action="store_const", const=False,
+                            help="rigid-body: plain least squares on the base parameters (the default for a "
+                                 "built-in robot)")
+    train.add_argument("--prior-weight", type=_nonnegative_float, default=None, metavar="RHO",
+                       help="rigid-body, consistent: the prior's weight relative to the data's (default: chosen on "
+                            "the last 20%% of each episode)")
+    from .cli_effort import add_effort_options
+
+    add_effort_options(train)
     train.add_argument("--coulomb-column", choices=["sign", "window"], default=None,
-                       help="rigid-body: Coulomb friction as sign(qd(k)) (default) or its mean over the samples' "
-                            "window (better where the velocity reverses inside a sampling period)")
+                       help="rigid-body: Coulomb friction as sign(qd(k)) or its mean over the samples' "
+                            "window (better where the velocity reverses inside a sampling period; default "
+                            f"{defaults.RIGID_BODY_COULOMB_COLUMN})")
     train.add_argument("--filter", default=None, metavar="FILTER",
                        help="rigid-body, pd-niim, pd-iim, lagrangian: zero-phase low-pass filter of q and tau "
                             "before the differences: none (default), butterworth[:CUTOFF_HZ], savgol[:CUTOFF_HZ] "
                             "(default cut-off min(10 Hz, 0.4 x Nyquist)); recorded in the model file")
     train.add_argument("--discretisation", choices=["paper", "zoh"], default=None,
-                       help="torque input of the discrete model: paper = tau(k) (eqs. 7, 13; the default of "
-                            "niim, iim, rigid-body), zoh = (tau(k-1) + tau(k))/2 (the default of the others)")
+                       help=defaults.discretisation_help())
     add_log_options(train)
     train.add_argument("--out", required=True, help="model file, .npz")
 
     ev = sub.add_parser("evaluate", help="one-step Qav/Qmax of a model on a dataset, with floors")
-    ev.add_argument("--model", required=True)
-    ev.add_argument("--data", required=True)
+    ev.add_argument("--model", required=True, help="the model file to evaluate, .npz (written by 'robodyn train')")
+    ev.add_argument("--data", required=True, help="the data to evaluate it on: a dataset (.npz, .csv) or a log "
+                                                  "(.csv with --columns, .parquet, a ROS 2 bag)")
     ev.add_argument("--robot", help="the robot that recorded the data (puma560, planar2 or a URDF path), "
                                     "for the oracle floor")
     add_robot_options(ev)
@@ -190,10 +219,17 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--plot", help="figure of the errors against time and of M, .png")
 
     pr = sub.add_parser("predict", help="one-step predictions of a model; write a CSV")
-    pr.add_argument("--model", required=True)
-    pr.add_argument("--data", required=True)
+    pr.add_argument("--model", required=True, help="the model file that predicts, .npz (written by 'robodyn train')")
+    pr.add_argument("--data", required=True, help="the data to predict along: a dataset (.npz, .csv) or a log "
+                                                  "(.csv with --columns, .parquet, a ROS 2 bag)")
     add_log_options(pr)
-    pr.add_argument("--out", required=True, help="predictions, .csv: index,q1..qn (rad)")
+    pr.add_argument("--torque", action="store_true",
+                    help="write the model's torque instead: t,tau_hat1..tau_hatn at every sample of the data, in the "
+                         "log's effort units (a rigid-body model's effort gain x N m; N m where the gain is 1), "
+                         "nan at the first and last sample of each episode")
+    pr.add_argument("--joints", type=_joint_list, default=None, metavar="NAMES",
+                    help="the joints' names for a {name} column mapping (default: the model's own)")
+    pr.add_argument("--out", required=True, help="predictions, .csv: index,q1..qn (rad); with --torque t,tau_hat1..")
 
     exp = sub.add_parser("export", help="write a rigid-body model's physically consistent parameters as a URDF")
     exp.add_argument("--model", required=True, help="a rigid-body model file, .npz")
@@ -203,28 +239,33 @@ def build_parser() -> argparse.ArgumentParser:
 
     rep = sub.add_parser("reproduce", help="the whole paper: simulate, train, evaluate, report")
     rep.add_argument("--out", default="results", help="output directory (default ./results)")
-    rep.add_argument("--seeds", type=_integer(1, MAX_SEEDS), default=5, help="training seeds per model (default 5)")
-    rep.add_argument("--epochs", type=_integer(1, MAX_EPOCHS), default=1000)
-    rep.add_argument("--controller", default="smc-sign", choices=["smc-sign", "smc-sat"])
+    rep.add_argument("--seeds", type=_integer(1, MAX_SEEDS), default=5, help="count of training seeds per model (default 5)")
+    rep.add_argument("--epochs", type=_integer(1, MAX_EPOCHS), default=1000,
+                     help="Levenberg-Marquardt epoch limit of every network, a count (default 1000, the paper's)")
+    rep.add_argument("--controller", default="smc-sign", choices=["smc-sign", "smc-sat"],
+                     help="the controller of the simulated robot: smc-sign, the classic chattering sliding mode "
+                          "(default), or smc-sat, its boundary-layer form")
     rep.add_argument("--no-beyond", action="store_true",
                      help="only the paper (skip the second part: excitation, rigid-body model, every protocol)")
-    rep.add_argument("--beyond-seeds", type=_integer(1, MAX_SEEDS), default=3,
-                     help="training seeds of the networks in the second part (default 3)")
+    rep.add_argument("--beyond-seeds", type=_integer(1, MAX_SEEDS), default=None,
+                     help="count of training seeds of the networks in the second part (default 3)")
+    add_sweep_parser(sub)
     return parser
 
 
-# simulate and excite: robodyn.cli_motion; output checks and --robot: robodyn.cli_common.
-
-
 # ------------------------------------------------------------------------------ verbs
+# simulate and excite: robodyn.cli_motion; sweep: robodyn.cli_sweep; output checks and --robot: robodyn.cli_common.
 
 
 #: Options of ``train`` that only some kinds take: option -> kinds
 _KIND_OPTIONS = {
     "hidden_bias": ("pd-niim", "pd-iim", "lagrangian"), "stride": ("pd-niim", "pd-iim", "lagrangian"),
-    "friction_law": ("lagrangian",), "target": ("lagrangian",), "robot": ("rigid-body",),
-    "coulomb_column": ("rigid-body",), "filter": ("rigid-body", "pd-niim", "pd-iim", "lagrangian"),
-    "lock": ("rigid-body",), "armature": ("rigid-body",), "viscous": ("rigid-body",), "coulomb": ("rigid-body",),
+    "friction_law": ("lagrangian",), "target": ("lagrangian",), "robot": ("rigid-body", "hybrid"),
+    "coulomb_column": ("rigid-body", "hybrid"), "filter": ("rigid-body", "pd-niim", "pd-iim", "lagrangian", "hybrid"),
+    "lock": ("rigid-body", "hybrid"), "armature": ("rigid-body", "hybrid"), "viscous": ("rigid-body", "hybrid"),
+    "coulomb": ("rigid-body", "hybrid"), "residual_inputs": ("hybrid",),
+    "consistent": ("rigid-body",), "prior_weight": ("rigid-body",), "offset": ("rigid-body",),
+    "effort_scale": ("rigid-body",), "effort_gain": ("rigid-body",),
 }
 
 
@@ -237,36 +278,48 @@ def _make_model(args):
         if getattr(args, option) is not None and args.model not in kinds:
             flag = "--" + option.replace("_", "-")
             raise SettingsError(f"{flag} applies to {', '.join(kinds)}, not to {args.model}; fix: drop {flag}")
-    cls = model_class(args.model)
+    cls = model_class("rigid-body" if args.model == "hybrid" else args.model)
     extra = {}
     if args.filter is not None:
         from .filtering import FilterSettings
 
         extra["filter"] = FilterSettings.parse(args.filter)
-    if args.joints is not None and args.model != "rigid-body" and not is_bag(args.data):
-        raise SettingsError("--joints selects the joints of a URDF (rigid-body) or of a ROS 2 bag, and --data is "
-                            "no bag; fix: drop --joints")
-    if args.model == "rigid-body":
+    if args.joints is not None and args.model not in ("rigid-body", "hybrid") and not is_bag(args.data) \
+            and "{name}" not in str(args.columns):
+        raise SettingsError("--joints selects the joints of a URDF (rigid-body, hybrid), of a ROS 2 bag or of a "
+                            "{name} column mapping, and --data is none of them; fix: drop --joints")
+    if args.model in ("rigid-body", "hybrid"):
         networks = [flag for flag, value in (("--hidden", args.hidden), ("--epochs", args.epochs),
                                              ("--seed", args.seed)) if value is not None]
-        if networks:
+        if networks and args.model == "rigid-body":
             raise SettingsError(f"{', '.join(networks)} set the networks' training; a least-squares fit has no "
                                 "weights, epochs or seed; fix: drop them")
         if not args.robot:
-            raise SettingsError("a rigid-body model needs the robot's kinematics; fix: pass --robot "
+            raise SettingsError(f"a {args.model} model needs the robot's kinematics; fix: pass --robot "
                                 "(puma560, planar2 or the path of a URDF file)")
-        if args.val or args.val_fraction is not None or args.val_episodes is not None:
-            raise SettingsError("--val, --val-fraction and --val-episodes are for the networks' early stopping; "
-                                "a least-squares fit has none; fix: evaluate the model on the validation data instead")
-        return cls(robot=robot_from_spec(args), weighting=args.weighting, viscous=not args.no_friction,
-                   coulomb=not args.no_friction, discretisation=args.discretisation or "paper",
-                   coulomb_column=args.coulomb_column or "sign", **extra)
-    if args.weighting != "ols" or args.no_friction:
+        if args.no_friction and args.coulomb_column is not None:
+            raise SettingsError("--coulomb-column shapes the Coulomb friction column, and --no-friction removes it; "
+                                "fix: drop one of them")
+        # an option not given is left out: the kind's own default applies (robodyn.defaults); validation
+        # data are scored (train prints the torque error on them), a least-squares fit has no early stopping
+        given = {name: getattr(args, name) for name in ("weighting", "discretisation", "coulomb_column",
+                                                        "consistent", "prior_weight", "offset", "effort_scale",
+                                                        "effort_gain")
+                 if getattr(args, name) is not None}
+        rigid = cls(robot=robot_from_spec(args), viscous=not args.no_friction, coulomb=not args.no_friction,
+                    **given, **extra)
+        if args.model == "hybrid":
+            from .cli_hybrid import hybrid_from_args
+
+            return hybrid_from_args(args, rigid)
+        return rigid
+    if args.weighting is not None or args.no_friction:
         raise SettingsError("--weighting and --no-friction apply to rigid-body; fix: drop them")
+    options = {"epochs": args.epochs, **extra}
+    if args.seed is not None:
+        options["seed"] = args.seed
     if args.model in ("niim", "iim"):
-        return cls(hidden=tuple(args.hidden or (2,)), epochs=args.epochs, seed=args.seed or 0,
-                   discretisation=args.discretisation or "paper", n_jobs=cli_n_jobs())
-    options = {"epochs": args.epochs, "seed": args.seed or 0, **extra}
+        options["n_jobs"] = cli_n_jobs()
     if args.hidden:
         options["hidden"] = tuple(args.hidden)
     if args.hidden_bias:
@@ -281,41 +334,64 @@ def _cmd_train(args) -> None:
     from .cli_data import load_training_data
 
     check_output(args.out, (".npz",), "model files", args.data, args.val)
+    from .models.urdf_names import save_with_urdf, urdf_outside
+
     model = _make_model(args)
     model._validate_params()
+    copies = urdf_outside(model.stored_params(), args.out)  # refused before the work, not after
+    from .cli_output import effort_scale_warnings, training_error_lines
+
     data, validation = load_training_data(args)
-    model.fit(data) if validation is None else model.fit(data, validation=validation)
+    if args.model in ("rigid-body", "hybrid"):  # --robot must be the robot the data record (n, joint names)
+        from .robot_match import check_robot_data
+        for line in check_robot_data(robot_from_spec(args), data.meta, spec=args.robot, data_path=args.data,
+                                     drive=False):
+            say(line)
+    # a least-squares fit has no early stopping: its validation data are scored only
+    model.fit(data) if validation is None or args.model == "rigid-body" else model.fit(data, validation=validation)
     # judged before the file is written: a failure here leaves no model file behind
     advice = _training_warnings(model, data if validation is None else validation,
                                 "validation" if validation is not None else "training")
-    model.save(args.out)
+    advice += effort_scale_warnings(getattr(model, "robot_", None), data, model)
+    errors = training_error_lines(model, data, validation)
+    save_with_urdf(model, args.out, copies)
+    for source, target, _ in copies:
+        print(f"copied {source} to {target}: the model file names its URDF beside it")
     print(f"wrote {args.out}: {model.kind}, {_training_summary(model)}")
+    for line in errors:
+        print(line)
     for line in advice:
-        print(f"robodyn: warning: {line}", file=sys.stderr)
+        say(line)
 
 
 def _training_warnings(model, data, which: str) -> list[str]:
     """What a person should know before using the model, judged on ``data`` (one step and
     torque only: the quick protocols), as warning lines."""
-    import warnings
-
     from .evaluation import advice, evaluate
 
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        scores = evaluate(model, data, free_run=False, inertia=False, robot=None, oracle_reason="not needed")
-    return [f"on the {which} data, {line}" for line in advice(scores)]
+    scores = evaluate(model, data, free_run=False, inertia=False, robot=None, oracle_reason="not needed")
+    lines = advice(scores)
+    # what the model itself warned of while predicting (evaluate keeps it in its warnings)
+    lines += [w for w in scores.get("model_warnings", []) if w not in lines]
+    return [f"on the {which} data, {line}" for line in lines]
 
 
 def _training_summary(model) -> str:
     if hasattr(model, "network_"):
         return (f"{model.network_.n_params} weights per joint, {model.fit_time_:.1f} s; "
                 f"stop: {', '.join(map(str, model.stop_reason_))}")
+    if hasattr(model, "rigid_body_"):
+        return (f"rigid-body part {len(model.rigid_body_.base_parameters_)} base parameters, residual "
+                f"{model.weights_.size} weights, {model.n_iter_} epochs, {model.fit_time_:.1f} s in all; "
+                f"validation loss {model.val_loss_:.3g} (rigid-body alone {model.val_loss_rigid_body_:.3g})")
     if hasattr(model, "layout_"):
         return (f"{model.layout_.n_params} weights, {model.n_episodes_} episodes, {model.n_samples_} samples "
                 f"fitted, {model.n_iter_} epochs in {model.fit_time_:.1f} s; stop: {model.stop_reason_}")
     if hasattr(model, "base_parameters_"):
-        return (f"{len(model.base_parameters_)} base parameters, condition number of the regressor "
+        summary = getattr(model, "consistent_", None)
+        how = ("least squares" if summary is None else
+               f"physically consistent (prior {summary['prior']}, weight {summary['rho']:.0e})")
+        return (f"{len(model.base_parameters_)} base parameters, {how}, condition number of the regressor "
                 f"{getattr(model, 'condition_number_', float('nan')):.3g}, {model.fit_time_:.2f} s")
     return f"{model.fit_time_:.1f} s"
 
@@ -325,7 +401,10 @@ def _load_model_and_data(args):
     from .models import load_model
 
     model = load_model(args.model)
-    data = load_data(args.data, args)
+    data = load_data(args.data, args, model=model)
+    from .robot_match import check_model_data
+    for line in check_model_data(model, data.meta, model_path=args.model, data_path=args.data):
+        say(line)
     model.check_compatible(data)
     return model, data
 
@@ -340,6 +419,7 @@ def _cmd_evaluate(args) -> None:
         check_output(args.json, (".json",), "scores", args.model, args.data)
     if args.plot:
         check_output(args.plot, (".png",), "figures", args.model, args.data, args.json)
+    _refuse_ignored_evaluate_options(args)
     shaping = [f"--{key}" for key in ("lock", "armature", "viscous", "coulomb") if getattr(args, key) is not None]
     if shaping and not args.robot:
         raise SettingsError(f"{', '.join(shaping)} shape the robot of --robot, and none is given; fix: pass --robot "
@@ -356,6 +436,10 @@ def _cmd_evaluate(args) -> None:
     reason = ""
     if robot is None:
         robot, reason = oracle_robot(data.meta, base_dir=Path(args.data).parent)
+    else:
+        from .robot_match import check_robot_data
+        for line in check_robot_data(robot, data.meta, spec=args.robot, data_path=args.data):
+            say(line)
     controller = None
     if args.controller and args.closed_loop:
         if robot is None:
@@ -366,6 +450,10 @@ def _cmd_evaluate(args) -> None:
     scores = evaluate(model, data, robot=robot, oracle_reason=reason, free_run=not args.no_free_run,
                       closed_loop=args.closed_loop, computed_torque=args.computed_torque,
                       controller=controller, keep_series=bool(args.plot))
+    from .cli_output import effort_scale_warnings
+
+    scores.setdefault("warnings", []).extend(effort_scale_warnings(robot or getattr(model, "robot_", None), data,
+                                                                     model))
     print(format_scores(scores))
     if args.plot:
         from .report import plot_evaluation
@@ -378,6 +466,16 @@ def _cmd_evaluate(args) -> None:
         atomic_write(args.json, lambda f: f.write(text), text=True)
 
 
+def _refuse_ignored_evaluate_options(args) -> None:
+    """Options of ``evaluate`` that the others given would leave without effect."""
+    if args.controller and not args.closed_loop:
+        raise SettingsError("--controller chooses the controller of --closed-loop and does nothing without it; "
+                            "fix: add --closed-loop, or drop --controller")
+    if args.joints is not None and not args.robot and not is_bag(args.data):
+        raise SettingsError("--joints selects the joints of --robot's URDF or of a ROS 2 bag, and there is neither; "
+                            "fix: pass --robot PATH.urdf, or drop --joints")
+
+
 def _cmd_predict(args) -> None:
     import numpy as np
 
@@ -385,8 +483,16 @@ def _cmd_predict(args) -> None:
 
     check_output(args.out, (".csv",), "predictions", args.model, args.data)
     model, data = _load_model_and_data(args)
+    if args.torque:
+        from .cli_output import write_torque_predictions
+
+        rows = write_torque_predictions(args.out, model, data)
+        print(f"wrote {args.out}: the model's torque at {data.N} samples ({rows} predicted; nan at the first and "
+              "last sample of each episode), in the log's effort units (the model's effort gain x N·m)")
+        return
+    from .protocols.partial_effort import one_step_prediction
     with np.errstate(all="ignore"):
-        q_next = model.predict(data)
+        q_next = one_step_prediction(model, data)  # nan on joints without a recorded effort
     header = "index," + ",".join(f"q{j + 1}" for j in range(data.n))
     # the sample each row predicts: 2 … N_e−1 of every episode, numbered in the whole file
     bounds = [*data.episode_starts, data.N]
@@ -418,7 +524,10 @@ def _cmd_reproduce(args) -> None:
 
     from .beyond import BeyondSettings
 
-    beyond = None if args.no_beyond else BeyondSettings(seeds=args.beyond_seeds, epochs=args.epochs)
+    if args.no_beyond and args.beyond_seeds is not None:
+        raise SettingsError("--beyond-seeds sets the second part, and --no-beyond skips it; fix: drop one of them")
+    seeds = {} if args.beyond_seeds is None else {"seeds": args.beyond_seeds}
+    beyond = None if args.no_beyond else BeyondSettings(epochs=args.epochs, **seeds)
     settings = ReproductionSettings(seeds=args.seeds, epochs=args.epochs, controller=args.controller, beyond=beyond)
     outcome = reproduce(settings, args.out, n_jobs=cli_n_jobs())
     print(outcome["table"])
@@ -432,5 +541,5 @@ COMMANDS = {
     "evaluate": _cmd_evaluate,
     "predict": _cmd_predict,
     "export": _cmd_export,
-    "reproduce": _cmd_reproduce,
+    "reproduce": _cmd_reproduce, "sweep": cmd_sweep,
 }

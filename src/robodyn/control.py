@@ -14,7 +14,8 @@ from typing import Protocol
 
 import numpy as np
 
-from .errors import SettingsError
+from .dynamics import bias_with_friction_at, friction_of
+from .errors import SettingsError, check_fitted
 
 __all__ = ["CONTROLLERS", "ComputedTorque", "Controller", "SlidingMode", "controller_from_name",
            "sliding_mode_gains"]
@@ -169,12 +170,14 @@ class SlidingMode:
 
     With ``e = q − q_d``, ``s = ė + Λ e``, ``q̇_r = q̇_d − Λ e`` and ``q̈_r = q̈_d − Λ ė``::
 
-        τ = M̂(q) q̈_r + Ĉ(q, q̇) q̇_r + Ĝ(q) − F̂(q̇_r) − K sw(s)
+        τ = M̂(q) q̈_r + Ĉ(q, q̇) q̇_r + Ĝ(q) + F̂(q̇_r) − K sw(s)
 
     where the hatted terms come from ``model`` (the controller's model of the robot, which
-    may differ from the plant) and ``sw`` is ``sign`` (classic, chattering SMC) or the
-    boundary-layer saturation ``clip(s/φ, −1, 1)`` (smooth). ``F̂`` is the model's friction
-    torque (``model.friction``; zero for a frictionless model), evaluated at ``q̇_r`` rather
+    may differ from the plant; it needs ``coriolis`` and ``gravity`` beside the vocabulary
+    of :mod:`robodyn.dynamics`, as a robot has) and ``sw`` is ``sign`` (classic, chattering
+    SMC) or the boundary-layer saturation ``clip(s/φ, −1, 1)`` (smooth). ``F̂`` is the
+    model's friction (``model.friction``, the torque friction adds; zero for a frictionless
+    model), evaluated at ``q̇_r`` rather
     than the measured ``q̇``: Coulomb friction switches with the velocity's sign, and the
     measured sign at a sampling instant is wrong for the held torque near every reversal.
 
@@ -232,10 +235,7 @@ class SlidingMode:
         qdd_r = qdd_d - self.lam * e_dot
         model = self.model
         equivalent = model.inertia(q) @ qdd_r + model.coriolis(q, qd) @ qd_r + model.gravity(q)
-        friction = getattr(model, "friction", None)
-        if friction is not None:
-            equivalent = equivalent - friction(qd_r)
-        return equivalent - self.K * self._switch(s)
+        return equivalent + friction_of(model, qd_r) - self.K * self._switch(s)
 
     def describe(self) -> dict:
         return {
@@ -251,18 +251,19 @@ class SlidingMode:
 class ComputedTorque:
     """Computed-torque control: model feed-forward plus PD on the tracking error.
 
-    ``τ = M̂(q) (q̈_d − Kd ė − Kp e) + Ĥ(q, q̇) − F̂(q̇_d)`` with ``Ĥ = Ĉ q̇ + Ĝ`` from
-    ``model`` and ``F̂`` its friction (``model.friction`` if it has one, fed forward at the
-    reference velocity; zero for a frictionless model). A model whose ``bias`` already holds
-    its friction (``bias_includes_friction``, the identified rigid-body model) has it taken
-    out at the measured velocity first: Coulomb friction switched by the measured q̇ chatters
-    at every reversal, while at q̇_d it switches once.
+    ``τ = M̂(q) (q̈_d − Kd ė − Kp e) + bias(q, q̇) − F̂(q̇) + F̂(q̇_d)`` in the words of
+    :mod:`robodyn.dynamics`: ``M̂ = model.inertia``, ``bias`` everything else the model
+    holds, ``F̂ = model.friction`` (zeros for a model that keeps no friction apart). The
+    friction is fed forward at the reference velocity, not the measured one: Coulomb
+    friction switched by the measured q̇ chatters at every reversal, while at q̇_d it
+    switches once (an identified rigid-body model tracked 14x worse with it at q̇). With
+    zero tracking error and q̈_d = 0 the torque is ``model.inverse_dynamics(q, q̇, 0)``.
 
     Parameters
     ----------
-    model : Robot-like
-        Anything with ``inertia(q)`` (n, n) and ``bias(q, qd)`` (n,): a robot, or later an
-        identified model.
+    model : robot or identified model
+        Anything with ``inertia(q)`` (n, n), ``bias(q, qd)`` (n,) and, optionally,
+        ``friction(qd)`` (n,).
     omega_n : float
         Closed-loop natural frequency, rad/s; ``Kp = ω_n²``, ``Kd = 2 ζ ω_n``. Default 20
         for every robot: the PD acts on accelerations through M̂, so it scales with the
@@ -273,6 +274,7 @@ class ComputedTorque:
     """
 
     def __init__(self, model, *, omega_n: float = 20.0, zeta: float = 1.0):
+        check_fitted(model)
         if not (np.isfinite(omega_n) and np.isfinite(zeta) and omega_n > 0 and zeta > 0):
             raise SettingsError(f"omega_n and zeta must be finite and positive, got {omega_n}, {zeta}")
         self.model = model
@@ -283,13 +285,7 @@ class ComputedTorque:
         kp = self.omega_n**2
         kd = 2.0 * self.zeta * self.omega_n
         qdd_cmd = qdd_d - kd * (qd - qd_d) - kp * (q - q_d)
-        tau = self.model.inertia(q) @ qdd_cmd + self.model.bias(q, qd)
-        friction = getattr(self.model, "friction", None)
-        if friction is None:
-            return tau
-        if getattr(self.model, "bias_includes_friction", False):
-            tau = tau + friction(qd)  # an identified model's bias holds it at the measured q̇: take it out
-        return tau - friction(qd_d)
+        return self.model.inertia(q) @ qdd_cmd + bias_with_friction_at(self.model, q, qd, qd_d)
 
     def describe(self) -> dict:
         describe = getattr(self.model, "describe", None)

@@ -1,6 +1,7 @@
 """Datasets of joint positions and torques: the :class:`Dataset` type, its files, validation, γ.
 
-Units: SI and radians. ``t`` in s, ``q`` in rad, ``tau`` in N·m, ``Tp`` in s, γ in rad/s².
+Units: SI and radians. ``t`` in s, ``q`` in rad, ``tau`` in N·m, ``Tp`` in s, γ in rad/s²,
+the optional measured velocity ``qd`` in rad/s (m/s for a prismatic joint).
 Arrays are time-major: ``q[k, j]`` is joint ``j`` at sample ``k``.
 
 Files
@@ -10,7 +11,8 @@ untrusted input); :func:`load_dataset` reads and validates, :meth:`Dataset.save`
 
 Validation
 ----------
-One helper, :func:`validate_arrays`, is used by :class:`Dataset` and by the loaders. It
+One helper, :func:`validate_arrays` (:mod:`robodyn.io.validation`), is used by
+:class:`Dataset` and by the loaders. It
 refuses, with a one-line :class:`~robodyn.errors.DataError` naming the source, the key or
 column, the first bad sample and the fix: non-numeric arrays; ``t`` not 1-D; ``q`` or ``tau``
 not 2-D; n = 0; n differing between ``q`` and ``tau``; lengths differing; fewer than 3
@@ -33,7 +35,8 @@ from numpy.typing import ArrayLike, NDArray
 from robodyn.errors import DataError, UsageError
 from robodyn.io.atomic import check_writable
 from robodyn.io.dataset_files import read_csv, read_npz_dataset, write_csv, write_npz
-from robodyn.io.episode_meta import RESERVED_META, episode_starts
+from robodyn.io.episode_meta import RESERVED_META, effort_joint_indices, episode_starts
+from robodyn.io.validation import UNIFORM_ATOL, UNIFORM_RTOL, validate_arrays, validate_velocity
 
 __all__ = [
     "Dataset",
@@ -45,146 +48,12 @@ __all__ = [
     "UNIFORM_ATOL",
 ]
 
-#: Relative tolerance on each time step against the median step (uniform-time check).
-UNIFORM_RTOL: float = 1e-6
-#: Absolute tolerance on each time step, s (uniform-time check).
-UNIFORM_ATOL: float = 1e-9
-
 _EXTENSIONS = (".npz", ".csv")
 _ARRAY_SOURCE = "<array>"
-_DESCRIPTION = {
-    "t": "the time stamps, shape (N,) in s",
-    "q": "the joint positions, shape (N, n) in rad",
-    "tau": "the joint torques, shape (N, n) in N·m",
-}
 
 
 def _one_line(text: object) -> str:
     return " ".join(str(text).split())
-
-
-# --------------------------------------------------------------------------- validation
-
-
-def _numeric(x: ArrayLike, name: str, source: str) -> np.ndarray:
-    try:
-        a = np.asarray(x)
-    except (ValueError, TypeError) as exc:
-        raise DataError(
-            f"{source}: '{name}' is not an array ({_one_line(exc)}); "
-            f"fix: give {_DESCRIPTION[name]} as a rectangular array of numbers"
-        ) from None
-    if a.dtype.kind not in "iuf":
-        raise DataError(
-            f"{source}: '{name}' has dtype {a.dtype}, not a real number type; "
-            f"fix: give {_DESCRIPTION[name]} as float values"
-        )
-    return a
-
-
-def _column(name: str, j: int) -> str:
-    return f"{name}{j + 1}"
-
-
-def validate_arrays(t: ArrayLike, q: ArrayLike, tau: ArrayLike, *, source: str) -> None:
-    """Check that ``t, q, tau`` form a valid dataset; raise :class:`DataError` if not.
-
-    The one validation helper: :class:`Dataset` and the loaders call it.
-
-    Parameters
-    ----------
-    t : array_like, shape (N,)
-        Time stamps, s: finite, strictly increasing and uniform, i.e. every step
-        ``t[k] - t[k-1]`` within ``UNIFORM_RTOL * Tp + UNIFORM_ATOL`` (1e-6 · Tp + 1e-9 s)
-        of the median step ``Tp``.
-    q : array_like, shape (N, n)
-        Joint positions, rad; finite, n ≥ 1.
-    tau : array_like, shape (N, n)
-        Joint torques, N·m; finite, same n as `q`.
-    source : str
-        What the arrays came from, for messages: a file name, or ``"<array>"``.
-
-    Raises
-    ------
-    DataError
-        One line ``"<source>: <problem>; fix: <fix>"`` naming the key (``t``, ``q``, ``tau``)
-        or column (``q2``, ``tau1``) and, for bad values, the first bad 0-based sample index.
-        N ≥ 3 is required because γ needs q(k−1), q(k), q(k+1).
-    """
-    t_a = _numeric(t, "t", source)
-    q_a = _numeric(q, "q", source)
-    tau_a = _numeric(tau, "tau", source)
-
-    if t_a.ndim != 1:
-        raise DataError(
-            f"{source}: 't' must be 1-D with shape (N,) in s, got shape {t_a.shape}; "
-            "fix: store the time stamps as a flat vector"
-        )
-    for name, a in (("q", q_a), ("tau", tau_a)):
-        if a.ndim != 2:
-            raise DataError(
-                f"{source}: '{name}' must be 2-D with shape (N, n), got shape {a.shape}; "
-                f"fix: stack the joints as columns (for one joint use {name}.reshape(-1, 1))"
-            )
-    for name, a in (("q", q_a), ("tau", tau_a)):
-        if a.shape[1] == 0:
-            raise DataError(
-                f"{source}: '{name}' has n = 0 joint columns (shape {a.shape}); "
-                "fix: give at least one joint"
-            )
-    if q_a.shape[1] != tau_a.shape[1]:
-        raise DataError(
-            f"{source}: n mismatch: 'q' has {q_a.shape[1]} joint columns but 'tau' has "
-            f"{tau_a.shape[1]}; fix: give one torque column per joint position column"
-        )
-    lengths = (t_a.shape[0], q_a.shape[0], tau_a.shape[0])
-    if len(set(lengths)) != 1:
-        raise DataError(
-            f"{source}: length mismatch: 't' has {lengths[0]} samples, 'q' has {lengths[1]}, "
-            f"'tau' has {lengths[2]}; fix: give every array one row per sample"
-        )
-    n_samples = lengths[0]
-    if n_samples < 3:
-        raise DataError(
-            f"{source}: only {n_samples} samples; at least 3 are needed (γ uses q(k-1), q(k), "
-            "q(k+1)); fix: record a longer log"
-        )
-
-    for name, a in (("t", t_a), ("q", q_a), ("tau", tau_a)):
-        finite = np.isfinite(a)
-        if not finite.all():
-            bad = np.argwhere(~finite)[0]
-            k = int(bad[0])
-            where = f"sample {k}"
-            if a.ndim == 2:
-                where += f", column '{_column(name, int(bad[1]))}'"
-            raise DataError(
-                f"{source}: '{name}' has a non-finite value ({float(a[tuple(bad)])}) at {where}; "
-                "fix: remove or interpolate the bad samples so that every value is finite"
-            )
-
-    t_f = t_a.astype(np.float64, copy=False)
-    dt = np.diff(t_f)
-    not_increasing = np.flatnonzero(dt <= 0.0)
-    if not_increasing.size:
-        k = int(not_increasing[0]) + 1
-        raise DataError(
-            f"{source}: 't' is not strictly increasing at sample {k} "
-            f"(t[{k - 1}] = {float(t_f[k - 1])!r} s, t[{k}] = {float(t_f[k])!r} s); "
-            "fix: sort the samples by time and drop repeated time stamps"
-        )
-    tp = float(np.median(dt))
-    tol = UNIFORM_RTOL * tp + UNIFORM_ATOL
-    uneven = np.flatnonzero(np.abs(dt - tp) > tol)
-    if uneven.size:
-        k = int(uneven[0]) + 1
-        raise DataError(
-            f"{source}: 't' is not uniform at sample {k}: t[{k}] - t[{k - 1}] = "
-            f"{float(dt[k - 1])!r} s differs from the median step Tp = {tp!r} s by more than "
-            f"the tolerance {UNIFORM_RTOL:g}*Tp + {UNIFORM_ATOL:g} s; "
-            "fix: resample the log onto a uniform time grid (e.g. numpy.interp) "
-            "or split it at the gap"
-        )
 
 
 def _frozen(a: ArrayLike) -> NDArray[np.float64]:
@@ -243,6 +112,12 @@ class Dataset:
     meta : dict, optional
         Provenance, JSON-serialisable (robot, controller, trajectory, Tp, seed, robodyn
         version, ...). Stored as a shallow copy; checked for JSON on saving.
+        ``meta["effort_joints"]``: the sorted 0-based joints whose torque is recorded
+        (absent: all); the others' τ columns hold 0.0 (:attr:`effort_joints`).
+    qd : array_like, shape (N, n), optional
+        Measured joint velocities, rad/s (m/s for a prismatic joint); None (the default)
+        when the log has none. Models that take q̇ use it where given instead of a
+        difference of q.
 
     Raises
     ------
@@ -258,9 +133,13 @@ class Dataset:
     q: NDArray[np.float64]
     tau: NDArray[np.float64]
     meta: dict[str, Any] = field(default_factory=dict)
+    qd: NDArray[np.float64] | None = None
 
     def __post_init__(self) -> None:
         validate_arrays(self.t, self.q, self.tau, source=_ARRAY_SOURCE)
+        if self.qd is not None:
+            validate_velocity(self.qd, len(self.t), np.shape(self.q)[1], source=_ARRAY_SOURCE)
+            object.__setattr__(self, "qd", _frozen(self.qd))
         if not isinstance(self.meta, Mapping):
             raise DataError(
                 f"{_ARRAY_SOURCE}: meta must be a dict, got {type(self.meta).__name__}; "
@@ -270,12 +149,25 @@ class Dataset:
         object.__setattr__(self, "q", _frozen(self.q))
         object.__setattr__(self, "tau", _frozen(self.tau))
         object.__setattr__(self, "meta", dict(self.meta))
+        if self.meta.get("effort_joints") is not None:
+            effort_joint_indices(self.meta, self.n, _ARRAY_SOURCE)
 
     def __repr__(self) -> str:
+        velocity = ", qd" if self.qd is not None else ""
         return (
             f"Dataset(N={self.N}, n={self.n}, Tp={self.Tp!r} s, "
-            f"t=[{float(self.t[0])!r} .. {float(self.t[-1])!r}] s, meta keys={sorted(self.meta)})"
+            f"t=[{float(self.t[0])!r} .. {float(self.t[-1])!r}] s{velocity}, meta keys={sorted(self.meta)})"
         )
+
+    @property
+    def effort_joints(self) -> NDArray[np.intp]:
+        """The 0-based joints whose torque is recorded, sorted: ``meta["effort_joints"]``,
+        or every joint when absent; the other joints' τ columns hold 0.0, to be neither
+        fitted nor scored."""
+        return effort_joint_indices(self.meta, self.n, _ARRAY_SOURCE)
+
+    def _rows(self, sel: slice) -> NDArray[np.float64] | None:
+        return None if self.qd is None else self.qd[sel]
 
     @property
     def n(self) -> int:
@@ -344,7 +236,7 @@ class Dataset:
             if isinstance(per_episode, list):
                 meta.update({k: v for k, v in per_episode[i].items() if k not in RESERVED_META})
             meta["episode"] = i
-            out.append(Dataset(self.t[a:b], self.q[a:b], self.tau[a:b], meta))  # validated once, here
+            out.append(Dataset(self.t[a:b], self.q[a:b], self.tau[a:b], meta, self._rows(slice(a, b))))
         return out
 
     def slice(self, start: int | None, stop: int | None) -> Dataset:
@@ -382,7 +274,7 @@ class Dataset:
             elif min(np.diff(meta["episodes"] + [last - first])) < 3:
                 raise DataError(f"Dataset.slice({start}, {stop}): the range keeps fewer than 3 samples of an "
                                 "episode; fix: slice at episode boundaries (Dataset.episode_starts)")
-        return Dataset(t, q, tau, meta)
+        return Dataset(t, q, tau, meta, self._rows(sel))
 
     # ---------------------------------------------------------------------- saving
 
@@ -409,18 +301,19 @@ class Dataset:
             self.to_csv(path)
 
     def to_npz(self, path: str | os.PathLike[str]) -> None:
-        """Write an ``.npz`` file (keys ``t``, ``q``, ``tau``, ``meta``) atomically.
+        """Write an ``.npz`` file (keys ``t``, ``q``, ``tau``, ``meta``, and ``qd`` if measured) atomically.
 
         The extension is not checked here: use :meth:`save` for that. Raises as :meth:`save`.
         """
-        write_npz(path, self.t, self.q, self.tau, _meta_json(self.meta, str(path)))
+        write_npz(path, self.t, self.q, self.tau, _meta_json(self.meta, str(path)), qd=self.qd)
 
     def to_csv(self, path: str | os.PathLike[str]) -> None:
-        """Write a ``.csv`` file (``# meta:`` line, header, ``%.17g`` rows) atomically.
+        """Write a ``.csv`` file (``# meta:`` line, header, ``%.17g`` rows; ``qd1..qdn`` after the
+        torques if measured) atomically.
 
         The extension is not checked here: use :meth:`save` for that. Raises as :meth:`save`.
         """
-        write_csv(path, self.t, self.q, self.tau, _meta_json(self.meta, str(path)))
+        write_csv(path, self.t, self.q, self.tau, _meta_json(self.meta, str(path)), qd=self.qd)
 
 
 def join_episodes(episodes: list[Dataset], meta: Mapping[str, Any] | None = None) -> Dataset:
@@ -464,7 +357,9 @@ def join_episodes(episodes: list[Dataset], meta: Mapping[str, Any] | None = None
     out_meta["episode_meta"] = [{k: v for k, v in p.meta.items() if k != "episode" and k not in shared}
                                 for p in parts]
     out_meta["T"] = float(len(t) * first.Tp)
-    return Dataset(t, np.vstack([p.q for p in parts]), np.vstack([p.tau for p in parts]), out_meta)
+    # a measured velocity is kept only where every episode has one (else none: never half)
+    qd = np.vstack([p.qd for p in parts]) if all(p.qd is not None for p in parts) else None
+    return Dataset(t, np.vstack([p.q for p in parts]), np.vstack([p.tau for p in parts]), out_meta, qd)
 
 
 # ------------------------------------------------------------------------- file I/O
@@ -545,6 +440,9 @@ def load_dataset(path: str | os.PathLike[str], *, degrees: bool = False) -> Data
     else:
         raw = read_npz_dataset(p, source)
     validate_arrays(raw.t, raw.q, raw.tau, source=source)
+    if raw.qd is not None:
+        validate_velocity(raw.qd, len(raw.t), raw.q.shape[1], source=source)
     episode_starts(raw.meta, len(raw.t), source)
-    return Dataset(raw.t, raw.q, raw.tau, raw.meta)
+    effort_joint_indices(raw.meta, raw.q.shape[1], source)
+    return Dataset(raw.t, raw.q, raw.tau, raw.meta, raw.qd)
 

@@ -19,7 +19,8 @@ Hierarchy
   be used as given (an estimator's hyperparameter, a CLI option, ``degrees=True`` for an
   ``.npz``). :data:`UsageError` is its older name.
 - :class:`NotFittedError` (also ``ValueError`` and ``AttributeError``, as scikit-learn's):
-  a model used before ``fit`` or ``load_model``.
+  a model used before ``fit`` or ``load_model``; :func:`check_fitted` is the one check
+  every function that takes a model calls.
 - :class:`SimulationError` (also ``RuntimeError``): a simulation that cannot go on (the
   closed loop diverged).
 - :class:`RobotError` (also ``ValueError``): bad input to a robot (array shapes, unknown
@@ -31,7 +32,11 @@ Hierarchy
 
 from __future__ import annotations
 
+from typing import Any
+
 __all__ = [
+    "check_fitted",
+    "is_fitted",
     "RobodynError",
     "DataError",
     "ModelFileError",
@@ -66,6 +71,24 @@ UsageError = SettingsError
 
 class NotFittedError(RobodynError, ValueError, AttributeError):
     """A model was asked for predictions or identified quantities before it was fitted."""
+
+
+def is_fitted(model: Any) -> bool:
+    """True once an estimator holds learned state: an attribute ending in ``_`` (scikit-learn's rule)."""
+    learned = getattr(model, "__dict__", {})
+    return any(name.endswith("_") and not name.startswith("__") for name in learned)
+
+
+def check_fitted(model: Any, what: str = "model") -> None:
+    """Raise :class:`NotFittedError`, naming the fix, if ``model`` is an estimator not fitted yet.
+
+    An estimator is an object whose class has ``fit``; anything else (a robot, which has
+    its dynamics from the start) passes. Every function and method that takes or is a
+    model calls this before using what the model has learned.
+    """
+    if callable(getattr(type(model), "fit", None)) and not is_fitted(model):
+        raise NotFittedError(f"{what}: this {type(model).__name__} is not fitted yet; fix: call "
+                             "fit(dataset) first, or load a fitted model with rd.load_model(path)")
 
 
 class SimulationError(RobodynError, RuntimeError):

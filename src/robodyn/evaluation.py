@@ -30,7 +30,7 @@ import numpy as np
 
 from .data import Dataset
 from .discretisation import check_discretisation, predict_gamma, torque_input
-from .errors import RobodynError, SettingsError
+from .errors import RobodynError, SettingsError, check_fitted
 
 __all__ = [
     "MAX_URDF_BYTES",
@@ -86,6 +86,13 @@ def lagged_prediction(dataset: Dataset) -> np.ndarray:
     return dataset.q[:-2]
 
 
+def _torque_text(model) -> str:
+    """The torque a model's discretisation feeds it, as the protocol line names it."""
+    if getattr(model, "discretisation", "paper") == "zoh":
+        return "(tau(k-1) + tau(k))/2"
+    return "tau(k)"
+
+
 def oracle_gamma(dataset: Dataset, robot, discretisation: str = "paper") -> np.ndarray:
     """γ(k) by the true robot's dynamics in the discrete model (:mod:`robodyn.discretisation`):
     "paper": forward dynamics at q(k), the backward-difference q̇ and τ(k); "zoh": the
@@ -98,7 +105,7 @@ def oracle_gamma(dataset: Dataset, robot, discretisation: str = "paper") -> np.n
     if discretisation == "paper":
         qd = (q[1:-1] - q[:-2]) / dataset.Tp
         return np.asarray(robot.forward_dynamics(q[1:-1], qd, tau[1:-1]))
-    return predict_gamma(robot.inertia, lambda qq, qd: robot.bias(qq, qd) - robot.friction(qd),
+    return predict_gamma(robot.inertia, robot.bias,
                          q[1:-1], q[:-2], torque_input(tau, discretisation), dataset.Tp, discretisation)
 
 
@@ -113,24 +120,34 @@ def _urdf_inside(description: dict, base_dir: Path) -> tuple[dict | None, str]:
     path, digest = description.get("path"), description.get("sha256")
     if not isinstance(path, str) or not isinstance(digest, str) or len(path) > 4096:
         return None, "the data's meta names a URDF without a path and SHA-256"
+    label = repr(Path(path).name[:80])  # which file, for the message (the name only)
     folder = base_dir.resolve()
     candidate = Path(path) if os.path.isabs(path) else folder / path
     try:
         resolved = candidate.resolve(strict=True)
     except (OSError, RuntimeError):
-        return None, "the URDF the data name does not exist"
+        resolved = None
+    if os.path.isabs(path) and (resolved is None or folder not in resolved.parents):
+        # an absolute path (files written before names were relative): the file of that
+        # name beside this one, which the hash below must still match
+        try:
+            resolved = (folder / Path(path).name).resolve(strict=True)
+        except (OSError, RuntimeError, ValueError):
+            resolved = None
+    if resolved is None:
+        return None, f"the URDF {label} the data name does not exist"
     if folder not in resolved.parents:
-        return None, "the URDF the data name lies outside the data file's folder"
+        return None, f"the URDF {label} the data name lies outside the data file's folder"
     try:
         info = resolved.stat()
     except OSError:
-        return None, "the URDF the data name cannot be read"
+        return None, f"the URDF {label} the data name cannot be read"
     if not stat.S_ISREG(info.st_mode) or info.st_size > MAX_URDF_BYTES:
-        return None, f"the URDF the data name is not a regular file under {MAX_URDF_BYTES // 2**20} MiB"
+        return None, f"the URDF {label} the data name is not a regular file under {MAX_URDF_BYTES // 2**20} MiB"
     with open(resolved, "rb") as f:
         raw = f.read(MAX_URDF_BYTES + 1)
     if hashlib.sha256(raw).hexdigest() != digest:
-        return None, "the URDF the data name has changed (its SHA-256 differs from the one in meta)"
+        return None, f"the URDF {label} the data name has changed (its SHA-256 differs from the one in meta)"
     return {**description, "path": str(resolved)}, ""
 
 
@@ -166,9 +183,7 @@ def oracle_robot(meta: Any, *, base_dir: str | os.PathLike | None = None) -> tup
         return None, f"the data name a robot robodyn does not know ({name[:40]!r})"
     settings = {k: v for k, v in description.items() if k != "name"}
     try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            return robots.get(name, **settings), ""
+        return robots.get(name, **settings), ""
     except (RobodynError, TypeError, ValueError, OSError, MemoryError, RecursionError):
         return None, "the robot the data name cannot be rebuilt from its settings"
 
@@ -217,7 +232,8 @@ def advice(scores: dict) -> list[str]:
         lines.append(f"the identified M is not symmetric positive definite at {100 * (1 - spd):.3g}% "
                      "of the samples: it is no inertia matrix there")
     torque = np.asarray([np.nan if v is None else v for v in scores.get("torque_rel_rms_pct", [])], dtype=float)
-    large = [j + 1 for j, v in enumerate(torque) if not v <= 100]
+    recorded = scores.get("torque", {}).get("recorded") or [True] * len(torque)
+    large = [j + 1 for j, (v, r) in enumerate(zip(torque, recorded)) if r and not v <= 100]
     if large:
         lines.append("the torque error exceeds the torque itself on " + ", ".join(f"q{j}" for j in large)
                      + " (torque_rel_rms_pct > 100)")
@@ -230,6 +246,7 @@ def _check_model(model) -> None:
                         "load a model file first with rd.load_model(path)")
     if not hasattr(model, "predict") or not hasattr(model, "kind"):
         raise TypeError(f"model must be a fitted robodyn model (NIIM, IIM, ...), got {type(model).__name__}")
+    check_fitted(model)
 
 
 def _run_protocols(result: dict, series: dict, unavailable: dict, model, dataset: Dataset, robot,
@@ -242,8 +259,9 @@ def _run_protocols(result: dict, series: dict, unavailable: dict, model, dataset
     reference, controller = options["reference"], options["controller"]
 
     def protocol(key: str, run) -> None:
-        with warnings.catch_warnings(), np.errstate(all="ignore"):
-            warnings.simplefilter("ignore")
+        # NumPy's floating-point errors on the way to a divergence are expected: the
+        # protocols detect and report it. Warnings are not silenced: they reach the caller.
+        with np.errstate(all="ignore"):
             out = run()
         found = _pop_series(out)
         if keep_series and found is not None:
@@ -329,7 +347,8 @@ def evaluate(model, dataset: Dataset, *, robot=None, oracle_reason: str = "", fr
         same shape; ``skill`` (Qav / naive Qav); ``torque_rel_rms_pct``; ``free_run``,
         ``closed_loop``, ``control``, ``inertia`` as asked and possible (with a reason
         under ``"unavailable"`` where not); ``target_error`` and ``condition_number`` for
-        the paper's networks; ``warnings``; ``protocol``, ``N``, ``model``. Non-finite
+        the paper's networks; ``warnings`` (the model's own, raised while it predicted, also
+        under ``model_warnings``); ``protocol``, ``N``, ``model``. Non-finite
         numbers are left as they are here (``robodyn.io.meta.dumps_json`` writes null).
     """
     from . import protocols
@@ -341,11 +360,14 @@ def evaluate(model, dataset: Dataset, *, robot=None, oracle_reason: str = "", fr
     if len(dataset.episode_starts) > 1:
         return _evaluate_episodes(model, dataset, robot=robot, oracle_reason=oracle_reason, inertia=inertia)
     q_true = dataset.q[2:]
+    effort = np.asarray(dataset.effort_joints, dtype=int)
+    partial = len(effort) < dataset.n  # efforts on some joints: predict those rows only
     with warnings.catch_warnings(record=True) as caught, np.errstate(all="ignore"):
         warnings.simplefilter("always")
-        q_pred = model.predict(dataset)
-    messages = [str(w.message) for w in caught]
-    if not np.all(np.isfinite(q_pred)):
+        q_pred = protocols.partial_prediction(model, dataset) if partial else model.predict(dataset)
+    messages = list(dict.fromkeys(str(w.message) for w in caught))
+    model_warnings = list(messages)
+    if not np.all(np.isfinite(q_pred[:, effort])):
         messages.append("the model's prediction overflowed (non-finite values); its scores are null")
     result: dict[str, Any] = quality_indexes(q_pred, q_true)
     result["naive"] = quality_indexes(naive_prediction(dataset), q_true)
@@ -358,7 +380,8 @@ def evaluate(model, dataset: Dataset, *, robot=None, oracle_reason: str = "", fr
     if keep_series:
         series["one_step"] = {"t": dataset.t[2:], "model": q_pred, "naive": naive_prediction(dataset), "q": q_true}
     if robot is not None:
-        q_oracle = oracle_prediction(dataset, robot, discretisation)
+        q_oracle = (protocols.partial_prediction(robot, dataset, discretisation) if partial
+                    else oracle_prediction(dataset, robot, discretisation))
         result["oracle"] = quality_indexes(q_oracle, q_true)
         result["oracle"]["discretisation"] = discretisation
         if keep_series:
@@ -376,6 +399,8 @@ def evaluate(model, dataset: Dataset, *, robot=None, oracle_reason: str = "", fr
     if hasattr(model, "predict_target"):
         with np.errstate(all="ignore"):
             target_error = model.predict_target(dataset) - model.true_target(dataset)
+            if model.target_name == "tau" and len(dataset.effort_joints) < dataset.n:  # not recorded: not scored
+                target_error[:, np.setdiff1d(np.arange(dataset.n), dataset.effort_joints)] = np.nan
             result["target_error"] = {
                 "quantity": model.target_name,
                 "unit": model.target_unit,
@@ -389,7 +414,12 @@ def evaluate(model, dataset: Dataset, *, robot=None, oracle_reason: str = "", fr
     result["spd_fraction"] = _spd_fraction(model, dataset.q[1:-1])
     messages += advice(result)
     result["warnings"] = messages
-    result["protocol"] = "one-step: q(k+1) predicted from measured q(k), q(k-1), tau(k), k = 1..N-2"
+    result["model_warnings"] = model_warnings
+    result["protocol"] = f"one-step: q(k+1) predicted from measured q(k), q(k-1), {_torque_text(model)}, k = 1..N-2"
+    if partial:
+        result["protocol"] += ("; efforts on joints " + ",".join(str(j + 1) for j in effort) + " only: their rows "
+                               "predicted with the other joints' acceleration from the past, the others not recorded")
+        result["one_step_recorded"] = np.isin(np.arange(dataset.n), effort).tolist()
     result["N"] = int(len(q_true))
     result["model"] = model.kind
     ours = np.asarray(result["Qav_deg"], dtype=float)
@@ -437,7 +467,14 @@ def _evaluate_episodes(model, dataset: Dataset, *, robot, oracle_reason: str, in
                         "torque_rms_error": np.sqrt((rows * rms**2).sum(0) / rows.sum()).tolist(),
                         "torque_rms": np.sqrt(tau2 / rows.sum()).tolist(),
                         "discretisation": parts[0]["torque"]["discretisation"],
-                        "filter": parts[0]["torque"].get("filter", "none"), "N": int(rows.sum())}
+                        "filter": parts[0]["torque"].get("filter", "none"), "N": int(rows.sum()),
+                        "recorded": parts[0]["torque"].get("recorded")}
+    if all("filtered_torque_rms" in p["torque"] for p in parts):  # the filtered figure, pooled the same way
+        with np.errstate(all="ignore"):
+            frms = np.array([p["torque"]["filtered_torque_rms_error"] for p in parts], dtype=float)
+            ftau = np.array([p["torque"]["filtered_torque_rms"] for p in parts], dtype=float)
+            result["torque"]["filtered_torque_rel_rms_pct"] = (
+                100.0 * np.sqrt((rows * frms**2).sum(0) / (rows * ftau**2).sum(0))).tolist()
     result["torque_rel_rms_pct"] = result["torque"]["torque_rel_rms_pct"]
     if all("oracle_torque_rel_rms_pct" in p for p in parts):  # pooled as the model's, same τ
         with np.errstate(all="ignore"):
@@ -451,15 +488,16 @@ def _evaluate_episodes(model, dataset: Dataset, *, robot, oracle_reason: str, in
                           for p in parts]
     # what needs configurations only, not q̇ or γ, runs on all samples at once
     if inertia and robot is not None:
-        with warnings.catch_warnings(), np.errstate(all="ignore"):
-            warnings.simplefilter("ignore")
+        with np.errstate(all="ignore"):  # a model's M may overflow; the errors report it
             result["inertia"] = protocols.inertia_errors(model, robot, dataset)
     if hasattr(model, "condition_number"):
         with np.errstate(all="ignore"):
             cond = model.condition_number(dataset.q)
         result["condition_number"] = {"max": float(np.max(cond)), "median": float(np.median(cond))}
     result["warnings"] = sorted({w for p in parts for w in p["warnings"]})
-    result["protocol"] = (f"one-step: q(k+1) predicted from measured q(k), q(k-1), tau(k), k = 1..N_e-2 within "
+    result["model_warnings"] = sorted({w for p in parts for w in p["model_warnings"]})
+    result["protocol"] = (f"one-step: q(k+1) predicted from measured q(k), q(k-1), {_torque_text(model)}, "
+                          f"k = 1..N_e-2 within "
                           f"each of {len(parts)} episodes, pooled")
     result["N"] = int(N.sum())
     result["model"] = model.kind

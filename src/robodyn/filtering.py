@@ -152,7 +152,7 @@ class FilterSettings:
         (when `window` is not given). Default :func:`default_cutoff` of the data's Tp.
     order : int, optional
         Butterworth: the filter order, 1 … 8 (default 4). Savitzky–Golay: the polynomial
-        degree, 2 … 6 (default 3).
+        degree, 2 … 6 (default 4). Both defaults: :data:`DEFAULT_ORDER`.
     window : int, optional
         Savitzky–Golay only: the window, odd, more than `order` + 1 samples, at most 10001.
 
@@ -328,24 +328,32 @@ def _extend(x: np.ndarray, fit: int, pad: int) -> np.ndarray:
     return np.concatenate([before.reshape(pad, *x.shape[1:]), x, after.reshape(pad, *x.shape[1:])])
 
 
-def _one(ds: Dataset, settings: FilterSettings, d: str) -> tuple[np.ndarray, ...]:
+def _one(ds: Dataset, settings: FilterSettings, d: str, measured: bool = False) -> tuple[np.ndarray, ...]:
     Tp = ds.Tp
     s = settings.resolve(Tp, ds.N)
+    # the measured velocity, through the same filter as q (it is q̇(k) itself, for either discretisation)
+    qd_m = ds.qd if measured and ds.qd is not None else None
+    if qd_m is not None and d == "zoh":  # the window's triangle-weighted mean, as the torque input's
+        qd_m = np.concatenate([qd_m[:1], (qd_m[:-2] + 4.0 * qd_m[1:-1] + qd_m[2:]) / 6.0, qd_m[-1:]])
     if s.kind == "none":
-        return ds.q[1:-1], velocity(ds.q, Tp, d), ds.gamma(), torque_input(ds.tau, d)
+        qd = velocity(ds.q, Tp, d) if qd_m is None else qd_m[1:-1]
+        return ds.q[1:-1], qd, ds.gamma(), torque_input(ds.tau, d)
     if s.kind == "butterworth":
         q, tau = smooth(ds.q, Tp, s), smooth(ds.tau, Tp, s)
         gamma = (q[2:] - 2.0 * q[1:-1] + q[:-2]) / Tp**2
-        return q[1:-1], velocity(q, Tp, d), gamma, torque_input(tau, d)
+        qd = velocity(q, Tp, d) if qd_m is None else smooth(qd_m, Tp, s)[1:-1]
+        return q[1:-1], qd, gamma, torque_input(tau, d)
     q, qd, qdd = (smooth(ds.q, Tp, s, deriv)[1:-1] for deriv in (0, 1, 2))
     tau = smooth(ds.tau, Tp, s)
-    if d == "paper":  # what the backward difference estimates: q̇(k) − (Tp/2) q̈(k)
+    if qd_m is not None:
+        qd = smooth(qd_m, Tp, s)[1:-1]
+    elif d == "paper":  # what the backward difference estimates: q̇(k) − (Tp/2) q̈(k)
         qd = qd - 0.5 * Tp * qdd
     return q, qd, qdd, torque_input(tau, d)
 
 
 def filtered_signals(dataset: Dataset | Sequence[Dataset], settings: FilterSettings | None = None,
-                     discretisation: str = "paper"
+                     discretisation: str = "paper", *, measured_velocity: bool = False
                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """The discrete model's signals for k = 1 … N−2, after filtering (see the module docstring).
 
@@ -357,6 +365,9 @@ def filtered_signals(dataset: Dataset | Sequence[Dataset], settings: FilterSetti
         Default ``FilterSettings()`` (no filter: exactly :mod:`robodyn.discretisation`).
     discretisation : {"paper", "zoh"}
         Velocity and torque input as :mod:`robodyn.discretisation` defines them.
+    measured_velocity : bool
+        Where a dataset has a measured velocity (``Dataset.qd``), return it (through the
+        same filter) as q̇(k) instead of the discretisation's difference of q.
 
     Returns
     -------
@@ -382,8 +393,8 @@ def filtered_signals(dataset: Dataset | Sequence[Dataset], settings: FilterSetti
                    "pass robodyn.filtering.FilterSettings(kind=...)")
     d = check_discretisation(discretisation)
     if isinstance(dataset, Dataset):
-        return _one(dataset, settings, d)  # type: ignore[return-value]
-    parts = [_one(ds, settings, d) for ds in dataset]
+        return _one(dataset, settings, d, measured_velocity)  # type: ignore[return-value]
+    parts = [_one(ds, settings, d, measured_velocity) for ds in dataset]
     if not parts:
         raise _bad("no episodes given", "pass a Dataset or a non-empty list of them")
     if len({p[0].shape[1] for p in parts}) != 1:

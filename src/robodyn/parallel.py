@@ -28,6 +28,7 @@ from typing import Any
 
 import numpy as np
 
+from . import interrupt
 from .errors import SettingsError
 
 __all__ = ["ProgressBoard", "cli_n_jobs", "effective_n_jobs", "parallel_map", "shutdown_workers",
@@ -162,6 +163,7 @@ def parallel_map(function: Callable, items: Sequence, *, n_jobs: int | None = No
     if workers <= 1:
         results = []
         for item in items:
+            interrupt.check()
             results.append(function(item))
             if poll is not None:
                 poll(len(results))
@@ -181,9 +183,16 @@ def parallel_map(function: Callable, items: Sequence, *, n_jobs: int | None = No
     try:
         results = []
         runner = joblib.Parallel(n_jobs=workers, return_as="generator")
-        for result in runner(joblib.delayed(_in_one_blas_thread)(function, item) for item in items):
-            results.append(result)
-            finished[0] = len(results)
+        # the workers never see a stop request: on one, stop them, which ends the wait here
+        with interrupt.watch(shutdown_workers):
+            try:
+                for result in runner(joblib.delayed(_in_one_blas_thread)(function, item) for item in items):
+                    results.append(result)
+                    finished[0] = len(results)
+            except Exception:
+                interrupt.check()  # the workers' end was the stop request's doing
+                raise
+        interrupt.check()
     finally:
         stop.set()
         if thread is not None:
@@ -193,18 +202,46 @@ def parallel_map(function: Callable, items: Sequence, *, n_jobs: int | None = No
     return results
 
 
+#: loky's own threads, which may fail while the pool they serve is killed on a stop request
+_POOL_THREADS = ("ExecutorManagerThread", "QueueFeederThread")
+
+
+def _quiet_pool_threads() -> None:
+    """After a stop request, a failure inside loky's threads (a work item gone from its
+    queue as the pool is killed: ``KeyError``) is the stop's doing, not news: it must not
+    reach the user as a traceback beside ``robodyn: interrupted``. Other threads' failures
+    are reported as before."""
+    previous = threading.excepthook
+    if getattr(previous, "robodyn_quiet_pool", False):
+        return
+
+    def hook(args: threading.ExceptHookArgs) -> None:
+        name = getattr(args.thread, "name", "") or ""
+        if not any(name.startswith(prefix) for prefix in _POOL_THREADS):
+            previous(args)
+
+    hook.robodyn_quiet_pool = True  # type: ignore[attr-defined]
+    threading.excepthook = hook
+
+
 def shutdown_workers() -> None:
     """Stop joblib's worker processes now (after an interrupt), releasing what they hold.
 
-    Does nothing if no worker was ever started in this process.
+    Does nothing if no worker was ever started in this process. The executor that runs is
+    stopped as it is: asking loky for "the reusable executor" with other arguments than
+    joblib's would first wait for the running work to finish, however long it takes.
     """
     import sys
 
     if "joblib.externals.loky" not in sys.modules:
         return
-    from joblib.externals.loky import get_reusable_executor
+    from joblib.externals.loky import reusable_executor
 
+    executor = getattr(reusable_executor, "_executor", None)
+    if executor is None:
+        return
+    _quiet_pool_threads()
     try:
-        get_reusable_executor().shutdown(wait=True, kill_workers=True)
+        executor.shutdown(wait=True, kill_workers=True)
     except Exception:  # already broken or shut down: nothing left to stop
         pass

@@ -4,14 +4,17 @@ Kept in a module of its own so that every verb that writes results can record th
 provenance (``robodyn reproduce`` writes it into ``results.json`` under ``"environment"``
 and into ``report.md``).
 
-The git commit is read only where robodyn runs from a source checkout: the package's own
-files tracked by git in a work tree, and a ``git`` program on the PATH. Anything else (an
-installed wheel, no git, a repository git will not read) gives ``None``, never an error.
+The git commit is read where robodyn runs from a source checkout (the package's own files
+tracked by git in a work tree, and a ``git`` program on the PATH), or else from
+``_build_commit.json``, which the build (``setup.py``) writes into an installed copy built
+from a checkout (``pip install .`` in a clone). Anything else (a wheel built without git,
+a repository git will not read, a damaged file) gives ``None``, never an error.
 """
 
 from __future__ import annotations
 
 import importlib
+import json
 import os
 import platform
 import re
@@ -32,6 +35,8 @@ LIBRARIES: dict[str, str] = {
     "matplotlib": "matplotlib",
 }
 
+#: written by the build into an installed copy (see setup.py)
+BUILD_COMMIT_FILE = "_build_commit.json"
 #: seconds a git call may take before the commit is reported unknown
 _GIT_TIMEOUT_S = 5.0
 _SHA = re.compile(r"[0-9a-f]{40}")
@@ -82,12 +87,29 @@ def git_state(package_dir: str | os.PathLike | None = None) -> dict[str, Any]:
     # a wheel installed into a virtual environment inside some checkout is not that checkout:
     # the package's own __init__.py must be one of git's tracked files
     if _git(folder, "ls-files", "--error-unmatch", "--", "__init__.py") is None:
-        return unknown
+        return _build_commit(folder) or unknown
     commit = _git(folder, "rev-parse", "--verify", "HEAD")
     if commit is None or not _SHA.fullmatch(commit):
         return unknown
     status = _git(folder, "status", "--porcelain", "--untracked-files=no")
     return {"commit": commit, "dirty": None if status is None else bool(status)}
+
+
+def _build_commit(folder: Path) -> dict[str, Any] | None:
+    """The commit recorded at build time beside the installed package, or None."""
+    path = folder / BUILD_COMMIT_FILE
+    try:
+        if not path.is_file() or path.stat().st_size > 1024:
+            return None
+        doc = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+    if not isinstance(doc, dict):
+        return None
+    commit, dirty = doc.get("commit"), doc.get("dirty")
+    if not isinstance(commit, str) or not _SHA.fullmatch(commit) or not isinstance(dirty, bool):
+        return None
+    return {"commit": commit, "dirty": dirty}
 
 
 def environment() -> dict[str, Any]:

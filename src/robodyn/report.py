@@ -9,8 +9,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .io.atomic import atomic_path
 from .report_captions import environment_markdown, figures_markdown
+from .report_format import number_format, summary_markdown
+from .report_plots import finish, plot_evaluation, plot_predictions, pyplot
 
 __all__ = ["CONDITION_MATRICES", "format_number", "format_scores", "format_table", "plot_dataset", "plot_evaluation",
            "plot_predictions", "report_markdown", "table2_text", "tracking_error_deg"]
@@ -48,6 +49,10 @@ def format_scores(scores: dict) -> str:
         lines.append(_fmt_row(f"{name} naive floor", scores["naive"][index]))
         if "oracle" in scores:
             lines.append(_fmt_row(f"{name} oracle floor", scores["oracle"][index]))
+    recorded = scores.get("one_step_recorded")
+    if recorded is not None and not all(recorded):
+        missing = ", ".join(f"q{j + 1}" for j, r in enumerate(recorded) if not r)
+        lines.append(f"one step: not recorded on {missing} (no effort in the data: not predicted, not scored)")
     lines += _protocol_lines(scores)
     te = scores.get("target_error")
     if te:
@@ -76,13 +81,22 @@ def _protocol_lines(scores: dict) -> list[str]:
     if "skill" in scores:
         lines.append(_fmt_row("skill (Qav / naive Qav)", _values(scores["skill"])))
     if "torque_rel_rms_pct" in scores:
+        torque = scores.get("torque", {})
         lines.append(_fmt_row("torque error (%)", _values(scores["torque_rel_rms_pct"]), digits=3))
-        floor = scores.get("torque", {}).get("oracle_torque_rel_rms_pct")
+        if torque.get("filtered_torque_rel_rms_pct") is not None:
+            lines.append(_fmt_row("torque error, filtered (%)", _values(torque["filtered_torque_rel_rms_pct"]),
+                                  digits=3))
+        floor = torque.get("oracle_torque_rel_rms_pct")
         if floor is not None:
             lines.append(_fmt_row("torque error, true (%)", _values(floor), digits=3))
-        filtered = scores.get("torque", {}).get("filter")
+        filtered = torque.get("filter")
         if filtered and filtered != "none":
-            lines.append(f"torque error: q and tau filtered ({filtered}) as the model was trained")
+            lines.append(f"torque error: against the measured torque; 'filtered': against tau filtered "
+                         f"({filtered}) as the model was trained")
+        recorded = torque.get("recorded")
+        if recorded is not None and not all(recorded):
+            missing = ", ".join(f"q{j + 1}" for j, r in enumerate(recorded) if not r)
+            lines.append(f"torque error: not recorded on {missing} (no effort in the data: not scored)")
     free = scores.get("free_run")
     if free:
         lines.append(_fmt_row("free run: s to 1 deg", _values(free["time_to_threshold_s"]), digits=2))
@@ -116,38 +130,6 @@ def format_table(rows: list[tuple[str, list[float]]], n: int, digits: int = 4) -
     return "\n".join([_header(n)] + [_fmt_row(label, values, digits=digits) for label, values in rows])
 
 
-def _pyplot():
-    import matplotlib
-
-    matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
-def _layout(fig) -> None:
-    # Fixed margins for the n×2 panel grids: tight_layout measured ~0.7 s per figure (it
-    # draws the figure once more just to measure it), most of a figure's cost.
-    height = fig.get_figheight()
-    fig.subplots_adjust(left=0.08, right=0.985, bottom=0.55 / height, top=1 - 0.75 / height,
-                        wspace=0.22, hspace=0.18)
-
-
-def _finish(plt, fig, axes, column_titles: tuple[str, ...], title: str, path) -> None:
-    """Column titles, time labels, the figure title, margins; write the PNG and close."""
-    for column, text in enumerate(column_titles):
-        axes[0, column].set_title(text)
-        axes[-1, column].set_xlabel("t (s)")
-    if title:
-        fig.suptitle(title)
-    _layout(fig)
-    _save(fig, Path(path))
-    plt.close(fig)
-
-
-def _save(fig, path) -> None:
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=110, format="png")
 
 
 def tracking_error_deg(dataset, trajectory) -> np.ndarray:
@@ -162,6 +144,16 @@ def tracking_error_deg(dataset, trajectory) -> np.ndarray:
     """
     q_ref = np.asarray(trajectory.evaluate(dataset.t)[0], dtype=float)
     return np.rad2deg(dataset.q - q_ref)
+
+
+def _headroom(ax, values, share: float = 0.3) -> None:
+    """Leave the top ``share`` of a linear axis empty, for a legend that must cover no data."""
+    values = np.asarray(values, dtype=float)
+    values = values[np.isfinite(values)]
+    if values.size:
+        low, high = float(values.min()), float(values.max())
+        span = high - low or max(abs(high), 1e-12)
+        ax.set_ylim(low - 0.05 * span, high + span * share / (1 - share))
 
 
 def plot_dataset(dataset, trajectory, path, *, title: str = ""):
@@ -182,7 +174,7 @@ def plot_dataset(dataset, trajectory, path, *, title: str = ""):
     matplotlib.figure.Figure
         The figure as written (already closed), for inspection: ``fig.axes`` row by row.
     """
-    plt = _pyplot()
+    plt = pyplot()
     n = dataset.n
     columns = 3 if trajectory is not None else 2
     fig, axes = plt.subplots(n, columns, figsize=(4 * columns + 3, 1.9 * n + 0.8), sharex=True, squeeze=False)
@@ -201,123 +193,16 @@ def plot_dataset(dataset, trajectory, path, *, title: str = ""):
                       label=f"max |e{j + 1}| = {format_number(float(np.max(np.abs(error[:, j]))), 3)}°")
             ax_e.axhline(0.0, color="0.6", lw=0.6)
             ax_e.set_ylabel(f"e{j + 1} (deg)")
+            _headroom(ax_e, error[:, j])
             ax_e.legend(loc="upper right", fontsize=7)
         ax_tau.plot(t, dataset.tau[:, j], color="C3", lw=0.6)
         ax_tau.set_ylabel(f"τ{j + 1} (N·m)")
         for ax in axes[j]:
             ax.grid(alpha=0.3)
-    axes[0, 0].legend(loc="best", fontsize=8)
+    _headroom(axes[0, 0], np.rad2deg(dataset.q[:, 0]))
+    axes[0, 0].legend(loc="upper right", fontsize=8, ncol=2)
     titles = ("joint positions", "tracking error q − q_d", "control signals")
-    _finish(plt, fig, axes, titles if columns == 3 else (titles[0], titles[2]), title, path)
-    return fig
-
-
-def plot_evaluation(model, dataset, scores: dict, path, *, robot=None, title: str = "") -> None:
-    """What ``robodyn evaluate --plot`` draws, per joint: the one-step error against time
-    beside the naive and oracle floors (deg, log); the multi-step errors (free run, closed
-    loop, computed torque) against time (deg, log); and, where the robot is known, the
-    learned against the true inertia M_jj along the data (kg·m²).
-
-    ``scores`` is :func:`robodyn.evaluation.evaluate`'s result with ``keep_series=True``.
-    """
-    plt = _pyplot()
-    n = dataset.n
-    series = scores.get("series", {})
-    fig, axes = plt.subplots(n, 3, figsize=(15, 1.9 * n + 0.8), sharex=True, squeeze=False)
-    one = series.get("one_step", {})
-    M_hat = np.asarray(model.inertia(dataset.q), dtype=float)
-    M_true = np.asarray(robot.inertia(dataset.q)) if robot is not None else None
-    for j in range(n):
-        ax_one, ax_multi, ax_m = axes[j]
-        for index, label in enumerate(("model", "naive", "oracle")):
-            if label in one:
-                error = np.rad2deg(np.abs(one[label][:, j] - one["q"][:, j]))
-                ax_one.plot(one["t"], np.maximum(error, _ERROR_FLOOR_DEG), lw=0.6, color=f"C{index}",
-                            label=label if label == "model" else f"{label} floor")
-        for index, (key, label) in enumerate((("free_run", "free run"), ("closed_loop", "closed loop"),
-                                              ("control", "computed torque"))):
-            part = series.get(key)
-            if part is None:
-                continue
-            t, error = _multi_step_error(part, j)
-            if t is not None:
-                # a diverged run is drawn up to the ceiling, where "lost" begins
-                shown = np.clip(np.nan_to_num(error, nan=_ERROR_CEILING_DEG), _ERROR_FLOOR_DEG, _ERROR_CEILING_DEG)
-                ax_multi.plot(t[: len(shown)], shown, lw=0.8, color=f"C{index + 3}", label=label)
-        ax_multi.set_ylim(_ERROR_FLOOR_DEG / 2, _ERROR_CEILING_DEG * 2)
-        ax_m.plot(dataset.t, M_hat[:, j, j], color="C0", lw=1.0, label="learned")
-        if M_true is not None:
-            ax_m.plot(dataset.t, M_true[:, j, j], color="0.5", lw=2.0, ls="--", label="true")
-        ax_one.set_ylabel(f"|e{j + 1}| (deg)")
-        ax_multi.set_ylabel(f"|e{j + 1}| (deg)")
-        ax_m.set_ylabel(f"M{j + 1}{j + 1} (kg·m²)")
-        for ax in (ax_one, ax_multi):
-            ax.set_yscale("log")
-        for ax in (ax_one, ax_multi, ax_m):
-            ax.grid(alpha=0.3)
-    for column in range(3):
-        handles, _ = axes[0, column].get_legend_handles_labels()
-        if handles:
-            axes[0, column].legend(loc="best", fontsize=7)
-    _finish(plt, fig, axes, ("one-step error (log)", "multi-step error (log)", "inertia, diagonal"), title, path)
-
-
-def _multi_step_error(part: dict, j: int):
-    """(t, |error| deg) of joint j from a protocol's series, or (None, None)."""
-    if isinstance(part.get("model"), dict):
-        part = part["model"]  # computed torque: the run with this model
-    t, error = part.get("t"), part.get("error_deg")
-    if t is None or error is None:
-        return None, None
-    error = np.asarray(error)
-    return np.asarray(t), error[:, j] if error.ndim == 2 else error
-
-
-#: Largest error drawn in :func:`plot_evaluation`, degrees (beyond it the model is lost).
-_ERROR_CEILING_DEG = 360.0
-#: Smallest error drawn on the log axis of :func:`plot_predictions`, degrees.
-_ERROR_FLOOR_DEG = 1e-7
-
-
-def plot_predictions(dataset, predictions: dict, path, *, title: str = ""):
-    """Per joint, measured q (deg) and the one-step prediction error of each model (deg).
-
-    Parameters
-    ----------
-    dataset : Dataset
-    predictions : dict
-        label -> (N−2, n) predicted q(k+1), rad (models and floors alike). The labels are
-        the legend's: name the run shown (e.g. ``"NIIM (median seed 2)"``).
-    path : str or Path
-        PNG file, written atomically.
-
-    Returns
-    -------
-    matplotlib.figure.Figure
-        The figure as written (already closed), for inspection.
-    """
-    plt = _pyplot()
-    n = dataset.n
-    t = dataset.t[2:]
-    q_true = dataset.q[2:]
-    fig, axes = plt.subplots(n, 2, figsize=(11, 1.9 * n + 0.8), sharex=True, squeeze=False)
-    for j in range(n):
-        ax_q, ax_e = axes[j]
-        ax_q.plot(t, np.rad2deg(q_true[:, j]), color="0.5", lw=2.5, label="measured")
-        for index, (label, q_pred) in enumerate(predictions.items()):
-            ax_q.plot(t, np.rad2deg(q_pred[:, j]), lw=0.8, color=f"C{index}", label=label)
-            error = np.abs(np.rad2deg(q_pred[:, j] - q_true[:, j]))
-            # exact zeros cannot be drawn on a log axis: show them at the axis floor
-            ax_e.plot(t, np.maximum(error, _ERROR_FLOOR_DEG), lw=0.6, color=f"C{index}", label=label)
-        ax_q.set_ylabel(f"q{j + 1} (deg)")
-        ax_e.set_ylabel(f"|e{j + 1}| (deg)")
-        ax_e.set_yscale("log")
-        for ax in (ax_q, ax_e):
-            ax.grid(alpha=0.3)
-    axes[0, 0].legend(loc="best", fontsize=7)
-    axes[0, 1].legend(loc="best", fontsize=7)
-    _finish(plt, fig, axes, ("measured and predicted q(k+1)", "one-step absolute error (log scale)"),
-            title, path)
+    finish(plt, fig, axes, titles if columns == 3 else (titles[0], titles[2]), title, path)
     return fig
 
 
@@ -338,9 +223,23 @@ CONDITION_NOTE = ("2-norm condition number (largest over smallest singular value
                   "at every measured q(k), k = 1…N−2, of the split; the largest over the samples and the seeds")
 
 
-def _range_row(stats: dict, index: str) -> list[str]:
-    return [f"{format_number(m)} [{format_number(lo)}–{format_number(hi)}]" for m, lo, hi in
-            zip(stats[index], stats[f"{index}_min"], stats[f"{index}_max"])]
+def _table2_rows(results: dict, split: str, index: str) -> list[list[str]]:
+    """One of Table 2's four blocks in Markdown rows, every number in the block's one format."""
+    floors = (("naive", "naive floor 2q(k)−q(k−1)"), ("oracle", "oracle floor (true M, H)"),
+              ("lagged", "error of predicting q(k−1)"))
+    ours = {kind: results["robodyn"][kind][split] for kind in ("NIIM", "IIM")}
+    numbers = [v for kind in ours for key in (index, f"{index}_min", f"{index}_max") for v in ours[kind][key]]
+    numbers += [v for kind in ours for v in results["paper"][kind][split][index]]
+    numbers += [v for floor, _ in floors for v in results["floors"][floor][split][index]]
+    fmt = number_format(numbers)
+    rows = []
+    for kind, stats in ours.items():
+        rows.append([f"{kind} paper"] + [fmt(v) for v in results["paper"][kind][split][index]])
+        rows.append([f"{kind} robodyn"] + [f"{fmt(m)} [{fmt(lo)}–{fmt(hi)}]" for m, lo, hi in
+                                           zip(stats[index], stats[f"{index}_min"], stats[f"{index}_max"])])
+    for floor, label in floors:
+        rows.append([label] + [fmt(v) for v in results["floors"][floor][split][index]])
+    return rows
 
 
 def table2_text(results: dict) -> str:
@@ -391,17 +290,12 @@ def report_markdown(results: dict, table: str, *, more: str = "") -> str:
         f"Models trained with seeds 0…{settings['seeds'] - 1}, {settings['epochs']} LM epochs; "
         "our rows are the median over seeds with [min–max].",
         "",
+        summary_markdown(results),
     ]
     for index in INDEXES:
         for split in SPLITS:
-            rows = []
-            for kind in ("NIIM", "IIM"):
-                rows.append([f"{kind} paper"] + [f"{v:.3f}" for v in results["paper"][kind][split][index]])
-                rows.append([f"{kind} robodyn"] + _range_row(results["robodyn"][kind][split], index))
-            for floor, label in (("naive", "naive floor 2q(k)−q(k−1)"), ("oracle", "oracle floor (true M, H)"),
-                                 ("lagged", "error of predicting q(k−1)")):
-                rows.append([label] + [format_number(v) for v in results["floors"][floor][split][index]])
-            sections += [f"## {index.split('_')[0]}, {split}", "", _markdown_table(header, rows), ""]
+            sections += [f"## {index.split('_')[0]}, {split}", "",
+                         _markdown_table(header, _table2_rows(results, split, index)), ""]
     lag = results["findings"]["iim_rows_equal_lagged_error"]
     ref, measured = lag["reference"], lag["measured"]
     sections += [

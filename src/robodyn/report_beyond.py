@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .report import format_number
+from .report_format import number_format
 
 __all__ = ["beyond_markdown"]
 
@@ -27,23 +27,40 @@ def _array(values) -> np.ndarray:
     return np.array([[np.nan if v is None else v for v in row] for row in values], dtype=float)
 
 
-def _median_cells(runs: list[dict], test: str, key: str) -> list[str]:
+def _median_cells(runs: list[dict], test: str, key: str) -> list[tuple]:
+    """Per joint (median,) or (median, min, max) over the runs; [] where none measured it."""
     values = [run.get(test, {}).get(key) for run in runs if run.get(test, {}).get(key) is not None]
     if not values:
         return []
     stack = _array(values)
     median = np.median(stack, axis=0)
     if len(values) == 1:
-        return [format_number(v, 3) for v in median]
-    lo, hi = stack.min(axis=0), stack.max(axis=0)
-    return [f"{format_number(m, 3)} [{format_number(a, 2)}–{format_number(b, 2)}]" for m, a, b in zip(median, lo, hi)]
+        return [(m,) for m in median]
+    return list(zip(median, stack.min(axis=0), stack.max(axis=0)))
 
 
-def _worst(run: dict, test: str, key: str, pick=np.nanmax) -> str:
+def _formatted(rows: list[list]) -> list[list[str]]:
+    """Rows of (label, numbers or tuples of them, or text) -> Markdown cells, every number of
+    the table in one format (:func:`robodyn.report_format.number_format`)."""
+    numbers = [v for row in rows for cell in row[1:] if not isinstance(cell, str)
+               for v in (cell if isinstance(cell, tuple) else (cell,))]
+    fmt = number_format(numbers, digits=3)
+
+    def cell(value) -> str:
+        if isinstance(value, str):
+            return value
+        if isinstance(value, tuple):
+            return fmt(value[0]) if len(value) == 1 else f"{fmt(value[0])} [{fmt(value[1])}–{fmt(value[2])}]"
+        return fmt(value)
+
+    return [[row[0]] + [cell(value) for value in row[1:]] for row in rows]
+
+
+def _worst(run: dict, test: str, key: str, pick=np.nanmax) -> float | str:
     values = run.get(test, {}).get(key)
     if values is None:
         return "–"
-    return format_number(float(pick(np.array([np.nan if v is None else v for v in values], dtype=float))), 3)
+    return float(pick(np.array([np.nan if v is None else v for v in values], dtype=float)))
 
 
 def _per_joint_table(beyond: dict, ctrl: str, test: str, key: str, n: int, floors: bool) -> str:
@@ -57,16 +74,16 @@ def _per_joint_table(beyond: dict, ctrl: str, test: str, key: str, n: int, floor
     if floors:
         floor = beyond["floors"][ctrl][test]
         naive = np.asarray(floor["naive"], dtype=float)
-        rows.append(["naive floor"] + ["1"] * n)
+        rows.append(["naive floor"] + [1.0] * n)
         for name, values in floor.items():
             if name.startswith("oracle_"):
                 rows.append([f"oracle floor, {name[len('oracle_'):]}"]
-                            + [format_number(v, 3) for v in np.asarray(values, dtype=float) / naive])
-    return _table(header, rows)
+                            + list(np.asarray(values, dtype=float) / naive))
+    return _table(header, _formatted(rows))
 
 
 def _multi_step_table(beyond: dict, ctrl: str, test: str) -> str:
-    header = ["model", "M error, data (median)", "M error, random (median)", "M SPD at random q",
+    header = ["model", "M error, data (median)", "M error, random (median)", "M SPD at random q (%)",
               "free run: first joint past 1° (s)", "closed loop: worst joint (deg)",
               "computed torque: worst joint (deg)"]
     rows = []
@@ -77,21 +94,20 @@ def _multi_step_table(beyond: dict, ctrl: str, test: str) -> str:
             m_data = [r.get(test, {}).get("M_rel_error_median") for r in runs]
             m_rand = [r.get(test, {}).get("M_rel_error_random_median") for r in runs]
             spd = first.get(test, {}).get("M_spd_fraction_random")
+            diverged = first.get(test, {}).get("closed_loop_diverged_at_s")
             rows.append([
-                f"{kind}, {d}",
-                format_number(float(np.median(m_data)), 3) if None not in m_data else "–",
-                format_number(float(np.median(m_rand)), 3) if None not in m_rand else "–",
-                "–" if spd is None else f"{100 * spd:.4g}%",
+                f"{kind}, {d}" + (f" (closed loop diverged at {diverged:.2f} s)" if diverged is not None else ""),
+                float(np.median(m_data)) if None not in m_data else "–",
+                float(np.median(m_rand)) if None not in m_rand else "–",
+                "–" if spd is None else 100 * spd,
                 _worst(first, test, "free_run_s", np.nanmin),
-                _worst(first, test, "closed_loop_max_deg") + (
-                    f" (diverged at {first[test]['closed_loop_diverged_at_s']:.2f} s)"
-                    if first.get(test, {}).get("closed_loop_diverged_at_s") is not None else ""),
+                _worst(first, test, "closed_loop_max_deg"),
                 _worst(first, test, "computed_torque_max_deg"),
             ])
-    rows.append(["the true robot (floor)", "0", "0", "100%", "–", _worst({test: floors}, test, "closed_loop_true_deg"),
+    rows.append(["the true robot (floor)", 0.0, 0.0, 100.0, "–", _worst({test: floors}, test, "closed_loop_true_deg"),
                  _worst({test: floors}, test, "computed_torque_true_deg")])
     rows.append(["PD only, no model", "–", "–", "–", "–", "–", _worst({test: floors}, test, "pd_only_deg")])
-    return _table(header, rows)
+    return _table(header, _formatted(rows))
 
 
 def _kinds(beyond: dict) -> dict[str, list[int]]:
@@ -145,15 +161,15 @@ def beyond_markdown(beyond: dict) -> str:
         "samples (it has no period); each optimised excitation; and, for each, the random start it was "
         "optimised from, before optimisation:",
         "",
-        _table(["trajectory", "condition number", "its random start", "optimiser"], [
-            ["paper-train (the paper's line)", format_number(ex["paper_train_line"], 3), "–", "–"],
-            [f"excitation, seed {ex['train']['seed']} (training)", format_number(ex["train"]["condition_number"], 3),
-             format_number(ex["train"]["random_start"], 3),
+        _table(["trajectory", "condition number", "its random start", "optimiser"], _formatted([
+            ["paper-train (the paper's line)", ex["paper_train_line"], "–", "–"],
+            [f"excitation, seed {ex['train']['seed']} (training)", ex["train"]["condition_number"],
+             ex["train"]["random_start"],
              f"{ex['train']['starts']} starts, {ex['train']['wall_time_s']:.1f} s ({ex['train']['stopped']})"],
-            [f"excitation, seed {ex['held_out']['seed']} (held out)",
-             format_number(ex["held_out"]["condition_number"], 3), format_number(ex["held_out"]["random_start"], 3),
+            [f"excitation, seed {ex['held_out']['seed']} (held out)", ex["held_out"]["condition_number"],
+             ex["held_out"]["random_start"],
              f"{ex['held_out']['starts']} starts, {ex['held_out']['wall_time_s']:.1f} s ({ex['held_out']['stopped']})"],
-        ]),
+        ])),
         "",
     ]
     for ctrl in beyond["models"]:

@@ -116,9 +116,10 @@ def predictions_figure(split: str, runs: dict[str, list[dict]], *, floors: tuple
         "file": f"predictions_{split}.png",
         "title": (f"one-step prediction, paper-{split}: {shown} (each network's median seed "
                   f"by {name} averaged over the joints)"),
-        "caption": (f"One-step prediction on paper-{split}: per joint the measured q(k+1) and the predictions "
-                    f"(deg), and the absolute one-step errors (deg, log scale; exact zeros drawn at the axis "
-                    f"floor), of {shown} beside the {' and '.join(floors)} floors. Each network is shown by its "
+        "caption": (f"One-step prediction on paper-{split}: per joint the absolute one-step error "
+                    f"|q̂(k+1) − q(k+1)| (deg, log scale; what lies below the floor marked on each axis is drawn "
+                    f"at it) sample by sample (left) and its mean over 0.1 s windows (right), of {shown} over "
+                    f"the {' and '.join(floors)} floors (wide, light lines). Each network is shown by its "
                     f"median seed: its runs ({pool}) ranked by {name} averaged over the joints on "
                     f"paper-{split}, the middle one (the lower middle one for an even number of runs). The "
                     "tables give per-joint medians, so on one joint the run drawn may differ from its entry."),

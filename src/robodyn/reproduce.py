@@ -12,6 +12,7 @@ import dataclasses
 import os
 import platform
 import shutil
+import sys
 import tempfile
 import time
 from dataclasses import dataclass
@@ -19,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import robots
+from . import interrupt, robots
 from ._version import __version__
 from .beyond import BeyondSettings, run_beyond
 from .control import controller_from_name
@@ -34,8 +35,10 @@ from .paper import DURATION, TABLE2, TP, test_trajectory, train_trajectory
 from .provenance import environment
 from .report import INDEXES, SPLITS, plot_dataset, plot_predictions, report_markdown, table2_text
 from .report_beyond import beyond_markdown
+from .report_beyond_figures import beyond_figures, plot_beyond
 from .report_captions import dataset_figure, predictions_figure
 from .simulation import simulate
+from .stages import StageLog
 
 __all__ = ["ReproductionSettings", "reproduce"]
 
@@ -131,7 +134,9 @@ def reproduce(settings: ReproductionSettings, out_dir, *, progress: bool | None 
     out_dir : path
         The results folder (created if needed).
     progress : bool, optional
-        Progress bar over the fits; default only on a terminal.
+        True: progress bars over the fits (on stderr); False: silence. Default (None): the
+        bars where stderr is a terminal, else one line per stage on stderr with its elapsed
+        time and an estimate of what is left (:mod:`robodyn.stages`).
     n_jobs : int, optional
         Worker processes (scikit-learn's convention); the results do not depend on it.
 
@@ -146,16 +151,36 @@ def reproduce(settings: ReproductionSettings, out_dir, *, progress: bool | None 
     """
     out, staging = _prepare(out_dir)
     try:
-        outcome = _run(settings, staging, progress, n_jobs)
-        _publish(staging, out)
+        with interrupt.temporary(staging):  # removed even if a second signal ends the process
+            outcome = _run(settings, staging, progress, n_jobs)
+            interrupt.check()  # the moves into place are not cut short: stop before them or not at all
+            _publish(staging, out)
     finally:
         if staging.exists():
             shutil.rmtree(staging, ignore_errors=True)
     return outcome
 
 
+#: Each stage's share of a default run's time on 2 cores (the estimate of what is left:
+#: :mod:`robodyn.stages`); issue 21 measured the paper part at 2 min 16 s of 64 min.
+_PAPER_STAGES = (("paper: simulate train and test, score the floors", 0.4),
+                 ("paper: train NIIM and IIM", 2.6), ("paper: figures", 0.5))
+_BEYOND_STAGES = (("second part: optimise two excitations", 3.0), ("second part: simulate", 1.5),
+                  ("second part: floors (the true robot, every protocol)", 0.5), ("second part: fit and evaluate", 91.0))
+_LAST_STAGE = (("write results.json, report.md and figures", 0.5),)
+
+
+def _stage_log(settings: ReproductionSettings, progress: bool | None) -> tuple[StageLog, bool]:
+    """The stage lines and whether the bars show (see :func:`reproduce`'s ``progress``)."""
+    bars = progress if progress is not None else sys.stderr.isatty()
+    stages = _PAPER_STAGES + (_BEYOND_STAGES if settings.beyond is not None else ()) + _LAST_STAGE
+    return StageLog(stages, prefix="robodyn reproduce", enabled=progress is None and not bars), bars
+
+
 def _run(settings: ReproductionSettings, out: Path, progress: bool | None, n_jobs: int | None) -> dict:
     started = time.perf_counter()
+    log, bars = _stage_log(settings, progress)
+    log.start(_PAPER_STAGES[0][0])
     robot = robots.get(settings.robot)
     trajectories = {"train": train_trajectory(), "test": test_trajectory()}
 
@@ -215,10 +240,14 @@ def _run(settings: ReproductionSettings, out: Path, progress: bool | None, n_job
     # Every (model, seed) fit is independent: one per worker process. Whole fits in
     # parallel measured faster than splitting each fit's joints over the cores.
     tasks = [(cls, seed) for cls in (NIIM, IIM) for seed in range(settings.seeds)]
+    log.start(_PAPER_STAGES[1][0], f"{_PAPER_STAGES[1][0]} ({len(tasks)} fits)")
     with progress_bar(total=len(tasks), desc="train NIIM and IIM", unit="fit", leave=False,
-              disable=None if progress is None else not progress) as bar:
-        outcomes = parallel_map(fit_and_score, tasks, n_jobs=n_jobs,
-                                poll=lambda finished: bar.update(finished - bar.n))
+                      disable=not bars) as bar:
+        def advance(finished: int) -> None:
+            bar.update(finished - bar.n)
+            log.advance(finished, len(tasks))
+
+        outcomes = parallel_map(fit_and_score, tasks, n_jobs=n_jobs, poll=advance)
     ours: dict = {}
     fitted: dict = {}
     for (cls, seed), (model, runs) in zip(tasks, outcomes):
@@ -263,23 +292,44 @@ def _run(settings: ReproductionSettings, out: Path, progress: bool | None, n_job
         predictions.update(floor_predictions[split])
         plot_predictions(data[split], predictions, out / entry["file"], title=entry["title"])
 
+    log.start(_PAPER_STAGES[2][0])
     parallel_map(plot_split, SPLITS, n_jobs=n_jobs)
     beyond_text = ""
     if settings.beyond is not None:
-        with progress_bar(total=1, desc="beyond the paper", unit="fit", leave=False,
-                          disable=None if progress is None else not progress) as bar:
-            def advance(done: int, total: int) -> None:
-                bar.total = total
-                bar.update(done - bar.n)
-
-            results["beyond"] = run_beyond(robot, settings.beyond, n_jobs=n_jobs, progress=advance)
+        results["beyond"] = _run_beyond(robot, settings.beyond, n_jobs, log, bars)
         beyond_text = beyond_markdown(results["beyond"])
+        entries = beyond_figures(results["beyond"])
+        figures += entries
+        plot_beyond(results["beyond"], entries, out)
+    log.start(_LAST_STAGE[0][0])
     _check_figures(figures, out)
     report = report_markdown(results, table, more=beyond_text)
     text = dumps_json(results, indent=2)
     atomic_write(out / "results.json", lambda f: f.write(text), text=True)
     atomic_write(out / "report.md", lambda f: f.write(report), text=True)
+    log.finish()
     return {"results": results, "table": table}
+
+
+def _run_beyond(robot, settings: BeyondSettings, n_jobs: int | None, log: StageLog, bars: bool) -> dict:
+    """The second part, its stages announced; its bar counts the finished fits only."""
+    bar = None
+
+    def stage(key: str, text: str | None = None) -> None:
+        log.start(f"second part: {key}", None if text is None else f"second part: {text}")
+
+    def advance(done: int, total: int) -> None:
+        nonlocal bar
+        if bar is None:  # made when the fits begin: the stages before are not fits
+            bar = progress_bar(total=total, desc="beyond the paper", unit="fit", leave=False, disable=not bars)
+        bar.update(done - bar.n)
+        log.advance(done, total)
+
+    try:
+        return run_beyond(robot, settings, n_jobs=n_jobs, progress=advance, stage=stage)
+    finally:
+        if bar is not None:
+            bar.close()
 
 
 def _check_figures(figures: list[dict], out: Path) -> None:

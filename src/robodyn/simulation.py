@@ -17,6 +17,7 @@ from .progress import progress_bar
 
 from ._version import __version__
 from .data import Dataset
+from . import interrupt
 from .errors import SettingsError, SimulationError
 
 #: Most samples one simulation makes (10⁷: 28 hours at 100 Hz, 1.4 GB of q, τ and q̇ for 6 joints).
@@ -208,6 +209,7 @@ def simulate(
     # Overflow on the way to divergence is detected and reported below, not warned about.
     with np.errstate(over="ignore", invalid="ignore"):
         for k in bar:
+            interrupt.check()  # between samples: the record is never handed back half built
             tau = np.asarray(controller.torque(t[k], q, qd, q_ref[k], qd_ref[k], qdd_ref[k]), dtype=float)
             if tau.shape != (robot.n,):
                 raise SettingsError(f"the controller returned a torque of shape {tau.shape}; expected ({robot.n},)")
@@ -233,6 +235,7 @@ def simulate(
     info = {
         "robodyn_version": __version__,
         "robot": robot.describe(),
+        "robot_identity": _identity(robot),
         "controller": controller.describe(),
         "trajectory": trajectory.describe(),
         "Tp": Tp,
@@ -249,3 +252,10 @@ def simulate(
     if meta:
         info.update(meta)
     return Dataset(t=t, q=q_log, tau=tau_log, meta=info)
+
+
+def _identity(robot) -> dict:
+    """The robot's own name, n and joint names (:func:`robodyn.robot_match.identity`)."""
+    from .robot_match import identity
+
+    return identity(robot)

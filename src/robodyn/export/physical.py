@@ -12,20 +12,23 @@ A :class:`~robodyn.models.rigid_body.RigidBody` identifies only the base paramet
     every body's pseudo-inertia J_i ⪰ ε m_s,i T²,  armature, viscous, Coulomb ≥ 0,
 
 with D dividing each parameter by its scale (:mod:`.priors`: m_s, m_s l, m_s l² per body,
-l the mean link length), T = diag(l, l, l, 1) and ε = :data:`~.solver.MARGIN` (a margin
+l the mean link length), T = diag(l, l, l, 1) and ε =
+:data:`~robodyn.identification.consistent.MARGIN` (a margin
 that keeps every J definite after rounding and decimal output). W is the R factor of the
 base regressor at seeded random states of the structural base's box, normalised so that
 ``‖W e‖`` is the relative RMS torque of a base error e, ``‖Y_b e‖ / ‖Y_b π_b‖``
 (:attr:`PhysicalParameters.base_residual`). Base parameters the data did not excite
 (infinite ``base_std_``) are left out of W: the prior sets them.
 
-The problem is convex (J is linear in π), and :mod:`.solver` solves it by a barrier method
-with infeasible-start Newton steps for the equality; when the equality cannot be met, the
+The problem is convex (J is linear in π): the identification's own solver solves it
+(:func:`robodyn.identification.consistent.nearest_consistent`, an SDP by cvxpy and
+Clarabel, the equality exact through its null space); when the equality cannot be met, the
 identified base set is not itself consistent (``identified_consistent`` False) and the
-answer is the consistent set of least torque mismatch, the prior only breaking ties. (A
-log-Cholesky chart of each J, Rucker and Wensing 2022, also keeps every body consistent,
-but the nearest set often lies on the boundary of the cone, which such a chart reaches only
-at infinity: in trials its least-squares solves stalled there.)
+answer is the consistent set of least torque mismatch, the prior only breaking ties.
+
+A model identified consistently (``RigidBody(consistent=True)``, the default for a URDF
+robot) already holds a consistent standard set with its base parameters: without an
+explicit prior, that set is the answer (prior ``"fit"``).
 
 Priors (:mod:`.priors`): ``"robot"``, the robot's own parameters (a URDF's inertials, motor
 inertia and friction as loaded), the default for a URDF robot; ``"neutral"``, the default
@@ -42,14 +45,15 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import SettingsError
-from . import priors, solver
-from .pseudo_inertia import pseudo_inertia
+from ..identification.consistent import is_consistent, nearest_consistent
+from ..models.rigid_body_consistent import FREE_KINDS
+from . import priors
+from ..identification.pseudo_inertia import pseudo_inertia
 
 __all__ = ["PhysicalParameters", "physical_parameters"]
 
 #: Seed and count of the states of W (the box is the structural base's).
 STATES_SEED, MIN_STATES = 0xE4907, 200
-_DRIVE = ("armature", "viscous", "coulomb", "coulomb_offset")
 _FIX = "fix: export a RigidBody model (robodyn train --model rigid-body)"
 
 
@@ -76,11 +80,12 @@ class PhysicalParameters:
     identified_consistent : bool
         Whether the identified π_b itself is the image of a consistent set.
     prior : str
-        ``"robot"``, ``"neutral"`` or ``"given"``.
+        ``"robot"``, ``"neutral"``, ``"given"`` or ``"fit"`` (the model's own consistent set).
     prior_distance : float
         RMS of D (π − π₀): deviation from the prior in units of the parameters' scales.
-    newton_steps : int
-        Newton steps of the barrier method, in all.
+    method : str
+        How the set was found: ``"fit"``, ``"closed form"`` (the projection of the prior was
+        consistent) or the conic solver's status.
     """
 
     names: tuple[str, ...]
@@ -93,7 +98,7 @@ class PhysicalParameters:
     identified_consistent: bool
     prior: str
     prior_distance: float
-    newton_steps: int
+    method: str
 
     @property
     def vector(self) -> NDArray[np.float64]:
@@ -142,13 +147,9 @@ def _rigid_body(model: Any):
 
 def _columns(model, robot) -> tuple[list[str], list[str]]:
     """The model's p column names and its switched-on drive kinds."""
-    from ..identification.regressor import parameter_names, pinocchio_model
+    from ..models.rigid_body_consistent import DRIVE_KINDS
 
-    names = parameter_names(robot, armature=bool(model.armature), viscous=bool(model.viscous),
-                            coulomb=bool(model.coulomb))
-    if model.coulomb_offset:
-        names += [f"{j}.coulomb_offset" for j in list(pinocchio_model(robot).names)[1:]]
-    return names, [k for k in _DRIVE if getattr(model, k)]
+    return model._columns(robot), [k for k in DRIVE_KINDS if getattr(model, k, False)]
 
 
 def _states(n: int, p: int) -> tuple[NDArray[np.float64], ...]:
@@ -162,17 +163,8 @@ def _states(n: int, p: int) -> tuple[NDArray[np.float64], ...]:
 
 def _regressor(model, pin_model, states) -> NDArray[np.float64]:
     """The model's full regressor (N, n, p) at (q, q̇, q̈) states (N, n) each."""
-    from ..identification.regressor import regressor_batch
-
     q, qd, qdd = states
-    Y = regressor_batch(pin_model, pin_model.createData(), q, qd, qdd,
-                        (bool(model.armature), bool(model.viscous), bool(model.coulomb)))
-    if model.coulomb_offset:
-        extra = np.zeros(Y.shape[:2] + (pin_model.nv,))
-        diag = np.arange(pin_model.nv)
-        extra[:, diag, diag] = np.abs(np.sign(qd))
-        Y = np.concatenate([Y, extra], axis=2)
-    return Y
+    return model._regress(pin_model, pin_model.createData(), q, qd, qdd)
 
 
 def physical_parameters(model: Any, *, prior: Any = None) -> PhysicalParameters:
@@ -222,18 +214,24 @@ def physical_parameters(model: Any, *, prior: Any = None) -> PhysicalParameters:
     massless = pi0[: 10 * nb: 10].max() <= 0  # then the neutral prior's mass sets the scales
     fallback = float(priors.neutral_prior(model, pin_model, states[0][:50], 0)[0]) if massless else 1.0
     scale = priors.scales(pi0, nb, n, kinds, length, fallback)
-    bounded = np.concatenate([np.zeros(10 * nb, bool)] + [np.full(n, k != "coulomb_offset") for k in kinds])
+    bounded = np.concatenate([np.zeros(10 * nb, bool)] + [np.full(n, k not in FREE_KINDS) for k in kinds])
     z0 = pi0 / scale
-    solution = solver.nearest(z0, priors.strictly_feasible(z0, nb, bounded), W @ K[excited] * scale,
-                              W @ target, nb, bounded)
-    pi = solution.z * scale
+    own = (getattr(model, "consistent_", None) is not None and prior is None  # (a file's claim is checked)
+           and is_consistent(model.full_parameters_ / scale, nb, bounded, 0.0)
+           and np.allclose(K @ model.full_parameters_, model.base_parameters_, rtol=1e-9,
+                           atol=1e-12 * float(np.abs(model.base_parameters_).max())))
+    if own:  # identified consistently: its own set has its base parameters
+        pi, met, method, prior_kind = model.full_parameters_.copy(), True, "fit", "fit"
+    else:
+        z, met, method = nearest_consistent(W @ K[excited] * scale, W @ target, z0, nb, bounded)
+        pi = z * scale
     error = np.zeros(base.rank)
     error[excited] = K[excited] @ pi - target
+    mismatch = float(np.linalg.norm(W @ (K[excited] @ pi - target)))
     start = np.cumsum([10 * nb] + [n] * len(kinds))
     return PhysicalParameters(
         names=tuple(names), body_names=tuple(names[10 * i].rsplit(".", 1)[0] for i in range(nb)),
         joint_names=tuple(list(pin_model.names)[1:]), standard=pi[: 10 * nb].reshape(nb, 10),
         drive={k: pi[start[i]:start[i] + n].copy() for i, k in enumerate(kinds)},
-        base_residual=solution.mismatch, base_error=error, identified_consistent=solution.met,
-        prior=prior_kind, prior_distance=float(np.sqrt(np.mean((solution.z - z0) ** 2))),
-        newton_steps=solution.newton_steps)
+        base_residual=mismatch, base_error=error, identified_consistent=met,
+        prior=prior_kind, prior_distance=float(np.sqrt(np.mean((pi / scale - z0) ** 2))), method=method)

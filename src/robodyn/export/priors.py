@@ -12,7 +12,10 @@ origin (kg·m²); per joint armature (kg·m²), viscous (N·m·s/rad), Coulomb (
   over seeded states (M̂ the identified inertia); no armature and no friction.
 
 Scales: body i's mass scale ``m_s = max(m₀ᵢ, m₀_max / 10)`` and the length l give
-``(m_s, m_s l ×3, m_s l² ×6)``; armature ``m_s l²`` of the joint's body, friction 1.
+``(m_s, m_s l ×3, m_s l² ×6)``; armature ``m_s l²`` of the joint's body; friction and
+offsets ``m_s g l`` (N·m, g = 9.81 m/s²: the body's gravity torque; N·m·s/rad per 1 rad/s
+for viscous), so that a prior of no friction pulls a real drive's friction no harder than
+its inertials.
 """
 
 from __future__ import annotations
@@ -23,9 +26,12 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import SettingsError
-from .pseudo_inertia import from_pseudo_inertia, pseudo_inertia
+from ..identification.pseudo_inertia import from_pseudo_inertia
 
-__all__ = ["link_geometry", "neutral_prior", "resolve_prior", "scales", "strictly_feasible"]
+#: m/s², the torque scale's gravity.
+STANDARD_GRAVITY = 9.81
+
+__all__ = ["link_geometry", "neutral_prior", "resolve_prior", "scales"]
 
 
 def link_geometry(pin_model: Any) -> tuple[list[NDArray[np.float64]], float]:
@@ -102,16 +108,5 @@ def scales(prior: NDArray[np.float64], nb: int, n: int, kinds: list[str], length
     top = masses.max() if masses.max() > 0 else fallback_mass
     m_s = np.maximum(masses, 0.1 * top)
     body = np.outer(m_s, [1.0, length, length, length] + [length**2] * 6).ravel()
-    drive = [m_s * length**2 if k == "armature" else np.ones(n) for k in kinds]
+    drive = [m_s * length**2 if k == "armature" else m_s * STANDARD_GRAVITY * length for k in kinds]
     return np.concatenate([body, *drive])
-
-
-def strictly_feasible(z: NDArray[np.float64], nb: int, bounded: NDArray[np.bool_]) -> NDArray[np.float64]:
-    """Scaled parameters made strictly consistent: every body's scaled pseudo-inertia with
-    its eigenvalues raised to at least 0.01, bounded entries to at least 0.001."""
-    z = np.array(z, dtype=float)
-    for i in range(nb):
-        w, V = np.linalg.eigh(pseudo_inertia(z[10 * i:10 * i + 10]))
-        z[10 * i:10 * i + 10] = from_pseudo_inertia((V * np.maximum(w, 0.01)) @ V.T)
-    z[bounded] = np.maximum(z[bounded], 1e-3)
-    return z

@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .. import interrupt
 from ..errors import SettingsError
 from .fourier import ExcitationLimits, FourierTrajectory, fourier_basis
 
@@ -119,6 +120,7 @@ def episodes_condition_number(robot, trajectories: list[FourierTrajectory], limi
     base = structural_base(robot, limits)
     rows = []
     for trajectory in trajectories:
+        interrupt.check()  # thousands of episodes take a while: stop between them on a request
         q, qd, qdd = trajectory.evaluate(np.arange(samples) * trajectory.period / samples)
         rows.append(base.select(regressor(robot, q, qd, qdd)))
     return condition_number(np.concatenate(rows, axis=0))

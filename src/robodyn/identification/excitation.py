@@ -22,6 +22,7 @@ import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 from scipy.optimize import minimize
 
+from .. import interrupt
 from ..errors import SettingsError
 from ..parallel import single_threaded_blas
 from ..robots.base import Robot
@@ -55,6 +56,10 @@ __all__ = [
     "structural_base",
     "trajectory_condition_number",
 ]
+
+#: Optimiser starts of :func:`optimise_excitation` (and ``robodyn excite``) by default: a
+#: fixed number, so that the same seed gives the same excitation on any machine.
+DEFAULT_STARTS = 8
 
 
 def structural_base(
@@ -272,9 +277,9 @@ def optimise_excitation(
     period: float = 10.0,
     samples: int = 100,
     eval_samples: int = 1000,
-    starts: int = 16,
+    starts: int = DEFAULT_STARTS,
     seed: int = 0,
-    time_budget: float | None = 60.0,
+    time_budget: float | None = None,
     max_iter: int = 200,
     armature: bool = True,
     viscous: bool = True,
@@ -305,8 +310,8 @@ def optimise_excitation(
     if needed, checked on a fine grid with a Bernstein margin; in practice it shrinks
     nothing or a few per cent), and its condition number is measured on `eval_samples`
     samples. q0 is free (the starts centre the motion in the box). Each start is a
-    local optimum (35–56 for the PUMA); more starts buy a little (16 starts: 35–39 in
-    15–20 s, one core).
+    local optimum (35–56 for the PUMA); more starts buy a little (PUMA, seed 0: 8 starts
+    39.0 in 20 s of CPU, 16 starts 38.2 in 66 s, one core, 2026-12-22).
 
     Parameters
     ----------
@@ -327,9 +332,11 @@ def optimise_excitation(
     seed : int
         Seed of the starts (the base is found from :func:`structural_base`'s default seed).
     time_budget : float or None
-        s of wall time; no new start begins after it and a running one stops early. None:
-        no limit. Within the budget the result depends on `seed` only (BLAS runs on one
-        thread, so the floating-point sums do not depend on the machine's threads).
+        s of wall time; no new start begins after it and a running one stops early. None
+        (the default): no limit, and the result depends on `seed` and `starts` only (BLAS
+        runs on one thread, so the floating-point sums do not depend on the machine's
+        threads). A budget makes the result depend on the machine's speed and load: how
+        many starts finish in time.
     max_iter : int
         SLSQP iterations per start.
     armature, viscous, coulomb : bool
@@ -374,6 +381,7 @@ def optimise_excitation(
         constraint = {"type": "ineq", "fun": lambda x: A2 @ x + b2, "jac": lambda x: A2}
 
         def stop_at_deadline(intermediate_result: Any) -> None:
+            interrupt.check()  # a stop request ends the optimisation between iterations
             if time.perf_counter() > deadline:
                 raise StopIteration
 
@@ -381,6 +389,7 @@ def optimise_excitation(
         records: list[dict[str, Any]] = []
         reason = "all starts done"
         for start in range(starts):
+            interrupt.check()
             if start > 0 and time.perf_counter() > deadline:
                 reason = "time budget reached"
                 break

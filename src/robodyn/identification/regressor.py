@@ -6,8 +6,8 @@ vector ``pi`` holds, per body, Pinocchio's 10 standard parameters in Pinocchio's
 inertia about the joint frame's origin ``I_xx, I_xy, I_yy, I_xz, I_yz, I_zz`` (kg·m²),
 then, per joint and each switchable, the armature (kg·m², column ``qdd_j``), the viscous
 coefficient (N·m·s/rad, column ``qd_j``) and the symmetric Coulomb torque (N·m, column
-``sign(qd_j)``). With the friction convention of :mod:`robodyn.robots.base`,
-``tau = M qdd + C qd + G - F(qd)`` and ``F = -(viscous qd + coulomb sign(qd))``, so the
+``sign(qd_j)``). With the friction convention of :mod:`robodyn.dynamics`,
+``tau = M qdd + C qd + G + F(qd)`` and ``F = viscous qd + coulomb sign(qd)``, so the
 friction columns enter with a plus sign.
 
 Pinocchio evaluates one sample per call: the batch is a Python loop over samples that

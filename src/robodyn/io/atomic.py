@@ -26,6 +26,7 @@ from contextlib import contextmanager, suppress
 from pathlib import Path
 from typing import IO, Any
 
+from robodyn import interrupt
 from robodyn.errors import OutputError, RobodynError
 
 __all__ = ["check_writable", "check_name_length", "atomic_write", "atomic_path"]
@@ -245,9 +246,11 @@ def atomic_path(path: str | os.PathLike[str]) -> Iterator[Path]:
     fd, tmp = _create_temp(target)
     os.close(fd)
     try:
-        yield tmp
-        _fsync_file(tmp)
-        os.replace(tmp, target)
+        with interrupt.temporary(tmp):  # removed even if a second signal ends the process
+            yield tmp
+            _fsync_file(tmp)
+            interrupt.check()  # after a stop request no output is put in place, however complete
+            os.replace(tmp, target)
     except BaseException as exc:
         err = _fail(tmp, target, exc)
         if err is exc:

@@ -4,13 +4,14 @@ Units: SI and radians: ``t`` in s, ``q`` in rad, ``tau`` in N·m.
 
 ``.npz``
     Keys ``t`` (N,), ``q`` (N, n), ``tau`` (N, n), real numbers, and ``meta``, a JSON object
-    stored as a 0-d text array (optional on reading). The archive is read by
+    stored as a 0-d text array (optional on reading); optional ``qd`` (N, n), the measured
+    velocity in rad/s. The archive is read by
     :func:`robodyn.io.npz.read_npz`: shapes, dtypes and sizes are checked from the ``.npy``
     headers before any array is inflated, object (pickled) arrays are refused, other keys
     are never read.
 ``.csv``
     UTF-8, comma separated, one row per sample, header exactly ``t,q1,…,qn,tau1,…,taun``,
-    SI units, values written with ``%.17g`` so that a round trip is exact. Lines starting
+    or ``t,q1,…,qn,tau1,…,taun,qd1,…,qdn`` with the measured velocity (rad/s), SI units, values written with ``%.17g`` so that a round trip is exact. Lines starting
     with ``#`` are comments and blank lines are skipped. A comment line ``# meta: {json}``
     before the header holds ``meta`` (robodyn writes it as the first line). The loader
     option ``degrees=True`` reads the ``q`` columns in degrees. Files over
@@ -49,23 +50,27 @@ _DESCRIPTION = {
     "t": "the time stamps, shape (N,) in s",
     "q": "the joint positions, shape (N, n) in rad",
     "tau": "the joint torques, shape (N, n) in N·m",
+    "qd": "the measured joint velocities, shape (N, n) in rad/s",
 }
 _EXPECT = {
     "t": ExpectedArray("iuf", ("N",), what=_DESCRIPTION["t"]),
     "q": ExpectedArray("iuf", ("N", "n"), what=_DESCRIPTION["q"]),
     "tau": ExpectedArray("iuf", ("N", "n"), what=_DESCRIPTION["tau"]),
+    "qd": ExpectedArray("iuf", ("N", "n"), required=False, what=_DESCRIPTION["qd"]),
     "meta": ExpectedArray("US", (), required=False, what="meta=numpy.array(json.dumps(meta))"),
 }
 
 
 @dataclass(frozen=True)
 class RawDataset:
-    """What a dataset file holds, before validation: t (N,), q (N, n), tau (N, n), meta."""
+    """What a dataset file holds, before validation: t (N,), q (N, n), tau (N, n), meta, and
+    qd (N, n) or None."""
 
     t: np.ndarray
     q: np.ndarray
     tau: np.ndarray
     meta: dict[str, Any]
+    qd: np.ndarray | None = None
 
 
 def _one_line(text: object) -> str:
@@ -91,21 +96,24 @@ def read_npz_dataset(path: Path, source: str) -> RawDataset:
         value = arrays["meta"][()]
         text = value.decode("utf-8", "replace") if isinstance(value, bytes) else str(value)
         meta = validate_dataset_meta(parse_json_object(text, source=source, where="key 'meta'"), source)
-    return RawDataset(arrays["t"], arrays["q"], arrays["tau"], meta)
+    return RawDataset(arrays["t"], arrays["q"], arrays["tau"], meta, arrays.get("qd"))
 
 
-def write_npz(path: str | os.PathLike[str], t, q, tau, meta_json: str) -> None:
-    """Write a dataset ``.npz`` (keys ``t``, ``q``, ``tau``, ``meta``) atomically."""
+def write_npz(path: str | os.PathLike[str], t, q, tau, meta_json: str, qd=None) -> None:
+    """Write a dataset ``.npz`` (keys ``t``, ``q``, ``tau``, ``meta``; ``qd`` if given) atomically."""
+    extra = {} if qd is None else {"qd": qd}
+
     def write(f: IO[bytes]) -> None:
-        np.savez(f, t=t, q=q, tau=tau, meta=np.array(meta_json))
+        np.savez(f, t=t, q=q, tau=tau, meta=np.array(meta_json), **extra)
 
     atomic_write(path, write)
 
 
-def write_csv(path: str | os.PathLike[str], t, q, tau, meta_json: str) -> None:
-    """Write a dataset ``.csv`` (``# meta:`` line, header, ``%.17g`` rows) atomically."""
-    header = ",".join(csv_header(q.shape[1]))
-    table = np.column_stack([t, q, tau])
+def write_csv(path: str | os.PathLike[str], t, q, tau, meta_json: str, qd=None) -> None:
+    """Write a dataset ``.csv`` (``# meta:`` line, header, ``%.17g`` rows; the ``qd``
+    columns last, if given) atomically."""
+    header = ",".join(csv_header(q.shape[1], qd is not None))
+    table = np.column_stack([t, q, tau] + ([] if qd is None else [qd]))
 
     def write(f: IO[str]) -> None:
         f.write(f"# meta: {meta_json}\n")
@@ -115,11 +123,13 @@ def write_csv(path: str | os.PathLike[str], t, q, tau, meta_json: str) -> None:
     atomic_write(path, write, text=True)
 
 
-def csv_header(n: int) -> list[str]:
-    return ["t"] + [f"q{j}" for j in range(1, n + 1)] + [f"tau{j}" for j in range(1, n + 1)]
+def csv_header(n: int, velocity: bool = False) -> list[str]:
+    """``t,q1..qn,tau1..taun`` (and ``qd1..qdn`` with ``velocity``)."""
+    names = ["t"] + [f"q{j}" for j in range(1, n + 1)] + [f"tau{j}" for j in range(1, n + 1)]
+    return names + ([f"qd{j}" for j in range(1, n + 1)] if velocity else [])
 
 
-_CSV_NAME = re.compile(r"t|q[1-9][0-9]*|tau[1-9][0-9]*")
+_CSV_NAME = re.compile(r"t|q[1-9][0-9]*|tau[1-9][0-9]*|qd[1-9][0-9]*")
 
 
 _PLAIN_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_.\[\] -]{0,39}")
@@ -133,9 +143,10 @@ def _column_name(name: str) -> str:
     return f"of {len(name)} characters that is no column name"
 
 
-def _check_csv_header(names: list[str], source: str, lineno: int) -> int:
-    """Check the header is exactly ``t,q1..qn,tau1..taun``; return n."""
-    fix = "fix: the header must be exactly t,q1,...,qn,tau1,...,taun (SI units)"
+def _check_csv_header(names: list[str], source: str, lineno: int) -> tuple[int, bool]:
+    """Check the header is exactly ``t,q1..qn,tau1..taun[,qd1..qdn]``; return n and whether
+    the velocity columns are there."""
+    fix = "fix: the header must be exactly t,q1,...,qn,tau1,...,taun (SI units; qd1,...,qdn may follow)"
     where = f"header (line {lineno})"
     for j, name in enumerate(names):
         if not name:
@@ -153,14 +164,17 @@ def _check_csv_header(names: list[str], source: str, lineno: int) -> int:
     if "t" not in first:
         raise DataError(f"{source}: {where}: missing column 't'; {fix}")
     counts = {}
-    for prefix in ("q", "tau"):
+    for prefix in ("q", "tau", "qd"):
         idx = [int(name[len(prefix):]) for name in names if re.fullmatch(prefix + r"[0-9]+", name)]
         top = max(idx, default=0)
-        for j in range(1, max(top, 1) + 1):
+        for j in range(1, (top if prefix == "qd" else max(top, 1)) + 1):
             if f"{prefix}{j}" not in first:
                 raise DataError(f"{source}: {where}: missing column '{prefix}{j}'; {fix}")
         counts[prefix] = top
-    n_q, n_tau = counts["q"], counts["tau"]
+    n_q, n_tau, velocity = counts["q"], counts["tau"], counts["qd"] > 0
+    if velocity and counts["qd"] != n_q:
+        raise DataError(f"{source}: {where}: columns q1..q{n_q} but qd1..qd{counts['qd']}; fix: give one "
+                        "velocity column per joint, or none")
     if n_q != n_tau:
         short = "tau" if n_tau < n_q else "q"
         raise DataError(
@@ -168,12 +182,12 @@ def _check_csv_header(names: list[str], source: str, lineno: int) -> int:
             f"(missing column '{short}{min(n_q, n_tau) + 1}'); fix: give one torque column "
             "per joint, header t,q1,...,qn,tau1,...,taun"
         )
-    for j, (got, want) in enumerate(zip(names, csv_header(n_q))):
+    for j, (got, want) in enumerate(zip(names, csv_header(n_q, velocity))):
         if got != want:
             raise DataError(
                 f"{source}: {where}: column {j + 1} is '{got}' but must be '{want}'; {fix}"
             )
-    return n_q
+    return n_q, velocity
 
 
 def _diagnose_csv_rows(
@@ -251,7 +265,7 @@ def read_csv(path: Path, source: str, degrees: bool = False) -> RawDataset:
             "t,q1,...,qn,tau1,...,taun followed by one row per sample"
         )
     names = [name.strip() for name in header[1].split(",")]
-    n = _check_csv_header(names, source, header[0])
+    n, velocity = _check_csv_header(names, source, header[0])
 
     if rows:
         try:
@@ -269,7 +283,9 @@ def read_csv(path: Path, source: str, degrees: bool = False) -> RawDataset:
 
     t = table[:, 0]
     q = table[:, 1 : 1 + n]
-    tau = table[:, 1 + n :]
+    tau = table[:, 1 + n : 1 + 2 * n]
+    qd = table[:, 1 + 2 * n :] if velocity else None
     if degrees:
         q = np.deg2rad(q)
-    return RawDataset(t, q, tau, validate_dataset_meta(meta, source))
+        qd = None if qd is None else np.deg2rad(qd)
+    return RawDataset(t, q, tau, validate_dataset_meta(meta, source), qd)

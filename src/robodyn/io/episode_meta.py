@@ -15,7 +15,7 @@ import numpy as np
 
 from ..errors import DataError
 
-__all__ = ["RESERVED_META", "episode_starts"]
+__all__ = ["RESERVED_META", "effort_joint_indices", "episode_starts"]
 
 
 #: Meta keys that describe the episodes themselves (never taken from an episode's own meta).
@@ -46,3 +46,20 @@ def episode_starts(meta: Mapping[str, Any], N: int, source: str) -> tuple[int, .
         raise DataError(f"{source}: meta['episode_meta'] is not one object per episode ({len(starts)}); fix: give "
                         "a list of objects, one per entry of meta['episodes'], or remove it")
     return tuple(int(v) for v in starts)
+
+
+def effort_joint_indices(meta: Mapping[str, Any], n: int, source: str) -> np.ndarray:
+    """The joints whose torque is recorded: ``meta["effort_joints"]`` (sorted 0-based
+    indices, at least one, each below n), or every joint 0 … n−1 when absent; checked,
+    errors name ``source``."""
+    chosen = meta.get("effort_joints")
+    if chosen is None:
+        return np.arange(n)
+    ok = (isinstance(chosen, (list, tuple)) and 1 <= len(chosen) <= n
+          and all(isinstance(v, (int, np.integer)) and not isinstance(v, bool) and 0 <= v < n for v in chosen)
+          and all(b > a for a, b in zip(chosen[:-1], chosen[1:])))
+    if not ok:
+        raise DataError(f"{source}: meta['effort_joints'] = {str(chosen)[:60]} is not a list of joint indices "
+                        f"(sorted, 0-based, below n = {n}); fix: list the joints whose effort is recorded, or "
+                        "remove the key (all joints)")
+    return np.asarray(chosen, dtype=np.intp)

@@ -220,6 +220,7 @@ DATASET_META_KEYS: dict[str, tuple[type | str, dict[str, Any]]] = {
     "measurement": (dict, {}), "source": (str, {}), "preset": (str, {}),
     "controller_name": (str, {}), "robodyn_version": (str, {}),
     "episodes": ("int-list", {"minimum": 0, "increasing": True}),
+    "effort_joints": ("int-list", {"minimum": 0, "increasing": True}),
 }
 _NAMED = ("robot", "controller", "trajectory")
 
@@ -232,7 +233,8 @@ def validate_dataset_meta(meta: object, source: str) -> dict[str, Any]:
     ``trajectory`` (an object with a string ``kind``, or a name), ``Tp`` and ``T``
     (numbers > 0, s), ``seed`` (integer ≥ 0), ``substeps`` (integer ≥ 1), ``measurement``
     (object), ``source``, ``preset``, ``controller_name``, ``robodyn_version`` (strings),
-    ``episodes`` (strictly increasing integers ≥ 0: the first sample of each episode).
+    ``episodes`` (strictly increasing integers ≥ 0: the first sample of each episode),
+    ``effort_joints`` (strictly increasing integers ≥ 0: the joints whose torque is recorded).
 
     Returns
     -------

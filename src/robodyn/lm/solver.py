@@ -15,6 +15,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.linalg import lapack
 
+from .. import interrupt
 from ..errors import SettingsError
 from .problems import FloatArray, LeastSquaresProblem
 from .settings import MU_FLOOR, LMSettings, StopReason
@@ -180,6 +181,7 @@ def _damping_search(calls: _Calls, s: LMSettings, w, loss, mu, JtJ, Jte, active:
     searching = active.copy()
     accepted = np.zeros(active.shape, dtype=bool)
     while searching.any():
+        interrupt.check()  # a stop request ends the fit between trials, never inside one
         idx = np.flatnonzero(searching)
         dw, ok = _damped_steps(JtJ, Jte, mu[idx], idx)
         better = np.zeros(idx.size, dtype=bool)
@@ -287,6 +289,9 @@ def levenberg_marquardt(
         If ``w0`` is not a finite (B, P) array matching the problem, if the problem
         returns arrays of the wrong shape, or if the initial loss or normal equations are
         not finite.
+    robodyn.interrupt.Interrupted
+        At the start of an epoch or damping trial after a stop request (the command line's
+        SIGINT/SIGTERM handlers, :mod:`robodyn.interrupt`).
     """
     w = _check_inputs(problem, w0, settings, validation, callback)
     B, P = w.shape
@@ -313,6 +318,7 @@ def levenberg_marquardt(
         val_history = [vloss.copy()]
 
     for epoch in range(s.epochs + 1):
+        interrupt.check()
         for reason, holds in _stop_tests(s, epoch, loss, mu, Jte, book):
             stopping = active & holds
             for b in np.flatnonzero(stopping):

@@ -5,8 +5,8 @@ Units: the mapping's units in the file; SI and radians out (t s, q rad, τ N·m)
 Format. UTF-8 text (a BOM is skipped); lines starting with ``#`` and blank lines are
 skipped anywhere; the first other line is the header. The delimiter is the one of
 ``,`` ``;`` and tab that occurs most often in the header. Names may be quoted (``"time"``).
-Only the mapped columns are converted; the others may hold anything (text, empty cells),
-and rows may be longer than the header. Numbers are plain decimals (``nan`` is read, and
+Only the mapped columns are converted; the others may hold anything (text, empty cells,
+``#``: a ``#`` inside a row is data, not a comment), and rows may be longer than the header. Numbers are plain decimals (``nan`` is read, and
 then refused with its column named).
 
 Time. Numbers are parsed as float64 and the first stamp is subtracted afterwards, so Unix
@@ -129,7 +129,14 @@ def _diagnose(path: Path, source: str, delimiter: str, header_line: int, names: 
                      "numbers, one value per header column")
 
 
-def read_csv_log(path: str | os.PathLike[str], mapping: ColumnMapping) -> RawLog:
+def _data_lines(f: IO[str]):
+    """The lines after the header, without the comment lines (``#`` first): a ``#`` inside a
+    row is a cell's text, which ``loadtxt(comments="#")`` would cut the row at."""
+    return (line for line in f if not line.lstrip().startswith("#"))
+
+
+def read_csv_log(path: str | os.PathLike[str], mapping: ColumnMapping, *, joints=None,
+                 effort_joints=None) -> RawLog:
     """Read a CSV log's mapped columns (see the module docstring).
 
     Parameters
@@ -137,12 +144,16 @@ def read_csv_log(path: str | os.PathLike[str], mapping: ColumnMapping) -> RawLog
     path : str or os.PathLike
         The file.
     mapping : ColumnMapping
-        Which columns are t, q, τ, and their units.
+        Which columns are t, q, τ (and q̇), and their units.
+    joints, effort_joints : sequence of str, optional
+        The joints' names for ``{name}`` patterns; the joints whose effort is recorded
+        (:meth:`ColumnMapping.resolve`).
 
     Returns
     -------
     RawLog
-        ``t`` (N,) s from the first sample, ``q`` (N, n) rad, ``tau`` (N, n) N·m.
+        ``t`` (N,) s from the first sample, ``q`` (N, n) rad, ``tau`` (N, n) N·m (0.0 for a
+        joint without effort), ``qd`` (N, n) rad/s if mapped.
 
     Raises
     ------
@@ -156,14 +167,14 @@ def read_csv_log(path: str | os.PathLike[str], mapping: ColumnMapping) -> RawLog
     try:
         with _open(p, source) as f:
             names, delimiter, header_line = _header(f, source)
-            cols = mapping.resolve(names, source=source)
+            cols = mapping.resolve(names, source=source, joints=joints, effort_joints=effort_joints)
             try:
                 with warnings.catch_warnings():
                     # an empty table is refused below, with the file named
                     warnings.filterwarnings("ignore", "loadtxt: input contained no data", UserWarning)
                     # no max_rows: loadtxt would allocate that many rows up front
-                    table = np.loadtxt(f, delimiter=delimiter, usecols=cols.indices, dtype=np.float64,
-                                       comments="#", quotechar='"', ndmin=2)
+                    table = np.loadtxt(_data_lines(f), delimiter=delimiter, usecols=cols.indices,
+                                       dtype=np.float64, comments=None, quotechar='"', ndmin=2)
             except MemoryError:
                 raise DataError(f"{source}: not enough memory for the log's rows; fix: split the log, "
                                 "or free memory") from None
@@ -176,18 +187,30 @@ def read_csv_log(path: str | os.PathLike[str], mapping: ColumnMapping) -> RawLog
                         "one row per sample")
     if table.shape[0] > MAX_SAMPLES:
         raise DataError(f"{source}: more than {MAX_SAMPLES} rows; fix: split the log")
-    n = cols.n
+    return _raw_log(table, cols, mapping, source)
+
+
+def _raw_log(table: np.ndarray, cols: ResolvedColumns, mapping: ColumnMapping, source: str) -> RawLog:
+    """The RawLog of the mapped columns read (t, q, τ of the effort joints, q̇), in SI."""
+    n, m = cols.n, len(cols.tau)
     t_file = table[:, 0]
     check_finite(t_file, [cols.names["t"][0]], source, row="data row", offset=1)
     t = (t_file - t_file[0]) * cols.factors["t"]
     values = table[:, 1:]
-    check_finite(values, [*cols.names["q"], *cols.names["tau"]], source, row="data row", t=t, offset=1)
+    shown = [*cols.names["q"], *cols.names["tau"], *cols.names.get("qd", ())]
+    check_finite(values, shown, source, row="data row", t=t, offset=1)
     q = values[:, :n]
-    tau = values[:, n:]
-    if cols.factors["q"] != 1.0:
-        q *= cols.factors["q"]
-    if cols.factors["tau"] != 1.0:
-        tau *= cols.factors["tau"]
+    if cols.effort is None:
+        tau = values[:, n:n + m]
+    else:  # the joints without effort hold 0.0 (Dataset.effort_joints says which are real)
+        tau = np.zeros((len(t), n))
+        tau[:, list(cols.effort)] = values[:, n:n + m]
+    qd = values[:, n + m:] if cols.qd is not None else None
+    for block, role in ((q, "q"), (tau, "tau"), (qd, "qd")):
+        if block is not None and cols.factors[role] != 1.0:
+            block *= cols.factors[role]
     return RawLog(t=t, q=q, tau=tau, t0=float(t_file[0]) * cols.factors["t"],
                   columns={role: list(names_) for role, names_ in cols.names.items()},
-                  meta={"format": "csv", "mapping": mapping.describe()})
+                  meta={"format": "csv", "mapping": mapping.describe(),
+                        **({"joints": list(cols.joints)} if cols.joints is not None else {})},
+                  qd=qd, effort=cols.effort)

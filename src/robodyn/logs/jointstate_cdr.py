@@ -42,7 +42,8 @@ class Layout:
     ``length`` is the message length; ``prefix`` the bytes ``[12, names_end)`` every
     message of the layout shares (frame id and names); ``counts`` the uint32 offsets and
     values of the position, velocity and effort counts; ``position`` and ``effort`` the
-    offsets of the float64 arrays; ``names`` the joint names.
+    offsets of the float64 arrays; ``names`` the joint names; ``velocity`` the offset of the
+    velocity array, or −1 where the layout carries none (or not one per name).
     """
 
     length: int
@@ -51,6 +52,15 @@ class Layout:
     counts: tuple[tuple[int, int], ...]
     position: int
     effort: int
+    velocity: int = -1
+
+    def decode_velocity(self, raws: list[bytes]) -> np.ndarray | None:
+        """The velocities (m, k) of messages that match this layout, or None if it has none."""
+        if self.velocity < 0:
+            return None
+        k = len(self.names)
+        block = np.frombuffer(b"".join(raws), dtype=np.uint8).reshape(len(raws), self.length)
+        return np.ascontiguousarray(block[:, self.velocity:self.velocity + 8 * k]).view("<f8")
 
     def matches(self, raw: bytes | memoryview) -> bool:
         """Whether `raw` has this layout's length, header, frame id and names."""
@@ -130,6 +140,6 @@ def parse_layout(raw: bytes) -> Layout | None:
         if offset != len(raw) or counts[0][1] != count or counts[2][1] != count:
             return None
         return Layout(length=len(raw), prefix=prefix, names=tuple(names), counts=tuple(counts),
-                      position=arrays[0], effort=arrays[2])
+                      position=arrays[0], effort=arrays[2], velocity=arrays[1] if counts[1][1] == count else -1)
     except (struct.error, UnicodeDecodeError, IndexError):
         return None

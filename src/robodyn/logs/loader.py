@@ -29,8 +29,11 @@ from .._version import __version__
 from ..data import UNIFORM_ATOL, UNIFORM_RTOL, Dataset
 from ..errors import DataError, SettingsError
 from ..io.meta import clean_source
+from .bag_kind import bag_kind
 from .mapping import ColumnMapping, as_mapping
+from .grids import nice_step
 from .plausibility import check_plausibility
+from .repeats import repeated_rows
 from .resampling import (GAP_STEPS, MIN_EPISODE_SAMPLES, Episode, clean_times, jitter_us, resample as
                        _resample, split_episodes)
 from .table import RawLog
@@ -39,8 +42,6 @@ __all__ = ["load_log", "read_log", "LogWarning", "LOG_SUFFIXES"]
 
 #: File types load_log reads (and rosbag2 directories).
 LOG_SUFFIXES = (".csv", ".parquet", ".pq", ".db3", ".mcap")
-#: Significant digits of the median step taken as Tp by ``resample="auto"``.
-AUTO_DIGITS = 4
 
 
 class LogWarning(UserWarning):
@@ -48,18 +49,19 @@ class LogWarning(UserWarning):
 
 
 def read_log(path: str | os.PathLike[str], *, mapping: Any = None, topic: str | None = None,
-             joints: Sequence[str] | None = None, degrees: bool = False) -> RawLog:
+             joints: Sequence[str] | None = None, degrees: bool = False,
+             effort_joints: Sequence[str | int] | None = None) -> RawLog:
     """Read a log as recorded (no resampling), dispatching on its type.
 
     Parameters are those of :func:`load_log`. Returns a :class:`~robodyn.logs.table.RawLog`.
     """
     p = Path(path)
     source = clean_source(path)
-    is_bag = p.is_dir() or p.suffix.lower() in (".db3", ".mcap")
-    if p.suffix.lower() == ".bag":
+    kind = bag_kind(p)
+    if kind == "ros1":
         raise SettingsError(f"{source}: ROS 1 bags are not read; fix: convert it to ROS 2 "
                             "(rosbags-convert --src FILE.bag --dst DIR)")
-    if is_bag:
+    if kind == "ros2":
         if mapping is not None:
             raise SettingsError(f"{source}: a column mapping applies to CSV and Parquet logs, not to "
                                 "bags; fix: choose the joints by name (joints=, --joints)")
@@ -68,12 +70,15 @@ def read_log(path: str | os.PathLike[str], *, mapping: Any = None, topic: str | 
         raw = read_rosbag_log(p, topic=topic, joints=list(joints) if joints is not None else None)
         if degrees:
             raw.q[:] *= math.pi / 180.0
+            if raw.qd is not None:
+                raw.qd[:] *= math.pi / 180.0
             raw.meta["units"]["q"] = "deg"
-        return raw
-    if topic is not None or joints is not None:
-        raise SettingsError(f"{source}: topic and joints apply to ROS 2 bags; fix: map the columns "
-                            "of a CSV or Parquet log with mapping= (--columns)")
+        return _only_efforts(raw, effort_joints, source) if effort_joints is not None else raw
     cols = as_mapping(mapping)
+    if topic is not None or (joints is not None and not cols.names_joints):
+        raise SettingsError(f"{source}: topic and joints apply to ROS 2 bags (joint names also to a "
+                            "mapping with {name} patterns); fix: map the columns of a CSV or Parquet log "
+                            "with mapping= (--columns), e.g. q={name}_position")
     if degrees:
         if cols.units.get("q", "deg") != "deg":
             raise SettingsError(f"{source}: degrees=True but the mapping says q is in "
@@ -83,26 +88,53 @@ def read_log(path: str | os.PathLike[str], *, mapping: Any = None, topic: str | 
     if suffix == ".csv":
         from .csv_log import read_csv_log
 
-        return read_csv_log(p, cols)
+        return read_csv_log(p, cols, joints=joints, effort_joints=effort_joints)
     if suffix in (".parquet", ".pq"):
         from .parquet_log import read_parquet_log
 
-        return read_parquet_log(p, cols)
+        return read_parquet_log(p, cols, joints=joints, effort_joints=effort_joints)
     if not p.exists():
         raise DataError(f"{source}: no such file or directory; fix: check the path")
     raise DataError(f"{source}: unknown log type {p.suffix or '(no extension)'!r}; fix: give a .csv, "
                     ".parquet, .db3 or .mcap file or a rosbag2 directory")
 
 
+def _only_efforts(raw: RawLog, effort_joints: Sequence[str | int], source: str) -> RawLog:
+    """A bag's log with τ kept only on the joints named (the others 0.0)."""
+    from dataclasses import replace
+
+    from .resolve import effort_indices
+
+    labels = [name.rsplit(".", 1)[0] for name in raw.columns["q"]]
+    effort = effort_indices(effort_joints, labels, source)
+    tau = np.zeros_like(raw.tau)
+    tau[:, list(effort)] = raw.tau[:, list(effort)]
+    return replace(raw, tau=tau, effort=effort)
+
+
 def _auto_step(t: np.ndarray) -> float:
-    median = float(np.median(np.diff(t)))
-    return float(f"{median:.{AUTO_DIGITS}g}")
+    return nice_step(np.diff(t))[0]
+
+
+def _repeats(raw: RawLog, dropping: bool, source: str) -> tuple[np.ndarray, list[str]]:
+    """The log's repeated rows (:mod:`.repeats`), (N,) bool, and the warning about them."""
+    stale = repeated_rows(raw.q)
+    count = int(stale.sum())
+    if not count:
+        return stale, []
+    share = (f"{count} rows ({100.0 * count / len(raw.t):.1f} %) repeat the row before on every joint's q "
+             "under a new time stamp (a logger that read one state twice)")
+    if not dropping:
+        return stale, [f"{source}: {share}; they were kept: resample the log (--resample auto) to drop "
+                       "them before the grid is made"]
+    return stale, [f"{source}: {share}; their positions were dropped before resampling (the grid "
+                   "interpolates between the others)"]
 
 
 def _uniform_episodes(raw: RawLog, max_gap: float | None, min_samples: int, source: str
                       ) -> tuple[list[Episode], dict[str, Any], list[str]]:
     """Episodes of a log used as recorded: uniform within each, or a DataError naming resample."""
-    t, q, tau, duplicates = clean_times(raw.t, raw.q, raw.tau, source=source)
+    t, q, tau, duplicates, qd = clean_times(raw.t, raw.q, raw.tau, source=source, also=(raw.qd,))
     if len(t) < 3:
         raise DataError(f"{source}: only {len(t)} distinct time stamps; fix: give a longer log")
     median = float(np.median(np.diff(t)))
@@ -125,7 +157,8 @@ def _uniform_episodes(raw: RawLog, max_gap: float | None, min_samples: int, sour
             continue
         # the grid as robodyn writes it: exactly uniform, anchored at the episode's first stamp
         grid = t[a] + np.arange(b - a) * median
-        episodes.append(Episode(t=grid, q=q[a:b], tau=tau[a:b], start=a, stop=b))
+        episodes.append(Episode(t=grid, q=q[a:b], tau=tau[a:b], start=a, stop=b,
+                                qd=None if qd is None else qd[a:b]))
     notes = [f"{source}: {dropped} episode(s) shorter than {max(3, min_samples)} samples between "
              "gaps were dropped"] if dropped else []
     if not episodes:
@@ -141,7 +174,8 @@ def load_log(path: str | os.PathLike[str], *, mapping: ColumnMapping | Mapping[s
              topic: str | None = None, joints: Sequence[str] | None = None,
              resample: float | str | None = None, degrees: bool = False, max_gap: float | None = None,
              method: str = "cubic", min_samples: int = MIN_EPISODE_SAMPLES,
-             limits: tuple[Any, Any] | None = None) -> list[Dataset]:
+             limits: tuple[Any, Any] | None = None,
+             effort_joints: Sequence[str | int] | None = None) -> list[Dataset]:
     """Load a robot's log as uniform, validated episodes.
 
     Parameters
@@ -150,15 +184,20 @@ def load_log(path: str | os.PathLike[str], *, mapping: ColumnMapping | Mapping[s
         ``.csv``, ``.parquet`` (needs pyarrow), a rosbag2 directory or a ``.db3`` / ``.mcap``
         file (needs rosbags).
     mapping : ColumnMapping, dict, str or path, optional
-        CSV and Parquet: which columns are t, q, τ and their units
-        (:mod:`robodyn.logs.mapping`: text ``t=time,q=joint{i}_pos:deg,tau=joint{i}_effort``
+        CSV and Parquet: which columns are t, q, τ (and the measured velocity q̇) and their
+        units (:mod:`robodyn.logs.mapping`: text ``t=time,q=joint{i}_pos:deg,tau=joint{i}_effort``
         or a JSON file). Default robodyn's own ``t,q1..qn,tau1..taun`` in SI.
     topic : str, optional
         Bags: the JointState topic (default the only one).
     joints : sequence of str, optional
-        Bags: joint names in order (default the first message's order).
+        Bags: joint names in order (default the first message's order); CSV and Parquet:
+        the names a ``{name}`` pattern of the mapping is filled with.
     resample : float or "auto", optional
-        Grid step Tp, s, to resample onto; "auto": the median step to 4 significant digits.
+        Grid step Tp, s, to resample onto; "auto": the median step rounded to a nice step
+        (1, 2, 2.5, 4, 5, 8 × 10^k s) where that is within the jitter, else to 4
+        significant digits (:mod:`robodyn.logs.grids`), so that every log of one logger
+        gets the same grid. Rows that repeat the row before on every joint (a logger
+        that read one state twice, :mod:`robodyn.logs.repeats`) are dropped first.
         Default: none, and a log that is not uniform (within 10⁻⁶·Tp) is refused, naming
         this option.
     degrees : bool
@@ -172,6 +211,10 @@ def load_log(path: str | os.PathLike[str], *, mapping: ColumnMapping | Mapping[s
         Shorter episodes are dropped (with a warning).
     limits : (lower, upper), optional
         Joint limits, rad (n,) each, for the plausibility check.
+    effort_joints : sequence of str or int, optional
+        The joints whose effort is recorded (names, or 1-based numbers): τ is read for
+        those only, the others' τ is 0.0, and ``meta["effort_joints"]`` lists them
+        (0-based, sorted). Default: every joint.
 
     Returns
     -------
@@ -182,7 +225,9 @@ def load_log(path: str | os.PathLike[str], *, mapping: ColumnMapping | Mapping[s
         gaps, duplicates), ``episode`` (index), ``episode_name`` (``"<file>#<index>"``),
         ``n_episodes``, ``t_offset`` (s, the log's first stamp on its own clock),
         ``raw_range`` (the episode's ``[start, stop)`` in the log's samples once repeated
-        stamps are dropped), ``notes``, ``warnings``, ``robodyn_version``.
+        stamps are dropped), ``notes``, ``warnings``, ``robodyn_version``,
+        ``effort_joints`` (where given), ``repeated_rows`` (count found). Each Dataset's
+        ``qd`` is the measured velocity where the log has one, else None.
 
     Raises
     ------
@@ -196,21 +241,32 @@ def load_log(path: str | os.PathLike[str], *, mapping: ColumnMapping | Mapping[s
     if isinstance(min_samples, bool) or not isinstance(min_samples, int) or min_samples < 3:
         raise SettingsError(f"{source}: min_samples = {min_samples!r} must be an integer >= 3; fix: "
                             f"give e.g. {MIN_EPISODE_SAMPLES}")
-    raw = read_log(path, mapping=mapping, topic=topic, joints=joints, degrees=degrees)
+    raw = read_log(path, mapping=mapping, topic=topic, joints=joints, degrees=degrees,
+                   effort_joints=effort_joints)
     lower, upper = limits if limits is not None else (None, None)
-    found = check_plausibility(raw.q, raw.tau, degrees=degrees, names=raw.columns["q"],
-                               lower=lower, upper=upper, source=source)
+    labels = raw.meta.get("joints") or raw.columns["q"]
+    found = check_plausibility(raw.q, raw.tau, degrees=degrees, names=labels,
+                               lower=lower, upper=upper, source=source, effort=raw.effort)
     notes = [f"{source}: {note}" for note in raw.notes]
+    stale, said_repeats = _repeats(raw, resample is not None, source)
     if resample is None:
         episodes, info, more = _uniform_episodes(raw, max_gap, min_samples, source)
     else:
-        Tp = _auto_step(np.unique(raw.t)) if resample == "auto" else resample
+        auto = None
+        if resample == "auto":
+            Tp, auto = nice_step(np.diff(np.unique(raw.t)))
+        else:
+            Tp = resample
         if isinstance(Tp, str):
             raise SettingsError(f"{source}: resample = {Tp!r} is neither a step in s nor 'auto'; fix: "
                                 "give e.g. 0.01, or 'auto'")
         done = _resample(raw.t, raw.q, raw.tau, Tp, max_gap=max_gap, method=method,
-                         min_samples=min_samples, source=source)
+                         min_samples=min_samples, source=source, qd=raw.qd, stale=stale)
         episodes, info, more = done.episodes, {**done.info, "resampled": True}, done.warnings
+        if auto is not None:
+            info["auto"] = auto
+    info["repeated_rows"] = int(stale.sum())
+    more = said_repeats + more
     said = found + notes + more
     for line in said:
         warnings.warn(line, LogWarning, stacklevel=2)
@@ -219,6 +275,8 @@ def load_log(path: str | os.PathLike[str], *, mapping: ColumnMapping | Mapping[s
     base = {key: value for key, value in raw.meta.items() if key != "units"}
     base |= {"source": name, "units": units, "columns": raw.columns, "Tp": info["Tp"],
              "resampling": info, "n_episodes": len(episodes), "t_offset": raw.t0}
+    if raw.effort is not None:
+        base["effort_joints"] = [int(j) for j in raw.effort]
     del raw  # the raw arrays are not needed any more: keep the peak at about 3× the data
     out = []
     for i in range(len(episodes)):
@@ -227,7 +285,7 @@ def load_log(path: str | os.PathLike[str], *, mapping: ColumnMapping | Mapping[s
                 "raw_range": [int(ep.start), int(ep.stop)], "notes": notes, "warnings": said,
                 "robodyn_version": __version__}
         try:
-            out.append(Dataset(ep.t, ep.q, ep.tau, meta))
+            out.append(Dataset(ep.t, ep.q, ep.tau, meta, ep.qd))
         except DataError as exc:  # a bug upstream if it happens; still one line with the file
             raise DataError(str(exc).replace("<array>", f"{source} (episode {i})", 1)) from None
     return out

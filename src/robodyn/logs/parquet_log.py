@@ -76,7 +76,8 @@ def _numbers(column: Any, name: str, source: str, *, time: bool) -> tuple[np.nda
                     f"fix: map a column of {what}")
 
 
-def read_parquet_log(path: str | os.PathLike[str], mapping: ColumnMapping) -> RawLog:
+def read_parquet_log(path: str | os.PathLike[str], mapping: ColumnMapping, *, joints=None,
+                     effort_joints=None) -> RawLog:
     """Read a Parquet log's mapped columns (see the module docstring).
 
     Parameters
@@ -84,7 +85,9 @@ def read_parquet_log(path: str | os.PathLike[str], mapping: ColumnMapping) -> Ra
     path : str or os.PathLike
         The ``.parquet`` file.
     mapping : ColumnMapping
-        Which columns are t, q, τ, and their units.
+        Which columns are t, q, τ (and q̇), and their units.
+    joints, effort_joints : sequence of str, optional
+        As for :func:`robodyn.logs.csv_log.read_csv_log`.
 
     Returns
     -------
@@ -115,7 +118,7 @@ def read_parquet_log(path: str | os.PathLike[str], mapping: ColumnMapping) -> Ra
         raise DataError(f"{source}: not a readable Parquet file ({quote(str(exc), 80)}); fix: give a "
                         "file written by pyarrow, pandas or another Parquet writer") from None
     names = list(schema.names)
-    cols = mapping.resolve(names, source=source)
+    cols = mapping.resolve(names, source=source, joints=joints, effort_joints=effort_joints)
     if rows == 0:
         raise DataError(f"{source}: the file has no rows; fix: give a log with one row per sample")
     if rows > MAX_SAMPLES:
@@ -140,9 +143,14 @@ def read_parquet_log(path: str | os.PathLike[str], mapping: ColumnMapping) -> Ra
     del t_raw
     n = cols.n
     q = np.empty((rows, n))
-    tau = np.empty((rows, n))
-    for out, role, factor in ((q, "q", cols.factors["q"]), (tau, "tau", cols.factors["tau"])):
-        for j, index in enumerate(getattr(cols, role)):
+    tau = np.zeros((rows, n))  # a joint without effort holds 0.0
+    qd = np.empty((rows, n)) if cols.qd is not None else None
+    blocks = [(q, "q", cols.q, range(n)), (tau, "tau", cols.tau, cols.effort_joints)]
+    if qd is not None:
+        blocks.append((qd, "qd", cols.qd, range(n)))
+    for out, role, indices, targets in blocks:
+        factor = cols.factors[role]
+        for j, index in zip(targets, indices):
             name = names[index]
             values, _ = _numbers(_column(pf, name, source), name, source, time=False)
             if len(values) != rows:
@@ -152,8 +160,11 @@ def read_parquet_log(path: str | os.PathLike[str], mapping: ColumnMapping) -> Ra
             if factor != 1.0:
                 out[:, j] *= factor
     check_finite(q, list(cols.names["q"]), source, t=t)
-    check_finite(tau, list(cols.names["tau"]), source, t=t)
-    return RawLog(t=t, q=q, tau=tau, t0=t0,
-                  columns={role: list(v) for role, v in cols.names.items()},
-                  meta={"format": "parquet", "mapping": {**mapping.describe(), "units": units}},
-                  notes=notes)
+    check_finite(tau[:, list(cols.effort_joints)], list(cols.names["tau"]), source, t=t)
+    if qd is not None:
+        check_finite(qd, list(cols.names["qd"]), source, t=t)
+    meta = {"format": "parquet", "mapping": {**mapping.describe(), "units": units}}
+    if cols.joints is not None:
+        meta["joints"] = list(cols.joints)
+    return RawLog(t=t, q=q, tau=tau, t0=t0, columns={role: list(v) for role, v in cols.names.items()},
+                  meta=meta, notes=notes, qd=qd, effort=cols.effort)

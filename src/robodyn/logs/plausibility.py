@@ -19,7 +19,10 @@ refuses nothing, because each pattern has honest exceptions:
 - **Wrapped angles**: a step between samples larger than π (a continuous joint logged in
   (−π, π]); the fix is ``numpy.unwrap``.
 - **Dead torque**: a joint whose τ is zero throughout (an effort field the driver does not
-  fill).
+  fill), or exactly zero in more than :data:`MOSTLY_ZERO` of the samples (a driver that
+  reports its effort only now and then: one real arm's last three joints, 88–90 % zeros):
+  one warning naming those joints and the fix, name the joints whose effort is recorded
+  (``effort_joints=``, ``--effort-joints``). Joints already left out that way are not checked.
 """
 
 from __future__ import annotations
@@ -30,7 +33,7 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import ArrayLike
 
-__all__ = ["check_plausibility", "MAX_SPAN", "MIN_SPAN", "LIMIT_MARGIN"]
+__all__ = ["check_plausibility", "MAX_SPAN", "MIN_SPAN", "LIMIT_MARGIN", "MOSTLY_ZERO"]
 
 #: Largest plausible span of a revolute joint's q, rad (two turns).
 MAX_SPAN = 4.0 * math.pi
@@ -38,12 +41,19 @@ MAX_SPAN = 4.0 * math.pi
 MIN_SPAN = math.radians(0.1)
 #: How far beyond a joint limit q may go before a warning, rad.
 LIMIT_MARGIN = 0.1
+#: Share of exact zeros above which a joint's τ column is taken for not recorded.
+MOSTLY_ZERO = 0.5
+
+
+def _joints(indices: list[int], names: list[str]) -> str:
+    """``joint a`` or ``joints a, b, c``."""
+    return ("joint " if len(indices) == 1 else "joints ") + ", ".join(names[j] for j in indices)
 
 
 def check_plausibility(q: ArrayLike, tau: ArrayLike | None = None, *, degrees: bool = False,
                        names: Sequence[str] | None = None, revolute: Sequence[bool] | None = None,
                        lower: ArrayLike | None = None, upper: ArrayLike | None = None,
-                       source: str = "<array>") -> list[str]:
+                       source: str = "<array>", effort: Sequence[int] | None = None) -> list[str]:
     """Warnings about q (and τ) that look like a unit mistake (see the module docstring).
 
     Parameters
@@ -62,6 +72,8 @@ def check_plausibility(q: ArrayLike, tau: ArrayLike | None = None, *, degrees: b
         Joint limits, rad (a URDF's); non-finite entries mean no limit.
     source : str
         The file, for messages.
+    effort : sequence of int, optional
+        The 0-based joints whose τ is recorded (default all); only those are checked.
 
     Returns
     -------
@@ -83,14 +95,17 @@ def check_plausibility(q: ArrayLike, tau: ArrayLike | None = None, *, degrees: b
                    "(--degrees) if the log is in radians")
     unit_fix = ("drop degrees=True (--degrees): the log seems to be in radians" if degrees else
                 "if the log is in degrees, pass degrees=True (--degrees) or map q=...:deg")
-    for j in range(n):
-        name = f"{source}: joint {names[j]}"
-        if revolute[j] and span[j] > MAX_SPAN and not degrees:
-            out.append(f"{name}: q spans {span[j]:.4g} rad ({math.degrees(span[j]):.4g}°), more than "
-                       f"two turns; {unit_fix}")
-        elif span[j] < MIN_SPAN:
-            hint = unit_fix if degrees else "the joint did not move and cannot be identified"
-            out.append(f"{name}: q moves over only {math.degrees(span[j]):.3g}°; {hint}")
+    # one line per finding, naming every joint it concerns (a log in degrees read as radians
+    # used to say the same thing once per joint)
+    turns = [j for j in range(n) if revolute[j] and span[j] > MAX_SPAN and not degrees]
+    still = [j for j in range(n) if span[j] < MIN_SPAN and j not in turns]
+    if turns:
+        which = ", ".join(f"{names[j]} {span[j]:.4g} rad ({math.degrees(span[j]):.4g}°)" for j in turns)
+        out.append(f"{source}: {_joints(turns, names)}: q spans more than two turns ({which}); {unit_fix}")
+    if still:
+        hint = unit_fix if degrees else "the joint did not move and cannot be identified"
+        which = ", ".join(f"{names[j]} {math.degrees(span[j]):.3g}°" for j in still)
+        out.append(f"{source}: {_joints(still, names)}: q moves over only {which}; {hint}")
     if lower is not None and upper is not None:
         lo = np.broadcast_to(np.asarray(lower, float), (n,))
         hi = np.broadcast_to(np.asarray(upper, float), (n,))
@@ -112,8 +127,26 @@ def check_plausibility(q: ArrayLike, tau: ArrayLike | None = None, *, degrees: b
                        f"and {k} ({int(jumps[:, j].sum())} times); if it wraps at ±π, unwrap it "
                        "(numpy.unwrap) before identification")
     if tau is not None:
-        tau = np.asarray(tau, dtype=float)
-        for j in np.flatnonzero(np.all(tau == 0.0, axis=0)):
+        out += _dead_torques(np.asarray(tau, dtype=float), names, source,
+                             range(n) if effort is None else effort)
+    return out
+
+
+def _dead_torques(tau: np.ndarray, names: Sequence[str], source: str, effort: Sequence[int]) -> list[str]:
+    """The dead-torque warnings (see the module docstring)."""
+    out, mostly = [], []
+    zeros = np.mean(tau == 0.0, axis=0) if len(tau) else np.zeros(tau.shape[1])
+    for j in effort:
+        if zeros[j] == 1.0:
             out.append(f"{source}: joint {names[j]}: τ is zero throughout; check that the log's "
-                       "effort column is filled")
+                       "effort column is filled, or leave the joint out of --effort-joints")
+        elif zeros[j] > MOSTLY_ZERO:
+            mostly.append(j)
+    if mostly:
+        shown = ", ".join(f"{names[j]} ({100 * zeros[j]:.0f} %)" for j in mostly)
+        kept = [names[j] for j in effort if j not in mostly]
+        out.append(f"{source}: τ is exactly zero in most samples of joint(s) {shown}: their effort "
+                   "seems not recorded, and fitting those zeros would bias the model; name the joints "
+                   f"whose effort is recorded, --effort-joints {','.join(kept) or 'NAMES'} "
+                   "(effort_joints=)")
     return out

@@ -67,7 +67,8 @@ COARSE_TOLERANCE = 0.01
 
 @dataclass(frozen=True)
 class Episode:
-    """One uninterrupted stretch of a log: t (N,) s, q (N, n) rad, tau (N, n) N·m.
+    """One uninterrupted stretch of a log: t (N,) s, q (N, n) rad, tau (N, n) N·m, and the
+    measured velocity qd (N, n) rad/s or None.
 
     ``start`` and ``stop`` are the raw sample indices ``[start, stop)`` it came from.
     """
@@ -77,6 +78,7 @@ class Episode:
     tau: np.ndarray
     start: int
     stop: int
+    qd: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -103,8 +105,8 @@ class Resampled:
     warnings: list[str] = field(default_factory=list)
 
 
-def clean_times(t: np.ndarray, q: np.ndarray, tau: np.ndarray, *, source: str
-                ) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
+def clean_times(t: np.ndarray, q: np.ndarray, tau: np.ndarray, *, source: str, also: tuple = ()
+                ) -> tuple[np.ndarray, ...]:
     """Drop repeated stamps (keeping the last of each run) and refuse stamps that go back.
 
     Returns
@@ -113,6 +115,8 @@ def clean_times(t: np.ndarray, q: np.ndarray, tau: np.ndarray, *, source: str
         Strictly increasing `t`, (M,), and the rows kept.
     duplicates : int
         Rows dropped.
+    *also : ndarray or None
+        The rows kept of each array of `also` (rows as `t`; None stays None), last.
 
     Raises
     ------
@@ -129,10 +133,10 @@ def clean_times(t: np.ndarray, q: np.ndarray, tau: np.ndarray, *, source: str
                         "out of order")
     repeated = np.flatnonzero(dt == 0)
     if not repeated.size:
-        return t, q, tau, 0
+        return (t, q, tau, 0, *also)
     keep = np.ones(len(t), dtype=bool)
     keep[repeated] = False  # the earlier of each equal pair: the last of a run stays
-    return t[keep], q[keep], tau[keep], int(repeated.size)
+    return (t[keep], q[keep], tau[keep], int(repeated.size), *(None if v is None else v[keep] for v in also))
 
 
 def split_episodes(t: np.ndarray, max_gap: float) -> list[tuple[int, int]]:
@@ -183,7 +187,8 @@ def _hold(t: np.ndarray, tau: np.ndarray, grid: np.ndarray, Tp: float) -> np.nda
 
 def resample(t: np.ndarray, q: np.ndarray, tau: np.ndarray, Tp: float, *, max_gap: float | None = None,
              method: str = "cubic", min_samples: int = MIN_EPISODE_SAMPLES,
-             source: str = "<array>") -> Resampled:
+             source: str = "<array>", qd: np.ndarray | None = None,
+             stale: np.ndarray | None = None) -> Resampled:
     """Resample a log onto uniform grids, one per episode (see the module docstring).
 
     Parameters
@@ -204,6 +209,12 @@ def resample(t: np.ndarray, q: np.ndarray, tau: np.ndarray, Tp: float, *, max_ga
         Episodes with fewer grid samples are dropped (counted in the warnings).
     source : str
         The file, for messages.
+    qd : ndarray, shape (N, n), optional
+        Measured velocities, rad/s: interpolated as the positions are.
+    stale : ndarray, shape (N,) bool, optional
+        Rows whose q and qd are not used (a logger's repeated reads,
+        :mod:`robodyn.logs.repeats`): the positions are interpolated between the others;
+        their stamps still count for the gaps and the jitter, their torques are held.
 
     Returns
     -------
@@ -223,7 +234,7 @@ def resample(t: np.ndarray, q: np.ndarray, tau: np.ndarray, Tp: float, *, max_ga
     if method not in METHODS:
         raise SettingsError(f"{src}: unknown resampling method {method!r}; fix: use one of "
                             f"{', '.join(METHODS)}")
-    t, q, tau, duplicates = clean_times(np.asarray(t, float), q, tau, source=source)
+    t, q, tau, duplicates, qd, stale = clean_times(np.asarray(t, float), q, tau, source=source, also=(qd, stale))
     if len(t) < 2:
         raise DataError(f"{src}: fewer than 2 distinct time stamps; fix: give a longer log")
     median = float(np.median(np.diff(t)))
@@ -246,8 +257,10 @@ def resample(t: np.ndarray, q: np.ndarray, tau: np.ndarray, Tp: float, *, max_ga
             dropped += 1
             continue
         grid = t[a] + np.arange(count) * Tp
-        episodes.append(Episode(t=grid, q=_interpolate(t[a:b], q[a:b], grid, method),
-                                tau=_hold(t[a:b], tau[a:b], grid, Tp), start=a, stop=b))
+        ok = slice(a, b) if stale is None else a + np.flatnonzero(~stale[a:b])
+        episodes.append(Episode(t=grid, q=_interpolate(t[ok], q[ok], grid, method),
+                                tau=_hold(t[a:b], tau[a:b], grid, Tp), start=a, stop=b,
+                                qd=None if qd is None else _interpolate(t[ok], qd[ok], grid, method)))
     if dropped:
         warnings.append(f"{src}: {dropped} episode(s) shorter than {max(3, min_samples)} samples "
                         "between gaps were dropped")

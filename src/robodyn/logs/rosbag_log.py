@@ -1,7 +1,9 @@
 """ROS 2 bags: ``sensor_msgs/msg/JointState`` on one topic, joints by name (needs rosbags).
 
-Units: ROS's (REP 103): position in rad, effort in N·m, stamps in ns; out t in s (from the
-first message), q in rad, τ in N·m. ``degrees=True`` in :func:`robodyn.logs.load_log`
+Units: ROS's (REP 103): position in rad, velocity in rad/s, effort in N·m, stamps in ns; out
+t in s (from the first message), q in rad, q̇ in rad/s, τ in N·m. The velocity becomes the
+measured ``qd`` where every message carries one per name (else none, and a note says so
+if some did). ``degrees=True`` in :func:`robodyn.logs.load_log`
 still applies to a bag whose driver publishes degrees.
 
 Which bags. A rosbag2 directory (``metadata.yaml`` with sqlite3 ``.db3`` or ``.mcap``
@@ -94,16 +96,17 @@ class _Collector:
         self.seq = np.empty(size, np.int64)  # place in the bag's message order
         self.q = np.empty((size, n))
         self.tau = np.empty((size, n))
+        self.qd = np.empty((size, n))  # NaN where a message carries no velocity
         self.count = 0
 
     def add(self, stamp: np.ndarray, received: np.ndarray, seq: np.ndarray, q: np.ndarray,
-            tau: np.ndarray) -> None:
+            tau: np.ndarray, qd: np.ndarray | None = None) -> None:
         m = len(stamp)
         if self.count + m > MAX_SAMPLES:
             raise DataError(f"more than {MAX_SAMPLES} messages")
         if self.count + m > len(self.stamp):
             size = max(2 * len(self.stamp), self.count + m)
-            for name in ("stamp", "received", "seq", "q", "tau"):
+            for name in ("stamp", "received", "seq", "q", "tau", "qd"):
                 old = getattr(self, name)
                 new = np.empty((size, *old.shape[1:]), old.dtype)
                 new[: self.count] = old[: self.count]
@@ -111,6 +114,7 @@ class _Collector:
         sl = slice(self.count, self.count + m)
         self.stamp[sl], self.received[sl], self.seq[sl] = stamp, received, seq
         self.q[sl], self.tau[sl] = q, tau
+        self.qd[sl] = np.nan if qd is None else qd
         self.count += m
 
 
@@ -164,8 +168,9 @@ class _Decoder:
             self._adopt(raw, msg)
         cols = [index[j] for j in self.joints]  # type: ignore[union-attr]
         stamp = msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
+        qd = np.asarray(msg.velocity, float)[cols][None] if len(msg.velocity) == len(names) else None
         self.out.add(np.array([stamp]), np.array([received]), np.array([seq]),  # type: ignore[union-attr]
-                     np.asarray(msg.position, float)[cols][None], np.asarray(msg.effort, float)[cols][None])
+                     np.asarray(msg.position, float)[cols][None], np.asarray(msg.effort, float)[cols][None], qd)
 
     def block(self, raws: list[bytes], received: list[int]) -> None:
         """Decode one block of raw messages (and their receive times, ns) into the output."""
@@ -183,11 +188,13 @@ class _Decoder:
             fast = np.flatnonzero(lengths == layout.length).tolist()
         slow = set(range(len(raws)))
         if fast:
-            stamp, pos, eff, ok = layout.decode([raws[i] for i in fast])  # type: ignore[union-attr]
+            chosen = [raws[i] for i in fast]
+            stamp, pos, eff, ok = layout.decode(chosen)  # type: ignore[union-attr]
+            vel = layout.decode_velocity(chosen)  # type: ignore[union-attr]
             rec = np.asarray(received, np.int64)[fast]
             seq = first + np.asarray(fast, np.int64)
             self.out.add(stamp[ok], rec[ok], seq[ok], pos[ok][:, self.order],  # type: ignore[union-attr]
-                         eff[ok][:, self.order])
+                         eff[ok][:, self.order], None if vel is None else vel[ok][:, self.order])
             slow -= {fast[i] for i in np.flatnonzero(ok)}
         for i in sorted(slow):
             self._slow(raws[i], received[i], first + i)
@@ -324,12 +331,17 @@ def read_rosbag_log(path: str | os.PathLike[str], *, topic: str | None = None,
             notes.append(f"{decoder.skipped[key]} messages on {quote(name)} {text} and were skipped")
     stamp = np.sort(stamp, kind="stable")
     t = (stamp - stamp[0]).astype(np.float64) * 1e-9
-    q, tau = out.q[:n][order], out.tau[:n][order]
+    q, tau, qd = out.q[:n][order], out.tau[:n][order], out.qd[:n][order]
     check_finite(q, [f"{j} position" for j in wanted], source, row="message", t=t)
     check_finite(tau, [f"{j} effort" for j in wanted], source, row="message", t=t)
-    return RawLog(t=t, q=q, tau=tau, t0=float(stamp[0]) * 1e-9,
-                  columns={"t": [clock], "q": [f"{j}.position" for j in wanted],
-                           "tau": [f"{j}.effort" for j in wanted]},
+    if not np.isfinite(qd).all():  # a velocity is used only where every message carries one
+        if np.isfinite(qd).any():
+            notes.append("some messages carry no velocity (or a non-finite one): the velocity is not used")
+        qd = None
+    columns = {"t": [clock], "q": [f"{j}.position" for j in wanted], "tau": [f"{j}.effort" for j in wanted]}
+    if qd is not None:
+        columns["qd"] = [f"{j}.velocity" for j in wanted]
+    return RawLog(t=t, q=q, tau=tau, t0=float(stamp[0]) * 1e-9, columns=columns,
                   meta={"format": "rosbag2", "topic": name, "joints": wanted, "clock": clock,
-                        "units": {"t": "ns", "q": "rad", "tau": "N.m"}},
-                  notes=notes)
+                        "units": {"t": "ns", "q": "rad", "tau": "N.m", **({"qd": "rad/s"} if qd is not None else {})}},
+                  notes=notes, qd=qd)

@@ -36,7 +36,7 @@ MIN_PART_SAMPLES = 3
 def _tagged(ds: Dataset, part: str, start: int, stop: int) -> Dataset:
     piece = ds.slice(start, stop)
     meta = {**piece.meta, "split": part, "split_range": [start, stop]}
-    return Dataset(piece.t, piece.q, piece.tau, meta)
+    return Dataset(piece.t, piece.q, piece.tau, meta, piece.qd)
 
 
 def split(episodes: Sequence[Dataset], *, val_fraction: float | None = None,

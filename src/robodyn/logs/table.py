@@ -45,6 +45,11 @@ class RawLog:
         Provenance: ``source`` (file name), ``format``, ``mapping``, ``units``, ...
     notes : list of str
         Things the reader did that the user should know (fallbacks, skipped messages).
+    qd : ndarray, shape (N, n), optional
+        Measured joint velocities, rad/s; None when the log has none.
+    effort : tuple of int, optional
+        The 0-based joints whose torque was recorded (the others' τ columns hold 0.0);
+        None: every joint.
     """
 
     t: np.ndarray
@@ -54,6 +59,8 @@ class RawLog:
     columns: dict[str, list[str]]
     meta: dict[str, Any] = field(default_factory=dict)
     notes: list[str] = field(default_factory=list)
+    qd: np.ndarray | None = None
+    effort: tuple[int, ...] | None = None
 
     @property
     def n(self) -> int:

@@ -5,13 +5,15 @@ Layout: :mod:`.network` (sub-networks and analytic Jacobians, :mod:`._kernels` c
 every joint, in parallel), :mod:`.base` (what every estimator shares), :mod:`.structured`
 (NIIM, IIM), :mod:`.rigid_body` (the rigid-body least-squares model, the reference),
 :mod:`.cholesky` (PDNIIM, PDIIM: the paper's forms with a positive definite inertia),
-:mod:`.lagrangian` (Lagrangian: M, Coriolis and gravity tied by physics), :mod:`.neural`
+:mod:`.lagrangian` (Lagrangian: M, Coriolis and gravity tied by physics), :mod:`.hybrid`
+(Hybrid: the rigid-body model plus a bounded residual network on its torque), :mod:`.neural`
 and :mod:`.episodes` (what those share), :mod:`.registry` (kinds by name, ``load_model``).
 """
 
 from ..io.model_files import FORMAT_VERSION
 from .base import IdentifiedModel
 from .cholesky import PDIIM, PDNIIM
+from .hybrid import Hybrid
 from .lagrangian import Lagrangian
 from .network import StructuredNetwork
 from .registry import CLI_NAMES, MODEL_KINDS, load_model, model_class
@@ -24,6 +26,6 @@ def save_model(model: IdentifiedModel, path) -> None:
     model.save(path)
 
 
-__all__ = ["NIIM", "IIM", "RigidBody", "PDNIIM", "PDIIM", "Lagrangian", "CLI_NAMES", "IdentifiedModel", "StructuredModel", "StructuredNetwork",
+__all__ = ["NIIM", "IIM", "RigidBody", "Hybrid", "PDNIIM", "PDIIM", "Lagrangian", "CLI_NAMES", "IdentifiedModel", "StructuredModel", "StructuredNetwork",
            "SingularInertiaWarning", "MODEL_KINDS", "load_model", "model_class", "save_model",
            "FORMAT_VERSION"]

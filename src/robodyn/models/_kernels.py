@@ -66,8 +66,15 @@ def _compile():
             for n in range(n_samples):
                 dest[i, row_d, n] = 1.0
 
-    signature = ("void(f8[:, :, ::1], f8[:, :, ::1], f8[:, ::1], f8[:, ::1], f8[:, ::1], f8[:, ::1],"
-                 " f8[:, :, :, ::1], f8[:, :, ::1], f8)")
+    # Only ``dest`` is written; every input is typed read-only, so that the arrays joblib
+    # memory-maps read-only into worker processes (those above its ``max_nbytes``) are taken
+    # as they are. numba passes a writable array to a read-only parameter as it is (a safe
+    # conversion), so one compiled version serves both.
+    def c_array(ndim: int, readonly: bool = True):
+        return numba.types.Array(numba.float64, ndim, "C", readonly=readonly)
+
+    signature = numba.void(c_array(3, readonly=False), c_array(3), c_array(2), c_array(2), c_array(2),
+                           c_array(2), c_array(4), c_array(3), numba.float64)
     # no fastmath: LLVM must not contract a*b + c into an FMA (the NumPy code rounds twice)
     try:
         return numba.njit(signature, cache=True)(jacobian)
@@ -79,8 +86,9 @@ def one_layer_jacobian():
     """The compiled Jacobian kernel of networks with one hidden layer, or None.
 
     None where numba is not installed or ``ROBODYN_NUMBA=0`` is set (read at every call).
-    The kernel's arguments, all float64 and C-ordered: ``dest`` (b, ≥P, N) whose first P
-    rows it fills with ∂y/∂w; ``theta_f`` (b, n_u, p_f); ``theta_g`` (b, p_g); the inputs
+    The kernel's arguments, all float64 and C-ordered, read-only or writable alike but
+    ``dest``, which must be writable: ``dest`` (b, ≥P, N) whose first P rows it fills
+    with ∂y/∂w; ``theta_f`` (b, n_u, p_f); ``theta_g`` (b, p_g); the inputs
     ``x`` (n_x, N), ``z`` (n_z, N), ``u`` (n_u, N); the hidden activations ``f_act``
     (b, n_u, h, N) and ``g_act`` (b, h, N); the activation's input gain.
     """

@@ -5,10 +5,11 @@ Units: q in rad, q̇ in rad/s, γ in rad/s², τ in N·m, Tp in s, M in kg·m².
 An identified model is an estimator in the scikit-learn manner: ``__init__`` stores its
 hyperparameters (keyword-only) and nothing else, ``fit`` validates, learns and returns
 ``self``, learned state ends in ``_``. It offers the interface a controller uses, as a
-robot does:
+robot does, with the meanings :mod:`robodyn.dynamics` defines:
 
-- ``inertia(q)`` (N, n, n) and ``bias(q, qd)`` (N, n): the continuous-time M(q) and
-  H(q, q̇) = C(q, q̇) q̇ + G(q) (friction included where the model has it);
+- ``inertia(q)`` (N, n, n), ``bias(q, qd)`` (N, n), ``friction(qd)`` (N, n) and
+  ``inverse_dynamics(q, qd, qdd) = M(q) qdd + bias(q, qd)`` (N, n): the continuous-time
+  model, ``bias`` holding everything but M q̈ (friction and offsets included);
 - ``predict(dataset)``: one-step predictions q(k+1), (N−2, n).
 
 A model kind is saved by :meth:`IdentifiedModel.save` through :mod:`robodyn.io.model_files`:
@@ -27,7 +28,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from ..data import Dataset
-from ..errors import DataError, ModelFileError, NotFittedError, SettingsError
+from ..errors import DataError, ModelFileError, SettingsError, check_fitted, is_fitted
 from ..io.model_files import write_model_file
 from ..lm import LMSettings
 
@@ -60,7 +61,8 @@ class IdentifiedModel:
     """Base class of robodyn's identified models. Use a model kind (``NIIM``, ``IIM``, ...).
 
     Subclasses set :attr:`kind` (the name in model files and the registry), implement
-    ``fit``, ``predict``, ``inertia``, ``bias``, :meth:`to_state` and :meth:`from_state`,
+    ``fit``, ``predict``, ``inertia``, ``bias`` (and ``friction`` where the kind has a
+    friction term of its own), :meth:`to_state` and :meth:`from_state`,
     and list every hyperparameter as a keyword-only argument of ``__init__`` stored under
     its own name.
     """
@@ -126,9 +128,15 @@ class IdentifiedModel:
 
     # -- fitted state -------------------------------------------------------------------------
     def _check_fitted(self) -> None:
-        if not hasattr(self, "n_"):
-            raise NotFittedError(f"this {type(self).__name__} is not fitted yet; "
-                                 "fix: call fit(dataset) first, or load a model with rd.load_model(path)")
+        check_fitted(self)
+
+    def __getattr__(self, name: str) -> Any:
+        # Called only for an attribute that is not there: learned state (``n_``, ``Tp_``, ...)
+        # of a model not fitted yet is a NotFittedError (an AttributeError too) with its fix,
+        # whichever method of whichever kind asked for it first.
+        if name.endswith("_") and not name.startswith("__") and not is_fitted(self):
+            check_fitted(self)
+        raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
 
     def check_compatible(self, dataset: Dataset, *, n: int | None = None, Tp: float | None = None) -> None:
         """Refuse data of another robot (n) or another sampling time (Tp) with a DataError."""
@@ -156,6 +164,29 @@ class IdentifiedModel:
         """M(q)⁻¹, (N, n, n) for q (N, n) or (n, n) for q (n,); pseudo-inverse where singular."""
         return np.linalg.pinv(self.inertia(q))
 
+    def inverse_dynamics(self, q: Any, qd: Any, qdd: Any) -> np.ndarray:
+        """The whole torque ``M(q) qdd + bias(q, qd)``, N·m: (N, n) for (N, n) inputs, (n,) for (n,).
+
+        Parameters
+        ----------
+        q, qd, qdd : array_like, shape (n,) or (N, n)
+            Positions, rad; velocities, rad/s; accelerations, rad/s².
+        """
+        states, single = self._as_states(q)
+        accelerations, _ = self._as_states(qdd, "qdd")
+        if accelerations.shape != states.shape:
+            raise SettingsError(f"<array>: q and qdd must have one shape, got {np.shape(q)} and {np.shape(qdd)}")
+        tau = np.einsum("kij,kj->ki", self.inertia(states), accelerations) + self.bias(states, qd)
+        return tau[0] if single else tau
+
+    def friction(self, qd: Any) -> np.ndarray:
+        """The friction this model keeps apart from the rest of ``bias``, N·m, ``F · q̇ ≥ 0``
+        (:mod:`robodyn.dynamics`); zeros here: a kind without a friction term of its own
+        holds what friction it learned inside ``bias``. (N, n) or (n,) for q̇ of that shape."""
+        velocities, single = self._as_states(qd, "qd")
+        out = np.zeros_like(velocities)
+        return out[0] if single else out
+
     # -- files ------------------------------------------------------------------------------------
     def to_state(self) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
         """The learned state: float arrays by name and a JSON-serialisable dict."""
@@ -168,11 +199,18 @@ class IdentifiedModel:
         raise NotImplementedError
 
     def save(self, path) -> None:
-        """Write the fitted model to ``path`` (.npz), atomically; read it with ``rd.load_model``."""
+        """Write the fitted model to ``path`` (.npz), atomically; read it with ``rd.load_model``.
+
+        A URDF the model needs is named relative to the file's folder, with its SHA-256
+        (:mod:`robodyn.models.urdf_names`): it must lie in that folder (ModelFileError if not).
+        """
+        from .urdf_names import relative_urdf_names
+
         self._check_fitted()
         arrays, state = self.to_state()
-        write_model_file(path, kind=self.kind, n=self.n_, Tp=self.Tp_, params=self.stored_params(),
-                         state=state, arrays=arrays)
+        write_model_file(path, kind=self.kind, n=self.n_, Tp=self.Tp_,
+                         params=relative_urdf_names(self.stored_params(), path),
+                         state=relative_urdf_names(state, path), arrays=arrays)
 
 
 def is_int(value: Any) -> bool:

@@ -29,6 +29,7 @@ import numpy as np
 
 from ..filtering import NO_FILTER, FilterSettings
 from ..lm import LMSettings
+from ..defaults import DISCRETISATION, SEED, STRIDE, STRUCTURED_HIDDEN, STRUCTURED_HIDDEN_BIAS
 from .episodes import EpisodeSignals
 from .mlp import MLP, joint_features
 from .neural import Layout, NeuralModel
@@ -98,11 +99,11 @@ class _CholeskyModel(NeuralModel):
     #: "inertia" (the network gives M) or "inverse" (it gives M̄)
     matrix_role: ClassVar[str] = "inertia"
 
-    def __init__(self, *, hidden: tuple[int, ...] = (16,), hidden_bias: tuple[int, ...] = (32,),
+    def __init__(self, *, hidden: tuple[int, ...] = STRUCTURED_HIDDEN, hidden_bias: tuple[int, ...] = STRUCTURED_HIDDEN_BIAS,
                  activation: str = "tanh", features: str = "trig", epochs: int | None = None,
-                 seed: int = 0, lm: LMSettings | None = None, weight_decay: float = 0.0, stride: int = 1,
+                 seed: int = SEED, lm: LMSettings | None = None, weight_decay: float = 0.0, stride: int = STRIDE,
                  chunk_size: int = 1000,
-                 discretisation: str = "zoh", filter: FilterSettings = NO_FILTER,
+                 discretisation: str = DISCRETISATION, filter: FilterSettings = NO_FILTER,
                  progress: bool | None = None):
         self.hidden = hidden
         self.hidden_bias = hidden_bias
@@ -228,7 +229,7 @@ class PDNIIM(_CholeskyModel):
         return M[0] if single else M
 
     def inverse_inertia(self, q: Any) -> np.ndarray:
-        """M(q)⁻¹ by Cholesky (M is positive definite), 1/(kg·m²)."""
+        """M(q)⁻¹ (``np.linalg.inv``: M is positive definite, so always invertible), 1/(kg·m²)."""
         M = self.inertia(q)
         return np.linalg.inv(M)
 

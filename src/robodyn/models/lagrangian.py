@@ -18,8 +18,8 @@ of motion follows from them by calculus, not by fitting::
   friction, the energy ½ q̇ᵀMq̇ + V is conserved.
 - ``G = ∂V/∂q`` from a network V(q) of the potential energy.
 - ``f(q̇) = f_v q̇ + f_c tanh(q̇ / v_c)`` per joint (``friction_law=``; f_v, f_c ≥ 0 through
-  softplus): the torque that overcomes friction (:meth:`Lagrangian.friction` returns the
-  torque friction exerts, −f, as a robot does).
+  softplus): the torque that overcomes friction, :meth:`Lagrangian.friction` (the sign
+  convention of :mod:`robodyn.dynamics`, as a robot's); ``bias = C q̇ + G + f``.
 
 Training (``target=``): on torque, the inverse dynamics residual ``τ̂ − τ`` with q̈ = γ; or
 on acceleration, the forward dynamics residual ``M⁻¹(τ − C q̇ − G − f) − γ``. Its Jacobian
@@ -44,6 +44,8 @@ from ..errors import SettingsError
 from ..filtering import NO_FILTER, FilterSettings
 from ..lm import LMSettings
 from .cholesky import INITIAL_D, INITIAL_OUTPUT_SCALE, fit_common_scales
+from ..defaults import (DISCRETISATION, LAGRANGIAN_FRICTION_LAW, LAGRANGIAN_TARGET, SEED, STRIDE,
+                        STRUCTURED_HIDDEN, STRUCTURED_HIDDEN_BIAS)
 from .episodes import EpisodeSignals
 from .mlp import MLP, joint_features
 from .neural import Layout, NeuralModel
@@ -106,12 +108,13 @@ class Lagrangian(NeuralModel):
     network_blocks = ("factor", "potential")
     tuple_params = ("hidden", "hidden_potential")
 
-    def __init__(self, *, hidden: tuple[int, ...] = (16,), hidden_potential: tuple[int, ...] = (32,),
-                 activation: str = "tanh", features: str = "trig", friction_law: str = "none",
-                 coulomb_velocity: float = 0.01, target: str = "torque", epochs: int | None = None,
-                 seed: int = 0, lm: LMSettings | None = None, weight_decay: float = 0.0, stride: int = 1,
+    def __init__(self, *, hidden: tuple[int, ...] = STRUCTURED_HIDDEN,
+                 hidden_potential: tuple[int, ...] = STRUCTURED_HIDDEN_BIAS,
+                 activation: str = "tanh", features: str = "trig", friction_law: str = LAGRANGIAN_FRICTION_LAW,
+                 coulomb_velocity: float = 0.01, target: str = LAGRANGIAN_TARGET, epochs: int | None = None,
+                 seed: int = SEED, lm: LMSettings | None = None, weight_decay: float = 0.0, stride: int = STRIDE,
                  chunk_size: int = 1000,
-                 discretisation: str = "zoh", filter: FilterSettings = NO_FILTER,
+                 discretisation: str = DISCRETISATION, filter: FilterSettings = NO_FILTER,
                  progress: bool | None = None):
         self.hidden = hidden
         self.hidden_potential = hidden_potential
@@ -290,11 +293,11 @@ class Lagrangian(NeuralModel):
             "ki,kij,kj->k", v, self.field_.matrix(t["fac"].L, t["D"]), v))
 
     def friction(self, qd: Any) -> np.ndarray:
-        """The torque friction exerts on the joints, −f(q̇), (N, n) or (n,), N·m (a robot's sign)."""
-        return -self._at(np.zeros_like(np.asarray(qd, dtype=float)), qd, lambda t, _: t["f"])
+        """The torque friction adds, f(q̇) (``f · q̇ ≥ 0``), (N, n) or (n,), N·m (a robot's sign)."""
+        return self._at(np.zeros_like(np.asarray(qd, dtype=float)), qd, lambda t, _: t["f"])
 
     def bias(self, q: Any, qd: Any) -> np.ndarray:
-        """H(q, q̇) = C(q, q̇) q̇ + G(q) + f(q̇), N·m (friction included: τ = M q̈ + H)."""
+        """bias(q, q̇) = C(q, q̇) q̇ + G(q) + f(q̇), N·m (friction included: τ = M q̈ + bias)."""
         return self._at(q, qd, lambda t, _: t["c"] + t["G"] + t["f"])
 
     def forward_dynamics(self, q: Any, qd: Any, tau: Any) -> np.ndarray:

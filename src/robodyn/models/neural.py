@@ -32,24 +32,24 @@ from typing import Any, ClassVar
 import numpy as np
 
 from .. import discretisation as disc
+from .. import interrupt
 from ..data import Dataset
 from ..errors import ModelFileError, SettingsError
 from ..lm import LMSettings, levenberg_marquardt
 from ..parallel import single_threaded_blas
 from ..progress import progress_bar
 from .base import IdentifiedModel, check_dataset, check_lm_params, finite_positive, is_int, lm_settings_of
+from ..defaults import STRUCTURED_EPOCHS, STRUCTURED_MAX_FAIL
 from .episodes import EpisodeSignals, as_episodes, episode_signals
 from .filter_param import FilterParam
 from .mlp import ACTIVATIONS, FEATURES
 
 __all__ = ["CoupledProblem", "DEFAULT_EPOCHS", "DEFAULT_MAX_FAIL", "Layout", "NeuralModel", "MAX_TRAINING_BYTES"]
 
-#: Epoch limit when neither ``epochs`` nor ``lm`` says.
-DEFAULT_EPOCHS = 200
-#: Validation failures in a row before early stopping when ``lm`` is not given: LM's first
-#: epochs often raise the validation loss for a while (trainlm's 6 stopped PUMA fits at 9
-#: epochs, far from their minimum).
-DEFAULT_MAX_FAIL = 25
+#: Epoch limit when neither ``epochs`` nor ``lm`` says (:mod:`robodyn.defaults`).
+DEFAULT_EPOCHS = STRUCTURED_EPOCHS
+#: Validation failures in a row before early stopping when ``lm`` is not given.
+DEFAULT_MAX_FAIL = STRUCTURED_MAX_FAIL
 #: The widest hidden layer accepted.
 MAX_WIDTH = 512
 #: The most weights of one model (JᵀJ is P × P).
@@ -260,7 +260,11 @@ class NeuralModel(FilterParam, IdentifiedModel):
         step = max(1, int(self.chunk_size))
         if count <= step:
             return compute(slice(0, count))
-        return np.concatenate([compute(slice(s, min(s + step, count))) for s in range(0, count, step)])
+        parts = []
+        for start in range(0, count, step):
+            interrupt.check()  # a long prediction stops between chunks on a stop request
+            parts.append(compute(slice(start, min(start + step, count))))
+        return np.concatenate(parts)
 
     def _pair(self, q: Any, qd: Any) -> tuple[np.ndarray, np.ndarray, bool]:
         states, single = self._as_states(q)

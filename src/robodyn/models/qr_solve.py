@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["joint_rss", "solve_factors"]
+__all__ = ["joint_rss", "merge_factors", "solve_factors"]
 
 
 def solve_factors(Rj: np.ndarray, weights: np.ndarray, rcond: float | None, rows: int):
@@ -35,3 +35,14 @@ def solve_factors(Rj: np.ndarray, weights: np.ndarray, rcond: float | None, rows
 def joint_rss(Rj: np.ndarray, pi: np.ndarray) -> np.ndarray:
     """‖Y_j π − τ_j‖² per joint (n,), exactly, from the R factors of [Y_j τ_j]."""
     return np.sum((Rj @ np.append(pi, -1.0)) ** 2, axis=1)
+
+
+def merge_factors(factors: list[tuple[np.ndarray, np.ndarray]]) -> tuple[np.ndarray, np.ndarray] | None:
+    """One (R factors (n, r+1, r+1), rows per joint (n,)) of chunks' ones, merged by QR in
+    order (the same sums for any number of workers); None for no chunks."""
+    if not factors:
+        return None
+    Rj, counts = factors[0]
+    for Rc, used in factors[1:]:
+        Rj, counts = np.linalg.qr(np.concatenate([Rj, Rc], axis=1), mode="r"), counts + used
+    return Rj, counts

@@ -6,10 +6,13 @@ line in :data:`MODEL_KINDS` (its file name in the CLI is the lower-case key).
 
 from __future__ import annotations
 
+from pathlib import Path
+
 from ..errors import ModelFileError
 from ..io.model_files import read_model_file
 from .base import IdentifiedModel
 from .cholesky import PDIIM, PDNIIM
+from .hybrid import Hybrid
 from .lagrangian import Lagrangian
 from .rigid_body import RigidBody
 from .structured import IIM, NIIM
@@ -22,6 +25,7 @@ MODEL_KINDS: dict[str, type[IdentifiedModel]] = {
     "IIM": IIM,
     "RigidBody": RigidBody,
     "PDNIIM": PDNIIM, "PDIIM": PDIIM, "Lagrangian": Lagrangian,
+    "Hybrid": Hybrid,
 }
 
 
@@ -33,6 +37,7 @@ CLI_NAMES: dict[str, str] = {
     "pd-niim": "PDNIIM",
     "pd-iim": "PDIIM",
     "lagrangian": "Lagrangian",
+    "hybrid": "Hybrid",
 }
 
 
@@ -45,6 +50,19 @@ def model_class(name: str) -> type[IdentifiedModel]:
     raise KeyError(name)
 
 
+#: Suffixes of the logs robodyn reads (:mod:`robodyn.logs`): data to train on, never a model.
+_LOG_SUFFIXES = (".csv", ".parquet", ".pq", ".db3", ".mcap", ".bag")
+
+
+def _refuse_a_log(path) -> None:
+    """A log given where a model is expected: say what it is and what to do with it."""
+    suffix = Path(str(path)).suffix.lower()
+    if suffix in _LOG_SUFFIXES:
+        raise ModelFileError(f"{path}: is a log ({suffix[1:]}), data to train on, not a model file; fix: train a model "
+                             f"on it first (robodyn train --model KIND --data {Path(str(path)).name} --out model.npz) "
+                             "and pass that model's .npz")
+
+
 def load_model(path) -> IdentifiedModel:
     """Read a model written by ``model.save(path)``: any kind, the same settings, fitted.
 
@@ -54,6 +72,7 @@ def load_model(path) -> IdentifiedModel:
         If the file is missing, damaged, of an unknown format version or kind, or its arrays
         do not fit its metadata (one line naming the file and the fix).
     """
+    _refuse_a_log(path)
     contents = read_model_file(path)
     source = str(path)
     cls = MODEL_KINDS.get(contents.kind)

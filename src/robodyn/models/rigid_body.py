@@ -43,6 +43,7 @@ from typing import Any
 import numpy as np
 
 from .. import discretisation as disc
+from .. import defaults
 from ..data import Dataset
 from ..errors import DataError, ModelFileError, RobodynError, SettingsError
 from ..filtering import NO_FILTER, FilterSettings, filtered_signals
@@ -50,7 +51,9 @@ from ..robots.base import Robot
 from .base import TP_RTOL, IdentifiedModel, finite_positive
 from .episodes import as_episodes
 from .filter_param import FilterParam
-from .qr_solve import joint_rss, solve_factors
+from .qr_solve import joint_rss, merge_factors, solve_factors
+from .rigid_body_consistent import (DRIVE_KINDS, base_map, check_settings, consistent_parameters, effort_joints,
+                                    given_scale, scaled_columns, scaled_efforts)
 from .rigid_body_signals import chunk_signals, episode_columns, predict_gamma_columns
 
 __all__ = ["RigidBody", "RankDeficientWarning"]
@@ -59,6 +62,8 @@ __all__ = ["RigidBody", "RankDeficientWarning"]
 STRUCTURAL_SEED = 0xB45E
 #: Their box: |q| ≤ π rad, |q̇| ≤ 2 rad/s, |q̈| ≤ 10 rad/s².
 STRUCTURAL_BOX = (np.pi, 2.0, 10.0)
+#: The part of each episode, at its end, that chooses the consistent solve's prior weight.
+VALIDATION_FRACTION = 0.2
 #: A base parameter whose unit vector lies this much in the data's null space is unexcited.
 NULL_FRACTION = 1e-8
 _ROBOT_FIX = "fix: pass robot='puma560', 'planar2', a robot description dict or a Robot"
@@ -79,13 +84,21 @@ class RigidBody(FilterParam, IdentifiedModel):
         ``describe()``). Only its kinematics and gravity are used, never its inertial parameters.
     armature, viscous, coulomb : bool
         Per-joint columns ``q̈_j`` (kg·m²), ``q̇_j`` (N·m·s/rad), ``sign(q̇_j)`` (N·m). Default on.
+    offset : bool
+        A constant torque per joint (N·m, column 1 in row j). Default off.
+    effort_scale : None or sequence of float
+        N·m per unit of each joint's recorded effort, negative where its sign is flipped:
+        τ = s_j · effort, i.e. the effort gain fixed at g_j = 1/s_j. None: not given.
+    effort_gain : bool
+        With the consistent solve and no ``effort_scale``: identify a gain g_j per joint, the
+        log's effort being g_j × the model's N·m (:mod:`.rigid_body_gain`). Default on.
     coulomb_offset : bool
         Add ``|sign(q̇_j)|`` (N·m) for Coulomb torques that differ with the direction:
         ``c₊ = coulomb + offset``, ``c₋ = −coulomb + offset`` (the PUMA 560's). Default off.
     weighting : {"ols", "wls"}
         Ordinary LS, or two-step weighted LS with per-joint weights 1/σ_j² of an OLS fit.
     discretisation : {"paper", "zoh"}
-        Torque input and velocity of the discrete model (:mod:`robodyn.discretisation`).
+        Torque input and velocity of the discrete model (:mod:`robodyn.discretisation`), "zoh" by default.
     filter : FilterSettings
         Filter of q and τ before the differences (:mod:`robodyn.filtering`), in the fit and
         in the model's own predictions; default none (the raw signals, exactly). With a
@@ -106,6 +119,12 @@ class RigidBody(FilterParam, IdentifiedModel):
         Progress bar over chunks; default only on a terminal.
     n_jobs : int, optional
         Worker processes for the chunks (None: one); the result does not depend on it.
+    consistent : bool, optional
+        Physically consistent identification (:mod:`.rigid_body_consistent`; M(q) positive
+        definite by construction). None (default): on for a URDF robot, off for a built-in one.
+    prior_weight : float, optional
+        ρ ≥ 0 of the consistent solve (:mod:`robodyn.identification.consistent`); None
+        (default): chosen on the last 20 % of each episode.
 
     Attributes
     ----------
@@ -120,24 +139,37 @@ class RigidBody(FilterParam, IdentifiedModel):
         the (weighted) base regressor on the training data (SI units, unscaled).
     residual_rms_, joint_sigma_, rows_used_ : ndarray (n,)
         RMS residual of the fit and the OLS σ_j (N·m); the samples each joint kept.
+    consistent_ : dict or None
+        The consistent solve's summary (None if off; ``base_std_`` stays the LS one).
+    effort_gain_, effort_scale_ : ndarray (n,)
+        The log's effort units per N·m of each joint (identified, 1/``effort_scale`` or 1), its inverse:
+        ``inertia``, ``bias``, ``friction`` are N·m, ``predict_torque``, ``torque_input`` the log's units.
+    fitted_joints_ : ndarray of int
+        The joints whose torque equations were fitted (those with a recorded effort).
     """
 
     kind = "RigidBody"
+    tuple_params = ("effort_scale",)
     target_name = "tau"  # evaluate() reads target_*, predict_target, true_target
     target_unit = "N·m"
 
     def __init__(self, *, robot: str | dict | Robot | None = None, armature: bool = True,
                  viscous: bool = True, coulomb: bool = True, coulomb_offset: bool = False,
-                 weighting: str = "ols", discretisation: str = "paper",
-                 filter: FilterSettings = NO_FILTER, coulomb_column: str = "sign",
+                 weighting: str = defaults.RIGID_BODY_WEIGHTING, discretisation: str = defaults.RIGID_BODY_DISCRETISATION,
+                 filter: FilterSettings = NO_FILTER, coulomb_column: str = defaults.RIGID_BODY_COULOMB_COLUMN,
                  min_speed: float = 0.0, rcond: float | None = None, chunk_size: int = 20000,
-                 progress: bool | None = None, n_jobs: int | None = None):
+                 progress: bool | None = None, n_jobs: int | None = None, consistent: bool | None = defaults.RIGID_BODY_CONSISTENT,
+                 prior_weight: float | None = defaults.RIGID_BODY_PRIOR_WEIGHT, offset: bool = False,
+                 effort_scale: tuple[float, ...] | None = None, effort_gain: bool = defaults.RIGID_BODY_EFFORT_GAIN):
         self._robot_instance = robot if isinstance(robot, Robot) else None
         self.robot = robot.describe() if isinstance(robot, Robot) else robot
         self.armature, self.viscous, self.coulomb, self.coulomb_offset = armature, viscous, coulomb, coulomb_offset
         self.weighting, self.discretisation, self.min_speed = weighting, discretisation, min_speed
         self.filter, self.coulomb_column = filter, coulomb_column
         self.rcond, self.chunk_size, self.progress, self.n_jobs = rcond, chunk_size, progress, n_jobs
+        self.consistent, self.prior_weight = consistent, prior_weight
+        self.offset, self.effort_gain = offset, effort_gain
+        self.effort_scale = tuple(effort_scale) if isinstance(effort_scale, (list, np.ndarray)) else effort_scale
 
     # -- settings and the regressor ------------------------------------------------------------
     def _validate_params(self) -> None:
@@ -148,7 +180,7 @@ class RigidBody(FilterParam, IdentifiedModel):
         if not (isinstance(robot, str) or (isinstance(robot, dict) and isinstance(robot.get("name"), str))):
             raise SettingsError(f"<settings>: robot is a {type(robot).__name__}, not a name or a "
                                 f"description; {_ROBOT_FIX}")
-        for name in ("armature", "viscous", "coulomb", "coulomb_offset"):
+        for name in ("armature", "viscous", "coulomb", "coulomb_offset", "offset"):
             if not isinstance(getattr(self, name), (bool, np.bool_)):
                 raise SettingsError(f"<settings>: {name} must be True or False, got {getattr(self, name)!r}")
         if self.weighting not in ("ols", "wls"):
@@ -167,6 +199,13 @@ class RigidBody(FilterParam, IdentifiedModel):
         chunk = self.chunk_size
         if not isinstance(chunk, (int, np.integer)) or isinstance(chunk, bool) or not 1 <= chunk <= 10**7:
             raise SettingsError(f"<settings>: chunk_size must be an integer 1..1e7, got {chunk!r}")
+        check_settings(self)
+
+    def _consistent_on(self, robot: Robot) -> bool:
+        """Whether the fit is the consistent one (None: for a URDF robot)."""
+        from ..robots.urdf import URDFRobot
+
+        return isinstance(robot, URDFRobot) if self.consistent is None else bool(self.consistent)
 
     def _make_robot(self, error: type[Exception], source: str, folder: Path | None = None) -> Robot:
         """The robot of the settings; a URDF named by a model file only inside ``folder``."""
@@ -182,10 +221,9 @@ class RigidBody(FilterParam, IdentifiedModel):
             if desc is None:
                 reason = reason.replace("the data name", "the model file names").replace("data file", "model file")
                 raise error(f"{source}: {reason}; fix: keep the URDF, unchanged, beside the model file")
+            self.robot = dict(desc)  # the file found, by its absolute path: saved again, it is named anew
         try:
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore")
-                return robots.get(desc.pop("name"), **desc)
+            return robots.get(desc.pop("name"), **desc)
         except _REBUILD_ERRORS as exc:
             raise error(f"{source}: cannot build the robot {str(self.robot)[:80]} "
                         f"({' '.join(str(exc).split())[:160]}); {_ROBOT_FIX}") from None
@@ -196,8 +234,9 @@ class RigidBody(FilterParam, IdentifiedModel):
 
         names = parameter_names(robot, armature=bool(self.armature), viscous=bool(self.viscous),
                                 coulomb=bool(self.coulomb))
-        joints = list(pinocchio_model(robot).names)[1:] if self.coulomb_offset else []
-        return names + [f"{j}.coulomb_offset" for j in joints]
+        joints = list(pinocchio_model(robot).names)[1:]
+        return (names + [f"{j}.coulomb_offset" for j in (joints if self.coulomb_offset else [])]
+                + [f"{j}.offset" for j in (joints if self.offset else [])])
 
     def _regress(self, model, data, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray,
                  coulomb: np.ndarray | None = None, offset: np.ndarray | None = None) -> np.ndarray:
@@ -207,12 +246,14 @@ class RigidBody(FilterParam, IdentifiedModel):
 
         flags = (bool(self.armature), bool(self.viscous), bool(self.coulomb))
         Y = regressor_batch(model, data, q, qd, qdd, flags, coulomb=coulomb)
-        if not self.coulomb_offset:
-            return Y
-        diag = np.arange(q.shape[1])
-        extra = np.zeros(Y.shape[:2] + (q.shape[1],))
-        extra[:, diag, diag] = np.abs(np.sign(qd)) if offset is None else offset
-        return np.concatenate([Y, extra], axis=2)
+        diag, parts = np.arange(q.shape[1]), [Y]
+        for on, values in ((self.coulomb_offset, np.abs(np.sign(qd)) if offset is None else offset),
+                           (self.offset, np.ones_like(qd))):
+            if on:
+                extra = np.zeros(Y.shape[:2] + (q.shape[1],))
+                extra[:, diag, diag] = values
+                parts.append(extra)
+        return np.concatenate(parts, axis=2) if len(parts) > 1 else Y
 
     # -- the signals of one episode --------------------------------------------------------------
     def _raw(self) -> bool:
@@ -225,7 +266,7 @@ class RigidBody(FilterParam, IdentifiedModel):
 
     def _episode(self, episode: Dataset, Tp: float) -> tuple[np.ndarray, ...]:
         """The signals and columns of one episode (:func:`episode_columns`), (N−2, n) each."""
-        if self._raw():
+        if self._raw() and episode.qd is None:
             return self._chunk(episode.q, episode.tau, Tp)
         return episode_columns(episode, Tp, self.discretisation, self.coulomb_column, self.filter)
 
@@ -234,7 +275,8 @@ class RigidBody(FilterParam, IdentifiedModel):
         from ..identification.regressor import base_parameters
 
         n = model.nv
-        p = 10 * (model.njoints - 1) + n * (self.armature + self.viscous + self.coulomb + self.coulomb_offset)
+        p = 10 * (model.njoints - 1) + n * (self.armature + self.viscous + self.coulomb + self.coulomb_offset
+                                                 + self.offset)
         rng = np.random.default_rng(STRUCTURAL_SEED)
         q, qd, qdd = (rng.uniform(-b, b, (max(200, 10 * p // n), n)) for b in STRUCTURAL_BOX)
         return base_parameters(self._regress(model, model.createData(), q, qd, qdd))
@@ -281,20 +323,31 @@ class RigidBody(FilterParam, IdentifiedModel):
         model = pinocchio_model(robot)
         base = self._structural_base(model)
         cols, r = list(base.independent), base.rank
+        use_consistent = self._consistent_on(robot)
+        if self.prior_weight is not None and not use_consistent:
+            raise SettingsError(f"<settings>: prior_weight is the consistent solve's, off for {robot.name} (not a "
+                                "URDF); fix: drop prior_weight (--prior-weight) or pass consistent=True (--consistent)")
+        hold = use_consistent and self.prior_weight is None  # the last part of each episode chooses ρ
         items: list[tuple[np.ndarray, ...]] = []  # chunks of one episode each: none straddles a seam
+        held: list[bool] = []
         for episode in episodes:
             rows = episode.N - 2
-            if self._raw():  # the samples k−1 … k+1 of each chunk; the signals are formed in it
-                items += [(episode.q[a:min(a + step, rows) + 2], episode.tau[a:min(a + step, rows) + 2])
-                          for a in range(0, rows, step)]
-            else:  # the filter runs over the whole episode first
-                signals = self._episode(episode, Tp)
-                items += [tuple(x[a:a + step] for x in signals) for a in range(0, rows, step)]
+            cut = rows - int(round(VALIDATION_FRACTION * rows)) if hold else rows
+            signals = None if self._raw() and episode.qd is None else self._episode(episode, Tp)  # filter, measured q̇
+            for lo, hi in ((0, cut), (cut, rows)):
+                for a in range(lo, hi, step):
+                    b = min(a + step, hi)
+                    if signals is None:  # the samples k−1 … k+1 of each chunk; the signals are formed in it
+                        items.append((episode.q[a:b + 2], episode.tau[a:b + 2]))
+                    else:
+                        items.append(tuple(x[a:b] for x in signals))
+                    held.append(lo > 0)
+        fitted, given = np.isin(np.arange(n), effort_joints(episodes, n)), given_scale(self.effort_scale, n)
 
         def factor(item: tuple[np.ndarray, ...]) -> tuple[np.ndarray, np.ndarray]:
             qk, qd, gamma, tau_in, coulomb, offset = self._chunk(*item, Tp) if len(item) == 2 else item
             Y = self._regress(model, model.createData(), np.ascontiguousarray(qk), qd, gamma, coulomb, offset)
-            used = np.abs(qd) >= self.min_speed  # (c, n): the rows each joint's equations keep
+            used = (np.abs(qd) >= self.min_speed) & fitted  # (c, n): the rows each joint's equations keep
             A = np.zeros((n, max(len(qk), r + 1), r + 1))
             for j in range(n):
                 A[j, :len(qk), :r] = Y[:, j, cols]
@@ -307,42 +360,54 @@ class RigidBody(FilterParam, IdentifiedModel):
         with single_threaded_blas(), progress_bar(total=len(items), desc=self.kind, unit="chunk",
                                                   leave=False, disable=quiet) as bar:
             factors = parallel_map(factor, items, n_jobs=self.n_jobs, poll=lambda k: bar.update(k - bar.n))
-            Rj, counts = factors[0]
-            for Rc, used in factors[1:]:  # merged in order: the same sums for any n_jobs
-                Rj, counts = np.linalg.qr(np.concatenate([Rj, Rc], axis=1), mode="r"), counts + used
+            train = merge_factors([f for f, h in zip(factors, held) if not h])
+            held_out = merge_factors([f for f, h in zip(factors, held) if h])
+            for part in (train, held_out) if isinstance(self.effort_scale, tuple) else ():
+                if part is not None:  # τ = s_j · effort: the R factor's last column scales
+                    part[0][:, :, r] *= given[:, None]
+            Rj, counts = merge_factors([x for x in (train, held_out) if x is not None])
+            parts = {"all": Rj, "train": None if held_out is None else train[0],
+                     "held_out": None if held_out is None else held_out[0]}
             total = int(counts.sum())
-            pi, cov, rank, null, R = solve_factors(Rj, np.ones(n), self.rcond, total)
+            pi, cov, rank, null, R = solve_factors(Rj, fitted.astype(float), self.rcond, total)
             if rank == 0:
                 raise DataError("<data>: the data excite none of the robot's base parameters (no motion, "
                                 "no torque); fix: record a moving trajectory")
             rss = joint_rss(Rj, pi)
             floor = (np.finfo(float).eps * np.linalg.norm(Rj[:, :, r], axis=1)) ** 2 + 1e-300
-            sigma2 = np.maximum(rss / np.maximum(counts - rank / n, 1.0), floor)
+            sigma2 = np.maximum(rss / np.maximum(counts - rank / max(fitted.sum(), 1), 1.0), floor)
+            weights = fitted / sigma2 if self.weighting == "wls" else fitted.astype(float)
             if self.weighting == "wls":
-                pi, cov, rank, null, R = solve_factors(Rj, 1.0 / sigma2, self.rcond, total)
+                pi, cov, rank, null, R = solve_factors(Rj, weights, self.rcond, total)
                 rss = joint_rss(Rj, pi)
             else:
                 cov = cov * (rss.sum() / max(total - rank, 1))
             s = np.linalg.svd(R, compute_uv=False)
-        if rank < r:
-            warnings.warn(f"the data excite only {rank} of the {r} base parameters of {robot.name}; the "
-                          "others have infinite standard deviations; fix: use a richer excitation "
-                          "('robodyn excite')", RankDeficientWarning, stacklevel=2)
+        if rank < r and not use_consistent:  # (with the consistent solve the prior sets them)
+            warnings.warn(f"the data excite only {rank} of the {r} base parameters of {robot.name}; the others "
+                          "have infinite standard deviations; fix: use a richer excitation ('robodyn excite')",
+                          RankDeficientWarning, stacklevel=2)
         std = np.sqrt(np.maximum(np.diag(cov), 0.0))
         std[null > NULL_FRACTION] = np.inf
-        K = np.zeros((r, base.p))  # project(π) = K π
-        K[:, cols], K[:, list(base.dependent)] = np.eye(r), base.beta
+        K = base_map(base)
         self.robot_, self.base_, self.base_columns_, self.n_base_ = robot, base, tuple(cols), r
         self.base_parameters_, self.base_std_, self.rank_ = pi, std, rank
         self.base_names_ = base.describe(self._columns(robot))
         self.full_parameters_ = np.linalg.lstsq(K, pi, rcond=None)[0]
         self.condition_number_ = float(s[0] / s[-1]) if s[-1] > 0 else float("inf")
-        self.residual_rms_ = np.sqrt(rss / np.maximum(counts, 1))
-        self.joint_sigma_, self.rows_used_ = np.sqrt(sigma2), counts
         self.n_, self.Tp_, self.n_samples_ = n, Tp, sum(e.N for e in episodes)
+        self.fitted_joints_, self.consistent_, self.urdf_effort_gain_ = np.flatnonzero(fitted), None, None
+        self.effort_gain_ = 1.0 / given  # identified by the consistent solve where it runs
+        self._set_weights()
+        if use_consistent:
+            phi, self.consistent_ = consistent_parameters(self, model, base, parts, weights)
+            self.full_parameters_, self.base_parameters_ = phi, K @ phi
+            rss = joint_rss(scaled_columns(Rj, self.effort_gain_ * given), self.base_parameters_)
+            self._set_weights()
+        self.effort_scale_, self.residual_rms_ = 1.0 / self.effort_gain_, np.sqrt(rss / np.maximum(counts, 1))
+        self.joint_sigma_, self.rows_used_ = np.sqrt(sigma2), counts
         self.n_episodes_ = len(episodes)
         self.training_data_meta_ = dict(episodes[0].meta)
-        self._set_weights()
         self.fit_time_ = time.perf_counter() - started
         return self
 
@@ -356,7 +421,7 @@ class RigidBody(FilterParam, IdentifiedModel):
         w = np.zeros(self.base_.p)  # π_b scattered over the p columns
         w[list(self.base_columns_)] = self.base_parameters_
         rigid, n = 10 * (self._model.njoints - 1), self.n_
-        names = [k for k in ("armature", "viscous", "coulomb", "coulomb_offset") if getattr(self, k)]
+        names = [k for k in DRIVE_KINDS if getattr(self, k)]
         self._w_rigid = w[:rigid]
         self._w_drive = {k: w[rigid + i * n: rigid + (i + 1) * n] for i, k in enumerate(names)}
 
@@ -373,7 +438,7 @@ class RigidBody(FilterParam, IdentifiedModel):
             out[k] = regress(model, data, q[k], qd[k], qdd[k]) @ w
         signals = {"armature": qdd, "viscous": qd,
                    "coulomb": np.sign(qd) if coulomb is None else coulomb,
-                   "coulomb_offset": np.abs(np.sign(qd)) if offset is None else offset}
+                   "coulomb_offset": np.abs(np.sign(qd)) if offset is None else offset, "offset": 1.0}
         for name, coefficient in self._w_drive.items():
             out += coefficient * signals[name]
         return out
@@ -405,20 +470,18 @@ class RigidBody(FilterParam, IdentifiedModel):
         H = self._torque(states, velocities, np.zeros_like(states))
         return H[0] if single else H
 
-    #: ``bias`` holds the friction too (a robot's does not): see :meth:`friction`
-    bias_includes_friction = True
-
     def friction(self, qd: Any) -> np.ndarray:
-        """The identified friction torque on the joints, N·m, as a robot's ``friction`` (it
-        opposes the motion): −(viscous·q̇ + coulomb·sign(q̇) [+ offset·|sign(q̇)|]); zero
-        without friction columns. Controllers feed it forward at the reference velocity."""
+        """The identified friction, the part of :meth:`bias` it adds, N·m, with a robot's sign
+        (:mod:`robodyn.dynamics`; it opposes the motion): viscous·q̇ + coulomb·sign(q̇)
+        [+ offset·|sign(q̇)|]; zero without friction columns. Controllers feed it forward at
+        the reference velocity."""
         velocities, single = self._as_states(qd, "qd")
         signals = {"viscous": velocities, "coulomb": np.sign(velocities),
                    "coulomb_offset": np.abs(np.sign(velocities))}
         out = np.zeros_like(velocities)
         for name, coefficient in self._w_drive.items():
             if name in signals:
-                out -= coefficient * signals[name]
+                out += coefficient * signals[name]
         return out[0] if single else out
 
     def condition_number(self, q: Any) -> np.ndarray:
@@ -426,14 +489,14 @@ class RigidBody(FilterParam, IdentifiedModel):
         states, _ = self._as_states(q)
         return np.linalg.cond(self.inertia(states))
 
-    def _checked(self, dataset: Dataset) -> Dataset:
+    def _checked(self, dataset: Dataset, newton: bool = True) -> Dataset:
         self._check_fitted()
         self.check_compatible(dataset)
-        return dataset
+        return scaled_efforts(dataset, 1.0 / self.effort_gain_) if newton else dataset
 
-    def _per_episode(self, dataset: Dataset, one) -> np.ndarray:
-        """``one(episode, Tp)`` (rows k = 1 … N_e−2) for each episode of ``dataset``, stacked."""
-        dataset = self._checked(dataset)
+    def _per_episode(self, dataset: Dataset, one, newton: bool = True) -> np.ndarray:
+        """``one(episode, Tp)`` (rows k = 1 … N_e−2) per episode, stacked; efforts ÷ ``effort_gain_`` if ``newton``."""
+        dataset = self._checked(dataset, newton)
         episodes, Tp = as_episodes(dataset), dataset.Tp
         if len(episodes) == 1:
             return one(dataset, Tp)
@@ -449,7 +512,7 @@ class RigidBody(FilterParam, IdentifiedModel):
 
     def _predict_episode(self, episode: Dataset, Tp: float) -> np.ndarray:
         q, step, d = episode.q, int(self.chunk_size), self.discretisation
-        if self._raw() and self.coulomb_column == "sign":
+        if self._raw() and self.coulomb_column == "sign" and episode.qd is None:
             tau_in = disc.torque_input(episode.tau, d)
             gamma = np.empty_like(tau_in)
             for a in range(0, len(tau_in), step):
@@ -463,92 +526,35 @@ class RigidBody(FilterParam, IdentifiedModel):
 
     def predict_torque(self, dataset: Dataset) -> np.ndarray:
         """τ̂(k) = Y(q(k), q̇(k), γ(k)) π, the torque input the model says moved the measured q,
-        k = 1 … N−2 of each episode, on the model's (filtered) signals: (Σ N_e−2, n) N·m
-        (compare with :meth:`torque_input`)."""
+        k = 1 … N−2 of each episode, on the model's (filtered) signals: (Σ N_e−2, n) in the log's
+        effort units, g_j × N·m (``effort_gain_``; compare with :meth:`torque_input`)."""
         def one(episode: Dataset, Tp: float) -> np.ndarray:
             qk, qd, gamma, _, coulomb, offset = self._episode(episode, Tp)
-            return self._torque(np.ascontiguousarray(qk), qd, gamma, coulomb, offset)
+            return self._torque(np.ascontiguousarray(qk), qd, gamma, coulomb, offset) * self.effort_gain_
 
-        return self._per_episode(dataset, one)
+        return self._per_episode(dataset, one, newton=False)
 
     def torque_input(self, dataset: Dataset) -> np.ndarray:
         """The measured torque input of the discrete model (filtered, with a filter), k = 1 … N−2
-        of each episode, (Σ N_e−2, n) N·m."""
+        of each episode, (Σ N_e−2, n) in the log's effort units (as recorded)."""
         def one(episode: Dataset, Tp: float) -> np.ndarray:
             if self._raw():
                 return disc.torque_input(episode.tau, self.discretisation)
             return filtered_signals(episode, self.filter, self.discretisation)[3]
 
-        return self._per_episode(dataset, one)
+        return self._per_episode(dataset, one, newton=False)
 
     predict_target = predict_torque
     true_target = torque_input
 
     # -- files ------------------------------------------------------------------------------------
     def to_state(self) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
-        finite = np.isfinite(self.base_std_)
-        arrays = {"base_parameters": self.base_parameters_, "full_parameters": self.full_parameters_,
-                  "base_std": np.where(finite, self.base_std_, 0.0), "base_beta": self.base_.beta,
-                  "joint_sigma": self.joint_sigma_}
-        state = {"base": {"independent": list(self.base_columns_), "tol": self.base_.tol,
-                          "names": list(self.base_names_), "unexcited": np.flatnonzero(~finite).tolist()},
-                 "robot": self.robot_.describe(), "rank": self.rank_, "condition_number": self.condition_number_,
-                 "training": {"residual_rms": self.residual_rms_.tolist(), "rows_used": self.rows_used_.tolist(),
-                              "n_samples": self.n_samples_, "episodes": self.n_episodes_, "fit_time_s": self.fit_time_,
-                              "training_data": self.training_data_meta_}}
-        return arrays, state
+        from .rigid_body_files import to_state
+
+        return to_state(self)
 
     @classmethod
     def from_state(cls, params, arrays, state, *, n, Tp, source):
-        from ..identification.regressor import BaseParameters
-        from ..io.meta import get
+        from .rigid_body_files import from_state
 
-        def fail(problem: str) -> ModelFileError:
-            return ModelFileError(f"{source}: {problem}; fix: the file is damaged, retrain the model")
-
-        model = cls(**cls.decode_filter(params, source))
-        try:
-            model._validate_params()
-        except SettingsError as exc:
-            raise fail(f"its settings are not valid ({' '.join(str(exc).split())[:160]})") from None
-        robot = model._make_robot(ModelFileError, source, Path(source).resolve().parent)
-        if robot.n != n:
-            raise fail(f"its robot has {robot.n} joints but the file says n = {n}")
-        names = model._columns(robot)
-        p, opts = len(names), dict(source=source, error=ModelFileError, root="state")
-        cols = get(state, "base.independent", "int-list", required=True, minimum=0, maximum=p - 1,
-                   increasing=True, **opts)
-        r = len(cols)
-        shapes = {"base_parameters": (r,), "base_std": (r,), "base_beta": (r, p - r), "full_parameters": (p,),
-                  "joint_sigma": (n,)}
-        for name, shape in shapes.items():
-            a = arrays.get(name)
-            if a is None or np.shape(a) != shape or r == 0:
-                raise fail(f"array {name!r} has shape {None if a is None else np.shape(a)}, expected {shape}")
-            if not np.all(np.isfinite(a)) or (name.endswith(("std", "sigma")) and np.any(a < 0)):
-                raise fail(f"array {name!r} holds NaN, Inf or negative deviations")
-        a = {name: np.asarray(arrays[name], dtype=float) for name in shapes}
-        unexcited = get(state, "base.unexcited", "int-list", default=[], minimum=0, maximum=r - 1, **opts)
-        base = BaseParameters(independent=tuple(cols), dependent=tuple(sorted(set(range(p)) - set(cols))),
-                              beta=a["base_beta"], rank=r, p=p, r_diag=np.empty(0),
-                              tol=get(state, "base.tol", float, default=0.0, minimum=0, **opts))
-        labels = get(state, "base.names", list, default=[], **opts)
-        training = get(state, "training", dict, default={}, **opts)
-        residual = get(state, "training.residual_rms", "number-list", length=n, minimum=0,
-                       default=[np.nan] * n, **opts)
-        used = get(state, "training.rows_used", "int-list", length=n, minimum=0, default=[0] * n, **opts)
-        model.robot_, model.base_, model.base_columns_, model.n_base_ = robot, base, tuple(cols), r
-        model.base_parameters_, model.full_parameters_ = a["base_parameters"], a["full_parameters"]
-        model.base_std_ = np.where(np.isin(np.arange(r), unexcited), np.inf, a["base_std"])
-        model.base_names_ = [str(s)[:400] for s in labels] if len(labels) == r else base.describe(names)
-        model.rank_ = get(state, "rank", int, default=r, minimum=0, maximum=r, **opts)
-        model.condition_number_ = get(state, "condition_number", float, default=float("inf"), **opts)
-        model.residual_rms_, model.rows_used_ = np.asarray(residual, dtype=float), np.asarray(used)
-        model.joint_sigma_, model.n_, model.Tp_ = a["joint_sigma"], n, Tp
-        model.n_samples_ = get(training, "n_samples", int, default=0, minimum=0, **opts)
-        model.n_episodes_ = get(training, "episodes", int, default=1, minimum=1, **opts)
-        fit_time, data_meta = training.get("fit_time_s"), training.get("training_data")
-        model.fit_time_ = float(fit_time) if finite_positive(fit_time) else float("nan")
-        model.training_data_meta_ = data_meta if isinstance(data_meta, dict) else {}
-        model._set_weights()
-        return model
+        return from_state(cls, params, arrays, state, n=n, Tp=Tp, source=source)

@@ -7,6 +7,9 @@ a chunk of consecutive samples (the fit's unit of memory, never across an episod
 :func:`episode_columns` the same of a whole episode through a filter;
 :func:`predict_gamma_columns` is one-step γ for a model whose Coulomb columns are not
 sign(q̇(k)) of the raw velocity (:mod:`robodyn.identification.friction`).
+
+A measured velocity (``Dataset.qd``) replaces the difference of q wherever it is given:
+such episodes go through :func:`episode_columns` (the chunked path differences q).
 """
 
 from __future__ import annotations
@@ -39,10 +42,11 @@ def chunk_signals(qe: np.ndarray, te: np.ndarray, Tp: float, d: str, column: str
 
 def episode_columns(episode: Dataset, Tp: float, d: str, column: str, settings: FilterSettings):
     """:func:`robodyn.filtering.filtered_signals` of one episode and its Coulomb and offset
-    columns through the same filter, (N−2, n) each."""
+    columns through the same filter, (N−2, n) each. Where the episode has a measured
+    velocity (``Dataset.qd``) it is q̇(k), in the regressor and in the friction columns."""
     from ..identification.friction import coulomb_columns
 
-    q, qd, gamma, tau_in = filtered_signals(episode, settings, d)
+    q, qd, gamma, tau_in = filtered_signals(episode, settings, d, measured_velocity=True)
     return (q, qd, gamma, tau_in) + coulomb_columns(qd, gamma, Tp, d, column, settings)
 
 

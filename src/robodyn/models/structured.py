@@ -30,9 +30,11 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from .. import interrupt
 from ..data import Dataset
 from ..errors import ModelFileError, SettingsError
 from ..lm import LMSettings
+from ..defaults import PAPER_DISCRETISATION, PAPER_EPOCHS, PAPER_HIDDEN, SEED
 from .base import IdentifiedModel, check_dataset, check_lm_params, finite_positive, is_int, lm_settings_of
 from .network import ACTIVATIONS, StructuredNetwork
 from .problem import DISCRETISATIONS, build_problem, discrete_signals
@@ -85,7 +87,8 @@ class StructuredModel(IdentifiedModel):
     chunk_size : int
         Samples per chunk when JᵀJ is accumulated (memory bound for long data).
     discretisation : {"paper", "zoh"}
-        The torque input of the discrete model: τ(k) as eqs. (7)/(13) print it, or
+        The torque input of the discrete model: τ(k) as eqs. (7)/(13) print it (the default,
+        which Table 2's reproduction depends on: :mod:`robodyn.defaults`), or
         (τ(k−1) + τ(k))/2, consistent with a torque held over each sampling period.
     progress : bool, optional
         Progress bars per joint while training; default only on a terminal.
@@ -98,9 +101,9 @@ class StructuredModel(IdentifiedModel):
     target_unit: ClassVar[str] = ""
     tuple_params = ("hidden",)
 
-    def __init__(self, *, hidden: tuple[int, ...] = (2,), activation: str = "bipolar",
-                 epochs: int | None = None, seed: int = 0, lm: LMSettings | None = None,
-                 scaling: bool = True, chunk_size: int = 20000, discretisation: str = "paper",
+    def __init__(self, *, hidden: tuple[int, ...] = PAPER_HIDDEN, activation: str = "bipolar",
+                 epochs: int | None = None, seed: int = SEED, lm: LMSettings | None = None,
+                 scaling: bool = True, chunk_size: int = 20000, discretisation: str = PAPER_DISCRETISATION,
                  progress: bool | None = None, n_jobs: int | None = None):
         self.hidden = hidden
         self.activation = activation
@@ -134,7 +137,7 @@ class StructuredModel(IdentifiedModel):
     def lm_settings(self) -> LMSettings:
         """The Levenberg–Marquardt settings ``fit`` uses: ``lm`` with ``epochs`` where given."""
         self._validate_params()
-        return lm_settings_of(self, LMSettings())
+        return lm_settings_of(self, LMSettings(epochs=PAPER_EPOCHS))
 
     def _check_size(self, n: int, n_samples: int) -> StructuredNetwork:
         """The network for n joints, after checking that training it fits in memory."""
@@ -232,8 +235,11 @@ class StructuredModel(IdentifiedModel):
         step = max(1, int(self.chunk_size))
         if count <= step:
             return compute(slice(0, count))
-        return np.concatenate([compute(slice(start, min(start + step, count)))
-                               for start in range(0, count, step)])
+        parts = []
+        for start in range(0, count, step):
+            interrupt.check()  # a long prediction stops between chunks on a stop request
+            parts.append(compute(slice(start, min(start + step, count))))
+        return np.concatenate(parts)
 
     # -- prediction --------------------------------------------------------------------------------
     def _signals(self, dataset: Dataset):

@@ -10,7 +10,7 @@ from typing import Any
 import numpy as np
 
 from ..data import Dataset
-from ..errors import SettingsError
+from ..errors import SettingsError, check_fitted
 
 __all__ = ["inertia_errors", "SYMMETRY_RTOL", "MAX_DATA_SAMPLES"]
 
@@ -96,6 +96,7 @@ def inertia_errors(model: Any, robot: Any, dataset: Dataset, *, n_random: int = 
         singular or not finite); ``min_eigenvalue_symmetric_part`` (median, min), kg·m².
         Non-finite M̂ counts as not SPD, with inf errors.
     """
+    check_fitted(model)
     n = getattr(model, "n_", getattr(model, "n", None))
     if n != robot.n or dataset.n != robot.n:
         raise SettingsError(f"model ({n}), robot ({robot.n}) and data ({dataset.n}) must have the same joints")

@@ -21,7 +21,7 @@ import numpy as np
 
 from ..control import ComputedTorque
 from ..data import Dataset
-from ..errors import SettingsError
+from ..errors import SettingsError, check_fitted
 from .plant import ModelPlant, ReplayTorque, Run, check_compatible, initial_velocity, run, substeps_from_meta
 
 __all__ = ["DecoupledPD", "closed_loop", "computed_torque_tracking", "free_run"]
@@ -34,6 +34,22 @@ def _deg(a: np.ndarray) -> np.ndarray:
     return np.rad2deg(a)
 
 
+class _AtRecordTimes:
+    """A reference read at the record's own times: simulate's time 0 is the record's first
+    stamp ``t0`` (s), so a slice of a record follows the part of the reference it recorded."""
+
+    def __init__(self, reference: Any, t0: float):
+        self.reference, self.t0 = reference, float(t0)
+        self.n = reference.n
+
+    def evaluate(self, t: Any):
+        return self.reference.evaluate(np.asarray(t, dtype=float) + self.t0)
+
+    def describe(self) -> dict[str, Any]:
+        describe = getattr(self.reference, "describe", None)
+        return {**(describe() if callable(describe) else {}), "t0": self.t0}
+
+
 def _initial_state(dataset: Dataset, qd0: Any, reference: Any = None) -> tuple[np.ndarray, np.ndarray, str]:
     """q(0) from the data; q̇(0) given, or the reference's where the data start on it
     (robodyn's simulate starts there), else :func:`initial_velocity`."""
@@ -44,9 +60,9 @@ def _initial_state(dataset: Dataset, qd0: Any, reference: Any = None) -> tuple[n
             raise SettingsError(f"qd0 must be {q0.shape[0]} finite numbers (rad/s), got shape {qd0.shape}")
         return q0, qd0, "given"
     if reference is not None:
-        q_d, qd_d, _ = reference.evaluate(np.zeros(1))  # simulate's reference time starts at 0
+        q_d, qd_d, _ = reference.evaluate(np.zeros(1))  # an _AtRecordTimes: the record's first stamp
         if np.max(np.abs(q_d[0] - q0)) <= ON_REFERENCE_ATOL:
-            return q0, np.array(qd_d[0], dtype=float), "reference velocity at t = 0 (the data start on it)"
+            return q0, np.array(qd_d[0], dtype=float), "reference velocity at t[0] (the data start on it)"
     return q0, initial_velocity(dataset.q, dataset.Tp), "(-3 q(0) + 4 q(1) - q(2)) / (2 Tp)"
 
 
@@ -86,6 +102,7 @@ def free_run(model: Any, dataset: Dataset, *, threshold_deg: float = 1.0, qd0: A
         ``qd0`` (rad/s) and ``qd0_estimate``; ``series`` (t s, q rad, error_deg) with
         ``keep_series``.
     """
+    check_fitted(model)
     if isinstance(threshold_deg, bool) or not (isinstance(threshold_deg, (int, float)) and np.isfinite(threshold_deg) and threshold_deg > 0):
         raise SettingsError(f"threshold_deg must be a positive number of degrees, got {threshold_deg!r}")
     check_compatible(model, dataset)
@@ -123,7 +140,9 @@ def closed_loop(model: Any, dataset: Dataset, reference: Any, controller: Any, *
     dataset : Dataset
         The record; the run covers its N samples at its Tp.
     reference : Trajectory
-        The data's reference (see :func:`~robodyn.protocols.from_meta.reference_from_meta`).
+        The data's reference (see :func:`~robodyn.protocols.from_meta.reference_from_meta`),
+        read at the record's own times: the run starts at ``dataset.t[0]`` on it (a slice of
+        a record follows the part of the reference it recorded).
     controller : Controller
         The controller that recorded the data (built with the true robot as its model,
         :func:`~robodyn.protocols.from_meta.controller_from_meta`).
@@ -131,7 +150,7 @@ def closed_loop(model: Any, dataset: Dataset, reference: Any, controller: Any, *
         The true robot: the same run with it as the plant is the floor (the integration
         error only; ~0 for robodyn's own simulated data).
     qd0 : array_like, optional
-        q̇(0), rad/s. Default: the reference's velocity at t = 0 where q(0) equals the
+        q̇(0), rad/s. Default: the reference's velocity at ``t[0]`` where q(0) equals the
         reference's (within 1e-9 rad: robodyn's simulate starts there), else the
         second-order one-sided difference of q.
     substeps : int, optional
@@ -145,7 +164,9 @@ def closed_loop(model: Any, dataset: Dataset, reference: Any, controller: Any, *
         ``qd0`` (rad/s) and ``qd0_estimate``; ``true_robot`` in the same shape when
         ``robot`` is given; ``series`` with ``keep_series``.
     """
+    check_fitted(model)
     check_compatible(model, dataset)
+    reference = _AtRecordTimes(reference, dataset.t[0])
     q0, qd0, how = _initial_state(dataset, qd0, reference)
     steps = substeps_from_meta(dataset.meta) if substeps is None else int(substeps)
     common = dict(Tp=dataset.Tp, n_samples=dataset.N, q0=q0, qd0=qd0, substeps=steps)
@@ -160,6 +181,7 @@ def closed_loop_floor(robot: Any, dataset: Dataset, reference: Any, controller: 
                       substeps: int | None = None) -> dict[str, Any]:
     """:func:`closed_loop`'s ``true_robot`` entry alone: the true robot as the plant (the
     floor, the same for every model on these data)."""
+    reference = _AtRecordTimes(reference, dataset.t[0])
     q0, qd0, how = _initial_state(dataset, qd0, reference)
     steps = substeps_from_meta(dataset.meta) if substeps is None else int(substeps)
     result = run(robot, reference, controller, Tp=dataset.Tp, n_samples=dataset.N, q0=q0, qd0=qd0, substeps=steps)
@@ -214,6 +236,7 @@ def computed_torque_tracking(robot: Any, model: Any, reference: Any, *, duration
         ``improvement_over_pd`` [n]: pd_only / model max error; ``settings``. With
         ``floors=False`` only the ``model`` run (the other two do not depend on the model).
     """
+    check_fitted(model)
     if not (np.isfinite(duration) and np.isfinite(Tp) and duration > 0 and Tp > 0):
         raise SettingsError(f"duration and Tp must be positive (s), got {duration!r}, {Tp!r}")
     n_samples = int(round(duration / Tp))

@@ -11,8 +11,8 @@ from typing import Any
 import numpy as np
 
 from ..data import Dataset
-from ..discretisation import check_discretisation
-from ..errors import SettingsError
+from ..discretisation import check_discretisation, torque_input
+from ..errors import SettingsError, check_fitted
 from ..filtering import FilterSettings, filtered_signals
 from .plant import check_compatible
 
@@ -63,11 +63,15 @@ def torque_error(model: Any, dataset: Dataset, *, discretisation: str | None = N
     forced), with γ(k) the central second difference and q̇(k), τ(k) as the model's
     discretisation has them (:mod:`robodyn.discretisation`): "paper" the backward
     difference and τ(k), "zoh" the central difference and (τ(k−1) + τ(k))/2. A model with
-    a ``filter`` (:class:`~robodyn.filtering.FilterSettings`) is measured on its filtered
-    signals and against its filtered τ, as it was fitted.
+    a ``filter`` (:class:`~robodyn.filtering.FilterSettings`) predicts on its filtered
+    signals, as it was fitted; its error is reported against the MEASURED torque input
+    (unfiltered: a lower cut-off cannot make it look better), and against the filtered
+    one beside it, named ``filtered_``. Joints whose torque is not recorded
+    (``Dataset.effort_joints``) are not scored: NaN (null in JSON) in every per-joint list,
+    and ``recorded`` says which are.
 
     With ``robot``, the true model goes through the same pipeline as a floor:
-    ``M γ + C q̇ + G − F`` of the robot on the same signals, its friction F at q̇(k), or,
+    ``M γ + bias`` of the robot on the same signals, its friction F at q̇(k), or,
     for a model with ``coulomb_column="window"``, F's mean over the γ window, and through
     the model's filter (:func:`robodyn.identification.friction.friction_torque`).
 
@@ -89,12 +93,15 @@ def torque_error(model: Any, dataset: Dataset, *, discretisation: str | None = N
     Returns
     -------
     dict
-        ``torque_rel_rms_pct`` [n]: 100·‖τ̂_i − τ_i‖₂ / ‖τ_i‖₂ over the samples, percent
-        (inf where τ_i is zero throughout); ``torque_rms_error`` [n], N·m;
+        ``torque_rel_rms_pct`` [n]: 100·‖τ̂_i − τ_i‖₂ / ‖τ_i‖₂ over the samples, percent,
+        τ the measured torque input (inf where τ_i is zero throughout); ``torque_rms_error``
+        [n], N·m; with a filter, ``filtered_torque_rel_rms_pct`` and
+        ``filtered_torque_rms_error`` against the filtered τ; ``recorded`` [n] (bool);
         ``discretisation``; ``filter`` (its text form); ``N`` (samples compared); with a
         robot, ``oracle_torque_rel_rms_pct`` and ``oracle_torque_rms_error`` [n], the same
-        figures of the true model.
+        figures of the true model (against the measured torque).
     """
+    check_fitted(model)
     check_compatible(model, dataset)
     d = check_discretisation(getattr(model, "discretisation", "paper") if discretisation is None
                              else discretisation)
@@ -115,9 +122,15 @@ def torque_error(model: Any, dataset: Dataset, *, discretisation: str | None = N
                 sl = slice(start, start + step)
                 M = np.asarray(model.inertia(q_k[sl]), dtype=float)
                 tau_hat[sl] = np.einsum("kij,kj->ki", M, gamma[sl]) + model.bias(q_k[sl], qd[sl])
-        out: dict[str, Any] = _errors(tau_hat, tau, "")
-    out.update({"discretisation": d, "filter": flt.text(), "N": int(len(tau)),
-                "torque_rms": np.sqrt(np.mean(tau**2, axis=0)).tolist(),
+        measured = np.concatenate([torque_input(e.tau, d) for e in episodes]) if flt.kind != "none" else tau
+        out: dict[str, Any] = _errors(tau_hat, measured, "")
+        if flt.kind != "none":
+            out.update(_errors(tau_hat, tau, "filtered_"))
+            out["filtered_torque_rms"] = np.sqrt(np.mean(tau**2, axis=0)).tolist()
+    recorded = np.zeros(dataset.n, dtype=bool)
+    recorded[dataset.effort_joints] = True
+    out.update({"discretisation": d, "filter": flt.text(), "N": int(len(tau)), "recorded": recorded.tolist(),
+                "torque_rms": np.sqrt(np.mean(measured**2, axis=0)).tolist(),
                 "units": {"torque_rel_rms_pct": "%", "torque_rms_error": "N·m", "torque_rms": "N·m"}})
     if robot is not None:
         if robot.n != dataset.n:
@@ -126,11 +139,16 @@ def torque_error(model: Any, dataset: Dataset, *, discretisation: str | None = N
         column = getattr(model, "coulomb_column", "sign")
         with np.errstate(all="ignore"):
             oracle = np.concatenate([_true_torque(robot, e, flt, d, column, step) for e in episodes])
-            out.update(_errors(oracle, tau, "oracle_"))
+            out.update(_errors(oracle, measured, "oracle_"))
         out["units"].update({"oracle_torque_rel_rms_pct": "%", "oracle_torque_rms_error": "N·m"})
+    for key, values in out.items():  # a joint without a recorded torque is not scored
+        if key.endswith(("torque_rel_rms_pct", "torque_rms_error", "torque_rms")) and not recorded.all():
+            out[key] = [v if r else float("nan") for v, r in zip(values, recorded)]
     if keep_series:
         t = np.concatenate([e.t[1:-1] for e in episodes])
-        out["series"] = {"t": t, "tau_hat": tau_hat, "tau": tau}
+        out["series"] = {"t": t, "tau_hat": tau_hat, "tau": measured}
+        if flt.kind != "none":
+            out["series"]["tau_filtered"] = tau
     return out
 
 
@@ -150,5 +168,6 @@ def _true_torque(robot: Any, episode: Dataset, flt: FilterSettings, d: str, colu
     for start in range(0, len(q_k), step):
         sl = slice(start, start + step)
         M = np.asarray(robot.inertia(q_k[sl]), dtype=float)
-        out[sl] = np.einsum("kij,kj->ki", M, gamma[sl]) + robot.bias(q_k[sl], qd[sl])
-    return out - friction_torque(robot.friction, qd, gamma, episode.Tp, d, column, flt)
+        # the rigid-body part at q̇(k); the friction as the model's columns see it, below
+        out[sl] = np.einsum("kij,kj->ki", M, gamma[sl]) + robot.bias(q_k[sl], qd[sl]) - robot.friction(qd[sl])
+    return out + friction_torque(robot.friction, qd, gamma, episode.Tp, d, column, flt)

@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 from scipy.linalg.lapack import dgesv
 
-from ..errors import SettingsError, SimulationError
+from ..errors import SettingsError, SimulationError, check_fitted
 from ..simulation import simulate
 
 __all__ = ["ModelPlant", "ReplayTorque", "Run", "check_compatible", "initial_velocity", "run", "substeps_from_meta"]
@@ -36,7 +36,8 @@ class ModelPlant:
     ----------
     model : identified model
         ``inertia(q)`` (n, n) or (N, n, n) kg·m², ``bias(q, qd)`` (n,) or (N, n) N·m
-        (friction included where the model has it), ``n_`` (or ``n``) joints, ``kind``.
+        (everything but M q̈, friction included: :mod:`robodyn.dynamics`), ``n_`` (or ``n``)
+        joints, ``kind``.
 
     Notes
     -----
@@ -49,6 +50,7 @@ class ModelPlant:
     """
 
     def __init__(self, model: Any):
+        check_fitted(model)
         n = getattr(model, "n_", None)
         n = getattr(model, "n", None) if n is None else n
         if not (isinstance(n, (int, np.integer)) and n >= 1) or not callable(getattr(model, "inertia", None)) \

@@ -8,14 +8,17 @@ Arrays are time-major. Every method accepts one state, ``q`` of shape ``(n,)``, 
 ``q`` of shape ``(N, n)``, and answers in kind: ``(n,)``/``(n, n)`` for one state,
 ``(N, n)``/``(N, n, n)`` for a batch. The equation of motion is
 
-    tau = M(q) qdd + C(q, qd) qd + G(q) - F(qd),
+    tau = inverse_dynamics(q, qd, qdd) = M(q) qdd + bias(q, qd),
+    bias(q, qd) = C(q, qd) qd + G(q) + F(qd),
 
-with ``F(qd)`` the torque friction exerts on the joints (it opposes motion), so that
-``bias(q, qd) = C(q, qd) qd + G(q)`` carries no friction and
-``forward_dynamics = M⁻¹ (tau + F(qd) - bias)``.
+with ``F(qd) = friction(qd)`` the torque friction adds to what the joints must apply
+(``F_i · qd_i ≥ 0``: the drive pays it against the motion), and
+``forward_dynamics = M⁻¹ (tau - bias)``. Every identified model kind speaks the same
+vocabulary (:mod:`robodyn.dynamics`, where it is defined once).
 
-Subclasses implement the batch kernels (``_inertia``, ``_gravity``, ...) on C-contiguous
-float64 arrays of shape ``(N, n)``; the public methods here validate and reshape once.
+Subclasses implement the batch kernels (``_inertia``, ``_gravity``, ``_nonlinear_effects``
+= C qd + G, ``_friction``, ...) on C-contiguous float64 arrays of shape ``(N, n)``; the
+public methods here validate and reshape once.
 """
 
 from __future__ import annotations
@@ -32,7 +35,7 @@ __all__ = ["Robot", "RobotError"]
 
 
 class Robot(abc.ABC):
-    """A rigid manipulator plant ``tau = M(q) qdd + C(q, qd) qd + G(q) - F(qd)``.
+    """A rigid manipulator plant ``tau = M(q) qdd + C(q, qd) qd + G(q) + F(qd)``.
 
     Attributes
     ----------
@@ -140,7 +143,7 @@ class Robot(abc.ABC):
         return C[0] if single else C
 
     def bias(self, q: ArrayLike, qd: ArrayLike) -> NDArray[np.float64]:
-        """Bias torque ``C(q, qd) qd + G(q)``, without friction.
+        """Bias torque ``C(q, qd) qd + G(q) + F(qd)``: everything but ``M(q) qdd``.
 
         Parameters
         ----------
@@ -156,8 +159,25 @@ class Robot(abc.ABC):
         h = self._bias(q, qd)
         return h[0] if single else h
 
+    def nonlinear_effects(self, q: ArrayLike, qd: ArrayLike) -> NDArray[np.float64]:
+        """``C(q, qd) qd + G(q)``: the rigid-body part of :meth:`bias`, without friction.
+
+        Parameters
+        ----------
+        q, qd : array_like, shape (n,) or (N, n)
+            Joint positions, rad, and velocities, rad/s.
+
+        Returns
+        -------
+        h : ndarray, shape (n,) or (N, n)
+            N·m.
+        """
+        (q, qd), single = self._states(q=q, qd=qd)
+        h = self._nonlinear_effects(q, qd)
+        return h[0] if single else h
+
     def friction(self, qd: ArrayLike) -> NDArray[np.float64]:
-        """Torque friction exerts on the joints; it opposes motion.
+        """The torque friction adds to the joint torque: ``F_i · qd_i ≥ 0`` (it opposes motion).
 
         Parameters
         ----------
@@ -168,14 +188,14 @@ class Robot(abc.ABC):
         -------
         F : ndarray, shape (n,) or (N, n)
             N·m; zero when friction is switched off. Enters as
-            ``tau + F = M qdd + C qd + G``.
+            ``tau = M qdd + C qd + G + F``.
         """
         (qd,), single = self._states(qd=qd)
         F = self._friction(qd)
         return F[0] if single else F
 
     def forward_dynamics(self, q: ArrayLike, qd: ArrayLike, tau: ArrayLike) -> NDArray[np.float64]:
-        """Joint accelerations ``qdd = M⁻¹ (tau + F(qd) - C qd - G)``.
+        """Joint accelerations ``qdd = M⁻¹ (tau - bias(q, qd))``.
 
         Parameters
         ----------
@@ -194,7 +214,7 @@ class Robot(abc.ABC):
         return qdd[0] if single else qdd
 
     def inverse_dynamics(self, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike) -> NDArray[np.float64]:
-        """Joint torques ``tau = M qdd + C qd + G - F(qd)``.
+        """Joint torques ``tau = M qdd + bias(q, qd) = M qdd + C qd + G + F(qd)``.
 
         Parameters
         ----------
@@ -253,7 +273,12 @@ class Robot(abc.ABC):
         """
 
     def __repr__(self) -> str:
-        settings = ", ".join(f"{k}={v!r}" for k, v in self.describe().items() if k != "name")
+        described = self.describe()
+        if described.get("viscous") is not None or described.get("coulomb") is not None:
+            # the URDF flag ``friction`` reads the file's <dynamics>; given coefficients replace it,
+            # and "friction=False" beside them read as if the robot had none
+            described["urdf_dynamics_friction"] = described.pop("friction", None)
+        settings = ", ".join(f"{k}={v!r}" for k, v in described.items() if k != "name")
         return f"<{type(self).__name__} {self.name!r} n={self.n} {settings}>"
 
     # ------------------------------------------------------------------ batch kernels
@@ -273,20 +298,23 @@ class Robot(abc.ABC):
     @abc.abstractmethod
     def _potential_energy(self, q: NDArray[np.float64]) -> NDArray[np.float64]: ...
 
-    def _bias(self, q: NDArray[np.float64], qd: NDArray[np.float64]) -> NDArray[np.float64]:
+    def _nonlinear_effects(self, q: NDArray[np.float64], qd: NDArray[np.float64]) -> NDArray[np.float64]:
         return np.einsum("kij,kj->ki", self._coriolis(q, qd), qd) + self._gravity(q)
+
+    def _bias(self, q: NDArray[np.float64], qd: NDArray[np.float64]) -> NDArray[np.float64]:
+        return self._nonlinear_effects(q, qd) + self._friction(qd)
 
     def _forward_dynamics(
         self, q: NDArray[np.float64], qd: NDArray[np.float64], tau: NDArray[np.float64]
     ) -> NDArray[np.float64]:
-        rhs = tau + self._friction(qd) - self._bias(q, qd)
+        rhs = tau - self._bias(q, qd)
         return np.linalg.solve(self._inertia(q), rhs[..., None])[..., 0]
 
     def _inverse_dynamics(
         self, q: NDArray[np.float64], qd: NDArray[np.float64], qdd: NDArray[np.float64]
     ) -> NDArray[np.float64]:
         Mqdd = np.einsum("kij,kj->ki", self._inertia(q), qdd)
-        return Mqdd + self._bias(q, qd) - self._friction(qd)
+        return Mqdd + self._bias(q, qd)
 
 
 def coulomb_viscous_friction(
@@ -297,7 +325,8 @@ def coulomb_viscous_friction(
 ) -> NDArray[np.float64]:
     """Viscous plus (possibly asymmetric) Coulomb friction torque at the joints.
 
-    ``F = -(viscous * qd + coulomb)``, with ``coulomb = coulomb_pos`` where ``qd > 0``,
+    ``F = viscous * qd + coulomb`` (the torque friction adds: ``F · qd ≥ 0``), with
+    ``coulomb = coulomb_pos`` where ``qd > 0``,
     ``coulomb_neg`` where ``qd < 0`` and 0 where ``qd == 0`` (no stiction).
 
     Parameters
@@ -313,7 +342,7 @@ def coulomb_viscous_friction(
     Returns
     -------
     F : ndarray, shape (N, n)
-        N·m, opposing the motion.
+        N·m, of the sign of the motion it opposes.
     """
     # Boolean masks times the coefficients: exact, and cheaper than nested np.where.
-    return -(viscous * qd + coulomb_pos * (qd > 0) + coulomb_neg * (qd < 0))
+    return viscous * qd + coulomb_pos * (qd > 0) + coulomb_neg * (qd < 0)

@@ -135,7 +135,7 @@ class PinocchioRobot(Robot):
             C[k] = pin.computeCoriolisMatrix(model, data, q[k], qd[k])
         return C
 
-    def _bias(self, q: NDArray[np.float64], qd: NDArray[np.float64]) -> NDArray[np.float64]:
+    def _nonlinear_effects(self, q: NDArray[np.float64], qd: NDArray[np.float64]) -> NDArray[np.float64]:
         model, data = self.model, self.data
         h = np.empty_like(q)
         for k in range(q.shape[0]):
@@ -152,7 +152,7 @@ class PinocchioRobot(Robot):
     ) -> NDArray[np.float64]:
         model, data = self.model, self.data
         if self._has_friction:
-            tau = tau + self._friction(qd)
+            tau = tau - self._friction(qd)
         qdd = np.empty_like(q)
         for k in range(q.shape[0]):
             qdd[k] = pin.aba(model, data, q[k], qd[k], tau[k])
@@ -166,7 +166,7 @@ class PinocchioRobot(Robot):
         for k in range(q.shape[0]):
             tau[k] = pin.rnea(model, data, q[k], qd[k], qdd[k])
         if self._has_friction:
-            tau -= self._friction(qd)
+            tau += self._friction(qd)
         return tau
 
     def _potential_energy(self, q: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -189,7 +189,7 @@ class PinocchioRobot(Robot):
             and q.dtype == qd.dtype == tau.dtype == np.float64
         ):
             if self._has_friction:
-                tau = tau + coulomb_viscous_friction(
+                tau = tau - coulomb_viscous_friction(
                     qd, self._viscous, self._coulomb_pos, self._coulomb_neg
                 )
             return pin.aba(self.model, self.data, q, qd, tau).copy()

@@ -171,7 +171,7 @@ class Planar2(Robot):
         C[:, 1, 0] = -h * qd[:, 0]
         return C
 
-    def _bias(self, q: NDArray[np.float64], qd: NDArray[np.float64]) -> NDArray[np.float64]:
+    def _nonlinear_effects(self, q: NDArray[np.float64], qd: NDArray[np.float64]) -> NDArray[np.float64]:
         h = -self.m2 * self.l1 * self.lc2 * np.sin(q[:, 1])
         b = self._gravity(q)
         b[:, 0] += h * (2.0 * qd[:, 0] + qd[:, 1]) * qd[:, 1]
@@ -191,9 +191,9 @@ class Planar2(Robot):
         M11 = self._M0[0, 0] + self._Mc[0, 0] * c2
         M12 = self._M0[0, 1] + self._Mc[0, 1] * c2
         M22 = self._M0[1, 1]
-        r = tau - self._bias(q, qd)
+        r = tau - self._nonlinear_effects(q, qd)
         if self._has_friction:
-            r += self._friction(qd)
+            r -= self._friction(qd)
         det = M11 * M22 - M12 * M12
         qdd = np.empty_like(q)
         qdd[:, 0] = (M22 * r[:, 0] - M12 * r[:, 1]) / det
@@ -228,8 +228,8 @@ class Planar2(Robot):
         r2 = float(tau[1]) - (-h * v1 * v1 + g12)
         if self._has_friction:
             F = coulomb_viscous_friction(np.array([v1, v2]), self.viscous, self.coulomb, -self.coulomb)
-            r1 += float(F[0])
-            r2 += float(F[1])
+            r1 -= float(F[0])
+            r2 -= float(F[1])
         det = M11 * M22 - M12 * M12
         return np.array([(M22 * r1 - M12 * r2) / det, (M11 * r2 - M12 * r1) / det])
 

@@ -18,8 +18,8 @@ DH frame i) is placed by ``A_i = Tz(d_i) · Tx(a_i) · Rx(alpha_i)``, and joint 
 same ``A_i``.
 
 Drive model (as in the toolbox): motor inertia ``Jm`` and gear ratio ``G`` add ``Jm G²`` to
-the diagonal of M; friction at the joint is ``F = -(B G² qd + |G| Tc)`` with ``Tc = Tc+``
-for ``qd > 0``, ``Tc-`` for ``qd < 0`` and 0 at rest (no stiction).
+the diagonal of M; friction adds ``F = B G² qd + |G| Tc`` to the joint torque, with
+``Tc = Tc+`` for ``qd > 0``, ``Tc-`` for ``qd < 0`` and 0 at rest (no stiction).
 """
 
 from __future__ import annotations
@@ -177,8 +177,8 @@ def puma560(*, motor_inertia: bool = True, friction: bool = False, gravity: floa
         Add the reflected motor inertia ``Jm G²`` to the diagonal of M (as the Robotics
         Toolbox does; M[0, 0] at q = 0 is then 3.96 kg·m² instead of 3.18).
     friction : bool
-        Include joint friction ``F = -(B G² qd + |G| Tc±)``, equal to the toolbox's
-        ``Puma560().friction(qd)``.
+        Include joint friction ``F = B G² qd + |G| Tc±`` (the torque it adds), the
+        negative of the toolbox's ``Puma560().friction(qd)`` (the torque friction exerts).
     gravity : float
         Magnitude of gravity along -z of the base, m/s².
 

@@ -1,8 +1,8 @@
-"""Physical consistency of rigid bodies: the pseudo-inertia and its log-determinant barrier.
+"""Physical consistency of rigid bodies: the pseudo-inertia.
 
 Units: m in kg, h = m c in kg·m (c the centre of mass in the body's joint frame, m), the
 inertia about the joint frame's origin in kg·m², the pseudo-inertia in kg·m² (its last
-diagonal entry in kg). The barrier works on dimensionless (scaled) parameters.
+diagonal entry in kg).
 
 The 10 standard parameters of a body, in Pinocchio's order
 ``π = (m, h_x, h_y, h_z, I_xx, I_xy, I_yy, I_xz, I_yz, I_zz)``, are a linear image of the
@@ -14,10 +14,8 @@ coordinates)::
 A mass distribution with these moments exists exactly when J is positive semidefinite;
 J positive definite is the same as m > 0 and the inertia about the centre of mass being
 positive definite with strict triangle inequalities (Wensing, Kim and Slotine, 2017).
-Because J is linear in π, the consistent bodies form a convex cone, and
-``−log det(J(π) − ε 1)`` is a convex barrier of the set ``J ⪰ ε 1``: its gradient is
-``−tr(X⁻¹ B_k)`` and its Hessian ``tr(X⁻¹ B_k X⁻¹ B_l)``, with ``X = J(π) − ε 1`` and
-``B_k = J(e_k)`` (:func:`log_det_barrier`).
+Because J is linear in π, the consistent bodies form a convex cone: ``J(π) ⪰ ε 1`` is a
+linear matrix inequality, the constraint of :mod:`.consistent`.
 """
 
 from __future__ import annotations
@@ -25,7 +23,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-__all__ = ["from_pseudo_inertia", "log_det_barrier", "pseudo_inertia"]
+__all__ = ["BASIS", "from_pseudo_inertia", "pseudo_inertia"]
 
 #: Positions in π of I_xx, I_xy, I_yy, I_xz, I_yz, I_zz as (row, column) of the 3×3 inertia.
 _INERTIA = ((0, 0), (0, 1), (1, 1), (0, 2), (1, 2), (2, 2))
@@ -64,39 +62,5 @@ def from_pseudo_inertia(J: ArrayLike) -> NDArray[np.float64]:
     return pi
 
 
-#: B_k = J(e_k), (10, 4, 4): the pseudo-inertia of each unit parameter.
+#: B_k = J(e_k), (10, 4, 4): the pseudo-inertia of each unit parameter (J is linear: J(π) = Σ π_k B_k).
 BASIS = pseudo_inertia(np.eye(10))
-
-
-def log_det_barrier(pi: ArrayLike, margin: float = 0.0):
-    """``Σ_bodies −log det(J(π_i) − margin·1)``, its gradient and a square root of its Hessian.
-
-    With ``X = J − ε1 = L Lᵀ`` and ``F_k = L⁻¹ B_k L⁻ᵀ``, the gradient is ``−tr F_k`` and the
-    Hessian ``tr(F_k F_l) = Σ (F_k)_ab (F_l)_ab``: the rows ``vec F_k`` are its square root,
-    which near the boundary stays accurate where the Hessian itself would not.
-
-    Parameters
-    ----------
-    pi : array_like (n_b, 10)
-        Standard parameters of n_b bodies (in any consistent scaling).
-    margin : float
-        ε ≥ 0: the barrier is finite only where every ``J − ε 1`` is positive definite.
-
-    Returns
-    -------
-    (value, gradient (n_b, 10), root (n_b, 10, 16)) or None
-        Hessian of body i = ``root[i] @ root[i].T``; None where some ``J − ε 1`` is not
-        positive definite.
-    """
-    X = pseudo_inertia(pi) - margin * np.eye(4)
-    try:
-        L = np.linalg.cholesky(X)
-        inverse = np.linalg.inv(L)
-    except np.linalg.LinAlgError:
-        return None
-    if not np.all(np.isfinite(inverse)):
-        return None
-    value = -2.0 * float(np.sum(np.log(np.diagonal(L, axis1=-2, axis2=-1))))
-    F = np.einsum("iab,kbc,idc->ikad", inverse, BASIS, inverse)  # L⁻¹ B_k L⁻ᵀ
-    gradient = -np.trace(F, axis1=-2, axis2=-1)
-    return value, gradient, F.reshape(F.shape[:2] + (16,))

@@ -1,0 +1,37 @@
+"""The command line's options for a log's efforts in a rigid-body fit: offsets, scales, gains.
+
+Units: efforts in the log's own units, torques N·m (N for a prismatic joint); a scale is N·m
+per effort unit, a gain (:mod:`robodyn.models.rigid_body_gain`) effort units per N·m.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+
+__all__ = ["add_effort_options", "scales"]
+
+
+def scales(text: str) -> tuple[float, ...]:
+    """``S1,S2,...``: finite nonzero numbers (effort scales, N·m per unit)."""
+    try:
+        values = tuple(float(v) for v in text.split(","))
+    except ValueError:
+        values = (float("nan"),)
+    if not values or not all(math.isfinite(v) and v != 0 for v in values):
+        raise argparse.ArgumentTypeError(f"must be nonzero numbers separated by commas (e.g. 1,1,-1), "
+                                         f"got {text[:40]!r}")
+    return values
+
+
+def add_effort_options(train: argparse.ArgumentParser) -> None:
+    """``--offset``, ``--effort-scale`` and ``--no-effort-gain`` of ``robodyn train``."""
+    train.add_argument("--offset", action="store_const", const=True, default=None,
+                       help="rigid-body: a constant torque offset per joint (N.m)")
+    train.add_argument("--effort-scale", type=scales, default=None, metavar="S1,S2,...",
+                       help="rigid-body: N.m per unit of each joint's recorded effort, negative where its sign is "
+                            "flipped (one number, or one per joint): fixes the effort gain at 1/S; default: "
+                            "identified with the consistent fit (else 1, efforts in N.m)")
+    train.add_argument("--no-effort-gain", dest="effort_gain", action="store_const", const=False, default=None,
+                       help="rigid-body, consistent: fit the efforts as N.m instead of identifying a gain per joint "
+                            "(the log's effort = gain x the model's N.m; the default)")

@@ -1,0 +1,136 @@
+"""What ``train``, ``evaluate`` and ``predict`` say about the data and the fit, beyond the scores:
+the training torque error, efforts implausible against the robot's gravity, ``predict --torque``.
+
+Units: torques in N·m, errors in % of each joint's measured RMS torque, t in s.
+
+- :func:`training_error_lines`: the torque error per joint (against the measured torque, and
+  the filtered one beside it where the model filters) on the training data, and on the
+  validation data where given; joints without a recorded effort say so.
+- :func:`effort_scale_warnings`: at low speed the measured torque is mostly gravity. Over
+  the :data:`SLOW_SHARE` slowest samples, per joint whose measured torque follows the
+  URDF's gravity torque there (correlation at least :data:`MIN_CORRELATION` in magnitude,
+  or, where gravity barely changes, a prismatic lift say, both keeping one sign), the
+  least-squares slope of the measured torque on the gravity torque, through the origin; a
+  slope below 0 (sign flipped) or off 1 by more than a factor :data:`SCALE_FACTOR` (another
+  unit: current, per mille of the rated torque, …) is a warning naming the joint, the
+  slope and the fix. Scale-free: a torque in the wrong unit is judged as one in the right.
+- :func:`write_torque_predictions`: ``t,tau_hat1,…,tau_hatn`` (the log's effort units: a
+  rigid-body model's effort gain × N·m, N·m where the gain is 1), one row per sample of
+  the data, ``t`` the log's own time; the first and last sample of each episode, where the
+  model's signals (γ needs k−1 and k+1) do not exist, hold ``nan``.
+"""
+
+from __future__ import annotations
+
+import warnings
+from typing import Any
+
+import numpy as np
+
+__all__ = ["MIN_CORRELATION", "SCALE_FACTOR", "SLOW_SHARE", "effort_scale_warnings", "torque_predictions",
+           "training_error_lines", "write_torque_predictions"]
+
+#: Share of samples, the slowest, on which efforts are compared with gravity.
+SLOW_SHARE = 0.25
+#: A joint is judged where its measured torque correlates with gravity at least this much.
+MIN_CORRELATION = 0.5
+#: A slope outside [1/SCALE_FACTOR, SCALE_FACTOR] is implausible.
+SCALE_FACTOR = 2.0
+
+
+def _names(model: Any, n: int) -> list[str]:
+    robot = getattr(model, "robot_", None)
+    names = list(getattr(robot, "joint_names", None) or [])
+    return names if len(names) == n else [f"q{j + 1}" for j in range(n)]
+
+
+def _row(names: list[str], values: list, recorded: list) -> str:
+    return ", ".join(f"{name} {float(v):.3g}" if r else f"{name} not recorded"
+                     for name, v, r in zip(names, values, recorded))
+
+
+def training_error_lines(model: Any, data: Any, validation: Any = None) -> list[str]:
+    """Lines of the torque error per joint on the training (and validation) data."""
+    from .protocols import torque_error
+
+    lines = []
+    for which, part in (("training", data), ("validation", validation)):
+        if part is None:
+            continue
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)  # overflow of a diverged network: shown as inf
+            result = torque_error(model, part)
+        names, recorded = _names(model, part.n), result["recorded"]
+        lines.append(f"{which} torque error (% of the measured torque): "
+                     + _row(names, result["torque_rel_rms_pct"], recorded))
+        if "filtered_torque_rel_rms_pct" in result:
+            lines.append(f"{which} torque error, filtered ({result['filter']}, % of the filtered torque): "
+                         + _row(names, result["filtered_torque_rel_rms_pct"], recorded))
+    return lines
+
+
+def effort_scale_warnings(robot: Any, data: Any, model: Any = None) -> list[str]:
+    """Warnings for efforts whose scale or sign contradicts the robot's gravity (module docstring);
+    none for a joint whose effort gain the ``model`` holds (``effort_gain_`` ≠ 1: it models the
+    effort as gain × N·m, and its fit warned about the gain itself)."""
+    gains = getattr(model, "effort_gain_", None)
+    if robot is None or getattr(robot, "n", None) != data.n or not hasattr(robot, "gravity"):
+        return []
+    speed = np.linalg.norm(data.qd if data.qd is not None else np.gradient(data.q, data.Tp, axis=0), axis=1)
+    slow = np.flatnonzero(speed <= np.quantile(speed, SLOW_SHARE))
+    slow = slow[:: max(1, len(slow) // 2000)]  # a few thousand samples tell a slope
+    g = np.asarray(robot.gravity(data.q[slow]), dtype=float)
+    tau = data.tau[slow]
+    names = list(getattr(robot, "joint_names", None) or [f"q{j + 1}" for j in range(data.n)])
+    out = []
+    for j in data.effort_joints:
+        if gains is not None and len(gains) == data.n and gains[j] != 1.0:
+            continue
+        gj, tj = g[:, j], tau[:, j]
+        steady = np.std(gj) <= 0.2 * abs(np.mean(gj)) and np.std(tj) <= 0.5 * abs(np.mean(tj))
+        with np.errstate(all="ignore"):
+            follows = abs(np.corrcoef(gj, tj)[0, 1]) >= MIN_CORRELATION
+        if not (gj @ gj > 0 and (steady or follows)):
+            continue
+        slope = float(g[:, j] @ tau[:, j] / (g[:, j] @ g[:, j]))
+        if slope < 0 or not 1.0 / SCALE_FACTOR <= slope <= SCALE_FACTOR:
+            what = "its sign is flipped" if slope < 0 else "it is not in N·m (N for a prismatic joint)"
+            out.append(f"joint {names[j]}: at low speed the measured effort is {slope:.3g} x the URDF's gravity "
+                       f"torque ({what}, or the URDF's masses are wrong); fix: check the effort's unit and sign, "
+                       "and scale it per joint (--effort-scale)")
+    return out
+
+
+def torque_predictions(model: Any, data: Any) -> tuple[np.ndarray, np.ndarray]:
+    """The model's torque τ̂ at every sample of ``data``: t (N,) s in the log's own time and
+    τ̂ (N, n) in the log's effort units (``predict_torque``'s), NaN at the first and last sample of each episode."""
+    from .protocols import torque_error
+
+    with np.errstate(all="ignore"):
+        series = torque_error(model, data, keep_series=True)["series"]
+    bounds = [*data.episode_starts, data.N]
+    tau_hat = np.full((data.N, data.n), np.nan)
+    inner = np.concatenate([np.arange(a + 1, b - 1) for a, b in zip(bounds[:-1], bounds[1:])])
+    tau_hat[inner] = series["tau_hat"]
+    t = np.array(data.t, dtype=float)
+    per_episode = data.meta.get("episode_meta") or [data.meta]
+    for (a, b), meta in zip(zip(bounds[:-1], bounds[1:]), per_episode):
+        start = meta.get("t_start", data.meta.get("t_start"))
+        if isinstance(start, (int, float)):  # the episode's first stamp on the log's own clock
+            t[a:b] = float(start) + data.Tp * np.arange(b - a)
+    return t, tau_hat
+
+
+def write_torque_predictions(path: str, model: Any, data: Any) -> int:
+    """Write ``t,tau_hat1..tau_hatn`` (see the module docstring) atomically; the rows predicted."""
+    from .io.atomic import atomic_write
+
+    t, tau_hat = torque_predictions(model, data)
+    header = "t," + ",".join(f"tau_hat{j + 1}" for j in range(data.n))
+
+    def write(f) -> None:
+        f.write(header + "\n")
+        np.savetxt(f, np.column_stack([t, tau_hat]), fmt="%.17g", delimiter=",")
+
+    atomic_write(path, write, text=True)
+    return int(np.isfinite(tau_hat).all(axis=1).sum())

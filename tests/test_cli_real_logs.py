@@ -1,0 +1,188 @@
+"""The command line on what real logs carry: a TIAGo excerpt (efforts on 5 of 8 joints, measured
+velocities, jittery stamps), time windows, decimation, the model's grid, ``predict --torque``,
+the training error, the torque error against the measured torque, efforts against gravity.
+
+Units: SI and radians; torque errors in % of each joint's RMS torque.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import robodyn as rd
+from robodyn.cli import main
+from robodyn.cli_output import effort_scale_warnings
+from robodyn.data import Dataset
+from robodyn.discretisation import torque_input
+from robodyn.logs.windows import decimate
+from robodyn.protocols import torque_error
+
+DATA = Path(__file__).parent / "data"
+TIAGO = DATA / "tiago_subset.csv"
+JOINTS = "torso_lift_joint," + ",".join(f"arm_{i}_joint" for i in range(1, 8))
+EFFORTS = "torso_lift_joint,arm_1_joint,arm_2_joint,arm_3_joint,arm_4_joint"
+COLUMNS = "t=t,q={name}_position,qd={name}_velocity,tau={name}_effort"
+
+
+def run(capsys, *argv) -> tuple[int, str, str]:
+    code = main([str(a) for a in argv])
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+@pytest.fixture()
+def tiago(tmp_path):
+    urdf = tmp_path / "tiago_no_hand.urdf"
+    urdf.write_bytes((DATA / "tiago_no_hand.urdf").read_bytes())
+    return tmp_path, urdf
+
+
+def test_tiago_trains_on_a_window_and_scores_only_the_joints_with_effort(tiago, capsys):
+    folder, urdf = tiago
+    model = folder / "rb.npz"
+    code, out, err = run(capsys, "train", "--model", "rigid-body", "--robot", urdf, "--data", TIAGO, "--columns",
+                         COLUMNS, "--joints", JOINTS, "--effort-joints", EFFORTS, "--window", "13:16",
+                         "--val-window", "16:", "--resample", "auto", "--no-consistent", "--out", model)
+    # (plain least squares: fitted on 3 s of a log whose efforts are not N·m and partly flipped,
+    # the consistent fit misses arm_3 and arm_4 by more than their torque; docs/real_robots.md)
+    assert code == 0, err
+    training = [line for line in out.splitlines() if line.startswith("training torque error")]
+    validation = [line for line in out.splitlines() if line.startswith("validation torque error")]
+    assert len(training) == len(validation) == 1
+    assert "arm_5_joint not recorded" in training[0] and "torso_lift_joint " in training[0]
+    # the efforts of arm_3 and arm_4 are flipped against the URDF's gravity on this log
+    assert "joint arm_3_joint: at low speed the measured effort is -" in err and "--effort-scale" in err
+    scores = folder / "scores.json"
+    code, out, err = run(capsys, "evaluate", "--model", model, "--data", TIAGO, "--columns", COLUMNS,
+                         "--effort-joints", EFFORTS, "--window", "16:", "--no-free-run", "--json", scores)
+    assert code == 0, err
+    assert "resampled onto the model's grid, Tp = 0.01 s" in err  # no --resample: the model's grid
+    result = json.loads(scores.read_text())
+    pct = result["torque_rel_rms_pct"]
+    assert all(v is not None and v > 0 for v in pct[:5]) and pct[5:] == [None, None, None]
+    assert "not recorded on q6, q7, q8" in out
+    assert "exceeds the torque itself" not in out  # a joint without effort is not judged either
+    pred = folder / "tau.csv"
+    code, out, err = run(capsys, "predict", "--torque", "--model", model, "--data", TIAGO, "--columns", COLUMNS,
+                         "--effort-joints", EFFORTS, "--window", "16:", "--out", pred)
+    assert code == 0, err
+    lines = pred.read_text().splitlines()
+    assert lines[0] == "t," + ",".join(f"tau_hat{j}" for j in range(1, 9))
+    table = np.loadtxt(lines[1:], delimiter=",")
+    assert np.all(np.isnan(table[[0, -1], 1:])) and np.all(np.isfinite(table[1:-1, 1:]))
+    assert 16.0 <= table[0, 0] < 16.02  # the log's own time, not a count from zero
+    np.testing.assert_allclose(np.diff(table[:, 0]), 0.01, rtol=1e-9)
+
+
+def test_overlapping_or_lone_validation_windows_are_refused(tiago, capsys):
+    folder, urdf = tiago
+    base = ["train", "--model", "rigid-body", "--robot", urdf, "--data", TIAGO, "--columns", COLUMNS, "--joints",
+            JOINTS, "--effort-joints", EFFORTS, "--resample", "auto", "--out", folder / "m.npz"]
+    code, _, err = run(capsys, *base, "--window", "13:16", "--val-window", "15:")
+    assert code == 2 and "overlap" in err
+    code, _, err = run(capsys, *base, "--val-window", "16:")
+    assert code == 2 and "give --window for the training part" in err
+    code, _, err = run(capsys, *base, "--window", "30:40")
+    assert code == 2 and "keeps fewer than" in err and "13" in err
+    assert not (folder / "m.npz").exists()
+
+
+def test_decimation_filters_before_it_keeps_every_kth_sample():
+    Tp, K = 1e-3, 10
+    t = np.arange(5000) * Tp
+    slow = np.sin(2 * np.pi * 2.0 * t)
+    fast = 0.5 * np.sin(2 * np.pi * 430.0 * t)  # picked every 10th sample it would alias to 30 Hz
+    q = np.column_stack([slow + fast])
+    data = Dataset(t, q, q.copy(), {"effort_joints": [0]})
+    out = decimate(data, K)
+    assert out.Tp == pytest.approx(K * Tp) and out.N == 500
+    inner = slice(20, -20)  # away from the edges
+    picked_error = np.abs(q[::K, 0] - slow[::K])[inner].max()
+    error = np.abs(out.q[:, 0] - slow[::K])[inner].max()
+    assert picked_error > 0.4 and error < 0.01 * picked_error  # 430 Hz is 14 octaves... above a 40 Hz cut-off
+    assert out.meta["decimation"]["factor"] == K
+
+
+def test_decimating_a_dense_log_from_the_command_line_for_the_rigid_body_model(tmp_path, capsys):
+    robot = rd.robots.planar2()
+    t = np.arange(3000) * 1e-3
+    q = np.column_stack([0.8 * np.sin(2 * np.pi * 0.7 * t), 0.6 * np.cos(2 * np.pi * 1.1 * t)])
+    qd = np.gradient(q, t, axis=0)
+    qdd = np.gradient(qd, t, axis=0)
+    tau = robot.inverse_dynamics(q, qd, qdd) + 0.3 * np.sin(2 * np.pi * 450.0 * t)[:, None]  # drive ripple
+    Dataset(t, q, tau).save(tmp_path / "dense.npz")
+    code, out, err = run(capsys, "train", "--model", "rigid-body", "--robot", "planar2", "--data",
+                         tmp_path / "dense.npz", "--decimate", "10", "--out", tmp_path / "m.npz")
+    assert code == 0, err
+    assert "decimated by 10: Tp 0.001 s -> 0.01 s" in out
+    assert rd.load_model(tmp_path / "m.npz").Tp_ == pytest.approx(0.01)
+    code, _, err = run(capsys, "train", "--model", "rigid-body", "--robot", "planar2", "--data",
+                       tmp_path / "dense.npz", "--Tp", "0.0025", "--decimate", "2", "--out", tmp_path / "m.npz")
+    assert code == 2 and "--decimate and --Tp" in err
+
+
+def test_the_torque_error_is_against_the_measured_torque_beside_the_filtered_one():
+    robot = rd.robots.planar2()
+    t = np.arange(1500) * 0.01
+    q = np.column_stack([0.8 * np.sin(0.9 * t), 0.6 * np.cos(1.3 * t)])
+    qd, qdd = np.gradient(q, t, axis=0), np.gradient(np.gradient(q, t, axis=0), t, axis=0)
+    tau = robot.inverse_dynamics(q, qd, qdd)
+    noisy = tau + np.random.default_rng(0).normal(0.0, 0.1, tau.shape) * tau.std(axis=0)
+    data = Dataset(t, q, noisy)
+    model = rd.RigidBody(robot=robot, filter=rd.filtering.FilterSettings("butterworth", cutoff_hz=2.0)).fit(data)
+    result = torque_error(model, data)
+    tau_hat = model.predict_torque(data)
+    measured = torque_input(noisy, model.discretisation)  # the model's torque input, unfiltered
+    expected = 100 * np.linalg.norm(tau_hat - measured, axis=0) / np.linalg.norm(measured, axis=0)
+    np.testing.assert_allclose(result["torque_rel_rms_pct"], expected, rtol=1e-9)
+    # the filter removes the noise from its own target: that figure is the lower one, and named so
+    assert np.all(np.array(result["filtered_torque_rel_rms_pct"]) < 0.5 * np.array(result["torque_rel_rms_pct"]))
+
+
+def test_efforts_flipped_or_in_another_unit_are_named_against_gravity():
+    robot = rd.robots.planar2()
+    t = np.arange(2000) * 0.01
+    q = np.column_stack([0.8 * np.sin(0.5 * t), 0.6 * np.cos(0.7 * t)])
+    qd = np.gradient(q, t, axis=0)
+    tau = robot.inverse_dynamics(q, qd, np.gradient(qd, t, axis=0))
+    assert effort_scale_warnings(robot, Dataset(t, q, tau)) == []
+    wrong = tau * np.array([-1.0, 1000.0])  # joint 1 flipped, joint 2 in mN·m
+    said = effort_scale_warnings(robot, Dataset(t, q, wrong))
+    assert len(said) == 2
+    slopes = [float(re.search(r"the measured effort is (\S+) x", line).group(1)) for line in said]
+    assert said[0].startswith("joint q1:") and "sign is flipped" in said[0]
+    assert said[1].startswith("joint q2:") and "not in N·m" in said[1]
+    # friction, inertia and the finite differences are what keeps the slopes off the exact scales
+    assert slopes[0] == pytest.approx(-1.0, rel=0.05) and slopes[1] == pytest.approx(1000.0, rel=0.05)
+    # a joint whose effort is not recorded is not judged
+    assert len(effort_scale_warnings(robot, Dataset(t, q, wrong * [1, 0], {"effort_joints": [0]}))) == 1
+
+
+def test_predict_torque_keeps_each_episodes_own_clock_and_edges(tmp_path, capsys):
+    robot = rd.robots.planar2()
+    t = np.arange(400) * 0.01
+    q = np.column_stack([0.8 * np.sin(0.9 * t), 0.6 * np.cos(1.3 * t)])
+    qd = np.gradient(q, t, axis=0)
+    tau = robot.inverse_dynamics(q, qd, np.gradient(qd, t, axis=0))
+    stamps = 100.0 + np.where(t < 2.0, t, t + 0.5)  # a clock that starts at 100 s, a 0.5 s gap at 2 s
+    with open(tmp_path / "log.csv", "w", encoding="utf-8") as f:
+        f.write("time,p1,p2,e1,e2\n")
+        for k in range(len(t)):
+            f.write(",".join(repr(float(v)) for v in (stamps[k], *q[k], *tau[k])) + "\n")
+    columns = "t=time,q=p{i},tau=e{i}"
+    code, _, err = run(capsys, "train", "--model", "rigid-body", "--robot", "planar2", "--data", tmp_path / "log.csv",
+                       "--columns", columns, "--out", tmp_path / "m.npz")
+    assert code == 0, err
+    code, out, err = run(capsys, "predict", "--torque", "--model", tmp_path / "m.npz", "--data", tmp_path / "log.csv",
+                         "--columns", columns, "--out", tmp_path / "tau.csv")
+    assert code == 0, err
+    table = np.loadtxt(tmp_path / "tau.csv", delimiter=",", skiprows=1)
+    np.testing.assert_allclose(table[:, 0], stamps, atol=1e-9)  # every sample, at its own stamp
+    missing = np.flatnonzero(np.isnan(table[:, 1:]).any(axis=1))
+    assert missing.tolist() == [0, 199, 200, 399]  # the first and last sample of each episode
+    np.testing.assert_allclose(table[1:199, 1:], tau[1:199], rtol=0.05, atol=0.05 * np.abs(tau).max())
