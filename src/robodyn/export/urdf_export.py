@@ -283,11 +283,16 @@ def _edit(root: ET.Element, params: PhysicalParameters, joint_names: list[str], 
     return links, tuple(cleared)
 
 
-def _header(params: PhysicalParameters, gravity: float) -> ET.Element:
+def _header(params: PhysicalParameters, gravity: float, coulomb_column: str = "sign") -> ET.Element:
     verdict = "were" if params.identified_consistent else "were NOT (nearest consistent set written)"
     text = (f"{TAG}: inertials and joint dynamics of a RigidBody model; its base parameters {verdict} "
             f"physically consistent; base-parameter residual {params.base_residual:.3g} (relative RMS torque); "
             f"prior {params.prior}; gravity {gravity:g} m/s²")
+    if coulomb_column == "smooth":
+        from ..identification.friction import SMOOTH_VELOCITY
+
+        text += (f"; Coulomb friction identified as friction x tanh(qd / {SMOOTH_VELOCITY:g} rad/s), "
+                 "not friction x sign(qd)")
     armature = params.drive.get("armature")
     if armature is not None:
         text += ("; armature per joint (kg·m², load with robodyn.robots.from_urdf(path, motor_inertia=[...], "
@@ -350,7 +355,7 @@ def export_urdf(model: Any, urdf_in: str | os.PathLike[str] | None, out_path: st
     params = physical_parameters(model, prior=prior)
     gravity = float(-robot.gravity_vector[2])
     links, cleared = _edit(root, params, joint_names, source)
-    root.insert(0, _header(params, gravity))
+    root.insert(0, _header(params, gravity, getattr(model, "coulomb_column", "sign")))
     ET.indent(root)
     text = '<?xml version="1.0"?>\n' + ET.tostring(root, encoding="unicode") + "\n"
     _round_trip(text, params, joint_names)

@@ -17,9 +17,16 @@ Two Coulomb columns (``coulomb_column`` of :class:`~robodyn.models.rigid_body.Ri
 - ``"window"``: :func:`window_sign`, the triangle-weighted mean of sign(q̇(t)) with q̇(t) =
   v + γ(k) (t − t(k)), v the central difference (q(k+1) − q(k−1))/(2 Tp): the velocity of
   the quadratic through q(k−1), q(k), q(k+1), in closed form; the offset column is the mean
-  of |sign(q̇(t))|, 1 unless the joint stands still.
+  of |sign(q̇(t))|, 1 unless the joint stands still;
+- ``"smooth"``: tanh(v / v_s) of the velocity at t(k) (v as for ``"window"``, or the measured
+  velocity), v_s = :data:`SMOOTH_VELOCITY`, and |tanh(v / v_s)| for the offset column. A
+  joint that stands still (|v| ≪ v_s) gets no Coulomb torque: on a real log the velocity of a
+  joint at rest is measurement noise, whose sign flips the ±fc of the other two columns from
+  sample to sample (on the TIAGo log of ``docs/real_robots.md``, whose last 12 s stand
+  still, those flips were most of the held-out error); where it moves (|v| ≫ v_s) it is sign.
+  With the offset column (``offset=True``) the law is asymmetric: fc⁺ for q̇ > 0, fc⁻ below.
 
-Both stay linear in the parameters (the column is data, the coefficient is fitted). With a
+All three stay linear in the parameters (the column is data, the coefficient is fitted). With a
 filter (:mod:`robodyn.filtering`), which runs over q and τ before the differences, both
 columns also pass through the same filter, so that the filtered τ, a linear filter of the
 friction torque too, is matched by the same filter of the friction's columns (the
@@ -38,19 +45,38 @@ from numpy.typing import ArrayLike, NDArray
 from ..errors import SettingsError
 from ..filtering import FilterSettings, smooth
 
-__all__ = ["COULOMB_COLUMNS", "centre_velocity", "check_coulomb_column", "coulomb_columns",
+__all__ = ["COULOMB_COLUMNS", "centre_velocity", "check_coulomb_column", "coulomb_columns", "coulomb_law",
            "friction_torque", "window_mean", "window_sign"]
 
 #: The Coulomb columns (see the module).
-COULOMB_COLUMNS = ("sign", "window")
+COULOMB_COLUMNS = ("sign", "window", "smooth")
+#: The velocity scale of the ``"smooth"`` column, rad/s (m/s for a prismatic joint): the
+#: Coulomb torque reaches 76 % of fc at v_s, 96 % at 2 v_s. Measured velocity noise at rest is
+#: ~1e-4 rad/s on the logs of docs/real_robots.md; friction transitions there are ~0.01 rad/s.
+SMOOTH_VELOCITY = 0.01
 
 
 def check_coulomb_column(value: object) -> str:
     """``value`` if it names a Coulomb column; else a one-line SettingsError."""
     if value not in COULOMB_COLUMNS:
         raise SettingsError(f"<settings>: coulomb_column must be one of {list(COULOMB_COLUMNS)}, got {value!r}; "
-                            "fix: 'sign' (sign of q̇(k)) or 'window' (its mean over the γ window)")
+                            "fix: 'sign' (sign of q̇(k)), 'window' (its mean over the γ window) or 'smooth' "
+                            "(tanh(q̇/v_s))")
     return str(value)
+
+
+def coulomb_law(qd: ArrayLike, column: str) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """The Coulomb and offset signals at a velocity ``qd`` (any shape, rad/s) of a model
+    identified with ``column``: what its friction is at that velocity, held constant.
+
+    ``"sign"`` and ``"window"`` (whose window mean is sign(q̇) for a velocity held over the
+    window): sign(q̇) and |sign(q̇)|; ``"smooth"``: tanh(q̇/v_s) and its magnitude. The
+    model's ``friction``, ``bias`` and ``inverse_dynamics`` use this law, so that a
+    controller or simulator sees the friction the fit identified.
+    """
+    v = np.asarray(qd, dtype=float)
+    c = np.tanh(v / SMOOTH_VELOCITY) if column == "smooth" else np.sign(v)
+    return c, np.abs(c)
 
 
 def _window_cdf(s: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -158,7 +184,7 @@ def coulomb_columns(qd: NDArray[np.float64], gamma: NDArray[np.float64], Tp: flo
     Tp : float
         Sampling period, s.
     discretisation : {"paper", "zoh"}
-    column : {"sign", "window"}
+    column : {"sign", "window", "smooth"}
     settings : FilterSettings, optional
         The filter of the signals; the columns pass through it too.
 
@@ -169,6 +195,9 @@ def coulomb_columns(qd: NDArray[np.float64], gamma: NDArray[np.float64], Tp: flo
     """
     if column == "sign":
         c = np.sign(qd)
+        off = np.abs(c)
+    elif column == "smooth":
+        c = np.tanh(centre_velocity(qd, gamma, Tp, discretisation) / SMOOTH_VELOCITY)
         off = np.abs(c)
     else:
         v = centre_velocity(qd, gamma, Tp, discretisation)
@@ -188,6 +217,8 @@ def friction_torque(friction: Callable[[NDArray[np.float64]], NDArray[np.float64
     """
     if column == "sign":
         F = np.asarray(friction(qd), dtype=float)
+    elif column == "smooth":  # the robot's own law, at the velocity the smooth column sees
+        F = np.asarray(friction(centre_velocity(qd, gamma, Tp, discretisation)), dtype=float)
     else:
         F = window_mean(friction, centre_velocity(qd, gamma, Tp, discretisation), gamma, Tp)
     return _filtered(F, Tp, settings)

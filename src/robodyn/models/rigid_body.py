@@ -54,7 +54,7 @@ from .filter_param import FilterParam
 from .qr_solve import joint_rss, merge_factors, solve_factors
 from .rigid_body_consistent import (DRIVE_KINDS, base_map, check_settings, consistent_parameters, effort_joints,
                                     given_scale, scaled_columns, scaled_efforts)
-from .rigid_body_signals import chunk_signals, episode_columns, predict_gamma_columns
+from .rigid_body_signals import chunk_signals, episode_columns, held_coulomb, predict_gamma_columns
 
 __all__ = ["RigidBody", "RankDeficientWarning"]
 
@@ -103,9 +103,9 @@ class RigidBody(FilterParam, IdentifiedModel):
         Filter of q and τ before the differences (:mod:`robodyn.filtering`), in the fit and
         in the model's own predictions; default none (the raw signals, exactly). With a
         filter the Coulomb and offset columns pass through it too.
-    coulomb_column : {"sign", "window"}
-        The Coulomb column: sign(q̇(k)) (default), or its mean over the window of γ(k)
-        (:mod:`robodyn.identification.friction`).
+    coulomb_column : {"sign", "window", "smooth"}
+        The Coulomb column: sign(q̇(k)) (default), its mean over the window of γ(k), or
+        tanh(q̇/v_s), none at rest (:mod:`robodyn.identification.friction`).
     min_speed : float
         rad/s; samples where |q̇_j| is below it are left out of joint j's equations, where
         sign(q̇) is unreliable (reversals within a sample, sticking). Default 0: all samples.
@@ -429,16 +429,16 @@ class RigidBody(FilterParam, IdentifiedModel):
     def _torque(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray, coulomb: np.ndarray | None = None,
                 offset: np.ndarray | None = None) -> np.ndarray:
         """``Y(q, q̇, q̈) π`` for (N, n) states, without building Y: (N, n) N·m; ``coulomb``,
-        ``offset`` replace sign(q̇), |sign(q̇)| where given."""
+        ``offset`` replace the Coulomb law's signals at q̇ (:func:`held_coulomb`) where given."""
         from pinocchio import computeJointTorqueRegressor as regress
 
         model, data, w = self._model, self._data, self._w_rigid
         out = np.empty(q.shape)
         for k in range(len(q)):
             out[k] = regress(model, data, q[k], qd[k], qdd[k]) @ w
-        signals = {"armature": qdd, "viscous": qd,
-                   "coulomb": np.sign(qd) if coulomb is None else coulomb,
-                   "coulomb_offset": np.abs(np.sign(qd)) if offset is None else offset, "offset": 1.0}
+        law, law_offset = held_coulomb(qd, self.coulomb_column)
+        signals = {"armature": qdd, "viscous": qd, "coulomb": law if coulomb is None else coulomb,
+                   "coulomb_offset": law_offset if offset is None else offset, "offset": 1.0}
         for name, coefficient in self._w_drive.items():
             out += coefficient * signals[name]
         return out
@@ -472,12 +472,12 @@ class RigidBody(FilterParam, IdentifiedModel):
 
     def friction(self, qd: Any) -> np.ndarray:
         """The identified friction, the part of :meth:`bias` it adds, N·m, with a robot's sign
-        (:mod:`robodyn.dynamics`; it opposes the motion): viscous·q̇ + coulomb·sign(q̇)
-        [+ offset·|sign(q̇)|]; zero without friction columns. Controllers feed it forward at
-        the reference velocity."""
+        (:mod:`robodyn.dynamics`; it opposes the motion): viscous·q̇ + coulomb·c(q̇)
+        [+ offset·|c(q̇)|], c = sign, or tanh(q̇/v_s) for ``coulomb_column="smooth"``; zero
+        without friction columns. Controllers feed it forward at the reference velocity."""
         velocities, single = self._as_states(qd, "qd")
-        signals = {"viscous": velocities, "coulomb": np.sign(velocities),
-                   "coulomb_offset": np.abs(np.sign(velocities))}
+        law, law_offset = held_coulomb(velocities, self.coulomb_column)
+        signals = {"viscous": velocities, "coulomb": law, "coulomb_offset": law_offset}
         out = np.zeros_like(velocities)
         for name, coefficient in self._w_drive.items():
             if name in signals:
