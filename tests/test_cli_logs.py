@@ -33,6 +33,17 @@ def planar_log():
     return data
 
 
+def recipe_fit(data):
+    """The API's RigidBody with the real-log recipe (robodyn.defaults.LOG_RECIPE) on ``data``:
+    what ``robodyn train`` fits from a log given with nothing else."""
+    from robodyn import defaults
+    from robodyn.filtering import FilterSettings
+
+    recipe = dict(defaults.LOG_RECIPE)
+    recipe["filter"] = FilterSettings.parse(recipe["filter"])
+    return RigidBody(robot="planar2", discretisation="zoh", **recipe).fit(data)
+
+
 def fit_from_cli(capsys, tmp_path, data_args):
     model = tmp_path / "rb.npz"
     code, out, err = run(capsys, ["train", "--model", "rigid-body", "--robot", "planar2", "--discretisation", "zoh",
@@ -68,7 +79,7 @@ def test_parquet_log_trains_like_its_csv(planar_log, tmp_path, capsys):
     path = tmp_path / "log.parquet"
     write_parquet(path, planar_log.t, planar_log.q, planar_log.tau)
     model, _, _ = fit_from_cli(capsys, tmp_path, ["--data", path, "--columns", MAPPING])
-    direct = RigidBody(robot="planar2", discretisation="zoh").fit(planar_log)
+    direct = recipe_fit(planar_log)
     np.testing.assert_allclose(model.base_parameters_, direct.base_parameters_, rtol=1e-9, atol=1e-12)
 
 
@@ -76,7 +87,7 @@ def test_bag_log_trains_with_its_topic(planar_log, tmp_path, capsys):
     path = tmp_path / "bag"
     write_bag(path, planar_log.t, planar_log.q, planar_log.tau, topic="/arm/joint_states")
     model, _, _ = fit_from_cli(capsys, tmp_path, ["--data", path, "--topic", "/arm/joint_states"])
-    direct = RigidBody(robot="planar2", discretisation="zoh").fit(planar_log)
+    direct = recipe_fit(planar_log)
     np.testing.assert_allclose(model.base_parameters_, direct.base_parameters_, rtol=1e-6, atol=1e-9)
     code, _, err = run(capsys, ["train", "--model", "rigid-body", "--robot", "planar2", "--data", path,
                                 "--topic", "/nope", "--out", tmp_path / "y.npz"])
@@ -88,7 +99,7 @@ def test_a_ros2_bag_folder_named_x_bag_trains_from_the_cli(planar_log, tmp_path,
     path = tmp_path / "x.bag"
     write_bag(path, planar_log.t, planar_log.q, planar_log.tau)
     model, _, _ = fit_from_cli(capsys, tmp_path, ["--data", path])
-    direct = RigidBody(robot="planar2", discretisation="zoh").fit(planar_log)
+    direct = recipe_fit(planar_log)
     np.testing.assert_allclose(model.base_parameters_, direct.base_parameters_, rtol=1e-6, atol=1e-9)
     ros1 = tmp_path / "old.bag"
     ros1.write_bytes(b"#ROSBAG V2.0\n" + bytes(64))

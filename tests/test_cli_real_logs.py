@@ -51,9 +51,11 @@ def test_tiago_trains_on_a_window_and_scores_only_the_joints_with_effort(tiago, 
     # (plain least squares: fitted on 3 s of a log whose efforts are not N·m and partly flipped,
     # the consistent fit misses arm_3 and arm_4 by more than their torque; docs/real_robots.md)
     assert code == 0, err
-    training = [line for line in out.splitlines() if line.startswith("training torque error")]
-    validation = [line for line in out.splitlines() if line.startswith("validation torque error")]
+    # against the measured torque, and (the real-log recipe filters) against the filtered one
+    training = [line for line in out.splitlines() if line.startswith("training torque error (%")]
+    validation = [line for line in out.splitlines() if line.startswith("validation torque error (%")]
     assert len(training) == len(validation) == 1
+    assert "the real-log recipe sets --filter butterworth" in err
     assert "arm_5_joint not recorded" in training[0] and "torso_lift_joint " in training[0]
     # the efforts of arm_3 and arm_4 are flipped against the URDF's gravity on this log
     assert "joint arm_3_joint: at low speed the measured effort is -" in err and "--effort-scale" in err
@@ -66,7 +68,9 @@ def test_tiago_trains_on_a_window_and_scores_only_the_joints_with_effort(tiago, 
     pct = result["torque_rel_rms_pct"]
     assert all(v is not None and v > 0 for v in pct[:5]) and pct[5:] == [None, None, None]
     assert "not recorded on q6, q7, q8" in out
-    assert "exceeds the torque itself" not in out  # a joint without effort is not judged either
+    # a joint without effort is not judged either (3 s of training: a joint with one may be)
+    judged = [line for line in out.splitlines() if "exceeds the torque itself" in line]
+    assert not any(q in line for line in judged for q in ("q6", "q7", "q8")), judged
     pred = folder / "tau.csv"
     code, out, err = run(capsys, "predict", "--torque", "--model", model, "--data", TIAGO, "--columns", COLUMNS,
                          "--effort-joints", EFFORTS, "--window", "16:", "--out", pred)
@@ -186,3 +190,72 @@ def test_predict_torque_keeps_each_episodes_own_clock_and_edges(tmp_path, capsys
     missing = np.flatnonzero(np.isnan(table[:, 1:]).any(axis=1))
     assert missing.tolist() == [0, 199, 200, 399]  # the first and last sample of each episode
     np.testing.assert_allclose(table[1:199, 1:], tau[1:199], rtol=0.05, atol=0.05 * np.abs(tau).max())
+
+
+def _jittery_planar_log(path: Path, seconds: float = 3.0, seed: int = 0) -> None:
+    """A planar2 log at about 1 kHz with jittery stamps (±0.2 ms), its torque exact."""
+    robot = rd.robots.planar2()
+    rng = np.random.default_rng(seed)
+    t = np.arange(int(seconds * 1000)) * 1e-3 + rng.uniform(-2e-4, 2e-4, int(seconds * 1000))
+    t[0] = 0.0
+    w = 2 * np.pi * np.array([0.7, 1.1])
+    q = np.column_stack([0.8 * np.sin(w[0] * t), 0.6 * np.cos(w[1] * t)])
+    qd = np.column_stack([0.8 * w[0] * np.cos(w[0] * t), -0.6 * w[1] * np.sin(w[1] * t)])
+    qdd = np.column_stack([-0.8 * w[0] ** 2 * np.sin(w[0] * t), -0.6 * w[1] ** 2 * np.cos(w[1] * t)])
+    tau = robot.inverse_dynamics(q, qd, qdd)
+    rows = np.column_stack([t, q, tau])
+    np.savetxt(path, rows, delimiter=",", header="time,p1,p2,e1,e2", comments="", fmt="%.10g")
+
+
+LOG_COLUMNS = "t=time,q=p{i},tau=e{i}"
+
+
+def test_a_model_trained_on_a_decimated_log_evaluates_a_dense_log_decimated_to_its_grid(tmp_path, capsys):
+    # the model's grid (10 ms) is coarser than the held-out log's (1 ms): the log is resampled
+    # onto its own grid and decimated as the training data were (it was refused before)
+    _jittery_planar_log(tmp_path / "train.csv", seed=0)
+    _jittery_planar_log(tmp_path / "held.csv", seed=1)
+    code, out, err = run(capsys, "train", "--model", "rigid-body", "--robot", "planar2", "--data",
+                         tmp_path / "train.csv", "--columns", LOG_COLUMNS, "--decimate", "10",
+                         "--out", tmp_path / "m.npz")
+    assert code == 0, err
+    code, out, err = run(capsys, "evaluate", "--model", tmp_path / "m.npz", "--data", tmp_path / "held.csv",
+                         "--columns", LOG_COLUMNS, "--no-free-run", "--json", tmp_path / "s.json")
+    assert code == 0, err
+    assert "decimated by 10: Tp 0.001 s -> 0.01 s" in out
+    pct = json.loads((tmp_path / "s.json").read_text())["torque_rel_rms_pct"]
+    assert max(pct) < 5.0  # an exact torque, the planar arm's own model: a few % from the filters
+
+
+def test_a_measured_log_gets_the_real_log_recipe_and_a_dataset_keeps_the_plain_defaults(tmp_path, capsys):
+    from robodyn import defaults
+
+    _jittery_planar_log(tmp_path / "log.csv")
+    code, _, err = run(capsys, "train", "--model", "rigid-body", "--robot", "planar2", "--data",
+                       tmp_path / "log.csv", "--columns", LOG_COLUMNS, "--out", tmp_path / "log.npz")
+    assert code == 0, err
+    assert "is a measured log: the real-log recipe sets --filter butterworth" in err and "--no-offset" in err
+    model = rd.load_model(tmp_path / "log.npz")
+    assert model.filter.kind == defaults.LOG_RECIPE["filter"]
+    assert (model.coulomb_column, model.weighting, model.offset) == (
+        defaults.LOG_RECIPE["coulomb_column"], defaults.LOG_RECIPE["weighting"], defaults.LOG_RECIPE["offset"])
+    # an option given wins over the recipe, and the note names only what the recipe set
+    code, _, err = run(capsys, "train", "--model", "rigid-body", "--robot", "planar2", "--data",
+                       tmp_path / "log.csv", "--columns", LOG_COLUMNS, "--filter", "none", "--no-offset",
+                       "--out", tmp_path / "given.npz")
+    assert code == 0, err
+    given = rd.load_model(tmp_path / "given.npz")
+    assert given.filter.kind == "none" and given.offset is False and given.weighting == "wls"
+    assert "--filter butterworth" not in err and "--coulomb-column smooth, --weighting wls" in err
+    # robodyn's own dataset (a simulation): the estimator's plain defaults, no note
+    t = np.arange(2000) * 1e-3
+    q = np.column_stack([0.8 * np.sin(3 * t), 0.6 * np.cos(5 * t)])
+    qd, qdd = np.column_stack([2.4 * np.cos(3 * t), -3 * np.sin(5 * t)]), np.column_stack([-9 * q[:, 0], -25 * q[:, 1]])
+    Dataset(t, q, rd.robots.planar2().inverse_dynamics(q, qd, qdd)).save(tmp_path / "sim.npz")
+    code, _, err = run(capsys, "train", "--model", "rigid-body", "--robot", "planar2", "--data",
+                       tmp_path / "sim.npz", "--out", tmp_path / "sim_model.npz")
+    assert code == 0, err
+    plain = rd.load_model(tmp_path / "sim_model.npz")
+    assert "real-log recipe" not in err
+    assert (plain.filter.kind, plain.coulomb_column, plain.weighting, plain.offset) == (
+        "none", defaults.RIGID_BODY_COULOMB_COLUMN, defaults.RIGID_BODY_WEIGHTING, False)

@@ -50,4 +50,7 @@ def test_the_help_states_the_defaults_from_their_one_definition(capsys):
     text = " ".join(capsys.readouterr().out.split())
     assert defaults.discretisation_help() in text
     assert f"default {defaults.PAPER_EPOCHS}, the paper's" in text and f"{defaults.STRUCTURED_EPOCHS} for" in text
-    assert f"(default {defaults.RIGID_BODY_WEIGHTING})" in text
+    assert (f"(default {defaults.LOG_RECIPE['weighting']} for a measured log, {defaults.RIGID_BODY_WEIGHTING} "
+            "for robodyn's own datasets)") in text
+    assert (f"default {defaults.LOG_RECIPE['coulomb_column']} for a measured log, "
+            f"{defaults.RIGID_BODY_COULOMB_COLUMN} for robodyn's own datasets") in text

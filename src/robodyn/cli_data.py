@@ -101,7 +101,8 @@ def is_bag(path: str) -> bool:
     return bag_kind(path) == "ros2"
 
 
-def _is_log(path: str, args) -> bool:
+def is_log(path: str, args) -> bool:
+    """Whether ``path`` is a measured log for the log readers (options, suffix or content)."""
     p = Path(path)
     asked = any(getattr(args, name, None) is not None for name in ("columns", "topic", "resample", "max_gap"))
     if asked or p.suffix.lower() in _LOG_ONLY:
@@ -138,7 +139,7 @@ def load_data(path: str, args, *, model=None, window: str | None = None):
     from .cli_logdata import dataset_episodes, finish
 
     window = getattr(args, "window", None) if window is None else window
-    if not _is_log(path, args):
+    if not is_log(path, args):
         from .data import load_dataset
 
         try:
@@ -148,12 +149,13 @@ def load_data(path: str, args, *, model=None, window: str | None = None):
                 raise DataError(f"{str(exc).split('; fix:')[0]}; fix: give robodyn's header t,q1..qn,tau1..taun, "
                                 f"or map the log's columns, e.g. {_COLUMNS_EXAMPLE}") from None
             raise
-        return finish(dataset_episodes(data, args), args, window)
+        return finish(dataset_episodes(data, args), args, window, model=model)
     from .logs import load_log
 
     joints, resample = _log_joints(path, args, model), _resample(args.resample)
     if model is not None and resample == "auto":
         resample = float(model.Tp_)  # the model's grid: what "auto" is for
+    grid = None if model is None else float(model.Tp_)
     options = dict(mapping=args.columns, topic=args.topic, joints=joints, degrees=args.degrees,
                    max_gap=args.max_gap, effort_joints=getattr(args, "effort_joints", None))
     with warnings.catch_warnings(record=True) as caught:
@@ -166,9 +168,7 @@ def load_data(path: str, args, *, model=None, window: str | None = None):
             # a log with jittery stamps is resampled by default (the jitter is reported below):
             # onto the model's grid to evaluate or predict, onto its own 'auto' grid to train
             caught.clear()
-            grid = "auto" if model is None else float(model.Tp_)
-            episodes = load_log(path, resample=grid, **options)
-            where = "its own grid ('auto')" if model is None else "the model's grid"
+            episodes, where = _load_on_grid(load_log, path, grid, options)
             print(f"robodyn: note: {Path(path).name[:60]} is not uniform: resampled onto {where}, "
                   f"Tp = {episodes[0].Tp:g} s (--resample TP to choose another)", file=sys.stderr)
     _print_warnings(caught, args)
@@ -180,7 +180,21 @@ def load_data(path: str, args, *, model=None, window: str | None = None):
           f"jitter {info.get('jitter_std_us', 0.0):.3g} µs RMS, {info.get('jitter_max_us', 0.0):.3g} µs at most; "
           f"{info.get('gaps', 0)} gap(s) split"
           + (f"; {info['repeated_rows']} repeated row(s)" if info.get("repeated_rows") else ""))
-    return finish(episodes, args, window)
+    return finish(episodes, args, window, model=model)
+
+
+def _load_on_grid(load_log, path: str, grid: float | None, options: dict) -> tuple[list, str]:
+    """A non-uniform log resampled onto the model's grid ``grid`` (s), or onto its own
+    'auto' grid where ``grid`` is None (train) or coarser than the log (a model trained on
+    decimated data: :func:`robodyn.cli_logdata.finish` decimates it to the model's Tp)."""
+    if grid is None:
+        return load_log(path, resample="auto", **options), "its own grid ('auto')"
+    try:
+        return load_log(path, resample=grid, **options), "the model's grid"
+    except SettingsError as exc:
+        if "coarser than the log" not in str(exc):
+            raise
+        return load_log(path, resample="auto", **options), "its own grid ('auto'), to be decimated to the model's"
 
 
 def _log_joints(path: str, args, model) -> list[str] | None:

@@ -38,8 +38,12 @@ def dataset_episodes(data, args) -> list:
     return out
 
 
-def finish(episodes: list, args, window: str | None):
-    """``--window`` and ``--decimate``/``--Tp`` on the episodes, then one joined Dataset."""
+def finish(episodes: list, args, window: str | None, model=None):
+    """``--window`` and ``--decimate``/``--Tp`` on the episodes, then one joined Dataset.
+
+    With ``model`` (evaluate, predict) and neither option given, data sampled a whole number
+    of times finer than the model's Tp (a model trained with ``--decimate``) are decimated to
+    it, as the model's own training data were."""
     from .data import Dataset, join_episodes
     from .logs.windows import decimate, parse_window, target_factor, time_window
 
@@ -55,6 +59,8 @@ def finish(episodes: list, args, window: str | None):
         if not target > 0:
             raise SettingsError(f"--Tp {target!r} is not a positive step in s; fix: e.g. --Tp 0.01")
         factor = target_factor(episodes[0].Tp, target)
+    if factor is None and model is not None:
+        factor = _model_factor(episodes[0].Tp, float(model.Tp_))
     if factor is not None and factor != 1:
         before = episodes[0].Tp
         episodes = [decimate(e, factor) for e in episodes if e.N >= 3 * max(factor, 1)]
@@ -63,6 +69,14 @@ def finish(episodes: list, args, window: str | None):
         print(f"decimated by {factor}: Tp {before:g} s -> {episodes[0].Tp:g} s (zero-phase low-pass at "
               f"{episodes[0].meta['decimation']['cutoff_hz']:.3g} Hz first)")
     return join_episodes(episodes)
+
+
+def _model_factor(Tp: float, model_Tp: float) -> int | None:
+    """K where ``model_Tp`` = K ``Tp`` (K >= 2 whole, to 1 %), else None (the model's check
+    of the data's Tp then speaks)."""
+    ratio = model_Tp / Tp
+    K = round(ratio)
+    return K if K >= 2 and abs(ratio - K) <= 0.01 * K else None
 
 
 def _offset(episode) -> float:

@@ -171,7 +171,8 @@ def build_parser() -> argparse.ArgumentParser:
     add_robot_options(train)
     train.add_argument("--weighting", choices=["ols", "wls"], default=None,
                        help="rigid-body: ordinary or weighted (per-joint noise) least squares "
-                            f"(default {defaults.RIGID_BODY_WEIGHTING})")
+                            f"(default {defaults.LOG_RECIPE['weighting']} for a measured log, "
+                            f"{defaults.RIGID_BODY_WEIGHTING} for robodyn's own datasets)")
     train.add_argument("--no-friction", action="store_true", help="rigid-body: no viscous and Coulomb columns")
     consistent = train.add_mutually_exclusive_group()
     consistent.add_argument("--consistent", dest="consistent", action="store_const", const=True, default=None,
@@ -187,14 +188,17 @@ def build_parser() -> argparse.ArgumentParser:
     from .cli_effort import add_effort_options
 
     add_effort_options(train)
-    train.add_argument("--coulomb-column", choices=["sign", "window"], default=None,
-                       help="rigid-body: Coulomb friction as sign(qd(k)) or its mean over the samples' "
-                            "window (better where the velocity reverses inside a sampling period; default "
-                            f"{defaults.RIGID_BODY_COULOMB_COLUMN})")
+    train.add_argument("--coulomb-column", choices=["sign", "window", "smooth"], default=None,
+                       help="rigid-body: Coulomb friction as sign(qd(k)), its mean over the samples' "
+                            "window (better where the velocity reverses inside a sampling period) or "
+                            "tanh(qd/0.01 rad/s) (none for a joint at rest; default "
+                            f"{defaults.LOG_RECIPE['coulomb_column']} for a measured log, "
+                            f"{defaults.RIGID_BODY_COULOMB_COLUMN} for robodyn's own datasets)")
     train.add_argument("--filter", default=None, metavar="FILTER",
                        help="rigid-body, pd-niim, pd-iim, lagrangian: zero-phase low-pass filter of q and tau "
-                            "before the differences: none (default), butterworth[:CUTOFF_HZ], savgol[:CUTOFF_HZ] "
-                            "(default cut-off min(10 Hz, 0.4 x Nyquist)); recorded in the model file")
+                            "before the differences: none, butterworth[:CUTOFF_HZ], savgol[:CUTOFF_HZ] (default cut-off "
+                            "min(10 Hz, 0.4 x Nyquist)); default butterworth for a measured log (the real-log "
+                            "recipe), none for robodyn's own datasets; recorded in the model file")
     train.add_argument("--discretisation", choices=["paper", "zoh"], default=None,
                        help=defaults.discretisation_help())
     add_log_options(train)
@@ -306,6 +310,9 @@ def _make_model(args):
                                                         "consistent", "prior_weight", "offset", "effort_scale",
                                                         "effort_gain")
                  if getattr(args, name) is not None}
+        from .cli_recipe import apply_log_recipe
+
+        given, extra = apply_log_recipe(args, given, extra)  # a measured log: the real-log recipe
         rigid = cls(robot=robot_from_spec(args), viscous=not args.no_friction, coulomb=not args.no_friction,
                     **given, **extra)
         if args.model == "hybrid":
@@ -358,6 +365,10 @@ def _cmd_train(args) -> None:
     for source, target, _ in copies:
         print(f"copied {source} to {target}: the model file names its URDF beside it")
     print(f"wrote {args.out}: {model.kind}, {_training_summary(model)}")
+    if args.model in ("rigid-body", "hybrid"):  # what the real-log recipe chose, once the fit stands
+        from .cli_recipe import recipe_note
+
+        recipe_note(args)
     for line in errors:
         print(line)
     for line in advice:

@@ -1,0 +1,88 @@
+"""The real-log recipe on the command line: ``train``'s rigid-body settings for a measured log.
+
+``robodyn train --model rigid-body --robot URDF --data LOG --columns MAP`` with nothing else
+fits a measured log with :data:`robodyn.defaults.LOG_RECIPE` (filter, Coulomb column,
+weighting, offset); every option given on the command line wins over the recipe, and a note
+names what the recipe chose, with the option that changes each. robodyn's own dataset files
+(``.npz``, or a CSV in robodyn's layout) are not logs: their defaults stay the estimator's own.
+"""
+
+from __future__ import annotations
+
+import sys
+
+from . import defaults
+
+__all__ = ["apply_log_recipe", "log_recipe", "recipe_note"]
+
+#: recipe setting -> (the attribute of the parsed arguments, the flag a user writes to undo it)
+_UNDO = {"filter": ("filter", "--filter none"), "coulomb_column": ("coulomb_column", "--coulomb-column sign"),
+         "weighting": ("weighting", "--weighting ols"), "offset": ("offset", "--no-offset")}
+
+
+def log_recipe(args, is_log: bool) -> tuple[dict, str | None]:
+    """The recipe's settings for the options ``args`` leaves unset, and the note that names them.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        ``train``'s parsed options (rigid-body or hybrid).
+    is_log : bool
+        Whether ``--data`` is a measured log (read through the log readers).
+
+    Returns
+    -------
+    settings : dict
+        Estimator keyword arguments (``filter`` as its text, parsed by the caller).
+    note : str or None
+        One line for the user, or None when the recipe set nothing.
+    """
+    if not is_log:
+        return {}, None
+    chosen = {}
+    for name, value in defaults.LOG_RECIPE.items():
+        attribute, _ = _UNDO[name]
+        if getattr(args, attribute, None) is not None:
+            continue
+        if name == "offset" and args.model != "rigid-body":
+            continue  # the hybrid model's residual network takes what an offset would
+        if name in ("coulomb_column", "weighting", "offset") and getattr(args, "no_friction", False):
+            continue
+        chosen[name] = value
+    if not chosen:
+        return {}, None
+    said = ", ".join(_described(name, value) for name, value in chosen.items())
+    undo = ", ".join(_UNDO[name][1] for name in chosen)
+    return chosen, (f"robodyn: note: {args.data} is a measured log: the real-log recipe sets {said} "
+                    f"(docs/real_robots.md); to change one: {undo}")
+
+
+def _described(name: str, value) -> str:
+    if name == "filter":
+        return f"--filter {value} (cut-off min(10 Hz, 0.4 x Nyquist))"
+    if name == "offset":
+        return "--offset"
+    return f"--{name.replace('_', '-')} {value}"
+
+
+def apply_log_recipe(args, given: dict, extra: dict) -> tuple[dict, dict]:
+    """``given`` (the estimator options set on the command line) and ``extra`` (the filter)
+    with the recipe's settings for what they leave unset, when ``--data`` is a measured log
+    (:func:`recipe_note` names them once the fit has succeeded)."""
+    from .cli_data import is_log
+
+    recipe, note = log_recipe(args, is_log(args.data, args))
+    if "filter" in recipe:
+        from .filtering import FilterSettings
+
+        extra = {**extra, "filter": FilterSettings.parse(recipe.pop("filter"))}
+    return {**recipe, **given}, extra
+
+
+def recipe_note(args) -> None:
+    """Print on stderr the note naming what the recipe set for ``args`` (nothing if none)."""
+    from .cli_data import is_log
+
+    _, note = log_recipe(args, is_log(args.data, args))
+    if note:
+        print(note, file=sys.stderr)
