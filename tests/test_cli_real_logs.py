@@ -78,9 +78,13 @@ def test_tiago_trains_on_a_window_and_scores_only_the_joints_with_effort(tiago, 
     lines = pred.read_text().splitlines()
     assert lines[0] == "t," + ",".join(f"tau_hat{j}" for j in range(1, 9))
     table = np.loadtxt(lines[1:], delimiter=",")
-    assert np.all(np.isnan(table[[0, -1], 1:])) and np.all(np.isfinite(table[1:-1, 1:]))
+    assert np.all(np.isnan(table[0, 1:])) and np.all(np.isfinite(table[1:-1, 1:]))  # an edge: no γ there
     assert 16.0 <= table[0, 0] < 16.02  # the log's own time, not a count from zero
-    np.testing.assert_allclose(np.diff(table[:, 0]), 0.01, rtol=1e-9)
+    # a row per stamp of the log as recorded (jittery), not per sample of robodyn's 10 ms grid
+    stamps = np.loadtxt(TIAGO, delimiter=",", skiprows=1, usecols=0)
+    inside = stamps[(stamps >= table[0, 0] - 1e-9) & (stamps <= table[-1, 0] + 1e-9)]
+    np.testing.assert_allclose(table[:, 0], inside, rtol=0, atol=1e-9)
+    assert np.std(np.diff(table[:, 0])) > 1e-4 and "at the log's own stamps" in out
 
 
 def test_overlapping_or_lone_validation_windows_are_refused(tiago, capsys):
@@ -259,3 +263,39 @@ def test_a_measured_log_gets_the_real_log_recipe_and_a_dataset_keeps_the_plain_d
     assert "real-log recipe" not in err
     assert (plain.filter.kind, plain.coulomb_column, plain.weighting, plain.offset) == (
         "none", defaults.RIGID_BODY_COULOMB_COLUMN, defaults.RIGID_BODY_WEIGHTING, False)
+
+
+def test_torque_at_stamps_is_linear_between_the_grids_samples_and_nan_beside_an_edge():
+    from robodyn.cli_output import at_stamps
+
+    t = 10.0 + 0.01 * np.arange(6)
+    values = np.column_stack([2.0 * t - 1.0, -t])
+    values[[0, -1]] = np.nan  # an episode's edges
+    stamps = np.array([9.99, 10.0, 10.004, 10.013, 10.02, 10.0371, 10.046, 10.05, 10.07])
+    kept, out = at_stamps(t, values, stamps)
+    np.testing.assert_array_equal(kept, stamps[1:-1])  # outside the grid's span: no row
+    inner = (kept > 10.01) & (kept < 10.04)
+    np.testing.assert_allclose(out[inner], np.column_stack([2.0 * kept - 1.0, -kept])[inner], rtol=1e-12)
+    assert np.isnan(out[~inner]).all()  # at or beside an edge sample
+
+
+def test_predict_torque_on_a_jittery_log_gives_the_torque_at_its_own_stamps(tmp_path, capsys):
+    _jittery_planar_log(tmp_path / "train.csv", seed=0)
+    _jittery_planar_log(tmp_path / "held.csv", seed=1)
+    code, _, err = run(capsys, "train", "--model", "rigid-body", "--robot", "planar2", "--data",
+                       tmp_path / "train.csv", "--columns", LOG_COLUMNS, "--out", tmp_path / "m.npz")
+    assert code == 0, err
+    code, out, err = run(capsys, "predict", "--torque", "--model", tmp_path / "m.npz", "--data", tmp_path / "held.csv",
+                         "--columns", LOG_COLUMNS, "--out", tmp_path / "tau.csv")
+    assert code == 0, err
+    log = np.loadtxt(tmp_path / "held.csv", delimiter=",", skiprows=1)
+    table = np.loadtxt(tmp_path / "tau.csv", delimiter=",", skiprows=1)
+    rows = np.searchsorted(log[:, 0], table[:, 0])
+    np.testing.assert_allclose(table[:, 0], log[rows, 0], rtol=0, atol=1e-9)  # every row a stamp of the log
+    assert len(table) >= len(log) - 2
+    ok = np.isfinite(table[:, 1:]).all(axis=1)
+    assert ok.sum() >= len(log) - 10
+    # against the exact torque at those stamps (the log's own column): the filter, the
+    # resampling and the interpolation back leave 0.23 / 0.28 % (measured)
+    error = np.linalg.norm(table[ok, 1:] - log[rows[ok], 3:], axis=0) / np.linalg.norm(log[rows[ok], 3:], axis=0)
+    assert np.all(100 * error < 1.0), error

@@ -152,12 +152,11 @@ def load_data(path: str, args, *, model=None, window: str | None = None):
         return finish(dataset_episodes(data, args), args, window, model=model)
     from .logs import load_log
 
-    joints, resample = _log_joints(path, args, model), _resample(args.resample)
+    resample = _resample(args.resample)
     if model is not None and resample == "auto":
         resample = float(model.Tp_)  # the model's grid: what "auto" is for
     grid = None if model is None else float(model.Tp_)
-    options = dict(mapping=args.columns, topic=args.topic, joints=joints, degrees=args.degrees,
-                   max_gap=args.max_gap, effort_joints=getattr(args, "effort_joints", None))
+    options = {**_read_options(path, args, model), "max_gap": args.max_gap}
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         try:
@@ -181,6 +180,23 @@ def load_data(path: str, args, *, model=None, window: str | None = None):
           f"{info.get('gaps', 0)} gap(s) split"
           + (f"; {info['repeated_rows']} repeated row(s)" if info.get("repeated_rows") else ""))
     return finish(episodes, args, window, model=model)
+
+
+def _read_options(path: str, args, model) -> dict:
+    """The log readers' options that ``args`` sets (mapping, topic, joints, degrees, efforts)."""
+    return dict(mapping=args.columns, topic=args.topic, joints=_log_joints(path, args, model), degrees=args.degrees,
+                effort_joints=getattr(args, "effort_joints", None))
+
+
+def log_stamps(path: str, args, model=None):
+    """The time stamps of a measured log as recorded, on the log's own clock (s): (N,), or None
+    for robodyn's own dataset files (their samples are the stamps)."""
+    if not is_log(path, args):
+        return None
+    from .logs.loader import read_log
+
+    raw = read_log(path, **_read_options(path, args, model))
+    return raw.t + raw.t0
 
 
 def _load_on_grid(load_log, path: str, grid: float | None, options: dict) -> tuple[list, str]:

@@ -17,7 +17,10 @@ Units: torques in N·m, errors in % of each joint's measured RMS torque, t in s.
 - :func:`write_torque_predictions`: ``t,tau_hat1,…,tau_hatn`` (the log's effort units: a
   rigid-body model's effort gain × N·m, N·m where the gain is 1), one row per sample of
   the data, ``t`` the log's own time; the first and last sample of each episode, where the
-  model's signals (γ needs k−1 and k+1) do not exist, hold ``nan``.
+  model's signals (γ needs k−1 and k+1) do not exist, hold ``nan``. Given the log's own
+  stamps (a log resampled or decimated onto the model's grid), one row per stamp inside the
+  data's time instead, τ̂ interpolated linearly between the grid's two nearest samples
+  (:func:`at_stamps`: ``nan`` where either is ``nan``, so across an episode's edge or a gap).
 """
 
 from __future__ import annotations
@@ -27,8 +30,8 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["MIN_CORRELATION", "SCALE_FACTOR", "SLOW_SHARE", "effort_scale_warnings", "torque_predictions",
-           "training_error_lines", "write_torque_predictions"]
+__all__ = ["MIN_CORRELATION", "SCALE_FACTOR", "SLOW_SHARE", "at_stamps", "effort_scale_warnings",
+           "predict_torque_command", "torque_predictions", "training_error_lines", "write_torque_predictions"]
 
 #: Share of samples, the slowest, on which efforts are compared with gravity.
 SLOW_SHARE = 0.25
@@ -121,11 +124,31 @@ def torque_predictions(model: Any, data: Any) -> tuple[np.ndarray, np.ndarray]:
     return t, tau_hat
 
 
-def write_torque_predictions(path: str, model: Any, data: Any) -> int:
-    """Write ``t,tau_hat1..tau_hatn`` (see the module docstring) atomically; the rows predicted."""
+def at_stamps(t: np.ndarray, values: np.ndarray, stamps: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``values`` (N, n) on the increasing grid ``t`` (N,) at the ``stamps`` inside
+    [t[0], t[-1]] (s): linear between the two grid samples around each, ``nan`` where either
+    is ``nan``; a stamp on a grid sample takes that sample. Returns (stamps kept, (M, n))."""
+    span = 1e-9 * max(1.0, abs(float(t[-1])))
+    kept = stamps[(stamps >= t[0] - span) & (stamps <= t[-1] + span)]
+    right = np.clip(np.searchsorted(t, kept), 1, len(t) - 1)
+    left = right - 1
+    w = np.clip((kept - t[left]) / (t[right] - t[left]), 0.0, 1.0)[:, None]
+    with np.errstate(invalid="ignore"):
+        out = (1.0 - w) * values[left] + w * values[right]
+    on_left, on_right = np.abs(kept - t[left]) <= span, np.abs(kept - t[right]) <= span
+    out[on_left] = values[left[on_left]]
+    out[on_right] = values[right[on_right]]
+    return kept, out
+
+
+def write_torque_predictions(path: str, model: Any, data: Any, stamps: np.ndarray | None = None) -> int:
+    """Write ``t,tau_hat1..tau_hatn`` (see the module docstring) atomically, at the log's own
+    ``stamps`` (s, its clock) where given; the rows predicted."""
     from .io.atomic import atomic_write
 
     t, tau_hat = torque_predictions(model, data)
+    if stamps is not None:
+        t, tau_hat = at_stamps(t, tau_hat, np.asarray(stamps, dtype=float))
     header = "t," + ",".join(f"tau_hat{j + 1}" for j in range(data.n))
 
     def write(f) -> None:
@@ -134,3 +157,17 @@ def write_torque_predictions(path: str, model: Any, data: Any) -> int:
 
     atomic_write(path, write, text=True)
     return int(np.isfinite(tau_hat).all(axis=1).sum())
+
+
+def predict_torque_command(args: Any, model: Any, data: Any) -> None:
+    """``robodyn predict --torque``: the file, at the log's own stamps where ``data`` were
+    resampled or decimated onto the model's grid, and the line that says what it holds."""
+    from .cli_data import log_stamps
+
+    resampled = data.meta.get("resampling", {}).get("resampled") or data.meta.get("decimation")
+    stamps = log_stamps(args.data, args, model) if resampled else None
+    rows = write_torque_predictions(args.out, model, data, stamps)
+    where = (f"the log's own stamps (interpolated from the model's grid, Tp = {data.Tp:g} s)" if resampled
+             else f"{data.N} samples")
+    print(f"wrote {args.out}: the model's torque at {where}, {rows} rows predicted (nan at the first and last "
+          "sample of each episode), in the log's effort units (the model's effort gain x N·m)")

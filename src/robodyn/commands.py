@@ -228,8 +228,8 @@ def build_parser() -> argparse.ArgumentParser:
                                                   "(.csv with --columns, .parquet, a ROS 2 bag)")
     add_log_options(pr)
     pr.add_argument("--torque", action="store_true",
-                    help="write the model's torque instead: t,tau_hat1..tau_hatn at every sample of the data, in the "
-                         "log's effort units (a rigid-body model's effort gain x N m; N m where the gain is 1), "
+                    help="write the model's torque instead: t,tau_hat1..tau_hatn at every sample of the data (at the "
+                         "log's own stamps where it was resampled or decimated), in the log's effort units (a rigid-body model's effort gain x N m; N m where the gain is 1), "
                          "nan at the first and last sample of each episode")
     pr.add_argument("--joints", type=_joint_list, default=None, metavar="NAMES",
                     help="the joints' names for a {name} column mapping (default: the model's own)")
@@ -495,12 +495,9 @@ def _cmd_predict(args) -> None:
     check_output(args.out, (".csv",), "predictions", args.model, args.data)
     model, data = _load_model_and_data(args)
     if args.torque:
-        from .cli_output import write_torque_predictions
+        from .cli_output import predict_torque_command
 
-        rows = write_torque_predictions(args.out, model, data)
-        print(f"wrote {args.out}: the model's torque at {data.N} samples ({rows} predicted; nan at the first and "
-              "last sample of each episode), in the log's effort units (the model's effort gain x N·m)")
-        return
+        return predict_torque_command(args, model, data)
     from .protocols.partial_effort import one_step_prediction
     with np.errstate(all="ignore"):
         q_next = one_step_prediction(model, data)  # nan on joints without a recorded effort
