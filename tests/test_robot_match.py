@@ -67,6 +67,21 @@ def test_a_model_on_another_robots_data_is_refused_naming_both(files, tmp_path, 
     assert not (tmp_path / "p.csv").exists()
 
 
+@pytest.mark.parametrize("kind", ["niim", "lagrangian"])
+def test_a_neural_model_on_another_robots_data_is_refused(files, tmp_path, capsys, kind):
+    # a neural model knows its robot only from the data it was trained on (no --robot): the
+    # PUMA's six joints against another robot's six
+    model = tmp_path / f"{kind}.npz"
+    code, _, err = _run(capsys, "train", "--model", kind, "--data", files / "puma.npz", "--epochs", "1",
+                        "--out", model)
+    assert code == 0, err
+    code, _, err = _run(capsys, "evaluate", "--model", model, "--data", files / "other.npz", "--no-free-run")
+    assert code == 2 and err.count("\n") == 1, err
+    assert "puma560" in err and "'other6'" in err and "fix:" in err, err
+    code, _, err = _run(capsys, "evaluate", "--model", model, "--data", files / "puma.npz", "--no-free-run")
+    assert code == 0, err  # its own robot's data
+
+
 def test_oracle_robot_of_other_joints_is_refused(files, capsys):
     for robot, data in (("puma560", "planar"), (files / "other.urdf", "puma")):
         code, _, err = _run(capsys, "evaluate", "--model", files / "rb_puma.npz", "--data", files / f"{data}.npz",

@@ -59,6 +59,13 @@ def _handles(pid: int, signum: int) -> bool:
     return False
 
 
+#: Seconds from a signal to the exit beyond which it was not acted on promptly: robodyn checks
+#: its stop flag at every epoch, step and stage (well under a second of work); a loaded machine
+#: may delay a process by seconds, so the bound is generous (the work the commands were given
+#: would take hours).
+LATE = 30.0
+
+
 def _interrupt(process: subprocess.Popen, signum: int, after: float) -> tuple[int, str, float]:
     """Send ``signum`` ``after`` seconds after robodyn has installed its handler for it (a
     signal before that finds a Python still starting, on a loaded machine for over a
@@ -105,7 +112,9 @@ def test_sigint_during_training_ends_cleanly(puma_data):
     assert code == 130 and err == "robodyn: interrupted\n", err
     assert not (puma_data / "model.npz").exists()
     _no_temporaries(puma_data)
-    assert elapsed < 5.0, elapsed
+    # acted on at the next epoch (a fraction of a second here), not after the 100000 epochs
+    # (hours): the bound is generous so that a loaded machine's scheduling cannot break it
+    assert elapsed < LATE, elapsed
 
 
 def test_sigterm_during_training_ends_cleanly(puma_data):
@@ -140,7 +149,7 @@ def test_an_interrupted_reproduction_leaves_the_previous_results_as_they_were(tm
     assert json.loads((results / "results.json").read_text()) == earlier
     assert sorted(p.name for p in results.iterdir()) == ["results.json"]
     _no_temporaries(tmp_path)
-    assert elapsed < 10.0, elapsed
+    assert elapsed < LATE, elapsed  # at the next safe point, not at the end of the reproduction
 
 
 def test_sigterm_while_writing_a_million_predictions_leaves_no_partial_file(tmp_path):

@@ -140,8 +140,6 @@ class Hybrid(HybridFiles, IdentifiedModel):
     target_name: ClassVar[str] = "tau"
     target_unit: ClassVar[str] = "N·m"
     tuple_params: ClassVar[tuple[str, ...]] = ("hidden",)
-    #: ``bias`` holds the rigid-body model's friction (:meth:`friction`) and the residual
-    bias_includes_friction = True
 
     def __init__(self, *, robot: str | dict | Robot | None = None, rigid_body: RigidBody | None = None,
                  inputs: str = "joint", hidden: tuple[int, ...] = (16,), activation: str = "tanh", epochs: int | None = None,
