@@ -170,17 +170,25 @@ def test_repeated_rows_are_counted_and_dropped_before_resampling(tmp_path):
     t, q, qd, tau = signals()
     stale = np.zeros(len(t), dtype=bool)
     stale[[20, 21, 90, 150]] = True
-    q_logged = q.copy()
+    q_logged, qd_logged = q.copy(), qd.copy()
     for k in np.flatnonzero(stale):
-        q_logged[k] = q_logged[k - 1]  # the logger read the state before once more
+        q_logged[k], qd_logged[k] = q_logged[k - 1], qd_logged[k - 1]  # the state before, read once more
     rest = q_logged.copy()
     rest[200:230] = rest[199]  # a robot at rest for 30 samples is not a repeated read
     assert np.array_equal(repeated_rows(rest), stale)
+    assert np.array_equal(repeated_rows(rest, qd_logged), stale)
+    # q repeated under a new measured velocity: a fresh reading slower than the encoder, kept
+    creeping = q_logged.copy()
+    for k in (60, 61, 120):
+        creeping[k] = creeping[k - 1]
+    assert np.array_equal(repeated_rows(creeping, qd_logged), stale)
+    assert repeated_rows(creeping).sum() == stale.sum() + 3  # without a velocity they look stale
     path = tmp_path / "run.csv"
-    named_csv(path, t, q_logged, qd, tau)
+    named_csv(path, t, q_logged, qd_logged, tau)
     episode, said = quiet_load(path, mapping=MAP, resample="auto")
     assert episode[0].meta["resampling"]["repeated_rows"] == 4
-    assert any("4 rows (1.3 %) repeat the row before" in s and "dropped before resampling" in s for s in said)
+    assert any("4 rows (1.3 %) repeat the row before on every joint's q and measured velocity" in s
+               and "dropped before resampling" in s for s in said)
     # the positions come from the rows that were read fresh: the stale copies left no step in q
     np.testing.assert_allclose(episode[0].q, q, atol=1e-5)
     _, said = quiet_load(path, mapping=MAP)

@@ -118,11 +118,12 @@ def _auto_step(t: np.ndarray) -> float:
 
 def _repeats(raw: RawLog, dropping: bool, source: str) -> tuple[np.ndarray, list[str]]:
     """The log's repeated rows (:mod:`.repeats`), (N,) bool, and the warning about them."""
-    stale = repeated_rows(raw.q)
+    stale = repeated_rows(raw.q, raw.qd)
     count = int(stale.sum())
     if not count:
         return stale, []
-    share = (f"{count} rows ({100.0 * count / len(raw.t):.1f} %) repeat the row before on every joint's q "
+    what = "q and measured velocity" if raw.qd is not None else "q"
+    share = (f"{count} rows ({100.0 * count / len(raw.t):.1f} %) repeat the row before on every joint's {what} "
              "under a new time stamp (a logger that read one state twice)")
     if not dropping:
         return stale, [f"{source}: {share}; they were kept: resample the log (--resample auto) to drop "
