@@ -176,3 +176,26 @@ def test_the_python_api_never_opens_a_urdf_named_in_meta(folder):
 def test_meta_robots_of_the_wrong_shape_give_no_oracle_and_no_crash(robot):
     found, reason = oracle_robot({"robot": robot})
     assert found is None and reason
+
+
+def test_data_and_model_files_share_one_policy_for_the_urdf_they_name(tmp_path):
+    # one rule, two wordings: the oracle's (a data file) and a rigid-body model file's
+    from robodyn.io.named_files import MAX_URDF_BYTES, urdf_named_inside
+
+    inside, outside = tmp_path / "inside", tmp_path / "outside"
+    inside.mkdir(), outside.mkdir()
+    (outside / "arm.urdf").write_text("<robot/>")
+    (inside / "big.urdf").write_bytes(b" " * (MAX_URDF_BYTES + 1))
+    (inside / "arm.urdf").write_text("<robot/>")
+    digest = hashlib.sha256(b"<robot/>").hexdigest()
+    found, reason = urdf_named_inside({"name": "urdf", "path": "arm.urdf", "sha256": digest}, inside)
+    assert reason == "" and found["path"] == str((inside / "arm.urdf").resolve())
+    for path, sha, words in (("../outside/arm.urdf", digest, "lies outside the model file's folder"),
+                             ("big.urdf", hashlib.sha256(b" " * (MAX_URDF_BYTES + 1)).hexdigest(),
+                              "is not a regular file under 4 MiB"),
+                             ("arm.urdf", "0" * 64, "has changed"), ("gone.urdf", digest, "does not exist")):
+        found, reason = urdf_named_inside({"name": "urdf", "path": path, "sha256": sha}, inside,
+                                          named_by="the model file names", owner="model file")
+        assert found is None and words in reason and "the model file names" in reason, reason
+    found, reason = urdf_named_inside({"name": "urdf", "path": "../outside/arm.urdf", "sha256": digest}, inside)
+    assert found is None and reason.endswith("the data name lies outside the data file's folder")

@@ -14,14 +14,13 @@ The oracle's robot is rebuilt from the data's ``meta`` only for robodyn's built-
 A data file never makes robodyn open another file: a URDF named in ``meta`` is used only
 when the caller allows a folder (the data file's own, from the command line) and the file
 lies inside it, is a regular file under :data:`MAX_URDF_BYTES` and has the SHA-256 the
-meta records; otherwise the oracle floor is "not available", with the reason.
+meta records (:mod:`robodyn.io.named_files`, the one policy for files that name files);
+otherwise the oracle floor is "not available", with the reason.
 """
 
 from __future__ import annotations
 
-import hashlib
 import os
-import stat
 import warnings
 from pathlib import Path
 from typing import Any
@@ -31,6 +30,7 @@ import numpy as np
 from .data import Dataset
 from .discretisation import check_discretisation, predict_gamma, torque_input
 from .errors import RobodynError, SettingsError, check_fitted
+from .io.named_files import MAX_URDF_BYTES, urdf_named_inside
 
 __all__ = [
     "MAX_URDF_BYTES",
@@ -44,8 +44,6 @@ __all__ = [
     "robot_from_meta",
 ]
 
-#: The largest URDF file the oracle floor reads on a dataset's word, bytes.
-MAX_URDF_BYTES = 4 * 2**20
 _BUILT_IN = ("puma560", "planar2")
 
 
@@ -115,42 +113,6 @@ def oracle_prediction(dataset: Dataset, robot, discretisation: str = "paper") ->
     return dataset.Tp**2 * oracle_gamma(dataset, robot, discretisation) + 2.0 * q[1:-1] - q[:-2]
 
 
-def _urdf_inside(description: dict, base_dir: Path) -> tuple[dict | None, str]:
-    """The URDF settings of ``description`` if its file may be opened (see the module)."""
-    path, digest = description.get("path"), description.get("sha256")
-    if not isinstance(path, str) or not isinstance(digest, str) or len(path) > 4096:
-        return None, "the data's meta names a URDF without a path and SHA-256"
-    label = repr(Path(path).name[:80])  # which file, for the message (the name only)
-    folder = base_dir.resolve()
-    candidate = Path(path) if os.path.isabs(path) else folder / path
-    try:
-        resolved = candidate.resolve(strict=True)
-    except (OSError, RuntimeError):
-        resolved = None
-    if os.path.isabs(path) and (resolved is None or folder not in resolved.parents):
-        # an absolute path (files written before names were relative): the file of that
-        # name beside this one, which the hash below must still match
-        try:
-            resolved = (folder / Path(path).name).resolve(strict=True)
-        except (OSError, RuntimeError, ValueError):
-            resolved = None
-    if resolved is None:
-        return None, f"the URDF {label} the data name does not exist"
-    if folder not in resolved.parents:
-        return None, f"the URDF {label} the data name lies outside the data file's folder"
-    try:
-        info = resolved.stat()
-    except OSError:
-        return None, f"the URDF {label} the data name cannot be read"
-    if not stat.S_ISREG(info.st_mode) or info.st_size > MAX_URDF_BYTES:
-        return None, f"the URDF {label} the data name is not a regular file under {MAX_URDF_BYTES // 2**20} MiB"
-    with open(resolved, "rb") as f:
-        raw = f.read(MAX_URDF_BYTES + 1)
-    if hashlib.sha256(raw).hexdigest() != digest:
-        return None, f"the URDF {label} the data name has changed (its SHA-256 differs from the one in meta)"
-    return {**description, "path": str(resolved)}, ""
-
-
 def oracle_robot(meta: Any, *, base_dir: str | os.PathLike | None = None) -> tuple[Any, str]:
     """The robot that made a dataset, rebuilt from ``meta["robot"]``, and why not if not.
 
@@ -176,7 +138,7 @@ def oracle_robot(meta: Any, *, base_dir: str | os.PathLike | None = None) -> tup
     if name == "urdf":
         if base_dir is None:
             return None, "the data name a URDF robot; pass the robot (--robot PATH) to use it"
-        description, reason = _urdf_inside(description, Path(base_dir))
+        description, reason = urdf_named_inside(description, Path(base_dir))
         if description is None:
             return None, reason + "; pass the robot (--robot PATH) to use it"
     elif name not in _BUILT_IN:

@@ -47,6 +47,7 @@ from .. import defaults
 from ..data import Dataset
 from ..errors import DataError, ModelFileError, RobodynError, SettingsError
 from ..filtering import NO_FILTER, FilterSettings, filtered_signals
+from ..io.named_files import urdf_named_inside
 from ..robots.base import Robot
 from .base import TP_RTOL, IdentifiedModel, finite_positive
 from .episodes import as_episodes
@@ -215,11 +216,8 @@ class RigidBody(FilterParam, IdentifiedModel):
 
         desc = {"name": self.robot} if isinstance(self.robot, str) else dict(self.robot)
         if desc["name"] == "urdf" and folder is not None:
-            from ..evaluation import _urdf_inside  # the oracle's rule for files named by files
-
-            desc, reason = _urdf_inside(desc, folder)
+            desc, reason = urdf_named_inside(desc, folder, named_by="the model file names", owner="model file")
             if desc is None:
-                reason = reason.replace("the data name", "the model file names").replace("data file", "model file")
                 raise error(f"{source}: {reason}; fix: keep the URDF, unchanged, beside the model file")
             self.robot = dict(desc)  # the file found, by its absolute path: saved again, it is named anew
         try:

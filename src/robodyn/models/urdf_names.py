@@ -4,7 +4,7 @@ A model file that needs a URDF (a rigid-body model of a URDF robot) stores the r
 description with ``"path"`` relative to the model file's folder and the file's hash, so a
 folder holding ``rb.npz`` and ``arm.urdf`` can be moved or copied as a whole. Loading
 opens the URDF only inside the model file's folder and only with that hash
-(:func:`robodyn.evaluation._urdf_inside`); a file written before this (an absolute path)
+(:func:`robodyn.io.named_files.urdf_named_inside`); a file written before this (an absolute path)
 still loads where the URDF, unchanged, lies beside it.
 
 Saving refuses a model whose URDF lies outside the folder it is saved to (the file could
