@@ -130,9 +130,9 @@ def test_validation_data_of_another_robot_are_refused_before_any_output(folder, 
 
 def test_an_unreachable_scheduler_is_refused_before_any_output(folder, tmp_path, capsys, monkeypatch):
     pytest.importorskip("distributed")
-    import robodyn.sweep
+    import robodyn.parallel
 
-    monkeypatch.setattr(robodyn.sweep, "CONNECT_TIMEOUT", 1)  # port 9 (discard) is closed here: no wait
+    monkeypatch.setattr(robodyn.parallel, "CONNECT_TIMEOUT", 1)  # port 9 (discard) is closed here: no wait
     code = main(["sweep", str(folder / "spec.json"), "--scheduler", "tcp://127.0.0.1:9", "--out", str(tmp_path / "o")])
     err = capsys.readouterr().err
     assert code == 2 and "cannot reach the scheduler" in err and err.count("\n") == 1
@@ -147,3 +147,30 @@ def test_paths_are_taken_from_the_spec_folder_or_as_absolute(folder, tmp_path):
     spec = load_spec(other)
     assert spec.data == folder / "train.npz" and spec.validation == tmp_path / "test.npz"
     assert [c.name for c in spec.cells] == ["niim-seed0", "niim-seed1", "iim-seed0", "iim-seed1"]
+
+
+def test_reproduce_on_a_two_worker_cluster_equals_the_run_in_this_process(tmp_path, capsys):
+    # issue 20: reproduce --scheduler; the simulations and the fits run on the cluster's workers
+    distributed = pytest.importorskip("distributed")
+    short = ["reproduce", "--seeds", "2", "--epochs", "3", "--no-beyond"]
+    assert main([*short, "--out", str(tmp_path / "local")]) == 0
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
+                                  dashboard_address=None) as cluster:
+        assert main([*short, "--scheduler", cluster.scheduler_address, "--out", str(tmp_path / "cluster")]) == 0
+        with distributed.Client(cluster) as client:
+            executed = client.run(lambda dask_worker: dask_worker.state.executed_count)
+    capsys.readouterr()
+    assert len(executed) == 2 and all(count > 0 for count in executed.values()), executed  # both worked
+    local, remote = (_untimed(json.loads((tmp_path / part / "results.json").read_text()))
+                     for part in ("local", "cluster"))
+    for key in ("robodyn", "floors", "findings", "settings"):  # every number but times, to the last bit
+        assert local[key] == remote[key], key
+
+
+def _untimed(value):
+    """``value`` without its wall times (``*time_s`` keys), which differ from run to run."""
+    if isinstance(value, dict):
+        return {k: _untimed(v) for k, v in value.items() if not k.endswith("time_s")}
+    if isinstance(value, list):
+        return [_untimed(v) for v in value]
+    return value

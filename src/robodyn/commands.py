@@ -253,6 +253,9 @@ def build_parser() -> argparse.ArgumentParser:
                      help="only the paper (skip the second part: excitation, rigid-body model, every protocol)")
     rep.add_argument("--beyond-seeds", type=_integer(1, MAX_SEEDS), default=None,
                      help="count of training seeds of the networks in the second part (default 3)")
+    rep.add_argument("--scheduler", metavar="ADDRESS", default=None,
+                     help="a Dask scheduler (tcp://host:8786; needs robodyn[cluster]): the simulations and fits "
+                          "run on its workers, with the same results (default: this machine's processes)")
     add_sweep_parser(sub)
     return parser
 
@@ -537,7 +540,10 @@ def _cmd_reproduce(args) -> None:
     seeds = {} if args.beyond_seeds is None else {"seeds": args.beyond_seeds}
     beyond = None if args.no_beyond else BeyondSettings(epochs=args.epochs, **seeds)
     settings = ReproductionSettings(seeds=args.seeds, epochs=args.epochs, controller=args.controller, beyond=beyond)
-    outcome = reproduce(settings, args.out, n_jobs=cli_n_jobs())
+    from .parallel import on_scheduler
+
+    with on_scheduler(args.scheduler):  # with one, every worker thread of the cluster
+        outcome = reproduce(settings, args.out, n_jobs=cli_n_jobs() if args.scheduler is None else -1)
     print(outcome["table"])
     print(f"wrote {args.out}/results.json, {args.out}/report.md and figures")
 

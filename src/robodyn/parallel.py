@@ -31,8 +31,11 @@ import numpy as np
 from . import interrupt
 from .errors import SettingsError
 
-__all__ = ["ProgressBoard", "cli_n_jobs", "effective_n_jobs", "parallel_map", "shutdown_workers",
-           "single_threaded_blas", "split_rows"]
+__all__ = ["CONNECT_TIMEOUT", "ProgressBoard", "cli_n_jobs", "connect_scheduler", "effective_n_jobs",
+           "on_scheduler", "parallel_map", "shutdown_workers", "single_threaded_blas", "split_rows"]
+
+#: How long to try to reach a Dask scheduler before giving up, s.
+CONNECT_TIMEOUT = 10
 
 
 def effective_n_jobs(n_jobs: int | None) -> int:
@@ -59,6 +62,40 @@ def cli_n_jobs() -> int:
         raise SettingsError(f"ROBODYN_WORKERS must be a positive integer, got {configured[:20]!r}; "
                             "fix: set it to a number of processes, e.g. ROBODYN_WORKERS=2, or unset it")
     return value
+
+
+def connect_scheduler(scheduler: str):
+    """A ``distributed.Client`` of the Dask scheduler at ``scheduler`` (``tcp://host:8786``),
+    not made the default client, or a one-line SettingsError naming the fix."""
+    try:
+        from distributed import Client
+    except ImportError:
+        raise SettingsError("--scheduler needs dask.distributed, which is not installed; fix: "
+                            "pip install 'robodyn[cluster]', or drop --scheduler to run in this process") from None
+    try:
+        return Client(scheduler, timeout=CONNECT_TIMEOUT, set_as_default=False)
+    except (OSError, TimeoutError, ValueError, TypeError) as exc:
+        raise SettingsError(f"--scheduler {scheduler[:80]}: cannot reach the scheduler "
+                            f"({' '.join(str(exc).split())[:120]}); fix: start one (dask scheduler) and give its "
+                            "address, e.g. tcp://10.0.0.5:8786, or drop --scheduler") from None
+
+
+@contextmanager
+def on_scheduler(scheduler: str | None) -> Iterator[None]:
+    """Inside the block, :func:`parallel_map` runs its items on the workers of the Dask
+    scheduler at ``scheduler`` (joblib's Dask backend; ``n_jobs=-1``: every worker thread);
+    None: nothing changes. The client is closed at the end."""
+    if scheduler is None:
+        yield
+        return
+    import joblib
+
+    client = connect_scheduler(scheduler)
+    try:
+        with joblib.parallel_config(backend="dask", client=client):
+            yield
+    finally:
+        client.close()
 
 
 def split_rows(count: int, parts: int) -> list[slice]:

@@ -25,12 +25,10 @@ from typing import Any
 
 from . import interrupt
 from .errors import SettingsError
+from .parallel import connect_scheduler
 from .sweep_spec import Cell, SweepSpec
 
-__all__ = ["CONNECT_TIMEOUT", "fit_cell", "make_estimator", "run_sweep"]
-
-#: How long to try to reach a scheduler before giving up, s.
-CONNECT_TIMEOUT = 10
+__all__ = ["fit_cell", "make_estimator", "run_sweep"]
 
 
 def make_estimator(cell: Cell):
@@ -121,21 +119,6 @@ def _in_process(spec: SweepSpec, data, validation, done) -> None:
         done(fit_cell(cell, data, validation))
 
 
-def _connect(scheduler: str):
-    """A client of the scheduler at ``scheduler``, or a one-line refusal."""
-    try:
-        from distributed import Client
-    except ImportError:
-        raise SettingsError("--scheduler needs dask.distributed, which is not installed; fix: "
-                            "pip install 'robodyn[cluster]', or drop --scheduler to run in this process") from None
-    try:
-        return Client(scheduler, timeout=CONNECT_TIMEOUT, set_as_default=False)
-    except (OSError, TimeoutError, ValueError, TypeError) as exc:
-        raise SettingsError(f"--scheduler {scheduler[:80]}: cannot reach the scheduler "
-                            f"({' '.join(str(exc).split())[:120]}); fix: start one (dask scheduler) and give its "
-                            "address, e.g. tcp://10.0.0.5:8786, or drop --scheduler") from None
-
-
 def _on_cluster(client, spec: SweepSpec, data, validation, done) -> None:
     from distributed import as_completed
 
@@ -178,7 +161,7 @@ def run_sweep(spec: SweepSpec, out: str | os.PathLike[str], *, scheduler: str | 
     if data.n != validation.n:
         raise SettingsError(f"{str(spec.validation)[:80]}: has {validation.n} joints and {str(spec.data)[:80]} "
                             f"{data.n}; fix: validate on a record of the same robot")
-    client = None if scheduler is None else _connect(scheduler)
+    client = None if scheduler is None else connect_scheduler(scheduler)
     try:
         folder = _prepare_out(out, spec.cells)
     except Exception:
