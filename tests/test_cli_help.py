@@ -8,7 +8,7 @@ import re
 import pytest
 
 from robodyn.cli import main
-from robodyn.commands import build_parser
+from robodyn.cli.commands import build_parser
 
 #: A unit, or a word saying the number is a count or a ratio (no unit).
 _UNIT = re.compile(r"(\b(s|ms|rad|rad/s|rad/s\^2|deg|degrees|Hz|N m|kg m\^2|m)\b|%|\b(count|number of|fraction|share|"

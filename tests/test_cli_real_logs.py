@@ -16,7 +16,7 @@ import pytest
 
 import robodyn as rd
 from robodyn.cli import main
-from robodyn.cli_output import effort_scale_warnings
+from robodyn.cli.output import effort_scale_warnings
 from robodyn.data import Dataset
 from robodyn.discretisation import torque_input
 from robodyn.logs.windows import decimate
@@ -266,7 +266,7 @@ def test_a_measured_log_gets_the_real_log_recipe_and_a_dataset_keeps_the_plain_d
 
 
 def test_torque_at_stamps_is_linear_between_the_grids_samples_and_nan_beside_an_edge():
-    from robodyn.cli_output import at_stamps
+    from robodyn.cli.output import at_stamps
 
     t = 10.0 + 0.01 * np.arange(6)
     values = np.column_stack([2.0 * t - 1.0, -t])

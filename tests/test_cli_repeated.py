@@ -8,8 +8,8 @@ import argparse
 import pytest
 
 from robodyn.cli import main
-from robodyn.cli_parser import StoreOnce
-from robodyn.commands import build_parser
+from robodyn.cli.parser import StoreOnce
+from robodyn.cli.commands import build_parser
 
 
 def _verb_parsers() -> dict[str, argparse.ArgumentParser]:

@@ -8,7 +8,7 @@ import inspect
 import pytest
 
 from robodyn import defaults
-from robodyn.commands import _make_model, build_parser
+from robodyn.cli.commands import _make_model, build_parser
 from robodyn.models import CLI_NAMES, MODEL_KINDS
 
 

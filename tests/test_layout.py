@@ -63,3 +63,13 @@ def test_modules_stay_small():
     long = {name: n for name, path in _modules().items()
             if (n := len(path.read_text(encoding="utf-8").splitlines())) > MAX_LINES}
     assert not long, long
+
+
+def test_the_library_never_imports_the_command_line():
+    # robodyn.cli is the application above the library (issue 18): no arrow from below up to it
+    modules = _modules()
+    assert "robodyn.cli.commands" in modules  # the package this test is about exists
+    up = {name: sorted(t for t in _imports(name, path, modules) if t == "robodyn.cli" or t.startswith("robodyn.cli."))
+          for name, path in modules.items()
+          if not (name == "robodyn.cli" or name.startswith("robodyn.cli.") or name == "robodyn.__main__")}
+    assert not {name: targets for name, targets in up.items() if targets}

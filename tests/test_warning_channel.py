@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 import robodyn as rd
-from robodyn.cli_warnings import warning_channel
+from robodyn.cli.warning_lines import warning_channel
 from robodyn.models.rigid_body import RankDeficientWarning
 
 

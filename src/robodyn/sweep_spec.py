@@ -39,7 +39,7 @@ MAX_SPEC_BYTES = 64 * 1024
 MAX_CELLS = 10_000
 #: The kinds a sweep fits: the networks, whose fits take a seed and epochs.
 SWEEP_KINDS = ("niim", "iim", "pd-niim", "pd-iim", "lagrangian")
-#: The bounds of ``robodyn train --epochs`` and ``--hidden`` (robodyn.commands; not imported
+#: The bounds of ``robodyn train --epochs`` and ``--hidden`` (robodyn.cli.commands; not imported
 #: from there, which imports this module's verb)
 MAX_EPOCHS = 10**7
 MAX_HIDDEN = 1000

@@ -97,13 +97,19 @@ class ExportReport:
                          joints=self.joints, locked=self.locked)
 
     def summary(self) -> str:
-        """Two lines for people: the file, the residual and the verdict."""
+        """Lines for people: the file, the residual and the verdict, and the armature (which a
+        URDF has no field for) with the call that loads the robot with it."""
         p = self.parameters
         verdict = ("consistent: the URDF reproduces them exactly" if p.identified_consistent else
                    "NOT consistent: the URDF has the nearest consistent set")
-        return (f"wrote {self.path}: {len(p.body_names)} bodies from {self.source}, prior {p.prior}\n"
+        text = (f"wrote {self.path}: {len(p.body_names)} bodies from {self.source}, prior {p.prior}\n"
                 f"identified base parameters {verdict}; base-parameter residual {p.base_residual:.3g} "
-                f"(relative RMS torque), armature {'in comments' if self.armature is not None else 'none'}")
+                f"(relative RMS torque), armature {'below' if self.armature is not None else 'none'}")
+        if self.armature is not None:
+            values = ", ".join(f"{a:.6g}" for a in self.armature)
+            text += (f"\narmature per joint, kg·m² (also in the file's comments): [{values}]; load with "
+                     f"robodyn.robots.from_urdf({str(self.path)!r}, motor_inertia=[{values}], friction=True)")
+        return text
 
 
 def _num(x: float) -> str:

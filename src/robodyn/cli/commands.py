@@ -9,15 +9,15 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from .cli_common import check_output, robot_from_spec
-from .cli_data import add_log_options, add_split_options, is_bag
-from .cli_motion import cmd_excite, cmd_simulate
-from .cli_parser import DESCRIPTION, EXIT_USAGE, Parser
-from .cli_robot import add_robot_options
-from .cli_sweep import add_sweep_parser, cmd_sweep
-from . import defaults
-from .cli_warnings import say
-from .errors import SettingsError
+from .. import defaults
+from ..errors import SettingsError
+from .common import check_output, robot_from_spec
+from .data import add_log_options, add_split_options, is_bag
+from .motion import cmd_excite, cmd_simulate
+from .parser import DESCRIPTION, EXIT_USAGE, Parser
+from .robot import add_robot_options
+from .sweep import add_sweep_parser, cmd_sweep
+from .warning_lines import say
 
 __all__ = ["COMMANDS", "build_parser"]
 
@@ -81,7 +81,7 @@ def _widths(widths: tuple[int, ...]) -> str:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from ._version import __version__
+    from .._version import __version__
 
     parser = Parser(prog="robodyn", description=DESCRIPTION)
     parser.add_argument("--version", action="version", version=f"robodyn {__version__}")
@@ -185,7 +185,7 @@ def build_parser() -> argparse.ArgumentParser:
     train.add_argument("--prior-weight", type=_nonnegative_float, default=None, metavar="RHO",
                        help="rigid-body, consistent: the prior's weight relative to the data's (default: chosen on "
                             "the last 20%% of each episode)")
-    from .cli_effort import add_effort_options
+    from .effort import add_effort_options
 
     add_effort_options(train)
     train.add_argument("--coulomb-column", choices=["sign", "window", "smooth"], default=None,
@@ -261,7 +261,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 # ------------------------------------------------------------------------------ verbs
-# simulate and excite: robodyn.cli_motion; sweep: robodyn.cli_sweep; output checks and --robot: robodyn.cli_common.
+# simulate and excite: robodyn.cli.motion; sweep: robodyn.cli.sweep; output checks and --robot: robodyn.cli.common.
 
 
 #: Options of ``train`` that only some kinds take: option -> kinds
@@ -278,8 +278,8 @@ _KIND_OPTIONS = {
 
 def _make_model(args):
     """The estimator ``train`` fits, from the options (each checked against the kind)."""
-    from .models import model_class
-    from .parallel import cli_n_jobs
+    from ..models import model_class
+    from ..parallel import cli_n_jobs
 
     for option, kinds in _KIND_OPTIONS.items():
         if getattr(args, option) is not None and args.model not in kinds:
@@ -288,7 +288,7 @@ def _make_model(args):
     cls = model_class("rigid-body" if args.model == "hybrid" else args.model)
     extra = {}
     if args.filter is not None:
-        from .filtering import FilterSettings
+        from ..filtering import FilterSettings
 
         extra["filter"] = FilterSettings.parse(args.filter)
     if args.joints is not None and args.model not in ("rigid-body", "hybrid") and not is_bag(args.data) \
@@ -313,13 +313,13 @@ def _make_model(args):
                                                         "consistent", "prior_weight", "offset", "effort_scale",
                                                         "effort_gain")
                  if getattr(args, name) is not None}
-        from .cli_recipe import apply_log_recipe
+        from .recipe import apply_log_recipe
 
         given, extra = apply_log_recipe(args, given, extra)  # a measured log: the real-log recipe
         rigid = cls(robot=robot_from_spec(args), viscous=not args.no_friction, coulomb=not args.no_friction,
                     **given, **extra)
         if args.model == "hybrid":
-            from .cli_hybrid import hybrid_from_args
+            from .hybrid import hybrid_from_args
 
             return hybrid_from_args(args, rigid)
         return rigid
@@ -341,19 +341,19 @@ def _make_model(args):
 
 
 def _cmd_train(args) -> None:
-    from .cli_data import load_training_data
+    from .data import load_training_data
 
     check_output(args.out, (".npz",), "model files", args.data, args.val)
-    from .models.urdf_names import save_with_urdf, urdf_outside
+    from ..models.urdf_names import save_with_urdf, urdf_outside
 
     model = _make_model(args)
     model._validate_params()
     copies = urdf_outside(model.stored_params(), args.out)  # refused before the work, not after
-    from .cli_output import effort_scale_warnings, training_error_lines
+    from .output import effort_scale_warnings, training_error_lines
 
     data, validation = load_training_data(args)
     if args.model in ("rigid-body", "hybrid"):  # --robot must be the robot the data record (n, joint names)
-        from .robot_match import check_robot_data
+        from ..robot_match import check_robot_data
         for line in check_robot_data(robot_from_spec(args), data.meta, spec=args.robot, data_path=args.data,
                                      drive=False):
             say(line)
@@ -369,7 +369,7 @@ def _cmd_train(args) -> None:
         print(f"copied {source} to {target}: the model file names its URDF beside it")
     print(f"wrote {args.out}: {model.kind}, {_training_summary(model)}")
     if args.model in ("rigid-body", "hybrid"):  # what the real-log recipe chose, once the fit stands
-        from .cli_recipe import recipe_note
+        from .recipe import recipe_note
 
         recipe_note(args)
     for line in errors:
@@ -381,7 +381,7 @@ def _cmd_train(args) -> None:
 def _training_warnings(model, data, which: str) -> list[str]:
     """What a person should know before using the model, judged on ``data`` (one step and
     torque only: the quick protocols), as warning lines."""
-    from .evaluation import advice, evaluate
+    from ..evaluation import advice, evaluate
 
     scores = evaluate(model, data, free_run=False, inertia=False, robot=None, oracle_reason="not needed")
     lines = advice(scores)
@@ -411,12 +411,12 @@ def _training_summary(model) -> str:
 
 
 def _load_model_and_data(args):
-    from .cli_data import load_data
-    from .models import load_model
+    from .data import load_data
+    from ..models import load_model
 
     model = load_model(args.model)
     data = load_data(args.data, args, model=model)
-    from .robot_match import check_model_data
+    from ..robot_match import check_model_data
     for line in check_model_data(model, data.meta, model_path=args.model, data_path=args.data):
         say(line)
     model.check_compatible(data)
@@ -424,10 +424,10 @@ def _load_model_and_data(args):
 
 
 def _cmd_evaluate(args) -> None:
-    from .evaluation import evaluate, oracle_robot
-    from .io.atomic import atomic_write
-    from .io.meta import dumps_json
-    from .report import format_scores
+    from ..evaluation import evaluate, oracle_robot
+    from ..io.atomic import atomic_write
+    from ..io.meta import dumps_json
+    from ..report import format_scores
 
     if args.json:
         check_output(args.json, (".json",), "scores", args.model, args.data)
@@ -451,26 +451,26 @@ def _cmd_evaluate(args) -> None:
     if robot is None:
         robot, reason = oracle_robot(data.meta, base_dir=Path(args.data).parent)
     else:
-        from .robot_match import check_robot_data
+        from ..robot_match import check_robot_data
         for line in check_robot_data(robot, data.meta, spec=args.robot, data_path=args.data):
             say(line)
     controller = None
     if args.controller and args.closed_loop:
         if robot is None:
             raise SettingsError("--controller builds the controller from the robot's model; fix: pass --robot")
-        from .control import controller_from_name
+        from ..control import controller_from_name
 
         controller = controller_from_name(args.controller, robot)
     scores = evaluate(model, data, robot=robot, oracle_reason=reason, free_run=not args.no_free_run,
                       closed_loop=args.closed_loop, computed_torque=args.computed_torque,
                       controller=controller, keep_series=bool(args.plot))
-    from .cli_output import effort_scale_warnings
+    from .output import effort_scale_warnings
 
     scores.setdefault("warnings", []).extend(effort_scale_warnings(robot or getattr(model, "robot_", None), data,
                                                                      model))
     print(format_scores(scores))
     if args.plot:
-        from .report import plot_evaluation
+        from ..report import plot_evaluation
 
         plot_evaluation(model, data, scores, args.plot, robot=robot,
                         title=f"{model.kind} on {Path(args.data).name[:60]}")
@@ -493,15 +493,15 @@ def _refuse_ignored_evaluate_options(args) -> None:
 def _cmd_predict(args) -> None:
     import numpy as np
 
-    from .io.atomic import atomic_write
+    from ..io.atomic import atomic_write
 
     check_output(args.out, (".csv",), "predictions", args.model, args.data)
     model, data = _load_model_and_data(args)
     if args.torque:
-        from .cli_output import predict_torque_command
+        from .output import predict_torque_command
 
         return predict_torque_command(args, model, data)
-    from .protocols.partial_effort import one_step_prediction
+    from ..protocols.partial_effort import one_step_prediction
     with np.errstate(all="ignore"):
         q_next = one_step_prediction(model, data)  # nan on joints without a recorded effort
     header = "index," + ",".join(f"q{j + 1}" for j in range(data.n))
@@ -521,8 +521,8 @@ def _cmd_predict(args) -> None:
 
 
 def _cmd_export(args) -> None:
-    from .export import export_urdf
-    from .models import load_model
+    from ..export import export_urdf
+    from ..models import load_model
 
     check_output(args.out, (".urdf",), "robot descriptions", args.model, args.urdf)
     report = export_urdf(load_model(args.model), args.urdf, args.out)
@@ -530,17 +530,17 @@ def _cmd_export(args) -> None:
 
 
 def _cmd_reproduce(args) -> None:
-    from .parallel import cli_n_jobs
-    from .reproduce import ReproductionSettings, reproduce
+    from ..parallel import cli_n_jobs
+    from ..reproduce import ReproductionSettings, reproduce
 
-    from .beyond import BeyondSettings
+    from ..beyond import BeyondSettings
 
     if args.no_beyond and args.beyond_seeds is not None:
         raise SettingsError("--beyond-seeds sets the second part, and --no-beyond skips it; fix: drop one of them")
     seeds = {} if args.beyond_seeds is None else {"seeds": args.beyond_seeds}
     beyond = None if args.no_beyond else BeyondSettings(epochs=args.epochs, **seeds)
     settings = ReproductionSettings(seeds=args.seeds, epochs=args.epochs, controller=args.controller, beyond=beyond)
-    from .parallel import on_scheduler
+    from ..parallel import on_scheduler
 
     with on_scheduler(args.scheduler):  # with one, every worker thread of the cluster
         outcome = reproduce(settings, args.out, n_jobs=cli_n_jobs() if args.scheduler is None else -1)

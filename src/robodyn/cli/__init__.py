@@ -5,6 +5,16 @@ Exit status: 0 on success; 2 on bad input or usage (one line on stderr, no trace
 SIGINT and 143 on SIGTERM (``robodyn: interrupted``), with every temporary file removed.
 Long work shows progress bars on a terminal only. Options are checked, and every output
 name with them, before any data is read or any work is done.
+
+The package is the application above the library, which never imports it:
+:mod:`.commands` builds the parser and holds train, evaluate, predict, export and reproduce;
+:mod:`.motion` simulate and excite; :mod:`.sweep` the sweep; :mod:`.parser` the parser's
+rules (an option given twice is refused); :mod:`.data` and :mod:`.logdata` read ``--data``
+(datasets and logs, windows, decimation); :mod:`.recipe` the real-log recipe;
+:mod:`.robot`, :mod:`.effort` and :mod:`.hybrid` the options that build a robot, the
+efforts' scale and a hybrid model; :mod:`.output` what train, evaluate and predict print and
+write beyond the scores; :mod:`.common` output checks and ``--robot``; :mod:`.warning_lines`
+the one channel of ``robodyn: warning:`` lines.
 """
 
 from __future__ import annotations
@@ -13,7 +23,7 @@ import os
 import signal
 import sys
 
-from . import interrupt
+from .. import interrupt
 
 EXIT_OK, EXIT_INTERNAL, EXIT_USAGE, EXIT_SIGINT, EXIT_SIGTERM = 0, 1, 2, 130, 143
 _HANDLED = (signal.SIGINT, signal.SIGTERM)
@@ -100,7 +110,7 @@ def _stop_workers() -> None:
 
 def _is_robodyn_error(exc: BaseException) -> bool:
     """True for the errors robodyn raises on purpose: bad input or usage (exit 2)."""
-    from .errors import RobodynError
+    from ..errors import RobodynError
 
     return isinstance(exc, RobodynError)
 
@@ -111,7 +121,7 @@ def main(argv: list[str] | None = None) -> int:
     SIGINT and SIGTERM are handled while it runs (see :func:`_on_signal`); the handlers it
     replaced are back in place when it returns, after the clean-up.
     """
-    from .cli_warnings import warning_channel
+    from .warning_lines import warning_channel
 
     interrupt.clear()
     previous = _install_signal_handlers()

@@ -1,5 +1,5 @@
 """What the command line does to loaded data before a verb uses it: effort joints, time
-windows, decimation (:mod:`robodyn.cli_data` reads the files).
+windows, decimation (:mod:`robodyn.cli.data` reads the files).
 
 Units: windows and Tp in s; q rad, q̇ rad/s, τ N·m.
 
@@ -13,15 +13,15 @@ from __future__ import annotations
 
 import numpy as np
 
-from .errors import SettingsError
+from ..errors import SettingsError
 
 __all__ = ["check_windows", "dataset_episodes", "finish"]
 
 
 def dataset_episodes(data, args) -> list:
     """A dataset file's episodes, with ``--effort-joints`` applied (the others' τ set to 0.0)."""
-    from .data import Dataset
-    from .logs.resolve import effort_indices
+    from ..data import Dataset
+    from ..logs.resolve import effort_indices
 
     names = getattr(args, "effort_joints", None)
     episodes = data.episodes()
@@ -44,8 +44,8 @@ def finish(episodes: list, args, window: str | None, model=None):
     With ``model`` (evaluate, predict) and neither option given, data sampled a whole number
     of times finer than the model's Tp (a model trained with ``--decimate``) are decimated to
     it, as the model's own training data were."""
-    from .data import Dataset, join_episodes
-    from .logs.windows import decimate, parse_window, target_factor, time_window
+    from ..data import Dataset, join_episodes
+    from ..logs.windows import decimate, parse_window, target_factor, time_window
 
     if window is not None:
         episodes = time_window(episodes, *parse_window(window), option="--window")
@@ -87,7 +87,7 @@ def _offset(episode) -> float:
 
 def check_windows(args) -> None:
     """``--val-window`` needs ``--window`` for the training part, and the two must not overlap."""
-    from .logs.windows import parse_window
+    from ..logs.windows import parse_window
 
     val = getattr(args, "val_window", None)
     if val is None:

@@ -8,9 +8,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .cli_common import check_output, refuse_same, robot_from_spec
-from .cli_robot import warn_tracking
-from .errors import SettingsError
+from ..errors import SettingsError
+from .common import check_output, refuse_same, robot_from_spec
+from .robot import warn_tracking
 
 __all__ = ["cmd_excite", "cmd_simulate"]
 
@@ -18,10 +18,10 @@ __all__ = ["cmd_excite", "cmd_simulate"]
 def _reference(args, robot):
     """The reference trajectory and the simulated duration (s) of ``simulate``."""
     if args.preset:
-        from .paper import DURATION, preset_trajectory
+        from ..paper import DURATION, preset_trajectory
 
         return preset_trajectory(args.preset), args.duration or DURATION, args.preset
-    from .identification import load_trajectories
+    from ..identification import load_trajectories
 
     trajectories = load_trajectories(args.trajectory)
     if len(trajectories) > 1:
@@ -31,10 +31,10 @@ def _reference(args, robot):
 
 def cmd_simulate(args) -> None:
 
-    from .control import controller_from_name
-    from .data import check_output_path
-    from .paper import TP
-    from .simulation import simulate
+    from ..control import controller_from_name
+    from ..data import check_output_path
+    from ..paper import TP
+    from ..simulation import simulate
 
     check_output_path(args.out)
     if args.plot:
@@ -55,7 +55,7 @@ def cmd_simulate(args) -> None:
     dataset = simulate(robot, trajectory, controller, Tp=TP, T=duration, measurement=measurement, meta=meta)
     dataset.save(args.out)
     if args.plot:
-        from .report import plot_dataset
+        from ..report import plot_dataset
 
         plot_dataset(dataset, trajectory, args.plot, title=f"{label}, {args.controller}")
     print(f"wrote {args.out}: {dataset.N} samples, {dataset.n} joints, Tp = {dataset.Tp:g} s")
@@ -72,7 +72,7 @@ def _measurement(args, seed):
     """The recorded q's noise and quantisation of ``--noise-deg``/``--quantum-deg`` (None: exact)."""
     import numpy as np
 
-    from .simulation import Measurement
+    from ..simulation import Measurement
 
     if not (args.noise_deg or args.quantum_deg):
         return None
@@ -83,12 +83,12 @@ def _simulate_episodes(args, robot, trajectories: list, duration, label: str) ->
     """``simulate`` of an episode set: each episode from its own reference, joined into one
     dataset whose meta keeps the boundaries (``robodyn.data.join_episodes``)."""
 
-    from .control import controller_from_name
-    from .data import join_episodes
-    from .paper import TP
-    from .parallel import cli_n_jobs, parallel_map
-    from .progress import progress_bar
-    from .simulation import simulate
+    from ..control import controller_from_name
+    from ..data import join_episodes
+    from ..paper import TP
+    from ..parallel import cli_n_jobs, parallel_map
+    from ..progress import progress_bar
+    from ..simulation import simulate
 
     _check_joints(trajectories[0].n, robot, args, label)
     if args.plot:
@@ -117,7 +117,7 @@ def _simulate_episodes(args, robot, trajectories: list, duration, label: str) ->
 def _excitation_limits(args, robot):
     import numpy as np
 
-    from .identification import ExcitationLimits, limits_from_robot, paper_box
+    from ..identification import ExcitationLimits, limits_from_robot, paper_box
 
     if (args.q_min_deg is None) != (args.q_max_deg is None):
         raise SettingsError("--q-min-deg and --q-max-deg go together; fix: give both, one value per joint")
@@ -147,8 +147,8 @@ def _excitation_limits(args, robot):
 def _excite_episodes(args, robot, limits) -> None:
     import time
 
-    from .identification import episode_excitations, save_episodes
-    from .identification.coverage import episodes_condition_number
+    from ..identification import episode_excitations, save_episodes
+    from ..identification.coverage import episodes_condition_number
 
     if args.starts is not None or args.time_budget is not None:
         raise SettingsError("--starts and --time-budget set the optimiser, and --episodes makes random "
@@ -172,9 +172,9 @@ def _excite_episodes(args, robot, limits) -> None:
 
 
 def cmd_excite(args) -> None:
-    from .identification import optimise_excitation, save_trajectory
-    from .identification.excitation import DEFAULT_STARTS
-    from .progress import progress_bar
+    from ..identification import optimise_excitation, save_trajectory
+    from ..identification.excitation import DEFAULT_STARTS
+    from ..progress import progress_bar
 
     check_output(args.out, (".json",), "trajectories")
     robot = robot_from_spec(args)

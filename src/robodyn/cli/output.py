@@ -54,7 +54,7 @@ def _row(names: list[str], values: list, recorded: list) -> str:
 
 def training_error_lines(model: Any, data: Any, validation: Any = None) -> list[str]:
     """Lines of the torque error per joint on the training (and validation) data."""
-    from .protocols import torque_error
+    from ..protocols import torque_error
 
     lines = []
     for which, part in (("training", data), ("validation", validation)):
@@ -107,7 +107,7 @@ def effort_scale_warnings(robot: Any, data: Any, model: Any = None) -> list[str]
 def torque_predictions(model: Any, data: Any) -> tuple[np.ndarray, np.ndarray]:
     """The model's torque τ̂ at every sample of ``data``: t (N,) s in the log's own time and
     τ̂ (N, n) in the log's effort units (``predict_torque``'s), NaN at the first and last sample of each episode."""
-    from .protocols import torque_error
+    from ..protocols import torque_error
 
     with np.errstate(all="ignore"):
         series = torque_error(model, data, keep_series=True)["series"]
@@ -144,7 +144,7 @@ def at_stamps(t: np.ndarray, values: np.ndarray, stamps: np.ndarray) -> tuple[np
 def write_torque_predictions(path: str, model: Any, data: Any, stamps: np.ndarray | None = None) -> int:
     """Write ``t,tau_hat1..tau_hatn`` (see the module docstring) atomically, at the log's own
     ``stamps`` (s, its clock) where given; the rows predicted."""
-    from .io.atomic import atomic_write
+    from ..io.atomic import atomic_write
 
     t, tau_hat = torque_predictions(model, data)
     if stamps is not None:
@@ -162,7 +162,7 @@ def write_torque_predictions(path: str, model: Any, data: Any, stamps: np.ndarra
 def predict_torque_command(args: Any, model: Any, data: Any) -> None:
     """``robodyn predict --torque``: the file, at the log's own stamps where ``data`` were
     resampled or decimated onto the model's grid, and the line that says what it holds."""
-    from .cli_data import log_stamps
+    from .data import log_stamps
 
     resampled = data.meta.get("resampling", {}).get("resampled") or data.meta.get("decimation")
     stamps = log_stamps(args.data, args, model) if resampled else None

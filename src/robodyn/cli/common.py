@@ -9,14 +9,14 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-from .errors import SettingsError
+from ..errors import SettingsError
 
 __all__ = ["check_output", "refuse_same", "robot_from_spec"]
 
 
 def check_output(path: str, suffixes: tuple[str, ...], what: str, *inputs) -> None:
     """An output path of the right kind, not one of the inputs, writable: before any work."""
-    from .io.atomic import check_writable
+    from ..io.atomic import check_writable
 
     if Path(path).suffix.lower() not in suffixes:
         shown = " or ".join(suffixes)
@@ -40,15 +40,15 @@ def robot_from_spec(spec, **kwargs):
 
     ``spec`` is ``--robot``'s text, or the parsed arguments: then the robot options
     (``--joints``, ``--lock``, ``--armature``, ``--viscous``, ``--coulomb``) apply too
-    (:func:`robodyn.cli_robot.robot_from_args`).
+    (:func:`robodyn.cli.robot.robot_from_args`).
     """
-    from . import robots
+    from .. import robots
 
     if not isinstance(spec, str):
-        from .cli_robot import robot_from_args
+        from .robot import robot_from_args
 
         return robot_from_args(spec, **kwargs)
-    from .cli_robot import check_robot_spec
+    from .robot import check_robot_spec
 
     check_robot_spec(spec)
     if spec.lower().endswith(".urdf") or os.sep in spec:

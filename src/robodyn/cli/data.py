@@ -34,7 +34,7 @@ import sys
 import warnings
 from pathlib import Path
 
-from .errors import DataError, SettingsError
+from ..errors import DataError, SettingsError
 
 __all__ = ["add_log_options", "add_split_options", "is_bag", "load_data", "load_training_data"]
 
@@ -96,7 +96,7 @@ def _joint_names(text: str) -> list[str]:
 def is_bag(path: str) -> bool:
     """A ROS 2 bag, by content (:func:`robodyn.logs.bag_kind.bag_kind`): a directory, or a
     ``.db3`` or ``.mcap`` file."""
-    from .logs.bag_kind import bag_kind
+    from ..logs.bag_kind import bag_kind
 
     return bag_kind(path) == "ros2"
 
@@ -107,7 +107,7 @@ def is_log(path: str, args) -> bool:
     asked = any(getattr(args, name, None) is not None for name in ("columns", "topic", "resample", "max_gap"))
     if asked or p.suffix.lower() in _LOG_ONLY:
         return True
-    from .logs.bag_kind import bag_kind
+    from ..logs.bag_kind import bag_kind
 
     return bag_kind(p) is not None  # a bag of either ROS by content (ROS 1: refused, with the fix)
 
@@ -125,8 +125,8 @@ def _resample(text: str | None):
 
 
 def _print_warnings(caught, args=None) -> None:
-    # one channel: cli_warnings.say prints each of robodyn's warnings once per run
-    from .cli_warnings import say
+    # one channel: warning_lines.say prints each of robodyn's warnings once per run
+    from .warning_lines import say
 
     for w in caught:
         say(w.message)
@@ -136,11 +136,11 @@ def load_data(path: str, args, *, model=None, window: str | None = None):
     """``path`` as one Dataset (a log's episodes joined), by the options in ``args``; with
     ``model`` (evaluate, predict) a log is read onto the model's grid and joints where it
     needs them; ``window`` (default ``args.window``) the part of the log's time to keep."""
-    from .cli_logdata import dataset_episodes, finish
+    from .logdata import dataset_episodes, finish
 
     window = getattr(args, "window", None) if window is None else window
     if not is_log(path, args):
-        from .data import load_dataset
+        from ..data import load_dataset
 
         try:
             data = load_dataset(path, degrees=args.degrees)
@@ -150,7 +150,7 @@ def load_data(path: str, args, *, model=None, window: str | None = None):
                                 f"or map the log's columns, e.g. {_COLUMNS_EXAMPLE}") from None
             raise
         return finish(dataset_episodes(data, args), args, window, model=model)
-    from .logs import load_log
+    from ..logs import load_log
 
     resample = _resample(args.resample)
     if model is not None and resample == "auto":
@@ -193,7 +193,7 @@ def log_stamps(path: str, args, model=None):
     for robodyn's own dataset files (their samples are the stamps)."""
     if not is_log(path, args):
         return None
-    from .logs.loader import read_log
+    from ..logs.loader import read_log
 
     raw = read_log(path, **_read_options(path, args, model))
     return raw.t + raw.t0
@@ -202,7 +202,7 @@ def log_stamps(path: str, args, model=None):
 def _load_on_grid(load_log, path: str, grid: float | None, options: dict) -> tuple[list, str]:
     """A non-uniform log resampled onto the model's grid ``grid`` (s), or onto its own
     'auto' grid where ``grid`` is None (train) or coarser than the log (a model trained on
-    decimated data: :func:`robodyn.cli_logdata.finish` decimates it to the model's Tp)."""
+    decimated data: :func:`robodyn.cli.logdata.finish` decimates it to the model's Tp)."""
     if grid is None:
         return load_log(path, resample="auto", **options), "its own grid ('auto')"
     try:
@@ -218,7 +218,7 @@ def _log_joints(path: str, args, model) -> list[str] | None:
     joints = getattr(args, "joints", None)
     if is_bag(path):
         return joints
-    from .logs import as_mapping
+    from ..logs import as_mapping
 
     if args.columns is None or not as_mapping(args.columns).names_joints:
         return None
@@ -251,14 +251,14 @@ def _episode_choice(text: str, count: int) -> list:
 
 def load_training_data(args):
     """The training data and the validation data (or None) of ``train``."""
-    from .data import join_episodes
+    from ..data import join_episodes
 
     fraction, chosen, val_window = args.val_fraction, args.val_episodes, getattr(args, "val_window", None)
     given = [flag for flag, v in (("--val", args.val), ("--val-fraction", fraction), ("--val-episodes", chosen),
                                   ("--val-window", val_window)) if v is not None]
     if len(given) > 1:
         raise SettingsError(f"{' and '.join(given)} all choose the validation data; fix: give one of them")
-    from .cli_logdata import check_windows
+    from .logdata import check_windows
 
     check_windows(args)
     data = load_data(args.data, args)
@@ -266,7 +266,7 @@ def load_training_data(args):
         return data, load_data(args.data, args, window=val_window)
     if fraction is None and chosen is None:
         return data, (load_data(args.val, args) if args.val else None)
-    from .logs import split
+    from ..logs import split
 
     episodes = data.episodes()
     names = None if chosen is None else _episode_choice(chosen, len(episodes))

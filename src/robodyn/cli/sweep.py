@@ -21,10 +21,10 @@ def add_sweep_parser(sub) -> None:
 
 
 def cmd_sweep(args) -> None:
-    from .cli_common import refuse_same
-    from .sweep import run_sweep
-    from .sweep_spec import load_spec
-    from .sweep_summary import format_summary
+    from .common import refuse_same
+    from ..sweep import run_sweep
+    from ..sweep_spec import load_spec
+    from ..sweep_summary import format_summary
 
     spec = load_spec(args.spec)
     refuse_same(args.out, args.spec, spec.data, spec.validation)

@@ -16,7 +16,7 @@ import os
 import sys
 from typing import Any
 
-from .errors import SettingsError
+from ..errors import SettingsError
 
 __all__ = ["PLANT_OPTIONS", "add_robot_options", "check_robot_spec", "robot_from_args", "warn_tracking"]
 
@@ -145,7 +145,7 @@ def robot_from_args(args: argparse.Namespace, **kwargs: Any):
     RobotError
         From the factory: e.g. a joint name the URDF does not have (the message lists them).
     """
-    from . import robots
+    from .. import robots
 
     spec = args.robot
     check_robot_spec(spec)
@@ -198,7 +198,7 @@ def warn_tracking(datasets, robot, controller_name: str) -> float:
     worst : float
         The largest tracking error, degrees (NaN when no meta has one).
     """
-    from .simulation import TRACKING_TOLERANCE_DEG
+    from ..simulation import TRACKING_TOLERANCE_DEG
 
     recorded = [d.meta.get("tracking_error_deg") for d in (datasets if isinstance(datasets, list) else [datasets])
                 if isinstance(d.meta, dict)]
