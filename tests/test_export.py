@@ -175,6 +175,12 @@ def test_the_exported_urdf_reproduces_the_identified_torques(which, planar_model
     assert relative(ours, robot.inverse_dynamics(q, qd, qdd)) < 1e-9  # and so the true robot's
     assert np.all(body_eigenvalues(exported) > 0) and np.all(report.parameters.min_eigenvalues() > 0)
     assert np.all(report.armature >= 0)
+    # the summary prints the armature and a call that loads the robot with it, which works as printed
+    call = report.summary().split("load with ", 1)[1]
+    import robodyn
+
+    printed = eval(call, {"robodyn": robodyn})
+    assert relative(printed.inverse_dynamics(q, qd, qdd), ours) < 1e-5  # the armature printed to 6 digits
     text = (tmp_path / "out.urdf").read_text()
     assert text.count("robodyn export: armature") == robot.n and "were physically consistent" in text
 
