@@ -299,3 +299,30 @@ def test_predict_torque_on_a_jittery_log_gives_the_torque_at_its_own_stamps(tmp_
     # resampling and the interpolation back leave 0.23 / 0.28 % (measured)
     error = np.linalg.norm(table[ok, 1:] - log[rows[ok], 3:], axis=0) / np.linalg.norm(log[rows[ok], 3:], axis=0)
     assert np.all(100 * error < 1.0), error
+
+
+def test_predict_torque_plots_the_torque_against_the_measured_effort(tmp_path, capsys):
+    _jittery_planar_log(tmp_path / "train.csv", seed=0)
+    _jittery_planar_log(tmp_path / "held.csv", seed=1)
+    code, _, err = run(capsys, "train", "--model", "rigid-body", "--robot", "planar2", "--data",
+                       tmp_path / "train.csv", "--columns", LOG_COLUMNS, "--out", tmp_path / "m.npz")
+    assert code == 0, err
+    predict = ["predict", "--model", tmp_path / "m.npz", "--data", tmp_path / "held.csv", "--columns", LOG_COLUMNS,
+               "--out", tmp_path / "tau.csv"]
+    # refused before any work: a figure without --torque, a figure not named .png
+    for extra, words in ((["--plot", tmp_path / "f.png"], "only --torque predicts"),
+                         (["--torque", "--plot", tmp_path / "f.pdf"], "written as .png")):
+        code, _, err = run(capsys, *predict, *extra)
+        assert code == 2 and words in err and err.count("\n") == 1, err
+        assert not (tmp_path / "tau.csv").exists() and not list(tmp_path.glob("f.*"))
+    code, out, err = run(capsys, *predict, "--torque", "--plot", tmp_path / "f.png")
+    assert code == 0, err
+    assert (tmp_path / "f.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    # the errors the figure shows are those of the file against the log's own efforts
+    shown = [float(v) for v in re.findall(r"([\d.]+) %", out.split("wrote " + str(tmp_path / "f.png"))[1])]
+    log = np.loadtxt(tmp_path / "held.csv", delimiter=",", skiprows=1)
+    table = np.loadtxt(tmp_path / "tau.csv", delimiter=",", skiprows=1)
+    rows = np.searchsorted(log[:, 0], table[:, 0])
+    ok = np.isfinite(table[:, 1:]).all(axis=1)
+    error = 100 * np.linalg.norm(table[ok, 1:] - log[rows[ok], 3:], axis=0) / np.linalg.norm(log[rows[ok], 3:], axis=0)
+    np.testing.assert_allclose(shown, error, rtol=2e-3)  # printed to 3 digits

@@ -1,4 +1,5 @@
-"""Figures of errors for people: the one-step and multi-step errors, the inertia's error.
+"""Figures of errors for people: the one-step and multi-step errors, the inertia's error, a
+model's torque against a log's measured effort.
 
 Units: inputs in SI/rad; angles shown in degrees, the inertia as a relative error.
 
@@ -15,7 +16,7 @@ import numpy as np
 
 from .io.atomic import atomic_path
 
-__all__ = ["error_floor", "plot_evaluation", "plot_predictions"]
+__all__ = ["error_floor", "plot_evaluation", "plot_predictions", "plot_torque"]
 
 #: Largest error drawn in :func:`plot_evaluation`, degrees (beyond it the model is lost).
 ERROR_CEILING_DEG = 360.0
@@ -233,3 +234,48 @@ def _multi_step_error(part: dict, j: int):
         return None, None
     error = np.asarray(error)
     return np.asarray(t), error[:, j] if error.ndim == 2 else error
+
+
+def plot_torque(t: np.ndarray, tau_hat: np.ndarray, tau: np.ndarray, names: list[str], path, *,
+                title: str = "", unit: str = "N·m") -> np.ndarray:
+    """Per joint, the measured effort and the model's torque against time (left; the measured
+    drawn first, wide and light, the model over it) and their difference (right), the
+    relative RMS error in each panel's label; a row of NaN (an episode's edge, a gap)
+    breaks the lines.
+
+    Parameters
+    ----------
+    t : ndarray, shape (N,)
+        Time, s (the log's own clock).
+    tau_hat, tau : ndarray, shape (N, m)
+        The model's torque and the measured effort of the m joints drawn, in ``unit``.
+    names : list of str
+        The m joints' names.
+    path : str or Path
+        PNG file, written atomically.
+
+    Returns
+    -------
+    ndarray, shape (m,)
+        The relative RMS error per joint shown, 100 ‖τ̂ − τ‖ / ‖τ‖ over the rows where both
+        are finite, %.
+    """
+    plt = pyplot()
+    m = len(names)
+    fig, axes = plt.subplots(m, 2, figsize=(11, 1.9 * m + 0.8), sharex=True, squeeze=False)
+    both = np.isfinite(tau_hat).all(axis=1) & np.isfinite(tau).all(axis=1)
+    error = tau_hat - tau
+    relative = 100 * np.linalg.norm(error[both], axis=0) / np.linalg.norm(tau[both], axis=0)
+    for j, name in enumerate(names):
+        left, right = axes[j]
+        left.plot(t, tau[:, j], color="0.45", label="measured", **FLOOR_STYLE)
+        left.plot(t, tau_hat[:, j], color="C0", label="model", **MODEL_STYLE)
+        right.plot(t, error[:, j], color="C3", label="model − measured", **MODEL_STYLE)
+        right.axhline(0.0, color="0.6", lw=0.6)
+        left.set_ylabel(f"{name[:18]} ({unit})")
+        right.set_ylabel(f"error, {relative[j]:.3g} % RMS")
+        for ax in axes[j]:
+            ax.grid(alpha=0.3)
+    finish(plt, fig, axes, ("measured effort and the model's torque", "the model's torque − the measured effort"),
+           title, path, legends=True)
+    return relative

@@ -12,21 +12,15 @@ from pathlib import Path
 from .. import defaults
 from ..errors import SettingsError
 from .common import check_output, robot_from_spec
-from .data import add_log_options, add_split_options, is_bag
+from .data import add_log_options, add_split_options, is_bag, load_model_and_data
 from .motion import cmd_excite, cmd_simulate
-from .parser import DESCRIPTION, EXIT_USAGE, Parser
+from .parser import DESCRIPTION, Parser
+from .predict import add_predict_parser, cmd_predict
 from .robot import add_robot_options
 from .sweep import add_sweep_parser, cmd_sweep
 from .warning_lines import say
 
 __all__ = ["COMMANDS", "build_parser"]
-
-
-def _joint_list(text: str) -> list[str]:
-    names = [part.strip() for part in text.split(",")]
-    if not all(names):
-        raise argparse.ArgumentTypeError(f"must be joint names separated by commas, got {text[:60]!r}")
-    return names
 
 
 def _integer(minimum: int, maximum: int):
@@ -222,18 +216,7 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--json", help="write the scores as JSON here")
     ev.add_argument("--plot", help="figure of the errors against time and of M, .png")
 
-    pr = sub.add_parser("predict", help="one-step predictions of a model; write a CSV")
-    pr.add_argument("--model", required=True, help="the model file that predicts, .npz (written by 'robodyn train')")
-    pr.add_argument("--data", required=True, help="the data to predict along: a dataset (.npz, .csv) or a log "
-                                                  "(.csv with --columns, .parquet, a ROS 2 bag)")
-    add_log_options(pr)
-    pr.add_argument("--torque", action="store_true",
-                    help="write the model's torque instead: t,tau_hat1..tau_hatn at every sample of the data (at the "
-                         "log's own stamps where it was resampled or decimated), in the log's effort units (a rigid-body model's effort gain x N m; N m where the gain is 1), "
-                         "nan at the first and last sample of each episode")
-    pr.add_argument("--joints", type=_joint_list, default=None, metavar="NAMES",
-                    help="the joints' names for a {name} column mapping (default: the model's own)")
-    pr.add_argument("--out", required=True, help="predictions, .csv: index,q1..qn (rad); with --torque t,tau_hat1..")
+    add_predict_parser(sub)
 
     exp = sub.add_parser("export", help="write a rigid-body model's physically consistent parameters as a URDF")
     exp.add_argument("--model", required=True, help="a rigid-body model file, .npz")
@@ -410,19 +393,6 @@ def _training_summary(model) -> str:
     return f"{model.fit_time_:.1f} s"
 
 
-def _load_model_and_data(args):
-    from .data import load_data
-    from ..models import load_model
-
-    model = load_model(args.model)
-    data = load_data(args.data, args, model=model)
-    from ..robot_match import check_model_data
-    for line in check_model_data(model, data.meta, model_path=args.model, data_path=args.data):
-        say(line)
-    model.check_compatible(data)
-    return model, data
-
-
 def _cmd_evaluate(args) -> None:
     from ..evaluation import evaluate, oracle_robot
     from ..io.atomic import atomic_write
@@ -439,7 +409,7 @@ def _cmd_evaluate(args) -> None:
         raise SettingsError(f"{', '.join(shaping)} shape the robot of --robot, and none is given; fix: pass --robot "
                             "(the URDF of the robot that recorded the data), or drop them")
     robot = robot_from_spec(args) if args.robot else None
-    model, data = _load_model_and_data(args)
+    model, data = load_model_and_data(args)
     if len(data.episode_starts) > 1:
         asked = [flag for flag, on in (("--closed-loop", args.closed_loop), ("--computed-torque", args.computed_torque),
                                        ("--plot", args.plot)) if on]
@@ -490,36 +460,6 @@ def _refuse_ignored_evaluate_options(args) -> None:
                             "fix: pass --robot PATH.urdf, or drop --joints")
 
 
-def _cmd_predict(args) -> None:
-    import numpy as np
-
-    from ..io.atomic import atomic_write
-
-    check_output(args.out, (".csv",), "predictions", args.model, args.data)
-    model, data = _load_model_and_data(args)
-    if args.torque:
-        from .output import predict_torque_command
-
-        return predict_torque_command(args, model, data)
-    from ..protocols.partial_effort import one_step_prediction
-    with np.errstate(all="ignore"):
-        q_next = one_step_prediction(model, data)  # nan on joints without a recorded effort
-    header = "index," + ",".join(f"q{j + 1}" for j in range(data.n))
-    # the sample each row predicts: 2 … N_e−1 of every episode, numbered in the whole file
-    bounds = [*data.episode_starts, data.N]
-    index = np.concatenate([np.arange(a + 2, b) for a, b in zip(bounds[:-1], bounds[1:])])
-    table = np.column_stack([index, q_next])
-
-    def write(f) -> None:
-        f.write(header + "\n")
-        np.savetxt(f, table, fmt=["%d"] + ["%.17g"] * data.n, delimiter=",")
-
-    atomic_write(args.out, write, text=True)
-    episodes = len(bounds) - 1
-    where = f"samples 2..{data.N - 1}" if episodes == 1 else f"samples 2..N_e-1 of each of {episodes} episodes"
-    print(f"wrote {args.out}: {len(index)} one-step predictions ({where}), rad")
-
-
 def _cmd_export(args) -> None:
     from ..export import export_urdf
     from ..models import load_model
@@ -553,7 +493,7 @@ COMMANDS = {
     "excite": cmd_excite,
     "train": _cmd_train,
     "evaluate": _cmd_evaluate,
-    "predict": _cmd_predict,
+    "predict": cmd_predict,
     "export": _cmd_export,
     "reproduce": _cmd_reproduce, "sweep": cmd_sweep,
 }

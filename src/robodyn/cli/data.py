@@ -36,7 +36,8 @@ from pathlib import Path
 
 from ..errors import DataError, SettingsError
 
-__all__ = ["add_log_options", "add_split_options", "is_bag", "load_data", "load_training_data"]
+__all__ = ["add_log_options", "add_split_options", "is_bag", "is_log", "load_data", "load_model_and_data",
+           "load_training_data", "log_samples"]
 
 #: Suffixes that are always logs (never robodyn datasets).
 _LOG_ONLY = (".parquet", ".pq", ".db3", ".mcap")
@@ -188,15 +189,16 @@ def _read_options(path: str, args, model) -> dict:
                 effort_joints=getattr(args, "effort_joints", None))
 
 
-def log_stamps(path: str, args, model=None):
-    """The time stamps of a measured log as recorded, on the log's own clock (s): (N,), or None
-    for robodyn's own dataset files (their samples are the stamps)."""
+def log_samples(path: str, args, model=None):
+    """A measured log's stamps as recorded, on the log's own clock (s), (N,), and its efforts
+    there, (N, n) in the log's effort units; None for robodyn's own dataset files (their
+    samples are the stamps)."""
     if not is_log(path, args):
         return None
     from ..logs.loader import read_log
 
     raw = read_log(path, **_read_options(path, args, model))
-    return raw.t + raw.t0
+    return raw.t + raw.t0, raw.tau
 
 
 def _load_on_grid(load_log, path: str, grid: float | None, options: dict) -> tuple[list, str]:
@@ -272,3 +274,18 @@ def load_training_data(args):
     names = None if chosen is None else _episode_choice(chosen, len(episodes))
     train, val = split(episodes, val_fraction=fraction, val_episodes=names)
     return join_episodes(train), join_episodes(val)
+
+
+def load_model_and_data(args):
+    """``--model`` and ``--data`` of evaluate and predict: the model, and the data read onto
+    its grid and joints, checked against the robot the model was made for."""
+    from ..models import load_model
+    from ..robot_match import check_model_data
+    from .warning_lines import say
+
+    model = load_model(args.model)
+    data = load_data(args.data, args, model=model)
+    for line in check_model_data(model, data.meta, model_path=args.model, data_path=args.data):
+        say(line)
+    model.check_compatible(data)
+    return model, data

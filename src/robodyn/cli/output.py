@@ -160,14 +160,38 @@ def write_torque_predictions(path: str, model: Any, data: Any, stamps: np.ndarra
 
 
 def predict_torque_command(args: Any, model: Any, data: Any) -> None:
-    """``robodyn predict --torque``: the file, at the log's own stamps where ``data`` were
-    resampled or decimated onto the model's grid, and the line that says what it holds."""
-    from .data import log_stamps
+    """``robodyn predict --torque [--plot FIG]``: the file, at the log's own stamps where
+    ``data`` were resampled or decimated onto the model's grid, the line that says what it
+    holds, and the figure of the torque against the measured effort."""
+    from .data import log_samples
 
     resampled = data.meta.get("resampling", {}).get("resampled") or data.meta.get("decimation")
-    stamps = log_stamps(args.data, args, model) if resampled else None
-    rows = write_torque_predictions(args.out, model, data, stamps)
+    raw = log_samples(args.data, args, model) if resampled else None
+    rows = write_torque_predictions(args.out, model, data, None if raw is None else raw[0])
     where = (f"the log's own stamps (interpolated from the model's grid, Tp = {data.Tp:g} s)" if resampled
              else f"{data.N} samples")
     print(f"wrote {args.out}: the model's torque at {where}, {rows} rows predicted (nan at the first and last "
           "sample of each episode), in the log's effort units (the model's effort gain x N·m)")
+    if getattr(args, "plot", None):
+        _plot_torque(args, model, data, raw)
+
+
+def _plot_torque(args: Any, model: Any, data: Any, raw) -> None:
+    """The figure of ``predict --torque --plot``: the joints with an effort, at the rows written."""
+    from ..report_plots import plot_torque
+
+    t, tau_hat = torque_predictions(model, data)
+    if raw is None:
+        tau = data.tau
+    else:
+        stamps, efforts = raw
+        t, tau_hat = at_stamps(t, tau_hat, stamps)
+        tau = efforts[np.searchsorted(stamps, t).clip(0, len(stamps) - 1)]
+    joints = list(data.effort_joints)
+    names = [_names(model, data.n)[j] for j in joints]
+    gains = np.asarray(getattr(model, "effort_gain_", np.ones(data.n)), dtype=float)
+    unit = "N·m" if np.all(gains == 1.0) else "effort units"
+    relative = plot_torque(t, tau_hat[:, joints], tau[:, joints], names, args.plot,
+                           title=f"{getattr(model, 'kind', 'model')} on {str(args.data)[-60:]}", unit=unit)
+    print(f"wrote {args.plot}: the torque against the measured effort on {len(joints)} joint(s) "
+          f"({', '.join(f'{v:.3g} %' for v in relative)} RMS error)")

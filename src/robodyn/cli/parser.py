@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import argparse
 
-__all__ = ["DESCRIPTION", "EXIT_USAGE", "Parser", "StoreOnce"]
+__all__ = ["DESCRIPTION", "EXIT_USAGE", "Parser", "StoreOnce", "joint_list"]
 
 EXIT_USAGE = 2
 #: What ``robodyn --help`` says robodyn is (for users: no markup).
@@ -63,3 +63,11 @@ class Parser(argparse.ArgumentParser):
 
     def error(self, message: str):
         self.exit(EXIT_USAGE, f"robodyn: error: {message}; fix: see '{self.prog} --help'\n")
+
+
+def joint_list(text: str) -> list[str]:
+    """``--joints a,b,c``: the names, or argparse's one-line refusal of an empty one."""
+    names = [part.strip() for part in text.split(",")]
+    if not all(names):
+        raise argparse.ArgumentTypeError(f"must be joint names separated by commas, got {text[:60]!r}")
+    return names
