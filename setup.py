@@ -3,9 +3,9 @@
 ``pip install .`` from a clone builds robodyn in the clone, where git can still tell the
 commit; the installed package has no ``.git`` beside it. This hook writes
 ``robodyn/_build_commit.json`` (``{"commit": <40 hex digits>, "dirty": bool}``) into the
-build, and :func:`robodyn.provenance.git_state` reads it where no checkout is found. Where
-git is missing or the source is not a checkout, nothing is written and the commit stays
-unknown; the build never fails for it. Everything else is in ``pyproject.toml``.
+build, and :func:`robodyn.reproduction.provenance.git_state` reads it where no checkout is
+found. Where git is missing or the source is not a checkout, nothing is written and the
+commit stays unknown; the build never fails for it. Everything else is in ``pyproject.toml``.
 """
 
 import json

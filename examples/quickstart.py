@@ -10,7 +10,7 @@ predictions on the second beside the naive and oracle floors.
 import numpy as np
 
 import robodyn as rd
-from robodyn.report import format_scores
+from robodyn.reproduction.report import format_scores
 
 robot = rd.robots.planar2()
 controller = rd.SlidingMode(robot, switching="saturation", K=2.0, boundary=0.5)

@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 import robodyn as rd
-from robodyn.beyond import BeyondSettings, run_beyond
+from robodyn.reproduction.beyond import BeyondSettings, run_beyond
 
 
 def test_the_lagrangian_kind_is_trained_on_episodes_and_scored_everywhere():

@@ -54,7 +54,7 @@ def test_an_output_name_too_long_for_the_file_system_is_bad_input_on_every_verb(
         raise AssertionError("work started before the output name was checked")
 
     for target in ("robodyn.simulation.simulate", "robodyn.models.structured.StructuredModel.fit",
-                   "robodyn.reproduce._run", "robodyn.identification.optimise_excitation",
+                   "robodyn.reproduction.reproduce._run", "robodyn.identification.optimise_excitation",
                    "robodyn.export.export_urdf"):
         monkeypatch.setattr(target, no_work)
     long_name = str(files / ("x" * 300))

@@ -279,36 +279,41 @@ def test_torque_at_stamps_is_linear_between_the_grids_samples_and_nan_beside_an_
     assert np.isnan(out[~inner]).all()  # at or beside an edge sample
 
 
-def test_predict_torque_on_a_jittery_log_gives_the_torque_at_its_own_stamps(tmp_path, capsys):
+def _trained_on_a_jittery_log(tmp_path: Path, capsys) -> list:
+    """train.csv and held.csv (jittery planar logs), a model of the first; ``predict`` on the second."""
     _jittery_planar_log(tmp_path / "train.csv", seed=0)
     _jittery_planar_log(tmp_path / "held.csv", seed=1)
     code, _, err = run(capsys, "train", "--model", "rigid-body", "--robot", "planar2", "--data",
                        tmp_path / "train.csv", "--columns", LOG_COLUMNS, "--out", tmp_path / "m.npz")
     assert code == 0, err
-    code, out, err = run(capsys, "predict", "--torque", "--model", tmp_path / "m.npz", "--data", tmp_path / "held.csv",
-                         "--columns", LOG_COLUMNS, "--out", tmp_path / "tau.csv")
-    assert code == 0, err
+    return ["predict", "--model", tmp_path / "m.npz", "--data", tmp_path / "held.csv", "--columns", LOG_COLUMNS,
+            "--out", tmp_path / "tau.csv"]
+
+
+def _torque_error_at_stamps(tmp_path: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """held.csv, tau.csv, the log's row of each table row, and the % error per joint there."""
     log = np.loadtxt(tmp_path / "held.csv", delimiter=",", skiprows=1)
     table = np.loadtxt(tmp_path / "tau.csv", delimiter=",", skiprows=1)
     rows = np.searchsorted(log[:, 0], table[:, 0])
+    ok = np.isfinite(table[:, 1:]).all(axis=1)
+    error = 100 * np.linalg.norm(table[ok, 1:] - log[rows[ok], 3:], axis=0) / np.linalg.norm(log[rows[ok], 3:], axis=0)
+    return log, table, rows, error
+
+
+def test_predict_torque_on_a_jittery_log_gives_the_torque_at_its_own_stamps(tmp_path, capsys):
+    code, out, err = run(capsys, *_trained_on_a_jittery_log(tmp_path, capsys), "--torque")
+    assert code == 0, err
+    log, table, rows, error = _torque_error_at_stamps(tmp_path)
     np.testing.assert_allclose(table[:, 0], log[rows, 0], rtol=0, atol=1e-9)  # every row a stamp of the log
     assert len(table) >= len(log) - 2
-    ok = np.isfinite(table[:, 1:]).all(axis=1)
-    assert ok.sum() >= len(log) - 10
+    assert np.isfinite(table[:, 1:]).all(axis=1).sum() >= len(log) - 10
     # against the exact torque at those stamps (the log's own column): the filter, the
     # resampling and the interpolation back leave 0.23 / 0.28 % (measured)
-    error = np.linalg.norm(table[ok, 1:] - log[rows[ok], 3:], axis=0) / np.linalg.norm(log[rows[ok], 3:], axis=0)
-    assert np.all(100 * error < 1.0), error
+    assert np.all(error < 1.0), error
 
 
 def test_predict_torque_plots_the_torque_against_the_measured_effort(tmp_path, capsys):
-    _jittery_planar_log(tmp_path / "train.csv", seed=0)
-    _jittery_planar_log(tmp_path / "held.csv", seed=1)
-    code, _, err = run(capsys, "train", "--model", "rigid-body", "--robot", "planar2", "--data",
-                       tmp_path / "train.csv", "--columns", LOG_COLUMNS, "--out", tmp_path / "m.npz")
-    assert code == 0, err
-    predict = ["predict", "--model", tmp_path / "m.npz", "--data", tmp_path / "held.csv", "--columns", LOG_COLUMNS,
-               "--out", tmp_path / "tau.csv"]
+    predict = _trained_on_a_jittery_log(tmp_path, capsys)
     # refused before any work: a figure without --torque, a figure not named .png
     for extra, words in ((["--plot", tmp_path / "f.png"], "only --torque predicts"),
                          (["--torque", "--plot", tmp_path / "f.pdf"], "written as .png")):
@@ -320,9 +325,4 @@ def test_predict_torque_plots_the_torque_against_the_measured_effort(tmp_path, c
     assert (tmp_path / "f.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     # the errors the figure shows are those of the file against the log's own efforts
     shown = [float(v) for v in re.findall(r"([\d.]+) %", out.split("wrote " + str(tmp_path / "f.png"))[1])]
-    log = np.loadtxt(tmp_path / "held.csv", delimiter=",", skiprows=1)
-    table = np.loadtxt(tmp_path / "tau.csv", delimiter=",", skiprows=1)
-    rows = np.searchsorted(log[:, 0], table[:, 0])
-    ok = np.isfinite(table[:, 1:]).all(axis=1)
-    error = 100 * np.linalg.norm(table[ok, 1:] - log[rows[ok], 3:], axis=0) / np.linalg.norm(log[rows[ok], 3:], axis=0)
-    np.testing.assert_allclose(shown, error, rtol=2e-3)  # printed to 3 digits
+    np.testing.assert_allclose(shown, _torque_error_at_stamps(tmp_path)[3], rtol=2e-3)  # printed to 3 digits

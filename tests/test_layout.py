@@ -73,3 +73,13 @@ def test_the_library_never_imports_the_command_line():
           for name, path in modules.items()
           if not (name == "robodyn.cli" or name.startswith("robodyn.cli.") or name == "robodyn.__main__")}
     assert not {name: targets for name, targets in up.items() if targets}
+
+
+def test_the_library_never_imports_the_reproduction():
+    # robodyn.reproduction (the paper's run and its report) stands above the library too
+    modules = _modules()
+    assert "robodyn.reproduction.reproduce" in modules
+    above = ("robodyn.cli", "robodyn.reproduction", "robodyn.__main__")
+    up = {name: sorted(t for t in _imports(name, path, modules) if t.startswith("robodyn.reproduction"))
+          for name, path in modules.items() if not any(name == a or name.startswith(a + ".") for a in above)}
+    assert not {name: targets for name, targets in up.items() if targets}

@@ -7,7 +7,7 @@ import pytest
 
 import robodyn as rd
 from robodyn.models.rigid_body import RigidBody
-from robodyn.report import format_scores
+from robodyn.reproduction.report import format_scores
 from robodyn.errors import ModelFileError
 from robodyn.models import load_model
 from robodyn.trajectories import CosineTrajectory

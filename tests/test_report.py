@@ -1,4 +1,4 @@
-"""Tests of robodyn.report: PNG figures and the plain-text score tables.
+"""Tests of robodyn.reproduction.report: PNG figures and the plain-text score tables.
 
 Units: data in SI/rad; what is shown is in degrees (angles) and N·m.
 """
@@ -13,7 +13,7 @@ import pytest
 
 from robodyn.control import SlidingMode
 from robodyn.errors import OutputError
-from robodyn.report import format_scores, format_table, plot_dataset, plot_predictions
+from robodyn.reproduction.report import format_scores, format_table, plot_dataset, plot_predictions
 from robodyn.simulation import simulate
 from robodyn.trajectories import CosineTrajectory
 

@@ -17,9 +17,9 @@ import pytest
 
 from robodyn.data import Dataset
 from robodyn.errors import SettingsError
-from robodyn.report import format_number, plot_dataset, report_markdown, tracking_error_deg
-from robodyn.report_beyond import beyond_markdown
-from robodyn.report_captions import (dataset_figure, environment_markdown, figures_markdown, median_seed,
+from robodyn.reproduction.report import format_number, plot_dataset, report_markdown, tracking_error_deg
+from robodyn.reproduction.report_beyond import beyond_markdown
+from robodyn.reproduction.report_captions import (dataset_figure, environment_markdown, figures_markdown, median_seed,
                                      predictions_figure)
 from robodyn.trajectories import CosineTrajectory
 
@@ -255,7 +255,7 @@ def test_environment_versions_are_the_imported_modules():
     import scipy
 
     from robodyn._version import __version__
-    from robodyn.provenance import environment
+    from robodyn.reproduction.provenance import environment
 
     env = environment()
     assert env["robodyn"] == __version__ and env["python"] == platform.python_version()
@@ -266,7 +266,7 @@ def test_environment_versions_are_the_imported_modules():
 
 
 def test_git_state_reads_a_checkout_and_only_a_checkout(tmp_path):
-    from robodyn.provenance import git_state
+    from robodyn.reproduction.provenance import git_state
 
     assert git_state(tmp_path) == {"commit": None, "dirty": None}   # no repository at all
     assert git_state(tmp_path / "missing") == {"commit": None, "dirty": None}
@@ -291,7 +291,7 @@ def test_git_state_reads_a_checkout_and_only_a_checkout(tmp_path):
 
 
 def test_git_state_reads_the_commit_recorded_at_build_time(tmp_path):
-    from robodyn.provenance import BUILD_COMMIT_FILE, git_state
+    from robodyn.reproduction.provenance import BUILD_COMMIT_FILE, git_state
 
     sha = "0123456789abcdef0123456789abcdef01234567"
     (tmp_path / BUILD_COMMIT_FILE).write_text(json.dumps({"commit": sha, "dirty": False}))
@@ -307,7 +307,7 @@ def test_the_commit_reported_is_the_checkouts_installed_or_not():
     reports the clone's commit, read from the file the build wrote (the report said "git
     commit: not known" for such an install); an editable install reads the checkout."""
     import robodyn
-    from robodyn.provenance import environment
+    from robodyn.reproduction.provenance import environment
 
     root = Path(__file__).resolve().parents[1]
     if shutil.which("git") is None or not (root / ".git").exists():

@@ -9,8 +9,8 @@ import pytest
 import robodyn as rd
 from robodyn.evaluation import evaluate, naive_prediction, oracle_prediction
 from robodyn.models.rigid_body import RigidBody
-from robodyn.report import plot_evaluation, plot_predictions
-from robodyn.report_plots import error_floor
+from robodyn.reproduction.report import plot_evaluation, plot_predictions
+from robodyn.reproduction.report_plots import error_floor
 from robodyn.trajectories import CosineTrajectory
 
 
@@ -85,7 +85,7 @@ def test_error_floor_follows_the_data_and_never_hides_a_floor_of_1e_12():
 
 
 def test_fig2_legends_cover_no_data(planar, tmp_path):
-    from robodyn.report import plot_dataset
+    from robodyn.reproduction.report import plot_dataset
 
     robot, data, _ = planar
     trajectory = CosineTrajectory(q_min=(-1.0, -1.5), q_max=(1.0, 1.5), omega=(1.3, 2.1), phi=(0.0, 0.5))

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from robodyn.paper import TABLE2
-from robodyn.reproduce import ReproductionSettings, reproduce
+from robodyn.reproduction.reproduce import ReproductionSettings, reproduce
 
 
 @pytest.fixture(scope="module")
@@ -70,7 +70,7 @@ def test_results_and_report_record_the_environment(short_run):
     import pinocchio
     import scipy
 
-    from robodyn.provenance import environment
+    from robodyn.reproduction.provenance import environment
 
     out, _ = short_run
     results = json.loads((out / "results.json").read_text())
@@ -123,7 +123,7 @@ def test_full_reproduction_runs(tmp_path):
 
 
 def test_beyond_part_measures_every_kind_with_every_protocol(tmp_path):
-    from robodyn.beyond import BeyondSettings
+    from robodyn.reproduction.beyond import BeyondSettings
 
     # lean: one controller, short test sets, two of the kinds (the README command runs it all)
     # time_budget None: the excitation's one start ends by its own test, not where a loaded

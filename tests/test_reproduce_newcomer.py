@@ -13,10 +13,10 @@ import re
 import numpy as np
 import pytest
 
-import robodyn.reproduce as reproduce_module
-from robodyn.beyond import BeyondSettings
-from robodyn.reproduce import ReproductionSettings, reproduce
-from robodyn.stages import StageLog, format_duration
+import robodyn.reproduction.reproduce as reproduce_module
+from robodyn.reproduction.beyond import BeyondSettings
+from robodyn.reproduction.reproduce import ReproductionSettings, reproduce
+from robodyn.reproduction.stages import StageLog, format_duration
 
 
 class FakeClock:

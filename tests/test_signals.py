@@ -31,7 +31,7 @@ def _start(argv: list[str], cwd: Path) -> subprocess.Popen:
                             preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
 
 
-#: one line per stage of ``robodyn reproduce`` when stderr is no terminal (robodyn.stages)
+#: one line per stage of ``robodyn reproduce`` when stderr is no terminal (robodyn.reproduction.stages)
 STAGE_LINE = re.compile(r"robodyn reproduce: (\[\d+/\d+\]|done)")
 
 

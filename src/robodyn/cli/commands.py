@@ -397,7 +397,7 @@ def _cmd_evaluate(args) -> None:
     from ..evaluation import evaluate, oracle_robot
     from ..io.atomic import atomic_write
     from ..io.meta import dumps_json
-    from ..report import format_scores
+    from ..reproduction.report import format_scores
 
     if args.json:
         check_output(args.json, (".json",), "scores", args.model, args.data)
@@ -440,7 +440,7 @@ def _cmd_evaluate(args) -> None:
                                                                      model))
     print(format_scores(scores))
     if args.plot:
-        from ..report import plot_evaluation
+        from ..reproduction.report import plot_evaluation
 
         plot_evaluation(model, data, scores, args.plot, robot=robot,
                         title=f"{model.kind} on {Path(args.data).name[:60]}")
@@ -471,9 +471,9 @@ def _cmd_export(args) -> None:
 
 def _cmd_reproduce(args) -> None:
     from ..parallel import cli_n_jobs
-    from ..reproduce import ReproductionSettings, reproduce
+    from ..reproduction.reproduce import ReproductionSettings, reproduce
 
-    from ..beyond import BeyondSettings
+    from ..reproduction.beyond import BeyondSettings
 
     if args.no_beyond and args.beyond_seeds is not None:
         raise SettingsError("--beyond-seeds sets the second part, and --no-beyond skips it; fix: drop one of them")

@@ -55,7 +55,7 @@ def cmd_simulate(args) -> None:
     dataset = simulate(robot, trajectory, controller, Tp=TP, T=duration, measurement=measurement, meta=meta)
     dataset.save(args.out)
     if args.plot:
-        from ..report import plot_dataset
+        from ..reproduction.report import plot_dataset
 
         plot_dataset(dataset, trajectory, args.plot, title=f"{label}, {args.controller}")
     print(f"wrote {args.out}: {dataset.N} samples, {dataset.n} joints, Tp = {dataset.Tp:g} s")

@@ -178,7 +178,7 @@ def predict_torque_command(args: Any, model: Any, data: Any) -> None:
 
 def _plot_torque(args: Any, model: Any, data: Any, raw) -> None:
     """The figure of ``predict --torque --plot``: the joints with an effort, at the rows written."""
-    from ..report_plots import plot_torque
+    from ..reproduction.report_plots import plot_torque
 
     t, tau_hat = torque_predictions(model, data)
     if raw is None:

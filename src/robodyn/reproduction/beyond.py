@@ -33,10 +33,10 @@ from typing import Any
 
 import numpy as np
 
-from .control import controller_from_name
-from .errors import SettingsError
-from .evaluation import evaluate, naive_prediction, oracle_prediction, quality_indexes
-from .parallel import parallel_map
+from ..control import controller_from_name
+from ..errors import SettingsError
+from ..evaluation import evaluate, naive_prediction, oracle_prediction, quality_indexes
+from ..parallel import parallel_map
 
 __all__ = ["BeyondSettings", "run_beyond"]
 
@@ -125,8 +125,8 @@ class BeyondSettings:
 
 
 def _excitations(robot, settings: BeyondSettings, n_jobs) -> tuple[dict, dict]:
-    from .identification import optimise_excitation, paper_box, structural_base, trajectory_condition_number
-    from .paper import TP, train_trajectory
+    from ..identification import optimise_excitation, paper_box, structural_base, trajectory_condition_number
+    from ..paper import TP, train_trajectory
 
     limits = paper_box()
 
@@ -157,8 +157,8 @@ def _excitations(robot, settings: BeyondSettings, n_jobs) -> tuple[dict, dict]:
 
 
 def _simulations(robot, trajectories: dict, settings: BeyondSettings, n_jobs) -> dict:
-    from .paper import TP, test_trajectory
-    from .simulation import simulate
+    from ..paper import TP, test_trajectory
+    from ..simulation import simulate
 
     controllers = settings.controllers
     cases = [(ctrl, "train", trajectories["train"], settings.train_periods * settings.period)
@@ -168,7 +168,7 @@ def _simulations(robot, trajectories: dict, settings: BeyondSettings, n_jobs) ->
               for ctrl in controllers]
 
     if set(settings.kinds) & set(EPISODE_KINDS):
-        from .identification import episode_excitations, paper_box
+        from ..identification import episode_excitations, paper_box
 
         count = settings.episodes + settings.val_episodes
         episodes = episode_excitations(paper_box(), count, settings.episode_period, seed=settings.episode_seed)
@@ -191,9 +191,9 @@ def _simulations(robot, trajectories: dict, settings: BeyondSettings, n_jobs) ->
 
 
 def _make(kind: str, discretisation: str, seed: int, settings: BeyondSettings, robot):
-    from .lm import LMSettings
-    from .models import IIM, NIIM, model_class
-    from .models.rigid_body import RigidBody
+    from ..lm import LMSettings
+    from ..models import IIM, NIIM, model_class
+    from ..models.rigid_body import RigidBody
 
     if kind == "RigidBody":
         return RigidBody(robot=robot, discretisation=discretisation)
@@ -247,7 +247,7 @@ def worst_over_time(t, error_deg, points: int = 200) -> dict:
 
 def _multi_step_floors(robot, dataset) -> dict:
     """The multi-step protocols with the true robot (the floors; the same for every model)."""
-    from . import protocols
+    from .. import protocols
 
     reference, _ = protocols.reference_from_meta(dataset.meta, n=dataset.n)
     controller, _ = protocols.controller_from_meta(dataset.meta, robot)

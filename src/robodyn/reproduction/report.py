@@ -5,7 +5,6 @@ Units: inputs in SI/rad; everything shown is converted to degrees (angles) or NÂ
 
 from __future__ import annotations
 
-from pathlib import Path
 
 import numpy as np
 

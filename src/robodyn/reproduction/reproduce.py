@@ -20,24 +20,24 @@ from pathlib import Path
 
 import numpy as np
 
-from . import interrupt, robots
-from ._version import __version__
+from .. import interrupt, robots
+from .._version import __version__
 from .beyond import BeyondSettings, run_beyond
-from .control import controller_from_name
-from .evaluation import evaluate, lagged_prediction, naive_prediction, oracle_prediction, quality_indexes
-from .errors import OutputError, SettingsError
-from .io.atomic import atomic_write, check_name_length, check_writable
-from .io.meta import dumps_json
-from .models import IIM, NIIM
-from .parallel import parallel_map
-from .progress import progress_bar
-from .paper import DURATION, TABLE2, TP, test_trajectory, train_trajectory
+from ..control import controller_from_name
+from ..evaluation import evaluate, lagged_prediction, naive_prediction, oracle_prediction, quality_indexes
+from ..errors import OutputError, SettingsError
+from ..io.atomic import atomic_write, check_name_length, check_writable
+from ..io.meta import dumps_json
+from ..models import IIM, NIIM
+from ..parallel import parallel_map
+from ..progress import progress_bar
+from ..paper import DURATION, TABLE2, TP, test_trajectory, train_trajectory
 from .provenance import environment
 from .report import INDEXES, SPLITS, plot_dataset, plot_predictions, report_markdown, table2_text
 from .report_beyond import beyond_markdown
 from .report_beyond_figures import beyond_figures, plot_beyond
 from .report_captions import dataset_figure, predictions_figure
-from .simulation import simulate
+from ..simulation import simulate
 from .stages import StageLog
 
 __all__ = ["ReproductionSettings", "reproduce"]
@@ -64,7 +64,7 @@ class ReproductionSettings:
     robot : str
         Plant name (paper: "puma560").
     beyond : BeyondSettings or None
-        The second part (:mod:`robodyn.beyond`: excitation, the rigid-body model, both
+        The second part (:mod:`robodyn.reproduction.beyond`: excitation, the rigid-body model, both
         discretisations and controllers, every protocol); None skips it.
     """
 
@@ -136,7 +136,7 @@ def reproduce(settings: ReproductionSettings, out_dir, *, progress: bool | None 
     progress : bool, optional
         True: progress bars over the fits (on stderr); False: silence. Default (None): the
         bars where stderr is a terminal, else one line per stage on stderr with its elapsed
-        time and an estimate of what is left (:mod:`robodyn.stages`).
+        time and an estimate of what is left (:mod:`robodyn.reproduction.stages`).
     n_jobs : int, optional
         Worker processes (scikit-learn's convention); the results do not depend on it.
 
@@ -146,8 +146,8 @@ def reproduce(settings: ReproductionSettings, out_dir, *, progress: bool | None 
         ``{"results": <results.json content>, "table": <text table>}``. Besides the tables'
         keys, ``results.json`` holds ``"figures"`` (every PNG written: file, title, caption
         and, for the networks' figures, the median seed shown; see
-        :mod:`robodyn.report_captions`) and ``"environment"``
-        (:func:`robodyn.provenance.environment`).
+        :mod:`robodyn.reproduction.report_captions`) and ``"environment"``
+        (:func:`robodyn.reproduction.provenance.environment`).
     """
     out, staging = _prepare(out_dir)
     try:
@@ -162,7 +162,7 @@ def reproduce(settings: ReproductionSettings, out_dir, *, progress: bool | None 
 
 
 #: Each stage's share of a default run's time on 2 cores (the estimate of what is left:
-#: :mod:`robodyn.stages`); issue 21 measured the paper part at 2 min 16 s of 64 min.
+#: :mod:`robodyn.reproduction.stages`); issue 21 measured the paper part at 2 min 16 s of 64 min.
 _PAPER_STAGES = (("paper: simulate train and test, score the floors", 0.4),
                  ("paper: train NIIM and IIM", 2.6), ("paper: figures", 0.5))
 _BEYOND_STAGES = (("second part: optimise two excitations", 3.0), ("second part: simulate", 1.5),

@@ -1,4 +1,4 @@
-"""The figures of the reproduction's second part (:mod:`robodyn.beyond`): the skill of every
+"""The figures of the reproduction's second part (:mod:`robodyn.reproduction.beyond`): the skill of every
 model kind per joint beside the floors, and the closed-loop deviation against time.
 
 Units: skill dimensionless (Qav / naive Qav), deviations in degrees.

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .io.atomic import atomic_path
+from ..io.atomic import atomic_path
 
 __all__ = ["error_floor", "plot_evaluation", "plot_predictions", "plot_torque"]
 

@@ -1,4 +1,4 @@
-"""The Markdown of the reproduction's second part (:mod:`robodyn.beyond`): tables for people.
+"""The Markdown of the reproduction's second part (:mod:`robodyn.reproduction.beyond`): tables for people.
 
 Units as in the tables' headers: skill dimensionless, torque error in percent, angles in
 degrees, times in s. Medians over the networks' seeds, with the range beside where there is
@@ -41,7 +41,7 @@ def _median_cells(runs: list[dict], test: str, key: str) -> list[tuple]:
 
 def _formatted(rows: list[list]) -> list[list[str]]:
     """Rows of (label, numbers or tuples of them, or text) -> Markdown cells, every number of
-    the table in one format (:func:`robodyn.report_format.number_format`)."""
+    the table in one format (:func:`robodyn.reproduction.report_format.number_format`)."""
     numbers = [v for row in rows for cell in row[1:] if not isinstance(cell, str)
                for v in (cell if isinstance(cell, tuple) else (cell,))]
     fmt = number_format(numbers, digits=3)
@@ -141,7 +141,7 @@ def beyond_markdown(beyond: dict) -> str:
     Parameters
     ----------
     beyond : dict
-        The ``beyond`` entry of ``results.json`` (:func:`robodyn.beyond.run_beyond`).
+        The ``beyond`` entry of ``results.json`` (:func:`robodyn.reproduction.beyond.run_beyond`).
     """
     ex = beyond["excitation"]
     settings = beyond["settings"]

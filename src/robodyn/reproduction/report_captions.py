@@ -17,7 +17,7 @@ from __future__ import annotations
 import math
 from typing import Any
 
-from .errors import SettingsError
+from ..errors import SettingsError
 
 __all__ = ["dataset_figure", "environment_markdown", "figures_markdown", "median_seed", "predictions_figure"]
 
@@ -67,7 +67,7 @@ def _seed_range(runs: list[dict]) -> str:
 
 
 def dataset_figure(split: str, controller: str, Tp: float, T: float) -> dict[str, Any]:
-    """The entry of the paper's Fig. 2 for one split (:func:`robodyn.report.plot_dataset`).
+    """The entry of the paper's Fig. 2 for one split (:func:`robodyn.reproduction.report.plot_dataset`).
 
     Parameters
     ----------
@@ -144,7 +144,7 @@ _ENVIRONMENT_LABELS = {"robodyn": "robodyn", "python": "Python", "numpy": "NumPy
 
 
 def environment_markdown(env: dict) -> str:
-    """The ``## Provenance`` section from :func:`robodyn.provenance.environment`'s dict."""
+    """The ``## Provenance`` section from :func:`robodyn.reproduction.provenance.environment`'s dict."""
     commit = env.get("commit")
     if commit is None:
         where = "not known (not run from a git checkout of robodyn's source, or git unavailable)"

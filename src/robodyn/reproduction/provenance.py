@@ -23,7 +23,7 @@ import subprocess
 from pathlib import Path
 from typing import Any
 
-from ._version import __version__
+from .._version import __version__
 
 __all__ = ["LIBRARIES", "environment", "git_state"]
 
@@ -80,7 +80,8 @@ def git_state(package_dir: str | os.PathLike | None = None) -> dict[str, Any]:
         are not counted); both are None where the folder is not a git-tracked source
         checkout or git cannot tell.
     """
-    folder = Path(package_dir) if package_dir is not None else Path(__file__).resolve().parent
+    # the robodyn package's folder (this module lies in robodyn/reproduction/)
+    folder = Path(package_dir) if package_dir is not None else Path(__file__).resolve().parents[1]
     unknown: dict[str, Any] = {"commit": None, "dirty": None}
     if not folder.is_dir():
         return unknown
