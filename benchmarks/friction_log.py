@@ -23,7 +23,7 @@ issue's target; q quantised to 2π/2¹⁶ with 2 %.
 Pipelines (rows): the discretisation ("paper": τ(k) and the backward velocity; "zoh"),
 the filter (none, Butterworth order 4 forward-backward at the cut-off), the Coulomb
 column ("sign": sign(q̇(k)); "window": its mean over the γ window, see
-``robodyn.identification.friction``; with a filter both pass through it), the weighting
+``robodyn.signals.friction``; with a filter both pass through it), the weighting
 (OLS or two-step WLS). For each, the fitted model ("rigid-body") and the true model
 through the same pipeline ("true model"): its torque floor is
 ``robodyn.protocols.torque_error(model, log, robot=plant)["oracle_torque_rel_rms_pct"]``,
@@ -47,7 +47,7 @@ from robodyn import robots
 from robodyn.control import ComputedTorque, SlidingMode
 from robodyn.data import Dataset
 from robodyn.evaluation import naive_prediction, quality_indexes
-from robodyn.filtering import FilterSettings
+from robodyn.signals.filtering import FilterSettings
 from robodyn.identification import optimise_excitation, paper_box
 from robodyn.identification.regressor import parameter_vector, pinocchio_model
 from robodyn.models.rigid_body import RigidBody

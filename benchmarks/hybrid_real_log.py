@@ -42,7 +42,7 @@ from pathlib import Path
 import numpy as np
 
 import robodyn as rd
-from robodyn.filtering import FilterSettings
+from robodyn.signals.filtering import FilterSettings
 from robodyn.logs.loader import load_log
 from robodyn.protocols import torque_error
 

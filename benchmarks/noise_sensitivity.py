@@ -13,7 +13,7 @@ RMS torque added to τ.
 
 Figure: the true model's relative torque error per joint, ``100·‖τ̂ − τ‖/‖τ‖`` %, with
 ``τ̂ = M(q) γ + C(q, q̇) q̇ + G(q) + F(q̇)`` (``robot.inverse_dynamics``) evaluated on the
-signals of :func:`robodyn.filtering.filtered_signals` (q(k), the discretisation's q̇(k),
+signals of :func:`robodyn.signals.filtering.filtered_signals` (q(k), the discretisation's q̇(k),
 γ(k)), and τ the discretisation's torque input from the same pipeline (what a fit would
 be asked to match). A second table compares τ̂ with the noise-free torque instead, to
 show that the filter does not just hide the torque noise. Rows: the noise-free log (the
@@ -35,8 +35,8 @@ import numpy as np
 from robodyn import robots
 from robodyn.control import ComputedTorque
 from robodyn.data import Dataset
-from robodyn.discretisation import torque_input
-from robodyn.filtering import FilterSettings, filtered_signals, smooth
+from robodyn.signals.discretisation import torque_input
+from robodyn.signals.filtering import FilterSettings, filtered_signals, smooth
 from robodyn.identification import optimise_excitation, paper_box
 from robodyn.simulation import Measurement, simulate
 

@@ -135,7 +135,7 @@ def model_scores(model, test, joints):
 
 def variants():
     """The named settings measured beside the defaults (RigidBody keyword arguments)."""
-    from robodyn.filtering import FilterSettings
+    from robodyn.signals.filtering import FilterSettings
 
     signs = {"effort_scale": (1, 1, 1, -1, -1, 1, 1, 1)}  # arm_3, arm_4: efforts of the opposite sign
     best = {"discretisation": "zoh", "coulomb_column": "window", "weighting": "wls",

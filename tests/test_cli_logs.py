@@ -37,7 +37,7 @@ def recipe_fit(data):
     """The API's RigidBody with the real-log recipe (robodyn.defaults.LOG_RECIPE) on ``data``:
     what ``robodyn train`` fits from a log given with nothing else."""
     from robodyn import defaults
-    from robodyn.filtering import FilterSettings
+    from robodyn.signals.filtering import FilterSettings
 
     recipe = dict(defaults.LOG_RECIPE)
     recipe["filter"] = FilterSettings.parse(recipe["filter"])

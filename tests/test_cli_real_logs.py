@@ -18,7 +18,7 @@ import robodyn as rd
 from robodyn.cli import main
 from robodyn.cli.output import effort_scale_warnings
 from robodyn.data import Dataset
-from robodyn.discretisation import torque_input
+from robodyn.signals.discretisation import torque_input
 from robodyn.logs.windows import decimate
 from robodyn.protocols import torque_error
 
@@ -142,7 +142,7 @@ def test_the_torque_error_is_against_the_measured_torque_beside_the_filtered_one
     tau = robot.inverse_dynamics(q, qd, qdd)
     noisy = tau + np.random.default_rng(0).normal(0.0, 0.1, tau.shape) * tau.std(axis=0)
     data = Dataset(t, q, noisy)
-    model = rd.RigidBody(robot=robot, filter=rd.filtering.FilterSettings("butterworth", cutoff_hz=2.0)).fit(data)
+    model = rd.RigidBody(robot=robot, filter=rd.FilterSettings("butterworth", cutoff_hz=2.0)).fit(data)
     result = torque_error(model, data)
     tau_hat = model.predict_torque(data)
     measured = torque_input(noisy, model.discretisation)  # the model's torque input, unfiltered

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import re
 
-from robodyn.filtering import DEFAULT_ORDER, FilterSettings
+from robodyn.signals.filtering import DEFAULT_ORDER, FilterSettings
 
 
 def test_filter_settings_states_the_orders_it_uses():

@@ -17,13 +17,13 @@ import pytest
 
 import robodyn as rd
 from conftest import PLANAR_PARAMS
-from robodyn import discretisation as disc
+from robodyn.signals import discretisation as disc
 from robodyn.data import Dataset, join_episodes
 from robodyn.errors import ModelFileError, SettingsError
 from robodyn.evaluation import evaluate
-from robodyn.filtering import FilterSettings, filtered_signals
+from robodyn.signals.filtering import FilterSettings, filtered_signals
 from robodyn.identification import paper_box, parameter_vector
-from robodyn.identification.friction import coulomb_columns, friction_torque, window_mean, window_sign
+from robodyn.signals.friction import coulomb_columns, friction_torque, window_mean, window_sign
 from robodyn.identification.regressor import pinocchio_model, regressor_batch
 from robodyn.models import load_model
 from robodyn.models.cholesky import PDNIIM

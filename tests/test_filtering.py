@@ -1,4 +1,4 @@
-"""Tests of robodyn.filtering: settings, known derivatives, zero phase, noise reduction, episodes.
+"""Tests of robodyn.signals.filtering: settings, known derivatives, zero phase, noise reduction, episodes.
 
 Units: q in rad, q̇ in rad/s, γ in rad/s², τ in N·m, Tp in s, cut-offs in Hz.
 """
@@ -12,9 +12,9 @@ import pytest
 from scipy import signal
 
 from robodyn.data import Dataset
-from robodyn.discretisation import torque_input, velocity
+from robodyn.signals.discretisation import torque_input, velocity
 from robodyn.errors import SettingsError
-from robodyn.filtering import FilterSettings, default_cutoff, filtered_signals, smooth
+from robodyn.signals.filtering import FilterSettings, default_cutoff, filtered_signals, smooth
 
 TP = 0.01
 QUANTUM = 2 * np.pi / 2**18  # an 18-bit encoder, rad

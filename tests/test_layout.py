@@ -83,3 +83,14 @@ def test_the_library_never_imports_the_reproduction():
     up = {name: sorted(t for t in _imports(name, path, modules) if t.startswith("robodyn.reproduction"))
           for name, path in modules.items() if not any(name == a or name.startswith(a + ".") for a in above)}
     assert not {name: targets for name, targets in up.items() if targets}
+
+
+def test_the_signal_pipeline_is_below_every_model_and_protocol():
+    # robodyn.signals (filtering, discretisation, friction columns) is used in one direction
+    modules = _modules()
+    assert {"robodyn.signals.filtering", "robodyn.signals.discretisation", "robodyn.signals.friction"} <= set(modules)
+    below = ("robodyn.models", "robodyn.protocols", "robodyn.identification", "robodyn.evaluation",
+             "robodyn.export", "robodyn.cli", "robodyn.reproduction")
+    up = {name: sorted(t for t in _imports(name, path, modules) if any(t == b or t.startswith(b + ".") for b in below))
+          for name, path in modules.items() if name.startswith("robodyn.signals")}
+    assert not {name: targets for name, targets in up.items() if targets}

@@ -17,7 +17,7 @@ import pytest
 
 import robodyn as rd
 from robodyn.data import Dataset
-from robodyn.identification.friction import SMOOTH_VELOCITY, coulomb_law
+from robodyn.signals.friction import SMOOTH_VELOCITY, coulomb_law
 from robodyn.models.rigid_body import RigidBody
 
 FV, FC = np.array([0.4, 0.25]), np.array([0.8, 0.5])

@@ -26,6 +26,7 @@ _EXPORTS: dict[str, tuple[str, str | None]] = {
     "SlidingMode": ("robodyn.control", "SlidingMode"),
     "ComputedTorque": ("robodyn.control", "ComputedTorque"),
     "Dataset": ("robodyn.data", "Dataset"),
+    "FilterSettings": ("robodyn.signals.filtering", "FilterSettings"),
     "load_dataset": ("robodyn.data", "load_dataset"),
     "join_episodes": ("robodyn.data", "join_episodes"),
     "RobodynError": ("robodyn.errors", "RobodynError"),

@@ -1,7 +1,7 @@
 """One default per setting, defined once: the model kinds' signatures and the command line
 (``robodyn train``'s options and their help) read them here, and nowhere restates them.
 
-Units: epochs are counts; the discretisation is a name (:mod:`robodyn.discretisation`).
+Units: epochs are counts; the discretisation is a name (:mod:`robodyn.signals.discretisation`).
 
 Where the kinds legitimately differ, it is said here once:
 

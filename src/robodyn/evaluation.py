@@ -28,9 +28,9 @@ from typing import Any
 import numpy as np
 
 from .data import Dataset
-from .discretisation import check_discretisation, predict_gamma, torque_input
 from .errors import RobodynError, SettingsError, check_fitted
 from .io.named_files import MAX_URDF_BYTES, urdf_named_inside
+from .signals.discretisation import check_discretisation, predict_gamma, torque_input
 
 __all__ = [
     "MAX_URDF_BYTES",
@@ -92,7 +92,7 @@ def _torque_text(model) -> str:
 
 
 def oracle_gamma(dataset: Dataset, robot, discretisation: str = "paper") -> np.ndarray:
-    """γ(k) by the true robot's dynamics in the discrete model (:mod:`robodyn.discretisation`):
+    """γ(k) by the true robot's dynamics in the discrete model (:mod:`robodyn.signals.discretisation`):
     "paper": forward dynamics at q(k), the backward-difference q̇ and τ(k); "zoh": the
     held-torque model, (τ(k−1) + τ(k))/2 and the velocity that goes with it."""
     q, tau = dataset.q, dataset.tau

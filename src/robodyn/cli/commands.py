@@ -271,7 +271,7 @@ def _make_model(args):
     cls = model_class("rigid-body" if args.model == "hybrid" else args.model)
     extra = {}
     if args.filter is not None:
-        from ..filtering import FilterSettings
+        from ..signals.filtering import FilterSettings
 
         extra["filter"] = FilterSettings.parse(args.filter)
     if args.joints is not None and args.model not in ("rigid-body", "hybrid") and not is_bag(args.data) \

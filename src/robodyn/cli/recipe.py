@@ -73,7 +73,7 @@ def apply_log_recipe(args, given: dict, extra: dict) -> tuple[dict, dict]:
 
     recipe, note = log_recipe(args, is_log(args.data, args))
     if "filter" in recipe:
-        from ..filtering import FilterSettings
+        from ..signals.filtering import FilterSettings
 
         extra = {**extra, "filter": FilterSettings.parse(recipe.pop("filter"))}
     return {**recipe, **given}, extra

@@ -295,7 +295,7 @@ def _header(params: PhysicalParameters, gravity: float, coulomb_column: str = "s
             f"physically consistent; base-parameter residual {params.base_residual:.3g} (relative RMS torque); "
             f"prior {params.prior}; gravity {gravity:g} m/s²")
     if coulomb_column == "smooth":
-        from ..identification.friction import SMOOTH_VELOCITY
+        from ..signals.friction import SMOOTH_VELOCITY
 
         text += (f"; Coulomb friction identified as friction x tanh(qd / {SMOOTH_VELOCITY:g} rad/s), "
                  "not friction x sign(qd)")

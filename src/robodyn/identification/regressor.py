@@ -202,7 +202,7 @@ def regressor_batch(
 
     `flags` switches the armature, viscous and Coulomb columns; `coulomb` (N, n), if given,
     fills the Coulomb columns instead of ``sign(qd)`` (e.g.
-    :func:`robodyn.identification.friction.window_sign`).
+    :func:`robodyn.signals.friction.window_sign`).
     """
     N, n = q.shape
     p_rigid = 10 * (model.njoints - 1)

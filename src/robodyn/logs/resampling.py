@@ -34,7 +34,7 @@ within 10⁻⁶·Tp of the median). This module:
 The jitter reported is ``dt − Tp`` over the raw steps inside the episodes: its standard
 deviation and its largest magnitude, in µs. A grid step more than 1 % coarser than the
 log's mean step is refused: decimating by picking samples aliases positions and drops
-torques (filter first, :mod:`robodyn.filtering`, then decimate); a step below half the
+torques (filter first, :mod:`robodyn.signals.filtering`, then decimate); a step below half the
 mean step is allowed with a warning (it invents samples between the measured ones).
 """
 
@@ -244,7 +244,7 @@ def resample(t: np.ndarray, q: np.ndarray, tau: np.ndarray, Tp: float, *, max_ga
     if Tp > mean * (1 + COARSE_TOLERANCE):
         raise SettingsError(f"{src}: resample step Tp = {Tp:.6g} s is coarser than the log's mean step "
                             f"{mean:.6g} s; fix: resample at Tp <= {mean:.6g} s, and to go coarser "
-                            "low-pass filter (robodyn.filtering) and decimate afterwards")
+                            "low-pass filter (robodyn.signals.filtering) and decimate afterwards")
     warnings = []
     if Tp < 0.5 * mean:
         warnings.append(f"{src}: the resample step {Tp:.6g} s is less than half the log's mean step "

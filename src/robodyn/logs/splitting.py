@@ -7,7 +7,7 @@ Units: samples (indices); the datasets keep theirs (t s, q rad, τ N·m).
   ``gap`` samples (default :data:`SPLIT_GAP` = 2) between the two parts are used by
   neither: γ(k) spans k−1 … k+1, so no sample lies within one step of the other part and
   no γ of one part could reach into the other, even if a caller put the parts back
-  together. Filtering (:mod:`robodyn.filtering`) is applied to each part on its own.
+  together. Filtering (:mod:`robodyn.signals.filtering`) is applied to each part on its own.
 - **By episode** (``val_episodes``): whole episodes, named by their index in the list or
   by their ``meta["episode_name"]`` (``"log.csv#2"``, as :func:`~robodyn.logs.load_log`
   writes it).

@@ -9,7 +9,7 @@ cut-off in Hz.
   ``t``; episodes left with fewer than :data:`MIN_WINDOW_SAMPLES` samples are dropped.
   ``parse_window("60:")`` is 60 s to the end.
 - :func:`decimate`: every K-th sample after a zero-phase low-pass of q, τ (and q̇): a
-  Butterworth filter of order 4, forward and backward (:func:`robodyn.filtering.smooth`,
+  Butterworth filter of order 4, forward and backward (:func:`robodyn.signals.filtering.smooth`,
   with its edge extension), at :data:`ANTI_ALIAS` × the new Nyquist frequency 1/(2 K Tp).
   Keeping every K-th sample of an unfiltered 1 kHz log aliases everything between 50 and
   500 Hz into a 100 Hz one (motor ripple, encoder noise, the drives' current loops).
@@ -101,7 +101,7 @@ def decimate(episode: Dataset, factor: int) -> Dataset:
     Dataset
         At K·Tp; ``meta["decimation"]`` records K, the cut-off (Hz) and the filter.
     """
-    from ..filtering import FilterSettings, smooth
+    from ..signals.filtering import FilterSettings, smooth
 
     if isinstance(factor, bool) or not isinstance(factor, int) or factor < 1:
         raise SettingsError(f"--decimate {factor!r} is not a whole number >= 1; fix: e.g. --decimate 10")

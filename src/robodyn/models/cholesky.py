@@ -11,10 +11,10 @@ Units: q in rad, q̇ in rad/s, γ in rad/s², τ in N·m, M in kg·m², M̄ = M�
 Unlike the paper's per-joint sub-networks, one network gives all entries of L (a shared
 hidden layer), and one network of (q, q̇) gives the vector h (or p) of every joint; q enters
 through ``features`` (``"trig"``: sin q and cos q, as suits revolute joints). The velocity
-is the discretisation's (:mod:`robodyn.discretisation`: the backward difference for
+is the discretisation's (:mod:`robodyn.signals.discretisation`: the backward difference for
 ``"paper"``, the central one for ``"zoh"``), so the model is continuous-time:
 :meth:`inertia` and :meth:`bias` are what a controller uses, and one-step prediction solves
-``M γ = τ − bias`` (:func:`robodyn.discretisation.predict_gamma`).
+``M γ = τ − bias`` (:func:`robodyn.signals.discretisation.predict_gamma`).
 
 All joints are fitted together, one least-squares problem, by robodyn's
 Levenberg–Marquardt with the exact Jacobian (:mod:`.neural`); each joint's residual is
@@ -27,9 +27,9 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from ..filtering import NO_FILTER, FilterSettings
-from ..lm import LMSettings
 from ..defaults import DISCRETISATION, SEED, STRIDE, STRUCTURED_HIDDEN, STRUCTURED_HIDDEN_BIAS
+from ..lm import LMSettings
+from ..signals.filtering import NO_FILTER, FilterSettings
 from .episodes import EpisodeSignals
 from .mlp import MLP, joint_features
 from .neural import Layout, NeuralModel
@@ -89,7 +89,7 @@ class _CholeskyModel(NeuralModel):
         model errs by ~1 % of the torque on the PUMA excitations (``docs/paper.md``, finding 4).
     filter : FilterSettings
         Filter of q and τ before the differences, in the fit and the predictions (default
-        none; :mod:`robodyn.filtering`, :mod:`.neural`).
+        none; :mod:`robodyn.signals.filtering`, :mod:`.neural`).
     progress : bool, optional
         A progress bar over the epochs; default only on a terminal.
     """

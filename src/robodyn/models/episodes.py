@@ -4,14 +4,14 @@ Units: q in rad, q̇ in rad/s, γ in rad/s², τ in N·m, Tp in s.
 
 Data that identify a robot come from several excitations (different seeds, start states
 across the joint box). Each episode is a :class:`~robodyn.data.Dataset` of its own; the
-discrete signals (:mod:`robodyn.discretisation`: q(k), q̇(k), γ(k) and the torque input, for
+discrete signals (:mod:`robodyn.signals.discretisation`: q(k), q̇(k), γ(k) and the torque input, for
 k = 1 … N−2) are formed inside each episode and only then stacked, so no γ(k) or q̇(k) ever
 uses samples of two episodes: the seam between two records is not a motion.
 
-With ``filter=`` (:class:`~robodyn.filtering.FilterSettings`) each episode is filtered on
-its own (:func:`robodyn.filtering.filtered_signals`) and ``q_prev`` is the q(k−1) that the
+With ``filter=`` (:class:`~robodyn.signals.filtering.FilterSettings`) each episode is filtered on
+its own (:func:`robodyn.signals.filtering.filtered_signals`) and ``q_prev`` is the q(k−1) that the
 filtered backward velocity implies, q(k) − Tp·q̇_b(k) (q̇_b the "paper" velocity, which the
-"zoh" one is q̇_b + (Tp/2) γ): what :func:`robodyn.discretisation.predict_gamma` needs.
+"zoh" one is q̇_b + (Tp/2) γ): what :func:`robodyn.signals.discretisation.predict_gamma` needs.
 """
 
 from __future__ import annotations
@@ -21,9 +21,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..data import Dataset
-from ..discretisation import check_discretisation, torque_input, velocity
 from ..errors import DataError
-from ..filtering import FilterSettings, filtered_signals
+from ..signals.discretisation import check_discretisation, torque_input, velocity
+from ..signals.filtering import FilterSettings, filtered_signals
 from .base import TP_RTOL, check_dataset
 
 __all__ = ["EpisodeSignals", "as_episodes", "episode_signals"]

@@ -1,10 +1,10 @@
 """The ``filter`` hyperparameter of a model kind: checked, kept in model files, read back.
 
-Units: cut-offs in Hz, windows in samples (:mod:`robodyn.filtering`).
+Units: cut-offs in Hz, windows in samples (:mod:`robodyn.signals.filtering`).
 
 A kind that filters its signals (:class:`~robodyn.models.rigid_body.RigidBody`, the
 physically structured kinds of :mod:`.neural`) takes ``filter=FilterSettings(...)``
-(default ``FilterSettings()``: no filter, the signals of :mod:`robodyn.discretisation`
+(default ``FilterSettings()``: no filter, the signals of :mod:`robodyn.signals.discretisation`
 exactly). A model file stores it as ``{"FilterSettings": {...}}`` (the settings as given,
 cut-off ``None`` where defaulted: the default depends only on Tp, which the file keeps),
 beside the other hyperparameters, and :meth:`FilterParam.params_from_json` turns that back
@@ -16,7 +16,7 @@ from __future__ import annotations
 from typing import Any
 
 from ..errors import ModelFileError, SettingsError
-from ..filtering import FilterSettings, check_filter
+from ..signals.filtering import FilterSettings, check_filter
 
 __all__ = ["FilterParam", "TAG"]
 

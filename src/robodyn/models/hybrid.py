@@ -42,14 +42,14 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from .. import discretisation as disc
 from ..data import Dataset
 from ..errors import DataError, SettingsError
-from ..filtering import filtered_signals
 from ..lm import LMSettings, levenberg_marquardt
 from ..parallel import single_threaded_blas
 from ..progress import progress_bar
 from ..robots.base import Robot
+from ..signals import discretisation as disc
+from ..signals.filtering import filtered_signals
 from .base import IdentifiedModel, check_lm_params, finite_positive, is_int, lm_settings_of
 from .episodes import as_episodes, episode_signals
 from .hybrid_files import HybridFiles

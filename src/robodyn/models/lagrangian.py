@@ -40,12 +40,12 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import SettingsError
-from ..filtering import NO_FILTER, FilterSettings
-from ..lm import LMSettings
-from .cholesky import INITIAL_D, INITIAL_OUTPUT_SCALE, fit_common_scales
 from ..defaults import (DISCRETISATION, LAGRANGIAN_FRICTION_LAW, LAGRANGIAN_TARGET, SEED, STRIDE,
                         STRUCTURED_HIDDEN, STRUCTURED_HIDDEN_BIAS)
+from ..errors import SettingsError
+from ..lm import LMSettings
+from ..signals.filtering import NO_FILTER, FilterSettings
+from .cholesky import INITIAL_D, INITIAL_OUTPUT_SCALE, fit_common_scales
 from .episodes import EpisodeSignals
 from .mlp import MLP, joint_features
 from .neural import Layout, NeuralModel
@@ -100,7 +100,7 @@ class Lagrangian(NeuralModel):
         model errs by ~1 % of the torque on the PUMA excitations (``docs/paper.md``, finding 4).
     filter : FilterSettings
         Filter of q and τ before the differences, in the fit and the predictions (default
-        none; :mod:`robodyn.filtering`, :mod:`.neural`).
+        none; :mod:`robodyn.signals.filtering`, :mod:`.neural`).
     progress : bool, optional
     """
 

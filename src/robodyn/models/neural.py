@@ -15,9 +15,9 @@ training data), so that each joint counts alike whatever its torque range.
 ``fit`` takes one Dataset or a list of episodes (:mod:`.episodes`: no γ straddles two),
 and ``validation=`` likewise, for early stopping after ``lm.max_fail`` epochs without a
 better validation loss (the best-validation weights are kept). Prediction is the
-continuous model's, one step, through :func:`robodyn.discretisation.predict_gamma`.
+continuous model's, one step, through :func:`robodyn.signals.discretisation.predict_gamma`.
 
-``filter=`` (:class:`~robodyn.filtering.FilterSettings`, default none) filters every
+``filter=`` (:class:`~robodyn.signals.filtering.FilterSettings`, default none) filters every
 episode's q and τ before the differences, in the fit and in the model's own predictions
 (γ̂ from the filtered q(k), q̇(k), τ; the one-step q(k+1) adds the measured 2q(k) − q(k−1)).
 The filter is zero-phase, so a filtered "prediction" uses later samples of q and τ: it
@@ -31,15 +31,15 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from .. import discretisation as disc
 from .. import interrupt
 from ..data import Dataset
+from ..defaults import STRUCTURED_EPOCHS, STRUCTURED_MAX_FAIL
 from ..errors import ModelFileError, SettingsError
 from ..lm import LMSettings, levenberg_marquardt
 from ..parallel import single_threaded_blas
 from ..progress import progress_bar
+from ..signals import discretisation as disc
 from .base import IdentifiedModel, check_dataset, check_lm_params, finite_positive, is_int, lm_settings_of
-from ..defaults import STRUCTURED_EPOCHS, STRUCTURED_MAX_FAIL
 from .episodes import EpisodeSignals, as_episodes, episode_signals
 from .filter_param import FilterParam
 from .mlp import ACTIVATIONS, FEATURES
@@ -288,7 +288,7 @@ class NeuralModel(FilterParam, IdentifiedModel):
 
     def predict_gamma(self, dataset: Dataset) -> np.ndarray:
         """γ(k) of the continuous model for k = 1 … N−2 of each episode, (Σ N_e−2, n) rad/s²
-        (:func:`robodyn.discretisation.predict_gamma` on the model's signals)."""
+        (:func:`robodyn.signals.discretisation.predict_gamma` on the model's signals)."""
         s = self._signals(dataset)
         return self._by_chunks(lambda sl: disc.predict_gamma(
             self.inertia, self.bias, s.q[sl], s.q_prev[sl], s.tau[sl], s.Tp, self.discretisation), s.K)

@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 
 from ..data import Dataset
-from ..discretisation import DISCRETISATIONS, torque_input
+from ..signals.discretisation import DISCRETISATIONS, torque_input
 from .network import ForwardState, StructuredNetwork
 
 __all__ = ["DISCRETISATIONS", "NetworkProblem", "ProblemSetup", "Signals", "build_problem",

@@ -7,11 +7,11 @@ parameters in the units of their regressor columns (kg, kg·m, kg·m², N·m·s/
 (:mod:`robodyn.identification.regressor`), of which only the base combinations
 ``π_b = π_ind + β π_dep`` act on τ. ``fit`` solves ``Y_b(q(k), q̇(k), γ(k)) π_b ≈ τ_in(k)``,
 k = 1 … N−2 of each episode, by least squares on the signals of
-:mod:`robodyn.discretisation`, or of :mod:`robodyn.filtering` with ``filter=``.
+:mod:`robodyn.signals.discretisation`, or of :mod:`robodyn.signals.filtering` with ``filter=``.
 
 Episodes (a list, or a Dataset joining several): signals and filter stay within each, no
 chunk straddles a seam; ``predict*`` and ``torque_input`` are per episode, stacked.
-Friction on sampled data: ``coulomb_column="window"`` (:mod:`robodyn.identification.friction`);
+Friction on sampled data: ``coulomb_column="window"`` (:mod:`robodyn.signals.friction`);
 what it, a filter and WLS buy on a PUMA log with friction: ``docs/noise.md``, section 3.
 
 The base columns are the robot's *structural* base (pivoted QR at seeded random states),
@@ -42,13 +42,14 @@ from typing import Any
 
 import numpy as np
 
-from .. import discretisation as disc
 from .. import defaults
 from ..data import Dataset
 from ..errors import DataError, ModelFileError, RobodynError, SettingsError
-from ..filtering import NO_FILTER, FilterSettings, filtered_signals
 from ..io.named_files import urdf_named_inside
 from ..robots.base import Robot
+from ..signals import discretisation as disc
+from ..signals.filtering import NO_FILTER, FilterSettings, filtered_signals
+from ..signals.friction import check_coulomb_column
 from .base import TP_RTOL, IdentifiedModel, finite_positive
 from .episodes import as_episodes
 from .filter_param import FilterParam
@@ -99,14 +100,14 @@ class RigidBody(FilterParam, IdentifiedModel):
     weighting : {"ols", "wls"}
         Ordinary LS, or two-step weighted LS with per-joint weights 1/σ_j² of an OLS fit.
     discretisation : {"paper", "zoh"}
-        Torque input and velocity of the discrete model (:mod:`robodyn.discretisation`), "zoh" by default.
+        Torque input and velocity of the discrete model (:mod:`robodyn.signals.discretisation`), "zoh" by default.
     filter : FilterSettings
-        Filter of q and τ before the differences (:mod:`robodyn.filtering`), in the fit and
+        Filter of q and τ before the differences (:mod:`robodyn.signals.filtering`), in the fit and
         in the model's own predictions; default none (the raw signals, exactly). With a
         filter the Coulomb and offset columns pass through it too.
     coulomb_column : {"sign", "window", "smooth"}
         The Coulomb column: sign(q̇(k)) (default), its mean over the window of γ(k), or
-        tanh(q̇/v_s), none at rest (:mod:`robodyn.identification.friction`).
+        tanh(q̇/v_s), none at rest (:mod:`robodyn.signals.friction`).
     min_speed : float
         rad/s; samples where |q̇_j| is below it are left out of joint j's equations, where
         sign(q̇) is unreliable (reversals within a sample, sticking). Default 0: all samples.
@@ -188,8 +189,6 @@ class RigidBody(FilterParam, IdentifiedModel):
             raise SettingsError(f"<settings>: weighting must be 'ols' or 'wls', got {self.weighting!r}; "
                                 "fix: 'wls' weights each joint by 1/σ² of an OLS fit")
         disc.check_discretisation(self.discretisation)
-        from ..identification.friction import check_coulomb_column
-
         self._check_filter()
         check_coulomb_column(self.coulomb_column)
         speed = self.min_speed
@@ -503,7 +502,7 @@ class RigidBody(FilterParam, IdentifiedModel):
     def predict(self, dataset: Dataset) -> np.ndarray:
         """One-step predictions ``q(k+1) = Tp² γ + 2q(k) − q(k−1)`` (measured q), k = 1 … N−2
         of each episode, (Σ N_e−2, n) rad; γ of the identified model from the (filtered)
-        signals, by :func:`robodyn.discretisation.predict_gamma` where the Coulomb column is
+        signals, by :func:`robodyn.signals.discretisation.predict_gamma` where the Coulomb column is
         sign(q̇) of the unfiltered velocity, else by
         :func:`~robodyn.models.rigid_body_signals.predict_gamma_columns`."""
         return self._per_episode(dataset, self._predict_episode)

@@ -1,4 +1,4 @@
-"""The rigid-body model's signals that are not :mod:`robodyn.discretisation`'s plain ones.
+"""The rigid-body model's signals that are not :mod:`robodyn.signals.discretisation`'s plain ones.
 
 Units: q in rad, q̇ in rad/s, γ in rad/s², τ in N·m, Tp in s.
 
@@ -7,7 +7,7 @@ a chunk of consecutive samples (the fit's unit of memory, never across an episod
 :func:`episode_columns` the same of a whole episode through a filter;
 :func:`held_coulomb` is the Coulomb law at a velocity held constant (the model's friction,
 bias and inverse dynamics); :func:`predict_gamma_columns` is one-step γ for a model whose
-Coulomb columns are not sign(q̇(k)) of the raw velocity (:mod:`robodyn.identification.friction`).
+Coulomb columns are not sign(q̇(k)) of the raw velocity (:mod:`robodyn.signals.friction`).
 
 A measured velocity (``Dataset.qd``) replaces the difference of q wherever it is given:
 such episodes go through :func:`episode_columns` (the chunked path differences q).
@@ -19,9 +19,10 @@ from typing import Any
 
 import numpy as np
 
-from .. import discretisation as disc
 from ..data import Dataset
-from ..filtering import FilterSettings, filtered_signals
+from ..signals import discretisation as disc
+from ..signals.filtering import FilterSettings, filtered_signals
+from ..signals.friction import coulomb_columns, coulomb_law
 
 __all__ = ["COLUMN_ITERATIONS", "chunk_signals", "episode_columns", "held_coulomb", "predict_gamma_columns"]
 
@@ -32,9 +33,7 @@ COLUMN_ITERATIONS = 3
 def held_coulomb(qd: np.ndarray, column: str) -> tuple[np.ndarray, np.ndarray]:
     """The Coulomb and offset signals at velocities ``qd`` (rad/s) held constant, for a model
     fitted with the Coulomb column ``column``
-    (:func:`robodyn.identification.friction.coulomb_law`): sign(q̇), or tanh(q̇/v_s)."""
-    from ..identification.friction import coulomb_law  # not at import: it loads the identification package
-
+    (:func:`robodyn.signals.friction.coulomb_law`): sign(q̇), or tanh(q̇/v_s)."""
     return coulomb_law(qd, column)
 
 
@@ -45,17 +44,13 @@ def chunk_signals(qe: np.ndarray, te: np.ndarray, Tp: float, d: str, column: str
     qk, qd, tau_in = qe[1:-1], disc.velocity(qe, Tp, d), disc.torque_input(te, d)
     if column == "sign":
         return qk, qd, gamma, tau_in, None, None
-    from ..identification.friction import coulomb_columns  # not at import: it loads the identification package
-
     return (qk, qd, gamma, tau_in) + coulomb_columns(qd, gamma, Tp, d, column)
 
 
 def episode_columns(episode: Dataset, Tp: float, d: str, column: str, settings: FilterSettings):
-    """:func:`robodyn.filtering.filtered_signals` of one episode and its Coulomb and offset
+    """:func:`robodyn.signals.filtering.filtered_signals` of one episode and its Coulomb and offset
     columns through the same filter, (N−2, n) each. Where the episode has a measured
     velocity (``Dataset.qd``) it is q̇(k), in the regressor and in the friction columns."""
-    from ..identification.friction import coulomb_columns
-
     q, qd, gamma, tau_in = filtered_signals(episode, settings, d, measured_velocity=True)
     return (q, qd, gamma, tau_in) + coulomb_columns(qd, gamma, Tp, d, column, settings)
 
@@ -79,8 +74,6 @@ def predict_gamma_columns(model: Any, q_k: np.ndarray, backward: np.ndarray, tau
     Tp : float
         s.
     """
-    from ..identification.friction import coulomb_columns
-
     d, zeros = model.discretisation, np.zeros_like(q_k)
     M = model.inertia(q_k)
     gamma = zeros

@@ -11,9 +11,10 @@ from typing import Any
 import numpy as np
 
 from ..data import Dataset
-from ..discretisation import check_discretisation, torque_input
 from ..errors import SettingsError, check_fitted
-from ..filtering import FilterSettings, filtered_signals
+from ..signals.discretisation import check_discretisation, torque_input
+from ..signals.filtering import FilterSettings, filtered_signals
+from ..signals.friction import friction_torque
 from .plant import check_compatible
 
 __all__ = ["skill", "torque_error", "CHUNK"]
@@ -61,9 +62,9 @@ def torque_error(model: Any, dataset: Dataset, *, discretisation: str | None = N
     ``τ̂(k) = M(q(k)) γ(k) + bias(q(k), q̇(k))`` for k = 1 … N−2 of each episode (or the
     model's own ``predict_torque(dataset)`` where it has one and no discretisation is
     forced), with γ(k) the central second difference and q̇(k), τ(k) as the model's
-    discretisation has them (:mod:`robodyn.discretisation`): "paper" the backward
+    discretisation has them (:mod:`robodyn.signals.discretisation`): "paper" the backward
     difference and τ(k), "zoh" the central difference and (τ(k−1) + τ(k))/2. A model with
-    a ``filter`` (:class:`~robodyn.filtering.FilterSettings`) predicts on its filtered
+    a ``filter`` (:class:`~robodyn.signals.filtering.FilterSettings`) predicts on its filtered
     signals, as it was fitted; its error is reported against the MEASURED torque input
     (unfiltered: a lower cut-off cannot make it look better), and against the filtered
     one beside it, named ``filtered_``. Joints whose torque is not recorded
@@ -73,7 +74,7 @@ def torque_error(model: Any, dataset: Dataset, *, discretisation: str | None = N
     With ``robot``, the true model goes through the same pipeline as a floor:
     ``M γ + bias`` of the robot on the same signals, its friction F at q̇(k), or,
     for a model with ``coulomb_column="window"``, F's mean over the γ window, and through
-    the model's filter (:func:`robodyn.identification.friction.friction_torque`).
+    the model's filter (:func:`robodyn.signals.friction.friction_torque`).
 
     Parameters
     ----------
@@ -161,8 +162,6 @@ def _errors(tau_hat: np.ndarray, tau: np.ndarray, prefix: str) -> dict[str, list
 
 def _true_torque(robot: Any, episode: Dataset, flt: FilterSettings, d: str, column: str, step: int) -> np.ndarray:
     """The true robot's torque on one episode's (filtered) signals, (N−2, n) N·m."""
-    from ..identification.friction import friction_torque
-
     q_k, qd, gamma, _ = filtered_signals(episode, flt, d)
     out = np.empty_like(q_k)
     for start in range(0, len(q_k), step):

@@ -11,8 +11,8 @@ input. The rows E of the dynamics still hold, given the motion of U:
 with γ_U taken from the past: γ_U(k−1) = (q_U(k) − 2 q_U(k−1) + q_U(k−2)) / Tp², the
 previous sample's second difference (0 at each episode's first row, which has no past), so
 that no future sample of any joint enters the prediction of q(k+1). q̇(k) is the model's
-discretisation's velocity (:mod:`robodyn.discretisation`: backward for "paper"; for "zoh"
-the backward difference plus Tp/2 γ, iterated as :func:`~robodyn.discretisation.predict_gamma`
+discretisation's velocity (:mod:`robodyn.signals.discretisation`: backward for "paper"; for "zoh"
+the backward difference plus Tp/2 γ, iterated as :func:`~robodyn.signals.discretisation.predict_gamma`
 does, γ_U from the past in it too). The unrecorded joints are not predicted: NaN.
 
 The paper's discrete forms take the same rows: NIIM (τ = M_NN γ + H_NN(q(k), q(k−1))) as
@@ -30,7 +30,7 @@ from typing import Any
 import numpy as np
 
 from ..data import Dataset
-from ..discretisation import ZOH_ITERATIONS, check_discretisation, torque_input
+from ..signals.discretisation import ZOH_ITERATIONS, check_discretisation, torque_input
 
 __all__ = ["one_step_prediction", "partial_gamma", "partial_prediction"]
 

@@ -22,22 +22,22 @@ import numpy as np
 
 from .. import interrupt, robots
 from .._version import __version__
-from .beyond import BeyondSettings, run_beyond
 from ..control import controller_from_name
-from ..evaluation import evaluate, lagged_prediction, naive_prediction, oracle_prediction, quality_indexes
 from ..errors import OutputError, SettingsError
+from ..evaluation import evaluate, lagged_prediction, naive_prediction, oracle_prediction, quality_indexes
 from ..io.atomic import atomic_write, check_name_length, check_writable
 from ..io.meta import dumps_json
 from ..models import IIM, NIIM
+from ..paper import DURATION, TABLE2, TP, test_trajectory, train_trajectory
 from ..parallel import parallel_map
 from ..progress import progress_bar
-from ..paper import DURATION, TABLE2, TP, test_trajectory, train_trajectory
+from ..simulation import simulate
+from .beyond import BeyondSettings, run_beyond
 from .provenance import environment
 from .report import INDEXES, SPLITS, plot_dataset, plot_predictions, report_markdown, table2_text
 from .report_beyond import beyond_markdown
 from .report_beyond_figures import beyond_figures, plot_beyond
 from .report_captions import dataset_figure, predictions_figure
-from ..simulation import simulate
 from .stages import StageLog
 
 __all__ = ["ReproductionSettings", "reproduce"]

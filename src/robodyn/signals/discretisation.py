@@ -24,7 +24,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from .errors import SettingsError
+from ..errors import SettingsError
 
 __all__ = ["DISCRETISATIONS", "check_discretisation", "predict_gamma", "torque_input", "velocity"]
 

@@ -11,13 +11,13 @@ as much. The noise is white up to Nyquist while a manipulator's motion lies belo
 
 Filters (:class:`FilterSettings`):
 
-- ``"none"``: the raw signals, exactly as :mod:`robodyn.discretisation` forms them.
+- ``"none"``: the raw signals, exactly as :mod:`robodyn.signals.discretisation` forms them.
 - ``"butterworth"``: q and τ are both filtered by the same Butterworth low-pass
   (``scipy.signal.butter``, second-order sections), run forward and backward
   (``sosfiltfilt``): zero phase, so nothing lags, and the magnitude is squared
   (1/(1 + (f/f_c)^(2·order))). τ is filtered too so that both sides of
   M q̈ + h = τ see the same filter: filtering q alone would attenuate q̈ where τ is not.
-  The differences of :mod:`robodyn.discretisation` are then taken of the filtered q and τ.
+  The differences of :mod:`robodyn.signals.discretisation` are then taken of the filtered q and τ.
 - ``"savgol"``: Savitzky–Golay (``scipy.signal.savgol_filter``): a polynomial of degree
   ``order`` fitted over ``window`` samples around each k gives q (deriv 0), q̇ (deriv 1)
   and γ = q̈ (deriv 2); τ gets the deriv-0 smoothing. To keep the discretisation's
@@ -68,10 +68,10 @@ from typing import Any
 
 import numpy as np
 
-from .data import Dataset
+from ..data import Dataset
+from ..errors import SettingsError
+from ..io.meta import get
 from .discretisation import check_discretisation, torque_input, velocity
-from .errors import SettingsError
-from .io.meta import get
 
 __all__ = ["FilterSettings", "FILTER_KINDS", "NO_FILTER", "check_filter", "default_cutoff", "filtered_signals",
            "smooth"]
@@ -283,7 +283,7 @@ class FilterSettings:
         return cls(kind=kind, cutoff_hz=cutoff, order=order, window=window)
 
 
-#: No filter: the default of the models' ``filter=`` (the signals of :mod:`robodyn.discretisation`).
+#: No filter: the default of the models' ``filter=`` (the signals of :mod:`robodyn.signals.discretisation`).
 NO_FILTER = FilterSettings()
 
 
@@ -294,7 +294,7 @@ def check_filter(value: Any) -> FilterSettings:
         return value
     hint = f"FilterSettings.parse({value!r})" if isinstance(value, str) else "FilterSettings('butterworth')"
     raise _bad(f"filter must be a FilterSettings, got {type(value).__name__}",
-               f"pass robodyn.filtering.{hint}")
+               f"pass robodyn.signals.filtering.{hint}")
 
 
 def smooth(x: np.ndarray, Tp: float, settings: FilterSettings, deriv: int = 0) -> np.ndarray:
@@ -362,9 +362,9 @@ def filtered_signals(dataset: Dataset | Sequence[Dataset], settings: FilterSetti
     dataset : Dataset or sequence of Dataset
         One episode, or several (each filtered on its own; rows concatenated in order).
     settings : FilterSettings, optional
-        Default ``FilterSettings()`` (no filter: exactly :mod:`robodyn.discretisation`).
+        Default ``FilterSettings()`` (no filter: exactly :mod:`robodyn.signals.discretisation`).
     discretisation : {"paper", "zoh"}
-        Velocity and torque input as :mod:`robodyn.discretisation` defines them.
+        Velocity and torque input as :mod:`robodyn.signals.discretisation` defines them.
     measured_velocity : bool
         Where a dataset has a measured velocity (``Dataset.qd``), return it (through the
         same filter) as q̇(k) instead of the discretisation's difference of q.
@@ -390,7 +390,7 @@ def filtered_signals(dataset: Dataset | Sequence[Dataset], settings: FilterSetti
     settings = FilterSettings() if settings is None else settings
     if not isinstance(settings, FilterSettings):
         raise _bad(f"settings must be a FilterSettings, got {type(settings).__name__}",
-                   "pass robodyn.filtering.FilterSettings(kind=...)")
+                   "pass robodyn.signals.filtering.FilterSettings(kind=...)")
     d = check_discretisation(discretisation)
     if isinstance(dataset, Dataset):
         return _one(dataset, settings, d, measured_velocity)  # type: ignore[return-value]

@@ -27,7 +27,7 @@ Two Coulomb columns (``coulomb_column`` of :class:`~robodyn.models.rigid_body.Ri
   With the offset column (``offset=True``) the law is asymmetric: fc⁺ for q̇ > 0, fc⁻ below.
 
 All three stay linear in the parameters (the column is data, the coefficient is fitted). With a
-filter (:mod:`robodyn.filtering`), which runs over q and τ before the differences, both
+filter (:mod:`robodyn.signals.filtering`), which runs over q and τ before the differences, both
 columns also pass through the same filter, so that the filtered τ, a linear filter of the
 friction torque too, is matched by the same filter of the friction's columns (the
 rigid-body and viscous columns, smooth functions of the filtered signals, need no second
@@ -43,7 +43,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..errors import SettingsError
-from ..filtering import FilterSettings, smooth
+from .filtering import FilterSettings, smooth
 
 __all__ = ["COULOMB_COLUMNS", "centre_velocity", "check_coulomb_column", "coulomb_columns", "coulomb_law",
            "friction_torque", "window_mean", "window_sign"]
