@@ -38,7 +38,7 @@ def test_train_without_options_builds_the_kinds_own_defaults(name):
     if name == "hybrid":  # its rigid-body part is built as the rigid-body kind is
         parts.append((model.rigid_body, type(model.rigid_body)))
     for part, kind in parts:
-        for key, value in part.get_params().items():
+        for key, value in part.get_params(deep=False).items():
             if key in ("robot", "n_jobs", "viscous", "coulomb", "rigid_body"):  # given by the command line on purpose
                 continue
             assert value == signature_default(kind, key), key

@@ -176,3 +176,30 @@ def test_model_files_whose_settings_do_not_fit_are_refused(planar_train, tmp_pat
     _rewrite_meta(path, change)
     with pytest.raises(ModelFileError, match=match):
         rd.load_model(path)
+
+
+def test_get_and_set_params_follow_scikit_learn(planar_train):
+    robot, data = planar_train
+    niim = rd.NIIM(epochs=3)
+    assert niim.set_params(epochs=5, seed=2) is niim and (niim.epochs, niim.seed) == (5, 2)
+    assert niim.get_params(deep=True) == niim.get_params(deep=False)  # nothing nested
+    with pytest.raises(SettingsError, match="has no setting 'epoch'.*fix: use one of"):
+        niim.set_params(epoch=5)
+    # a nested estimator's settings, by name__setting, both ways
+    hybrid = rd.Hybrid(rigid_body=rd.RigidBody(robot="planar2"), epochs=2)
+    deep = hybrid.get_params(deep=True)
+    assert deep["rigid_body__weighting"] == hybrid.rigid_body.weighting
+    assert not any("__" in key for key in hybrid.get_params(deep=False))
+    hybrid.set_params(rigid_body__weighting="wls", hidden=(4,))
+    assert hybrid.rigid_body.weighting == "wls" and hybrid.hidden == (4,)
+    with pytest.raises(SettingsError, match="no setting 'hidden__x'"):
+        hybrid.set_params(hidden__x=1)
+    # what __init__ derives follows: a Robot given stays the one the fit uses
+    model = rd.RigidBody(robot=robot, discretisation="zoh").set_params(weighting="wls")
+    assert model._make_robot(SettingsError, "<test>") is robot and model.weighting == "wls"
+    fitted = model.fit(data)
+    again = rd.RigidBody(**fitted.get_params(deep=False)).fit(data)  # a clone fits the same
+    np.testing.assert_array_equal(again.base_parameters_, fitted.base_parameters_)
+    # set values are checked where __init__'s are: at fit
+    with pytest.raises(SettingsError, match="weighting"):
+        rd.RigidBody(robot="planar2").set_params(weighting="nope").fit(data)

@@ -80,13 +80,51 @@ class IdentifiedModel:
         return [name for name, p in signature.parameters.items()
                 if name != "self" and p.kind == p.KEYWORD_ONLY]
 
-    def get_params(self) -> dict[str, Any]:
-        """Every hyperparameter by name, as given to ``__init__`` (scikit-learn's convention)."""
-        return {name: getattr(self, name) for name in self._param_names()}
+    def get_params(self, deep: bool = True) -> dict[str, Any]:
+        """Every hyperparameter by name, as given to ``__init__`` (scikit-learn's convention);
+        with ``deep``, also those of a nested estimator (a hybrid's ``rigid_body``) as
+        ``rigid_body__<name>``."""
+        params = {name: getattr(self, name) for name in self._param_names()}
+        if deep:
+            for name, value in list(params.items()):
+                if isinstance(value, IdentifiedModel):
+                    params.update({f"{name}__{key}": v for key, v in value.get_params(deep=True).items()})
+        return params
+
+    def set_params(self, **params: Any) -> "IdentifiedModel":
+        """Set hyperparameters by name, ``rigid_body__<name>`` for a nested estimator's
+        (scikit-learn's convention); returns ``self``. The values are checked where
+        ``__init__``'s are, at ``fit``; a fitted model keeps its fit until it is fitted again.
+
+        Raises
+        ------
+        SettingsError
+            A name the estimator does not have (one line naming those it has).
+        """
+        known = self._param_names()
+        direct, nested = {}, {}
+        for key, value in params.items():
+            name, inner, rest = key.partition("__")
+            if name not in known or (inner and not isinstance(getattr(self, name), IdentifiedModel)):
+                raise SettingsError(f"<settings>: {type(self).__name__} has no setting {key!r}; "
+                                    f"fix: use one of {', '.join(known)}")
+            if inner:
+                nested.setdefault(name, {})[rest] = value
+            else:
+                direct[name] = value
+        if direct:  # through __init__, so that what it derives from a setting follows it
+            current = self.get_params(deep=False)
+            robot = getattr(self, "_robot_instance", None)
+            if robot is not None and "robot" not in direct:
+                current["robot"] = robot  # the Robot given, not only its description
+            type(self).__init__(self, **{**current, **direct})
+        for name, inner_params in nested.items():
+            getattr(self, name).set_params(**inner_params)
+        return self
 
     def stored_params(self) -> dict[str, Any]:
         """The hyperparameters a model file keeps, as JSON values."""
-        return {name: _encode_setting(value) for name, value in self.get_params().items()
+        return {name: _encode_setting(value) for name, value in self.get_params(deep=False).items()
                 if name not in self.runtime_params}
 
     @classmethod
@@ -123,7 +161,7 @@ class IdentifiedModel:
         """Check the hyperparameters (called by ``fit``); raise SettingsError naming the fix."""
 
     def __repr__(self) -> str:
-        shown = ", ".join(f"{k}={v!r}" for k, v in self.get_params().items() if k not in self.runtime_params)
+        shown = ", ".join(f"{k}={v!r}" for k, v in self.get_params(deep=False).items() if k not in self.runtime_params)
         return f"{type(self).__name__}({shown})"
 
     # -- fitted state -------------------------------------------------------------------------

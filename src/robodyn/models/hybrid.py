@@ -185,7 +185,7 @@ class Hybrid(HybridFiles, IdentifiedModel):
     def rigid_body_estimator(self) -> RigidBody:
         """A fresh, unfitted copy of the rigid-body estimator of the settings."""
         if self.rigid_body is not None:
-            return RigidBody(**self.rigid_body.get_params())
+            return RigidBody(**self.rigid_body.get_params(deep=False))
         return RigidBody(robot=self._robot_instance or self.robot, progress=self.progress, n_jobs=self.n_jobs)
 
     def lm_settings(self) -> LMSettings:

@@ -74,7 +74,7 @@ class HybridFiles:
         estimator = model.rigid_body_estimator()
         rb_arrays = {k[len(RB_PREFIX):]: v for k, v in arrays.items() if k.startswith(RB_PREFIX)}
         rb_state = get(state, "rigid_body", dict, required=True, source=source, error=ModelFileError)
-        rb_params = {k: v for k, v in estimator.get_params().items() if k not in RigidBody.runtime_params}
+        rb_params = {k: v for k, v in estimator.get_params(deep=False).items() if k not in RigidBody.runtime_params}
         rb = RigidBody.from_state(rb_params, rb_arrays, rb_state, n=n, Tp=Tp, source=source)
         joints = get(state, "residual.effort_joints", "int-list", required=True, minimum=0, maximum=n - 1,
                      increasing=True, source=source, error=ModelFileError)
