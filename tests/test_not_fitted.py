@@ -88,7 +88,7 @@ def test_export_refuses_an_unfitted_rigid_body_and_any_other_kind_as_not_exporta
 
 #: methods that need no learned state: settings, the classmethods and staticmethods that build
 #: or decode, and true_target (the training target the data give, from the settings alone)
-NEEDS_NO_FIT = {"fit", "get_params", "stored_params", "params_from_json", "from_state", "decode_filter",
+NEEDS_NO_FIT = {"fit", "get_params", "set_params", "stored_params", "params_from_json", "from_state", "decode_filter",
                 "lm_settings", "true_target", "rigid_body_estimator"}
 
 
