@@ -58,7 +58,7 @@ def test_full_residual_jacobian_matches_central_differences(cls, features, discr
 def test_weight_decay_normal_equations_are_the_penalised_loss_derivatives(short):
     """JᵀJ and Jᵀe of the coupled problem with weight decay: Jᵀe is half the gradient of
     the sum of squares (K·n·loss), and the network weights alone are decayed."""
-    from robodyn.models.neural import CoupledProblem
+    from robodyn.models.physical_networks import CoupledProblem
 
     model = _perturbed(PDNIIM, short, hidden=(3,), hidden_bias=(3,))
     s = episode_signals(short, model.discretisation)

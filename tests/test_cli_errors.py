@@ -53,7 +53,7 @@ def test_an_output_name_too_long_for_the_file_system_is_bad_input_on_every_verb(
     def no_work(*args, **kwargs):
         raise AssertionError("work started before the output name was checked")
 
-    for target in ("robodyn.simulation.simulate", "robodyn.models.structured.StructuredModel.fit",
+    for target in ("robodyn.simulation.simulate", "robodyn.models.paper_networks.StructuredModel.fit",
                    "robodyn.reproduction.reproduce._run", "robodyn.identification.optimise_excitation",
                    "robodyn.export.export_urdf"):
         monkeypatch.setattr(target, no_work)

@@ -17,7 +17,7 @@ is the discretisation's (:mod:`robodyn.signals.discretisation`: the backward dif
 ``M γ = τ − bias`` (:func:`robodyn.signals.discretisation.predict_gamma`).
 
 All joints are fitted together, one least-squares problem, by robodyn's
-Levenberg–Marquardt with the exact Jacobian (:mod:`.neural`); each joint's residual is
+Levenberg–Marquardt with the exact Jacobian (:mod:`.physical_networks`); each joint's residual is
 divided by the RMS of its target over the training data.
 """
 
@@ -32,33 +32,11 @@ from ..lm import LMSettings
 from ..signals.filtering import NO_FILTER, FilterSettings
 from .episodes import EpisodeSignals
 from .mlp import MLP, joint_features
-from .neural import Layout, NeuralModel
+from .network_scales import INITIAL_D, INITIAL_OUTPUT_SCALE, fit_common_scales
+from .physical_networks import Layout, NeuralModel
 from .spd import CholeskyField, quadratic_cotangent
 
 __all__ = ["PDIIM", "PDNIIM"]
-
-#: Initial D̃ = softplus(θ_D) (relative to σ²) and the initial output weights' scale.
-INITIAL_D = 0.1
-INITIAL_OUTPUT_SCALE = 0.1
-
-
-def _rms(a: np.ndarray) -> np.ndarray:
-    r = np.sqrt(np.mean(a * a, axis=0))
-    return np.where(np.isfinite(r) & (r > 0), r, 1.0)
-
-
-def fit_common_scales(s: EpisodeSignals) -> dict[str, np.ndarray]:
-    """Scales of the training signals, per joint: the RMS of τ and γ, an inertia scale
-    σ = √(RMS(τ − mean τ) / RMS γ) kg·m²^½, the largest |q̇| and the q range."""
-    tau, gamma = _rms(s.tau), _rms(s.gamma)
-    sigma = np.sqrt(_rms(s.tau - s.tau.mean(axis=0)) / gamma)
-    qd = np.abs(s.qd).max(axis=0)
-    both = np.vstack([s.q, s.q_prev])
-    lo, hi = both.min(axis=0), both.max(axis=0)
-    half = (hi - lo) / 2
-    return {"tau": tau, "gamma": gamma, "sigma": sigma, "qd": np.where(qd > 0, qd, 1.0),
-            "q_offset": (hi + lo) / 2, "q_scale": np.where(half > 0, half, 1.0)}
-
 
 class _CholeskyModel(NeuralModel):
     """Shared code of PDNIIM and PDIIM. Parameters
@@ -89,7 +67,7 @@ class _CholeskyModel(NeuralModel):
         model errs by ~1 % of the torque on the PUMA excitations (``docs/paper.md``, finding 4).
     filter : FilterSettings
         Filter of q and τ before the differences, in the fit and the predictions (default
-        none; :mod:`robodyn.signals.filtering`, :mod:`.neural`).
+        none; :mod:`robodyn.signals.filtering`, :mod:`.physical_networks`).
     progress : bool, optional
         A progress bar over the epochs; default only on a terminal.
     """

@@ -3,7 +3,7 @@
 Units: cut-offs in Hz, windows in samples (:mod:`robodyn.signals.filtering`).
 
 A kind that filters its signals (:class:`~robodyn.models.rigid_body.RigidBody`, the
-physically structured kinds of :mod:`.neural`) takes ``filter=FilterSettings(...)``
+physically structured kinds of :mod:`.physical_networks`) takes ``filter=FilterSettings(...)``
 (default ``FilterSettings()``: no filter, the signals of :mod:`robodyn.signals.discretisation`
 exactly). A model file stores it as ``{"FilterSettings": {...}}`` (the settings as given,
 cut-off ``None`` where defaulted: the default depends only on Tp, which the file keeps),

@@ -54,7 +54,7 @@ from .base import IdentifiedModel, check_lm_params, finite_positive, is_int, lm_
 from .episodes import as_episodes, episode_signals
 from .hybrid_files import HybridFiles
 from .mlp import ACTIVATIONS, MLP
-from .neural import DEFAULT_EPOCHS, DEFAULT_MAX_FAIL, MAX_PARAMS, check_widths
+from .physical_networks import DEFAULT_EPOCHS, DEFAULT_MAX_FAIL, MAX_PARAMS, check_widths
 from .residual import (INPUTS, JointResidualProblem, ResidualProblem, features, input_scaling, joint_residual,
                        residual, scaled_inputs)
 from .rigid_body import RigidBody

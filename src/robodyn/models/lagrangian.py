@@ -45,10 +45,10 @@ from ..defaults import (DISCRETISATION, LAGRANGIAN_FRICTION_LAW, LAGRANGIAN_TARG
 from ..errors import SettingsError
 from ..lm import LMSettings
 from ..signals.filtering import NO_FILTER, FilterSettings
-from .cholesky import INITIAL_D, INITIAL_OUTPUT_SCALE, fit_common_scales
 from .episodes import EpisodeSignals
 from .mlp import MLP, joint_features
-from .neural import Layout, NeuralModel
+from .network_scales import INITIAL_D, INITIAL_OUTPUT_SCALE, fit_common_scales
+from .physical_networks import Layout, NeuralModel
 from .spd import (CholeskyField, christoffel_matrix, coriolis_cotangents, coriolis_torque, inertia_derivative,
                   quadratic_cotangent, softplus)
 
@@ -100,7 +100,7 @@ class Lagrangian(NeuralModel):
         model errs by ~1 % of the torque on the PUMA excitations (``docs/paper.md``, finding 4).
     filter : FilterSettings
         Filter of q and τ before the differences, in the fit and the predictions (default
-        none; :mod:`robodyn.signals.filtering`, :mod:`.neural`).
+        none; :mod:`robodyn.signals.filtering`, :mod:`.physical_networks`).
     progress : bool, optional
     """
 

@@ -14,8 +14,8 @@ from .base import IdentifiedModel
 from .cholesky import PDIIM, PDNIIM
 from .hybrid import Hybrid
 from .lagrangian import Lagrangian
+from .paper_networks import IIM, NIIM
 from .rigid_body import RigidBody
-from .structured import IIM, NIIM
 
 __all__ = ["CLI_NAMES", "MODEL_KINDS", "load_model", "model_class"]
 

@@ -53,7 +53,7 @@ Episodes. A :class:`~robodyn.data.Dataset` is one episode; a list of them is fil
 episode by episode and the rows concatenated, never filtered across a boundary.
 
 Models. ``filter=`` of :class:`~robodyn.models.rigid_body.RigidBody` and of the physically
-structured kinds (:mod:`robodyn.models.neural`) runs these filters in the fit and in the
+structured kinds (:mod:`robodyn.models.physical_networks`) runs these filters in the fit and in the
 models' own predictions; the text form :meth:`FilterSettings.parse` (``"butterworth:8"``)
 is the command line's.
 """
