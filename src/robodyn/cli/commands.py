@@ -415,8 +415,9 @@ def _cmd_evaluate(args) -> None:
                                        ("--plot", args.plot)) if on]
         if asked:
             raise SettingsError(f"{args.data[:80]}: the data join {len(data.episode_starts)} episodes, and "
-                                f"{', '.join(asked)} follow one record; fix: evaluate one record (a single "
-                                "'simulate' run or log) for them, or drop them")
+                                f"{', '.join(asked)} follow one record; fix: evaluate one record for them (a "
+                                "single 'simulate' run, or one part of a log: --window START:END), or drop them "
+                                "(predict --torque --plot draws a log's torque across its episodes)")
     reason = ""
     if robot is None:
         robot, reason = oracle_robot(data.meta, base_dir=Path(args.data).parent)
