@@ -277,6 +277,12 @@ def test_torque_at_stamps_is_linear_between_the_grids_samples_and_nan_beside_an_
     inner = (kept > 10.01) & (kept < 10.04)
     np.testing.assert_allclose(out[inner], np.column_stack([2.0 * kept - 1.0, -kept])[inner], rtol=1e-12)
     assert np.isnan(out[~inner]).all()  # at or beside an edge sample
+    # the same on a clock counting from 1.7e9 s (a ROS 2 bag's Unix time): still interpolated
+    start = 1.7e9
+    kept_far, out_far = at_stamps(start + (t - 10.0), values, start + (stamps - 10.0))
+    np.testing.assert_allclose(kept_far - start, kept - 10.0, atol=1e-6)
+    np.testing.assert_allclose(out_far[inner], out[inner], rtol=1e-6)
+    assert np.isnan(out_far[~inner]).all()
 
 
 def _trained_on_a_jittery_log(tmp_path: Path, capsys) -> list:

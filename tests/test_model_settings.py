@@ -192,7 +192,7 @@ def test_get_and_set_params_follow_scikit_learn(planar_train):
     assert not any("__" in key for key in hybrid.get_params(deep=False))
     hybrid.set_params(rigid_body__weighting="wls", hidden=(4,))
     assert hybrid.rigid_body.weighting == "wls" and hybrid.hidden == (4,)
-    with pytest.raises(SettingsError, match="no setting 'hidden__x'"):
+    with pytest.raises(SettingsError, match="'hidden__x' sets a setting of hidden, which is not an estimator"):
         hybrid.set_params(hidden__x=1)
     # what __init__ derives follows: a Robot given stays the one the fit uses
     model = rd.RigidBody(robot=robot, discretisation="zoh").set_params(weighting="wls")

@@ -109,8 +109,22 @@ def test_the_exported_urdf_names_the_smooth_law(logs, tmp_path):
     from robodyn.export.urdf_export import export_urdf
 
     smooth = RigidBody(robot="planar2", discretisation="zoh", coulomb_column="smooth").fit(logs[0])
-    export_urdf(smooth, None, tmp_path / "smooth.urdf")
+    report = export_urdf(smooth, None, tmp_path / "smooth.urdf")
     assert f"friction x tanh(qd / {SMOOTH_VELOCITY:g} rad/s)" in (tmp_path / "smooth.urdf").read_text()
+    assert "a robot loaded from the URDF applies friction x sign(qd)" in report.summary()
     sign = RigidBody(robot="planar2", discretisation="zoh", coulomb_column="sign").fit(logs[0])
-    export_urdf(sign, None, tmp_path / "sign.urdf")
-    assert "tanh" not in (tmp_path / "sign.urdf").read_text()
+    report = export_urdf(sign, None, tmp_path / "sign.urdf")
+    assert "tanh" not in (tmp_path / "sign.urdf").read_text() and "tanh" not in report.summary()
+
+
+def test_a_measured_velocity_enters_the_columns_as_it_is():
+    # "paper"'s own velocity is the backward difference, which the columns move to t(k) by
+    # Tp/2 γ; a measured velocity is q̇(k) already and must not be moved
+    from robodyn.signals.friction import coulomb_columns
+
+    qd = np.array([[0.004, -0.02], [0.0, 0.01]])
+    gamma = np.array([[10.0, -5.0], [3.0, 0.0]])
+    measured, _ = coulomb_columns(qd, gamma, 1e-3, "paper", "smooth", measured=True)
+    np.testing.assert_allclose(measured, np.tanh(qd / SMOOTH_VELOCITY), rtol=1e-15)
+    backward, _ = coulomb_columns(qd, gamma, 1e-3, "paper", "smooth")
+    np.testing.assert_allclose(backward, np.tanh((qd + 0.5e-3 * gamma) / SMOOTH_VELOCITY), rtol=1e-15)

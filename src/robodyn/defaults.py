@@ -66,11 +66,11 @@ RIGID_BODY_EFFORT_GAIN = True
 #: when the training data are a measured log (a file read through ``--columns``, a Parquet
 #: file, a ROS 2 bag) and the option is not given. Measured q and τ carry noise that the
 #: second difference amplifies by 4/Tp² (a 7-joint arm's log at 1 kHz: held-out torque error
-#: 21–113 % per joint without the filter, 2–19 % with it); joints stand still for seconds, where
-#: the sign of a noise-sized velocity would flip the Coulomb torque (the TIAGo log's arm_1:
-#: 54 % held out with the window column, 34 % with the smooth one); friction differs with the
-#: direction (the offset while moving); the noise differs between joints (weighted least
-#: squares). robodyn's own datasets (simulations, exact to the integration error) keep the
+#: 23–108 % per joint with none of the recipe, 2.1–21 % with it); joints stand still for
+#: seconds, where the sign of a noise-sized velocity would flip the Coulomb torque (the TIAGo
+#: log's arm_1: 55.9 % held out with the window column, 37.4 % with the smooth one); efforts
+#: carry a constant bias per joint (the offset); the noise differs between joints (weighted
+#: least squares). robodyn's own datasets (simulations, exact to the integration error) keep the
 #: plain settings above. Measured in docs/real_robots.md.
 LOG_RECIPE = {"filter": "butterworth", "coulomb_column": "smooth", "weighting": "wls", "offset": True}
 

@@ -189,10 +189,10 @@ def build_parser() -> argparse.ArgumentParser:
                             f"{defaults.LOG_RECIPE['coulomb_column']} for a measured log, "
                             f"{defaults.RIGID_BODY_COULOMB_COLUMN} for robodyn's own datasets)")
     train.add_argument("--filter", default=None, metavar="FILTER",
-                       help="rigid-body, pd-niim, pd-iim, lagrangian: zero-phase low-pass filter of q and tau "
+                       help="rigid-body, hybrid, pd-niim, pd-iim, lagrangian: zero-phase low-pass filter of q and tau "
                             "before the differences: none, butterworth[:CUTOFF_HZ], savgol[:CUTOFF_HZ] (default cut-off "
-                            "min(10 Hz, 0.4 x Nyquist)); default butterworth for a measured log (the real-log "
-                            "recipe), none for robodyn's own datasets; recorded in the model file")
+                            "min(10 Hz, 0.4 x Nyquist)); default for rigid-body and hybrid butterworth on a measured "
+                            "log (the real-log recipe), else none; recorded in the model file")
     train.add_argument("--discretisation", choices=["paper", "zoh"], default=None,
                        help=defaults.discretisation_help())
     add_log_options(train)
@@ -237,8 +237,9 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--beyond-seeds", type=_integer(1, MAX_SEEDS), default=None,
                      help="count of training seeds of the networks in the second part (default 3)")
     rep.add_argument("--scheduler", metavar="ADDRESS", default=None,
-                     help="a Dask scheduler (tcp://host:8786; needs robodyn[cluster]): the simulations and fits "
-                          "run on its workers, with the same results (default: this machine's processes)")
+                     help="a Dask scheduler (tcp://host:8786; needs robodyn[cluster]): the simulations, fits and "
+                          "figures run on its workers, with the same results; they write into --out, which must be "
+                          "on a filesystem they share (default: this machine's processes)")
     add_sweep_parser(sub)
     return parser
 
@@ -471,18 +472,15 @@ def _cmd_export(args) -> None:
 
 
 def _cmd_reproduce(args) -> None:
-    from ..parallel import cli_n_jobs
-    from ..reproduction.reproduce import ReproductionSettings, reproduce
-
+    from ..parallel import cli_n_jobs, on_scheduler
     from ..reproduction.beyond import BeyondSettings
+    from ..reproduction.reproduce import ReproductionSettings, reproduce
 
     if args.no_beyond and args.beyond_seeds is not None:
         raise SettingsError("--beyond-seeds sets the second part, and --no-beyond skips it; fix: drop one of them")
     seeds = {} if args.beyond_seeds is None else {"seeds": args.beyond_seeds}
     beyond = None if args.no_beyond else BeyondSettings(epochs=args.epochs, **seeds)
     settings = ReproductionSettings(seeds=args.seeds, epochs=args.epochs, controller=args.controller, beyond=beyond)
-    from ..parallel import on_scheduler
-
     with on_scheduler(args.scheduler):  # with one, every worker thread of the cluster
         outcome = reproduce(settings, args.out, n_jobs=cli_n_jobs() if args.scheduler is None else -1)
     print(outcome["table"])

@@ -154,14 +154,15 @@ def load_data(path: str, args, *, model=None, window: str | None = None):
     from ..logs import load_log
 
     resample = _resample(args.resample)
-    if model is not None and resample == "auto":
-        resample = float(model.Tp_)  # the model's grid: what "auto" is for
     grid = None if model is None else float(model.Tp_)
     options = {**_read_options(path, args, model), "max_gap": args.max_gap}
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         try:
-            episodes = load_log(path, resample=resample, **options)
+            if model is not None and resample == "auto":  # the model's grid: what "auto" is for
+                episodes = _load_on_grid(load_log, path, grid, options)[0]
+            else:
+                episodes = load_log(path, resample=resample, **options)
         except DataError as exc:
             if resample is not None or "resample" not in str(exc):
                 raise

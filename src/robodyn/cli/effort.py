@@ -28,9 +28,9 @@ def add_effort_options(train: argparse.ArgumentParser) -> None:
     """``--offset``, ``--effort-scale`` and ``--no-effort-gain`` of ``robodyn train``."""
     offset = train.add_mutually_exclusive_group()
     offset.add_argument("--offset", action="store_const", const=True, default=None,
-                        help="rigid-body: a constant torque offset per joint while it moves (N.m; with the "
-                             "Coulomb column, friction that differs with the direction); the default for a "
-                             "measured log")
+                        help="rigid-body: a constant torque offset per joint, at rest too (N.m: a sensor's bias, "
+                             "friction levels that differ with the direction beside the Coulomb column); the "
+                             "default for a measured log")
     offset.add_argument("--no-offset", dest="offset", action="store_const", const=False,
                         help="rigid-body: no torque offset (the default for robodyn's own datasets)")
     train.add_argument("--effort-scale", type=scales, default=None, metavar="S1,S2,...",

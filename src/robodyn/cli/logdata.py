@@ -59,24 +59,29 @@ def finish(episodes: list, args, window: str | None, model=None):
         if not target > 0:
             raise SettingsError(f"--Tp {target!r} is not a positive step in s; fix: e.g. --Tp 0.01")
         factor = target_factor(episodes[0].Tp, target)
+    asked = f"--decimate {factor}" if target is None else f"--Tp {target:g}"
     if factor is None and model is not None:
         factor = _model_factor(episodes[0].Tp, float(model.Tp_))
+        asked = f"the model's Tp ({float(model.Tp_):g} s, {factor} x the data's)"
     if factor is not None and factor != 1:
         before = episodes[0].Tp
         episodes = [decimate(e, factor) for e in episodes if e.N >= 3 * max(factor, 1)]
         if not episodes:
-            raise SettingsError(f"--decimate {factor}: no episode has {3 * factor} samples; fix: decimate less")
+            raise SettingsError(f"{asked}: no episode has {3 * factor} samples; fix: decimate less, or give "
+                                "longer data")
         print(f"decimated by {factor}: Tp {before:g} s -> {episodes[0].Tp:g} s (zero-phase low-pass at "
               f"{episodes[0].meta['decimation']['cutoff_hz']:.3g} Hz first)")
     return join_episodes(episodes)
 
 
 def _model_factor(Tp: float, model_Tp: float) -> int | None:
-    """K where ``model_Tp`` = K ``Tp`` (K >= 2 whole, to 1 %), else None (the model's check
-    of the data's Tp then speaks)."""
+    """K where ``model_Tp`` = K ``Tp`` (K >= 2 whole, to the models' own Tp tolerance), else
+    None (the model's check of the data's Tp then speaks)."""
+    from ..models.base import TP_RTOL
+
     ratio = model_Tp / Tp
     K = round(ratio)
-    return K if K >= 2 and abs(ratio - K) <= 0.01 * K else None
+    return K if K >= 2 and abs(ratio - K) <= TP_RTOL * K else None
 
 
 def _offset(episode) -> float:

@@ -128,7 +128,8 @@ def at_stamps(t: np.ndarray, values: np.ndarray, stamps: np.ndarray) -> tuple[np
     """``values`` (N, n) on the increasing grid ``t`` (N,) at the ``stamps`` inside
     [t[0], t[-1]] (s): linear between the two grid samples around each, ``nan`` where either
     is ``nan``; a stamp on a grid sample takes that sample. Returns (stamps kept, (M, n))."""
-    span = 1e-9 * max(1.0, abs(float(t[-1])))
+    # "on a grid sample": within a thousandth of a step (a log's clock may count from 1.7e9 s)
+    span = 1e-3 * float(np.median(np.diff(t))) if len(t) > 1 else 0.0
     kept = stamps[(stamps >= t[0] - span) & (stamps <= t[-1] + span)]
     right = np.clip(np.searchsorted(t, kept), 1, len(t) - 1)
     left = right - 1
@@ -165,10 +166,11 @@ def predict_torque_command(args: Any, model: Any, data: Any) -> None:
     holds, and the figure of the torque against the measured effort."""
     from .data import log_samples
 
-    resampled = data.meta.get("resampling", {}).get("resampled") or data.meta.get("decimation")
+    resampling = data.meta.get("resampling")
+    resampled = (isinstance(resampling, dict) and resampling.get("resampled")) or data.meta.get("decimation")
     raw = log_samples(args.data, args, model) if resampled else None
     rows = write_torque_predictions(args.out, model, data, None if raw is None else raw[0])
-    where = (f"the log's own stamps (interpolated from the model's grid, Tp = {data.Tp:g} s)" if resampled
+    where = (f"the log's own stamps (interpolated from the model's grid, Tp = {data.Tp:g} s)" if raw is not None
              else f"{data.N} samples")
     print(f"wrote {args.out}: the model's torque at {where}, {rows} rows predicted (nan at the first and last "
           "sample of each episode), in the log's effort units (the model's effort gain x N·m)")
@@ -186,10 +188,11 @@ def _plot_torque(args: Any, model: Any, data: Any, raw) -> None:
     else:
         stamps, efforts = raw
         t, tau_hat = at_stamps(t, tau_hat, stamps)
-        tau = efforts[np.searchsorted(stamps, t).clip(0, len(stamps) - 1)]
+        tau = efforts[(np.searchsorted(stamps, t, side="right") - 1).clip(0, len(stamps) - 1)]  # a stamp's last row
     joints = list(data.effort_joints)
     names = [_names(model, data.n)[j] for j in joints]
-    gains = np.asarray(getattr(model, "effort_gain_", np.ones(data.n)), dtype=float)
+    rigid = getattr(model, "rigid_body_", model)  # a hybrid's gains are its rigid part's
+    gains = np.asarray(getattr(rigid, "effort_gain_", np.ones(data.n)), dtype=float)
     unit = "N·m" if np.all(gains == 1.0) else "effort units"
     relative = plot_torque(t, tau_hat[:, joints], tau[:, joints], names, args.plot,
                            title=f"{getattr(model, 'kind', 'model')} on {str(args.data)[-60:]}", unit=unit)

@@ -46,14 +46,14 @@ def log_recipe(args, is_log: bool) -> tuple[dict, str | None]:
             continue
         if name == "offset" and args.model != "rigid-body":
             continue  # the hybrid model's residual network takes what an offset would
-        if name in ("coulomb_column", "weighting", "offset") and getattr(args, "no_friction", False):
-            continue
+        if name == "coulomb_column" and getattr(args, "no_friction", False):
+            continue  # no friction columns to shape
         chosen[name] = value
     if not chosen:
         return {}, None
     said = ", ".join(_described(name, value) for name, value in chosen.items())
     undo = ", ".join(_UNDO[name][1] for name in chosen)
-    return chosen, (f"robodyn: note: {args.data} is a measured log: the real-log recipe sets {said} "
+    return chosen, (f"robodyn: note: {str(args.data)[:80]} is a measured log: the real-log recipe sets {said} "
                     f"(docs/real_robots.md); to change one: {undo}")
 
 

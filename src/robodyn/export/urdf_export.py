@@ -69,6 +69,7 @@ class ExportReport:
     gravity: float
     joints: tuple[str, ...] | None = None
     locked: dict[str, float] | None = None
+    coulomb_column: str = "sign"
 
     @property
     def armature(self) -> NDArray[np.float64] | None:
@@ -109,6 +110,11 @@ class ExportReport:
             values = ", ".join(f"{a:.6g}" for a in self.armature)
             text += (f"\narmature per joint, kg·m² (also in the file's comments): [{values}]; load with "
                      f"robodyn.robots.from_urdf({str(self.path)!r}, motor_inertia=[{values}], friction=True)")
+        if self.coulomb_column == "smooth":
+            from ..signals.friction import SMOOTH_VELOCITY
+
+            text += (f"\nnote: the model's Coulomb friction is friction x tanh(qd / {SMOOTH_VELOCITY:g} rad/s); "
+                     "a robot loaded from the URDF applies friction x sign(qd)")
         return text
 
 
@@ -369,4 +375,5 @@ def export_urdf(model: Any, urdf_in: str | os.PathLike[str] | None, out_path: st
     settings = robot.describe() if hasattr(robot, "describe") else {}
     kept = settings.get("joints")
     return ExportReport(path=out, source=source, parameters=params, links=links, cleared=cleared, gravity=gravity,
-                        joints=None if kept is None else tuple(kept), locked=settings.get("locked"))
+                        joints=None if kept is None else tuple(kept), locked=settings.get("locked"),
+                        coulomb_column=getattr(model, "coulomb_column", "sign"))

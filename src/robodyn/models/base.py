@@ -105,9 +105,12 @@ class IdentifiedModel:
         direct, nested = {}, {}
         for key, value in params.items():
             name, inner, rest = key.partition("__")
-            if name not in known or (inner and not isinstance(getattr(self, name), IdentifiedModel)):
+            if name not in known:
                 raise SettingsError(f"<settings>: {type(self).__name__} has no setting {key!r}; "
                                     f"fix: use one of {', '.join(known)}")
+            if inner and not isinstance(getattr(self, name), IdentifiedModel):
+                raise SettingsError(f"<settings>: {key!r} sets a setting of {name}, which is not an estimator "
+                                    f"here; fix: pass {name}=<an estimator> first, or set {name} itself")
             if inner:
                 nested.setdefault(name, {})[rest] = value
             else:

@@ -58,8 +58,6 @@ MAX_PARAMS = 8000
 MAX_TRAINING_BYTES = 4 * 2**30
 
 
-
-
 def check_widths(name: str, value: Any) -> None:
     """SettingsError unless ``value`` is a non-empty tuple of widths 1 … MAX_WIDTH."""
     if (not isinstance(value, (tuple, list)) or not value

@@ -52,7 +52,8 @@ def episode_columns(episode: Dataset, Tp: float, d: str, column: str, settings: 
     columns through the same filter, (N−2, n) each. Where the episode has a measured
     velocity (``Dataset.qd``) it is q̇(k), in the regressor and in the friction columns."""
     q, qd, gamma, tau_in = filtered_signals(episode, settings, d, measured_velocity=True)
-    return (q, qd, gamma, tau_in) + coulomb_columns(qd, gamma, Tp, d, column, settings)
+    return (q, qd, gamma, tau_in) + coulomb_columns(qd, gamma, Tp, d, column, settings,
+                                                    measured=episode.qd is not None)
 
 
 def predict_gamma_columns(model: Any, q_k: np.ndarray, backward: np.ndarray, tau_in: np.ndarray,

@@ -218,7 +218,9 @@ def _run(settings: ReproductionSettings, out: Path, progress: bool | None, n_job
 
     def fit_and_score(task: tuple) -> tuple:
         cls, seed = task
-        model = cls(hidden=settings.hidden, epochs=settings.epochs, seed=seed, progress=False)
+        # one process a fit: the fits themselves run side by side (here, or on a cluster's
+        # workers, where a fit must not spread again); results do not depend on it
+        model = cls(hidden=settings.hidden, epochs=settings.epochs, seed=seed, progress=False, n_jobs=1)
         model.fit(data["train"])
         runs = {}
         for split in SPLITS:

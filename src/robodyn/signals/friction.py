@@ -10,7 +10,7 @@ value at t(k): where the velocity reverses inside the window, ``sign(q̇(k))`` i
 mean lies in between (on the PUMA 560 log of ``docs/noise.md`` the true model misses by
 8 % of joint 1's torque with ``sign(q̇(k))``, ≈ 4 % with the mean).
 
-Two Coulomb columns (``coulomb_column`` of :class:`~robodyn.models.rigid_body.RigidBody`):
+Three Coulomb columns (``coulomb_column`` of :class:`~robodyn.models.rigid_body.RigidBody`):
 
 - ``"sign"``: sign(q̇(k)) of the discretisation's velocity, and |sign(q̇(k))| for the
   offset column;
@@ -24,7 +24,8 @@ Two Coulomb columns (``coulomb_column`` of :class:`~robodyn.models.rigid_body.Ri
   joint at rest is measurement noise, whose sign flips the ±fc of the other two columns from
   sample to sample (on the TIAGo log of ``docs/real_robots.md``, whose last 12 s stand
   still, those flips were most of the held-out error); where it moves (|v| ≫ v_s) it is sign.
-  With the offset column (``offset=True``) the law is asymmetric: fc⁺ for q̇ > 0, fc⁻ below.
+  With the Coulomb offset column (``coulomb_offset=True``: |tanh(v / v_s)|) the law is
+  asymmetric: fc⁺ for q̇ > 0, fc⁻ below.
 
 All three stay linear in the parameters (the column is data, the coefficient is fitted). With a
 filter (:mod:`robodyn.signals.filtering`), which runs over q and τ before the differences, both
@@ -172,7 +173,7 @@ def _filtered(x: NDArray[np.float64], Tp: float, settings: FilterSettings | None
 
 
 def coulomb_columns(qd: NDArray[np.float64], gamma: NDArray[np.float64], Tp: float, discretisation: str,
-                    column: str, settings: FilterSettings | None = None
+                    column: str, settings: FilterSettings | None = None, *, measured: bool = False
                     ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """The Coulomb and offset columns of one episode's samples (see the module).
 
@@ -187,20 +188,23 @@ def coulomb_columns(qd: NDArray[np.float64], gamma: NDArray[np.float64], Tp: flo
     column : {"sign", "window", "smooth"}
     settings : FilterSettings, optional
         The filter of the signals; the columns pass through it too.
+    measured : bool
+        ``qd`` is a measured velocity, q̇ at t(k) itself for either discretisation (not
+        "paper"'s backward difference, which :func:`centre_velocity` moves to t(k)).
 
     Returns
     -------
     coulomb, offset : ndarray, shape (K, n)
         Dimensionless.
     """
+    v = qd if measured else centre_velocity(qd, gamma, Tp, discretisation)
     if column == "sign":
         c = np.sign(qd)
         off = np.abs(c)
     elif column == "smooth":
-        c = np.tanh(centre_velocity(qd, gamma, Tp, discretisation) / SMOOTH_VELOCITY)
+        c = np.tanh(v / SMOOTH_VELOCITY)
         off = np.abs(c)
     else:
-        v = centre_velocity(qd, gamma, Tp, discretisation)
         c = window_sign(v, gamma, Tp)
         off = ((v != 0.0) | (gamma != 0.0)).astype(float)
     return _filtered(c, Tp, settings), _filtered(off, Tp, settings)
@@ -212,7 +216,8 @@ def friction_torque(friction: Callable[[NDArray[np.float64]], NDArray[np.float64
     """A friction law along one episode's samples as a model with ``column`` sees it, N·m.
 
     ``friction(q̇)`` (e.g. ``robot.friction``, elementwise per joint) at the
-    discretisation's velocity for ``"sign"``, its :func:`window_mean` for ``"window"``;
+    discretisation's velocity for ``"sign"``, at the velocity at t(k) for ``"smooth"``, its
+    :func:`window_mean` for ``"window"``;
     then through the filter, as :func:`coulomb_columns`. Arguments as there; (K, n).
     """
     if column == "sign":
