@@ -332,3 +332,16 @@ def test_predict_torque_plots_the_torque_against_the_measured_effort(tmp_path, c
     # the errors the figure shows are those of the file against the log's own efforts
     shown = [float(v) for v in re.findall(r"([\d.]+) %", out.split("wrote " + str(tmp_path / "f.png"))[1])]
     np.testing.assert_allclose(shown, _torque_error_at_stamps(tmp_path)[3], rtol=2e-3)  # printed to 3 digits
+
+
+def test_the_acceleration_from_the_measured_velocity_is_an_option_of_the_rigid_body_kinds(tiago, capsys):
+    folder, urdf = tiago
+    code, _, err = run(capsys, "train", "--model", "rigid-body", "--robot", urdf, "--data", TIAGO, "--columns",
+                       COLUMNS, "--joints", JOINTS, "--effort-joints", EFFORTS, "--no-consistent",
+                       "--acceleration", "velocity", "--out", folder / "v.npz")
+    assert code == 0, err
+    assert rd.load_model(folder / "v.npz").acceleration == "velocity"  # kept in the model file
+    code, _, err = run(capsys, "train", "--model", "niim", "--data", TIAGO, "--columns", COLUMNS,
+                       "--acceleration", "velocity", "--out", folder / "n.npz")
+    assert code == 2 and "--acceleration" in err and err.count("\n") == 1, err
+    assert not (folder / "n.npz").exists()

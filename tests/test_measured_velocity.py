@@ -20,6 +20,7 @@ import robodyn as rd
 from conftest import PLANAR_PARAMS
 from robodyn.control import ComputedTorque
 from robodyn.data import Dataset
+from robodyn.errors import SettingsError
 from robodyn.identification import paper_box
 from robodyn.models.rigid_body import RigidBody
 from test_rigid_body import PLANAR_BOX, random_fourier, smooth
@@ -83,3 +84,48 @@ def test_friction_is_identified_better_from_the_measured_velocity(friction_log):
                          for key, value in true.items()}
     for key in true:  # every coefficient of every joint is nearer the plant's
         assert np.all(errors["measured"][key] < errors["differenced"][key]), (key, errors)
+
+
+def _encoder_log(seed: int, counts: int = 2**12) -> tuple[Dataset, np.ndarray]:
+    """The planar arm along a smooth motion at 1 kHz, its q read by an encoder of ``counts``
+    per turn, its velocity measured exactly; and the exact torque (N·m)."""
+    robot = rd.robots.planar2(**PLANAR_PARAMS)
+    t = np.arange(4000) * 1e-3
+    w = 2 * np.pi * np.array([0.6, 0.9]) * (1 + 0.1 * seed)
+    q = np.column_stack([0.8 * np.sin(w[0] * t), 0.6 * np.sin(w[1] * t + 0.3)])
+    qd = np.column_stack([0.8 * w[0] * np.cos(w[0] * t), 0.6 * w[1] * np.cos(w[1] * t + 0.3)])
+    qdd = np.column_stack([-0.8 * w[0] ** 2 * np.sin(w[0] * t), -0.6 * w[1] ** 2 * np.sin(w[1] * t + 0.3)])
+    tau = robot.inverse_dynamics(q, qd, qdd)
+    step = 2 * np.pi / counts
+    return Dataset(t, np.round(q / step) * step, tau, {}, qd), tau
+
+
+def test_the_acceleration_from_a_measured_velocity_is_its_central_difference():
+    from robodyn.signals.filtering import filtered_signals
+
+    data, _ = _encoder_log(0)
+    _, _, gamma, _ = filtered_signals(data, None, "zoh", measured_velocity=True, acceleration="velocity")
+    np.testing.assert_allclose(gamma, (data.qd[2:] - data.qd[:-2]) / (2 * data.Tp), rtol=1e-15)
+    _, _, from_q, _ = filtered_signals(data, None, "zoh", measured_velocity=True)
+    np.testing.assert_allclose(from_q, data.gamma(), rtol=1e-15)  # the default stays the positions'
+    with pytest.raises(SettingsError, match="acceleration must be one of"):
+        filtered_signals(data, None, "zoh", measured_velocity=True, acceleration="speed")
+
+
+def test_a_velocity_sensor_beats_an_encoders_second_difference():
+    # a 12-bit encoder at 1 kHz: its second difference is noise of (2π/4096)/Tp² ≈ 1500 rad/s²
+    # against accelerations of a few rad/s², where the measured velocity, differenced once, is
+    # exact to O(Tp²); both through the same 10 Hz filter (measured: the true torque's error
+    # 2.3 / 1.1 % from the positions, 0.10 / 0.07 % from the velocity)
+    from robodyn.signals.filtering import FilterSettings
+
+    train, _ = _encoder_log(0)
+    held, exact = _encoder_log(1)
+    errors = {}
+    for source in ("position", "velocity"):
+        model = RigidBody(robot=rd.robots.planar2(**PLANAR_PARAMS), discretisation="zoh", viscous=False, coulomb=False,
+                          filter=FilterSettings("butterworth"), acceleration=source).fit(train)
+        tau_hat = model.predict_torque(held)
+        truth = exact[1:-1]
+        errors[source] = 100 * np.linalg.norm(tau_hat - truth, axis=0) / np.linalg.norm(truth, axis=0)
+    assert np.all(errors["velocity"] < 0.2 * errors["position"]), errors

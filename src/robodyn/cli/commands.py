@@ -188,6 +188,10 @@ def build_parser() -> argparse.ArgumentParser:
                             "tanh(qd/0.01 rad/s) (none for a joint at rest; default "
                             f"{defaults.LOG_RECIPE['coulomb_column']} for a measured log, "
                             f"{defaults.RIGID_BODY_COULOMB_COLUMN} for robodyn's own datasets)")
+    train.add_argument("--acceleration", choices=["position", "velocity"], default=None,
+                       help="rigid-body, hybrid: the acceleration gamma(k) from the (filtered) positions, the "
+                            "discrete model's own (default), or from the measured velocity (a qd column) where "
+                            "the log has one, differenced once instead of q twice")
     train.add_argument("--filter", default=None, metavar="FILTER",
                        help="rigid-body, hybrid, pd-niim, pd-iim, lagrangian: zero-phase low-pass filter of q and tau "
                             "before the differences: none, butterworth[:CUTOFF_HZ], savgol[:CUTOFF_HZ] (default cut-off "
@@ -252,7 +256,7 @@ def build_parser() -> argparse.ArgumentParser:
 _KIND_OPTIONS = {
     "hidden_bias": ("pd-niim", "pd-iim", "lagrangian"), "stride": ("pd-niim", "pd-iim", "lagrangian"),
     "friction_law": ("lagrangian",), "target": ("lagrangian",), "robot": ("rigid-body", "hybrid"),
-    "coulomb_column": ("rigid-body", "hybrid"), "filter": ("rigid-body", "pd-niim", "pd-iim", "lagrangian", "hybrid"),
+    "coulomb_column": ("rigid-body", "hybrid"), "acceleration": ("rigid-body", "hybrid"), "filter": ("rigid-body", "pd-niim", "pd-iim", "lagrangian", "hybrid"),
     "lock": ("rigid-body", "hybrid"), "armature": ("rigid-body", "hybrid"), "viscous": ("rigid-body", "hybrid"),
     "coulomb": ("rigid-body", "hybrid"), "residual_inputs": ("hybrid",),
     "consistent": ("rigid-body",), "prior_weight": ("rigid-body",), "offset": ("rigid-body",),
@@ -295,7 +299,7 @@ def _make_model(args):
         # data are scored (train prints the torque error on them), a least-squares fit has no early stopping
         given = {name: getattr(args, name) for name in ("weighting", "discretisation", "coulomb_column",
                                                         "consistent", "prior_weight", "offset", "effort_scale",
-                                                        "effort_gain")
+                                                        "effort_gain", "acceleration")
                  if getattr(args, name) is not None}
         from .recipe import apply_log_recipe
 

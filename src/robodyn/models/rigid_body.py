@@ -48,7 +48,7 @@ from ..errors import DataError, ModelFileError, RobodynError, SettingsError
 from ..io.named_files import urdf_named_inside
 from ..robots.base import Robot
 from ..signals import discretisation as disc
-from ..signals.filtering import NO_FILTER, FilterSettings, filtered_signals
+from ..signals.filtering import NO_FILTER, FilterSettings, check_acceleration, filtered_signals
 from ..signals.friction import check_coulomb_column
 from .base import TP_RTOL, IdentifiedModel, finite_positive
 from .episodes import as_episodes
@@ -108,6 +108,9 @@ class RigidBody(FilterParam, IdentifiedModel):
     coulomb_column : {"sign", "window", "smooth"}
         The Coulomb column: sign(q̇(k)) (default), its mean over the window of γ(k), or
         tanh(q̇/v_s), none at rest (:mod:`robodyn.signals.friction`).
+    acceleration : {"position", "velocity"}
+        γ(k) from the (filtered) q (default), or from the measured velocity where the data
+        have one (:func:`robodyn.signals.filtering.filtered_signals`).
     min_speed : float
         rad/s; samples where |q̇_j| is below it are left out of joint j's equations, where
         sign(q̇) is unreliable (reversals within a sample, sticking). Default 0: all samples.
@@ -162,7 +165,8 @@ class RigidBody(FilterParam, IdentifiedModel):
                  min_speed: float = 0.0, rcond: float | None = None, chunk_size: int = 20000,
                  progress: bool | None = None, n_jobs: int | None = None, consistent: bool | None = defaults.RIGID_BODY_CONSISTENT,
                  prior_weight: float | None = defaults.RIGID_BODY_PRIOR_WEIGHT, offset: bool = False,
-                 effort_scale: tuple[float, ...] | None = None, effort_gain: bool = defaults.RIGID_BODY_EFFORT_GAIN):
+                 effort_scale: tuple[float, ...] | None = None, effort_gain: bool = defaults.RIGID_BODY_EFFORT_GAIN,
+                 acceleration: str = "position"):
         self._robot_instance = robot if isinstance(robot, Robot) else None
         self.robot = robot.describe() if isinstance(robot, Robot) else robot
         self.armature, self.viscous, self.coulomb, self.coulomb_offset = armature, viscous, coulomb, coulomb_offset
@@ -170,7 +174,7 @@ class RigidBody(FilterParam, IdentifiedModel):
         self.filter, self.coulomb_column = filter, coulomb_column
         self.rcond, self.chunk_size, self.progress, self.n_jobs = rcond, chunk_size, progress, n_jobs
         self.consistent, self.prior_weight = consistent, prior_weight
-        self.offset, self.effort_gain = offset, effort_gain
+        self.offset, self.effort_gain, self.acceleration = offset, effort_gain, acceleration
         self.effort_scale = tuple(effort_scale) if isinstance(effort_scale, (list, np.ndarray)) else effort_scale
 
     # -- settings and the regressor ------------------------------------------------------------
@@ -190,7 +194,7 @@ class RigidBody(FilterParam, IdentifiedModel):
                                 "fix: 'wls' weights each joint by 1/σ² of an OLS fit")
         disc.check_discretisation(self.discretisation)
         self._check_filter()
-        check_coulomb_column(self.coulomb_column)
+        check_coulomb_column(self.coulomb_column), check_acceleration(self.acceleration)
         speed = self.min_speed
         if isinstance(speed, bool) or not isinstance(speed, (int, float)) or not 0 <= speed < np.inf:
             raise SettingsError(f"<settings>: min_speed must be a number >= 0 (rad/s), got {speed!r}")
@@ -258,14 +262,13 @@ class RigidBody(FilterParam, IdentifiedModel):
         return self.filter.kind == "none"
 
     def _chunk(self, qe: np.ndarray, te: np.ndarray, Tp: float) -> tuple[np.ndarray, ...]:
-        """Unfiltered signals and columns of the samples in ``qe``, ``te`` (:func:`chunk_signals`)."""
-        return chunk_signals(qe, te, Tp, self.discretisation, self.coulomb_column)
+        return chunk_signals(qe, te, Tp, self.discretisation, self.coulomb_column)  # unfiltered, qe/te's samples
 
     def _episode(self, episode: Dataset, Tp: float) -> tuple[np.ndarray, ...]:
         """The signals and columns of one episode (:func:`episode_columns`), (N−2, n) each."""
         if self._raw() and episode.qd is None:
             return self._chunk(episode.q, episode.tau, Tp)
-        return episode_columns(episode, Tp, self.discretisation, self.coulomb_column, self.filter)
+        return episode_columns(episode, Tp, self.discretisation, self.coulomb_column, self.filter, self.acceleration)
 
     def _structural_base(self, model):
         """The base columns from seeded random states (see the module docstring)."""

@@ -47,11 +47,12 @@ def chunk_signals(qe: np.ndarray, te: np.ndarray, Tp: float, d: str, column: str
     return (qk, qd, gamma, tau_in) + coulomb_columns(qd, gamma, Tp, d, column)
 
 
-def episode_columns(episode: Dataset, Tp: float, d: str, column: str, settings: FilterSettings):
+def episode_columns(episode: Dataset, Tp: float, d: str, column: str, settings: FilterSettings,
+                    acceleration: str = "position"):
     """:func:`robodyn.signals.filtering.filtered_signals` of one episode and its Coulomb and offset
     columns through the same filter, (N−2, n) each. Where the episode has a measured
     velocity (``Dataset.qd``) it is q̇(k), in the regressor and in the friction columns."""
-    q, qd, gamma, tau_in = filtered_signals(episode, settings, d, measured_velocity=True)
+    q, qd, gamma, tau_in = filtered_signals(episode, settings, d, measured_velocity=True, acceleration=acceleration)
     return (q, qd, gamma, tau_in) + coulomb_columns(qd, gamma, Tp, d, column, settings,
                                                     measured=episode.qd is not None)
 

@@ -73,8 +73,20 @@ from ..errors import SettingsError
 from ..io.meta import get
 from .discretisation import check_discretisation, torque_input, velocity
 
-__all__ = ["FilterSettings", "FILTER_KINDS", "NO_FILTER", "check_filter", "default_cutoff", "filtered_signals",
-           "smooth"]
+__all__ = ["ACCELERATIONS", "FilterSettings", "FILTER_KINDS", "NO_FILTER", "check_acceleration", "check_filter",
+           "default_cutoff", "filtered_signals", "smooth"]
+
+#: Where γ(k) comes from (:func:`filtered_signals`): the positions or a measured velocity.
+ACCELERATIONS = ("position", "velocity")
+
+
+def check_acceleration(value: object) -> str:
+    """``value`` if it names a source of γ (:data:`ACCELERATIONS`); else a one-line SettingsError."""
+    if value not in ACCELERATIONS:
+        raise SettingsError(f"<settings>: acceleration must be one of {list(ACCELERATIONS)}, got {value!r}; "
+                            "fix: 'position' (the second difference of q) or 'velocity' (the difference of a "
+                            "measured q̇)")
+    return str(value)
 
 #: The kinds of filter.
 FILTER_KINDS = ("none", "butterworth", "savgol")
@@ -328,7 +340,17 @@ def _extend(x: np.ndarray, fit: int, pad: int) -> np.ndarray:
     return np.concatenate([before.reshape(pad, *x.shape[1:]), x, after.reshape(pad, *x.shape[1:])])
 
 
-def _one(ds: Dataset, settings: FilterSettings, d: str, measured: bool = False) -> tuple[np.ndarray, ...]:
+def _one(ds: Dataset, settings: FilterSettings, d: str, measured: bool = False,
+         acceleration: str = "position") -> tuple[np.ndarray, ...]:
+    q_k, qd, gamma, tau = _one_from_position(ds, settings, d, measured)
+    if acceleration == "velocity" and measured and ds.qd is not None:
+        s = settings.resolve(ds.Tp, ds.N)
+        v = ds.qd if s.kind == "none" else smooth(ds.qd, ds.Tp, s)
+        gamma = (v[2:] - v[:-2]) / (2.0 * ds.Tp)  # the measured velocity's central difference
+    return q_k, qd, gamma, tau
+
+
+def _one_from_position(ds: Dataset, settings: FilterSettings, d: str, measured: bool) -> tuple[np.ndarray, ...]:
     Tp = ds.Tp
     s = settings.resolve(Tp, ds.N)
     # the measured velocity, through the same filter as q (it is q̇(k) itself, for either discretisation)
@@ -353,8 +375,8 @@ def _one(ds: Dataset, settings: FilterSettings, d: str, measured: bool = False) 
 
 
 def filtered_signals(dataset: Dataset | Sequence[Dataset], settings: FilterSettings | None = None,
-                     discretisation: str = "paper", *, measured_velocity: bool = False
-                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+                     discretisation: str = "paper", *, measured_velocity: bool = False,
+                     acceleration: str = "position") -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """The discrete model's signals for k = 1 … N−2, after filtering (see the module docstring).
 
     Parameters
@@ -368,6 +390,11 @@ def filtered_signals(dataset: Dataset | Sequence[Dataset], settings: FilterSetti
     measured_velocity : bool
         Where a dataset has a measured velocity (``Dataset.qd``), return it (through the
         same filter) as q̇(k) instead of the discretisation's difference of q.
+    acceleration : {"position", "velocity"}
+        γ(k): the second difference of the (filtered) q (default, the discrete model's own),
+        or, with ``measured_velocity`` where a dataset has one, the central difference
+        (q̇(k+1) − q̇(k−1)) / (2 Tp) of the (filtered) measured velocity: one difference of
+        a sensor's velocity instead of two of the positions (:data:`ACCELERATIONS`).
 
     Returns
     -------
@@ -392,9 +419,10 @@ def filtered_signals(dataset: Dataset | Sequence[Dataset], settings: FilterSetti
         raise _bad(f"settings must be a FilterSettings, got {type(settings).__name__}",
                    "pass robodyn.signals.filtering.FilterSettings(kind=...)")
     d = check_discretisation(discretisation)
+    check_acceleration(acceleration)
     if isinstance(dataset, Dataset):
-        return _one(dataset, settings, d, measured_velocity)  # type: ignore[return-value]
-    parts = [_one(ds, settings, d, measured_velocity) for ds in dataset]
+        return _one(dataset, settings, d, measured_velocity, acceleration)  # type: ignore[return-value]
+    parts = [_one(ds, settings, d, measured_velocity, acceleration) for ds in dataset]
     if not parts:
         raise _bad("no episodes given", "pass a Dataset or a non-empty list of them")
     if len({p[0].shape[1] for p in parts}) != 1:
