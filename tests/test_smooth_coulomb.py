@@ -128,3 +128,17 @@ def test_a_measured_velocity_enters_the_columns_as_it_is():
     np.testing.assert_allclose(measured, np.tanh(qd / SMOOTH_VELOCITY), rtol=1e-15)
     backward, _ = coulomb_columns(qd, gamma, 1e-3, "paper", "smooth")
     np.testing.assert_allclose(backward, np.tanh((qd + 0.5e-3 * gamma) / SMOOTH_VELOCITY), rtol=1e-15)
+
+
+def test_a_coulomb_column_or_an_acceleration_not_offered_is_one_line_naming_the_choices():
+    from robodyn.errors import SettingsError
+    from robodyn.signals.filtering import check_acceleration
+    from robodyn.signals.friction import check_coulomb_column
+
+    for check, bad, words in ((check_coulomb_column, "tanh", "coulomb_column must be one of ['sign', 'window', "
+                                                             "'smooth'], got 'tanh'; fix:"),
+                              (check_acceleration, "speed", "acceleration must be one of ['position', 'velocity']")):
+        with pytest.raises(SettingsError) as caught:
+            check(bad)
+        assert words in str(caught.value) and "\n" not in str(caught.value)
+    assert check_coulomb_column("smooth") == "smooth" and check_acceleration("velocity") == "velocity"

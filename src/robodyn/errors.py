@@ -35,6 +35,7 @@ from __future__ import annotations
 from typing import Any
 
 __all__ = [
+    "check_choice",
     "check_fitted",
     "is_fitted",
     "RobodynError",
@@ -101,3 +102,11 @@ class RobotError(RobodynError, ValueError):
 
 class OutputError(RobodynError, OSError):
     """An output path that cannot be written (directory missing or read-only, disk full)."""
+
+
+def check_choice(value: object, choices: tuple[str, ...], name: str, meanings: str) -> str:
+    """``value`` if it is one of ``choices``; else a one-line SettingsError naming ``name``,
+    the choices and, as the fix, what each means (``meanings``)."""
+    if value not in choices:
+        raise SettingsError(f"<settings>: {name} must be one of {list(choices)}, got {value!r}; fix: {meanings}")
+    return str(value)

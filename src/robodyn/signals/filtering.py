@@ -69,7 +69,7 @@ from typing import Any
 import numpy as np
 
 from ..data import Dataset
-from ..errors import SettingsError
+from ..errors import SettingsError, check_choice
 from ..io.meta import get
 from .discretisation import check_discretisation, torque_input, velocity
 
@@ -82,11 +82,9 @@ ACCELERATIONS = ("position", "velocity")
 
 def check_acceleration(value: object) -> str:
     """``value`` if it names a source of γ (:data:`ACCELERATIONS`); else a one-line SettingsError."""
-    if value not in ACCELERATIONS:
-        raise SettingsError(f"<settings>: acceleration must be one of {list(ACCELERATIONS)}, got {value!r}; "
-                            "fix: 'position' (the second difference of q) or 'velocity' (the difference of a "
-                            "measured q̇)")
-    return str(value)
+    return check_choice(value, ACCELERATIONS, "acceleration",
+                        "'position' (the second difference of q) or 'velocity' (the difference of a measured q̇)")
+
 
 #: The kinds of filter.
 FILTER_KINDS = ("none", "butterworth", "savgol")

@@ -43,7 +43,7 @@ from collections.abc import Callable
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..errors import SettingsError
+from ..errors import check_choice
 from .filtering import FilterSettings, smooth
 
 __all__ = ["COULOMB_COLUMNS", "centre_velocity", "check_coulomb_column", "coulomb_columns", "coulomb_law",
@@ -59,11 +59,8 @@ SMOOTH_VELOCITY = 0.01
 
 def check_coulomb_column(value: object) -> str:
     """``value`` if it names a Coulomb column; else a one-line SettingsError."""
-    if value not in COULOMB_COLUMNS:
-        raise SettingsError(f"<settings>: coulomb_column must be one of {list(COULOMB_COLUMNS)}, got {value!r}; "
-                            "fix: 'sign' (sign of q̇(k)), 'window' (its mean over the γ window) or 'smooth' "
-                            "(tanh(q̇/v_s))")
-    return str(value)
+    return check_choice(value, COULOMB_COLUMNS, "coulomb_column",
+                        "'sign' (sign of q̇(k)), 'window' (its mean over the γ window) or 'smooth' (tanh(q̇/v_s))")
 
 
 def coulomb_law(qd: ArrayLike, column: str) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
