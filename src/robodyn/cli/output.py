@@ -142,15 +142,11 @@ def at_stamps(t: np.ndarray, values: np.ndarray, stamps: np.ndarray) -> tuple[np
     return kept, out
 
 
-def write_torque_predictions(path: str, model: Any, data: Any, stamps: np.ndarray | None = None) -> int:
-    """Write ``t,tau_hat1..tau_hatn`` (see the module docstring) atomically, at the log's own
-    ``stamps`` (s, its clock) where given; the rows predicted."""
+def write_torque_predictions(path: str, t: np.ndarray, tau_hat: np.ndarray) -> int:
+    """Write ``t,tau_hat1..tau_hatn`` (see the module docstring) atomically; the rows predicted."""
     from ..io.atomic import atomic_write
 
-    t, tau_hat = torque_predictions(model, data)
-    if stamps is not None:
-        t, tau_hat = at_stamps(t, tau_hat, np.asarray(stamps, dtype=float))
-    header = "t," + ",".join(f"tau_hat{j + 1}" for j in range(data.n))
+    header = "t," + ",".join(f"tau_hat{j + 1}" for j in range(tau_hat.shape[1]))
 
     def write(f) -> None:
         f.write(header + "\n")
@@ -163,31 +159,32 @@ def write_torque_predictions(path: str, model: Any, data: Any, stamps: np.ndarra
 def predict_torque_command(args: Any, model: Any, data: Any) -> None:
     """``robodyn predict --torque [--plot FIG]``: the file, at the log's own stamps where
     ``data`` were resampled or decimated onto the model's grid, the line that says what it
-    holds, and the figure of the torque against the measured effort."""
+    holds, and the figure of the torque against the measured effort (the torque computed once)."""
     from .data import log_samples
 
     resampling = data.meta.get("resampling")
     resampled = (isinstance(resampling, dict) and resampling.get("resampled")) or data.meta.get("decimation")
     raw = log_samples(args.data, args, model) if resampled else None
-    rows = write_torque_predictions(args.out, model, data, None if raw is None else raw[0])
+    t, tau_hat = torque_predictions(model, data)
+    if raw is not None:
+        t, tau_hat = at_stamps(t, tau_hat, raw[0])
+    rows = write_torque_predictions(args.out, t, tau_hat)
     where = (f"the log's own stamps (interpolated from the model's grid, Tp = {data.Tp:g} s)" if raw is not None
              else f"{data.N} samples")
     print(f"wrote {args.out}: the model's torque at {where}, {rows} rows predicted (nan at the first and last "
           "sample of each episode), in the log's effort units (the model's effort gain x N·m)")
     if getattr(args, "plot", None):
-        _plot_torque(args, model, data, raw)
+        _plot_torque(args, model, data, t, tau_hat, raw)
 
 
-def _plot_torque(args: Any, model: Any, data: Any, raw) -> None:
+def _plot_torque(args: Any, model: Any, data: Any, t: np.ndarray, tau_hat: np.ndarray, raw) -> None:
     """The figure of ``predict --torque --plot``: the joints with an effort, at the rows written."""
     from ..reproduction.report_plots import plot_torque
 
-    t, tau_hat = torque_predictions(model, data)
     if raw is None:
         tau = data.tau
     else:
         stamps, efforts = raw
-        t, tau_hat = at_stamps(t, tau_hat, stamps)
         tau = efforts[(np.searchsorted(stamps, t, side="right") - 1).clip(0, len(stamps) - 1)]  # a stamp's last row
     joints = list(data.effort_joints)
     names = [_names(model, data.n)[j] for j in joints]

@@ -49,14 +49,14 @@ from ..io.named_files import urdf_named_inside
 from ..robots.base import Robot
 from ..signals import discretisation as disc
 from ..signals.filtering import NO_FILTER, FilterSettings, check_acceleration, filtered_signals
-from ..signals.friction import check_coulomb_column
+from ..signals.friction import check_coulomb_column, coulomb_law
 from .base import TP_RTOL, IdentifiedModel, finite_positive
 from .episodes import as_episodes
 from .filter_param import FilterParam
 from .qr_solve import joint_rss, merge_factors, solve_factors
 from .rigid_body_consistent import (DRIVE_KINDS, base_map, check_settings, consistent_parameters, effort_joints,
                                     given_scale, scaled_columns, scaled_efforts)
-from .rigid_body_signals import chunk_signals, episode_columns, held_coulomb, predict_gamma_columns
+from .rigid_body_signals import chunk_signals, episode_columns, predict_gamma_columns
 
 __all__ = ["RigidBody", "RankDeficientWarning"]
 
@@ -429,14 +429,14 @@ class RigidBody(FilterParam, IdentifiedModel):
     def _torque(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray, coulomb: np.ndarray | None = None,
                 offset: np.ndarray | None = None) -> np.ndarray:
         """``Y(q, q̇, q̈) π`` for (N, n) states, without building Y: (N, n) N·m; ``coulomb``,
-        ``offset`` replace the Coulomb law's signals at q̇ (:func:`held_coulomb`) where given."""
+        ``offset`` replace the Coulomb law's signals at q̇ (:func:`~robodyn.signals.friction.coulomb_law`) where given."""
         from pinocchio import computeJointTorqueRegressor as regress
 
         model, data, w = self._model, self._data, self._w_rigid
         out = np.empty(q.shape)
         for k in range(len(q)):
             out[k] = regress(model, data, q[k], qd[k], qdd[k]) @ w
-        law, law_offset = held_coulomb(qd, self.coulomb_column)
+        law, law_offset = coulomb_law(qd, self.coulomb_column)
         signals = {"armature": qdd, "viscous": qd, "coulomb": law if coulomb is None else coulomb,
                    "coulomb_offset": law_offset if offset is None else offset, "offset": 1.0}
         for name, coefficient in self._w_drive.items():
@@ -476,7 +476,7 @@ class RigidBody(FilterParam, IdentifiedModel):
         [+ offset·|c(q̇)|], c = sign, or tanh(q̇/v_s) for ``coulomb_column="smooth"``; zero
         without friction columns. Controllers feed it forward at the reference velocity."""
         velocities, single = self._as_states(qd, "qd")
-        law, law_offset = held_coulomb(velocities, self.coulomb_column)
+        law, law_offset = coulomb_law(velocities, self.coulomb_column)
         signals = {"viscous": velocities, "coulomb": law, "coulomb_offset": law_offset}
         out = np.zeros_like(velocities)
         for name, coefficient in self._w_drive.items():

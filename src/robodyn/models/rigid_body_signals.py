@@ -5,9 +5,8 @@ Units: q in rad, q̇ in rad/s, γ in rad/s², τ in N·m, Tp in s.
 :func:`chunk_signals` forms q(k), q̇(k), γ(k), the torque input and the Coulomb columns inside
 a chunk of consecutive samples (the fit's unit of memory, never across an episode's seam),
 :func:`episode_columns` the same of a whole episode through a filter;
-:func:`held_coulomb` is the Coulomb law at a velocity held constant (the model's friction,
-bias and inverse dynamics); :func:`predict_gamma_columns` is one-step γ for a model whose
-Coulomb columns are not sign(q̇(k)) of the raw velocity (:mod:`robodyn.signals.friction`).
+:func:`predict_gamma_columns` is one-step γ for a model whose Coulomb columns are not sign(q̇(k))
+of the raw velocity (:mod:`robodyn.signals.friction`).
 
 A measured velocity (``Dataset.qd``) replaces the difference of q wherever it is given:
 such episodes go through :func:`episode_columns` (the chunked path differences q).
@@ -22,19 +21,12 @@ import numpy as np
 from ..data import Dataset
 from ..signals import discretisation as disc
 from ..signals.filtering import FilterSettings, filtered_signals
-from ..signals.friction import coulomb_columns, coulomb_law
+from ..signals.friction import coulomb_columns
 
-__all__ = ["COLUMN_ITERATIONS", "chunk_signals", "episode_columns", "held_coulomb", "predict_gamma_columns"]
+__all__ = ["COLUMN_ITERATIONS", "chunk_signals", "episode_columns", "predict_gamma_columns"]
 
 #: Passes of :func:`predict_gamma_columns` after the first (as ``discretisation.ZOH_ITERATIONS``).
 COLUMN_ITERATIONS = 3
-
-
-def held_coulomb(qd: np.ndarray, column: str) -> tuple[np.ndarray, np.ndarray]:
-    """The Coulomb and offset signals at velocities ``qd`` (rad/s) held constant, for a model
-    fitted with the Coulomb column ``column``
-    (:func:`robodyn.signals.friction.coulomb_law`): sign(q̇), or tanh(q̇/v_s)."""
-    return coulomb_law(qd, column)
 
 
 def chunk_signals(qe: np.ndarray, te: np.ndarray, Tp: float, d: str, column: str = "sign"):
