@@ -14,6 +14,7 @@ definite at every q by construction (each body's spatial inertia is).
 
 from __future__ import annotations
 
+import dataclasses
 from typing import Any
 
 import numpy as np
@@ -82,9 +83,7 @@ def scaled_efforts(dataset: Any, gains: np.ndarray) -> Any:
     """``dataset`` with τ = gains · effort (a new Dataset; the same one if every gain is 1)."""
     if np.all(gains == 1.0):
         return dataset
-    from ..data import Dataset
-
-    return Dataset(dataset.t, dataset.q, dataset.tau * gains, meta=dict(dataset.meta))
+    return dataclasses.replace(dataset, tau=dataset.tau * gains)  # the measured q̇ and meta kept
 
 
 def base_map(base: Any) -> np.ndarray:
