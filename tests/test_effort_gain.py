@@ -195,3 +195,33 @@ def test_the_one_step_on_a_log_with_some_efforts_divides_them_by_the_gains(arm):
     in_newton = rd.Dataset(data.t, data.q, data.tau * [0.0, 1.0], meta=only)
     np.testing.assert_allclose(partial_prediction(model, recorded)[:, 1], partial_prediction(plain, in_newton)[:, 1],
                                atol=1e-6)
+
+
+def test_a_log_on_which_the_conic_solvers_first_factorisation_fails_is_still_fitted(arm):  # noqa: F811
+    # a noisy log with a halved and a sign-flipped doubled effort: Clarabel's factorisation fails at
+    # its default regularisation (cvxpy 1.9, clarabel 0.11) and the retry of consistent._run solves it
+    data = exact_data(arm, T=20.0)
+    rng = np.random.default_rng(0)
+    log = rd.Dataset(data.t, data.q + 1e-4 * rng.standard_normal(data.q.shape),
+                     data.tau * [0.5, -2.0] + 0.05 * rng.standard_normal(data.tau.shape),
+                     qd=np.gradient(data.q, data.Tp, axis=0))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", EffortGainWarning)
+        model = RigidBody(robot=arm).fit(log)
+    assert model.consistent_["method"] != "closed form"  # the SDP ran
+    assert np.all(np.linalg.eigvalsh(model.inertia(data.q[::100])) > 0)
+    assert np.sign(model.effort_gain_[1]) == -1  # the flipped sign is found
+
+
+def test_efforts_scaled_to_newton_metres_keep_the_measured_velocity_and_the_meta():
+    # (scaled_efforts once built a new Dataset of t, q, tau: a model with a gain then predicted
+    # from differences of q where the log had measured its velocity)
+    from robodyn.models.rigid_body_consistent import scaled_efforts
+
+    t = np.arange(5) * 0.01
+    q = np.zeros((5, 2))
+    data = rd.Dataset(t, q, np.ones((5, 2)), meta={"effort_joints": [0]}, qd=np.full((5, 2), 0.3))
+    scaled = scaled_efforts(data, np.array([2.0, 1.0]))
+    np.testing.assert_array_equal(scaled.tau[:, 0], 2.0)
+    np.testing.assert_array_equal(scaled.qd, data.qd)
+    assert scaled.meta == data.meta

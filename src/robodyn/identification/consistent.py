@@ -61,6 +61,8 @@ SCORE_TOLERANCE = 0.05
 VALIDATION_FRACTION = 0.2
 #: Clarabel's tolerances (its defaults are 1e-8).
 _TOLERANCES = dict(tol_gap_abs=1e-9, tol_gap_rel=1e-9, tol_feas=1e-9, max_iter=400)
+#: Clarabel's static regularisation tried, in turn, after its default fails to factorise.
+_REGULARISATIONS = (1e-7, 1e-6)
 
 
 class SolverError(RobodynError):
@@ -149,16 +151,23 @@ def _constraints(z: Any, nb: int, bounded: NDArray[np.bool_], margin: float) -> 
 
 
 def _run(problem: Any) -> str:
-    """Solve a cvxpy problem with Clarabel; its status, or SolverError."""
-    import cvxpy as cp
+    """Solve a cvxpy problem with Clarabel; its status, or SolverError.
 
-    try:
-        with warnings.catch_warnings():  # "may be inaccurate": the status says so, and the caller records it
-            warnings.filterwarnings("ignore", message="Solution may be inaccurate", category=UserWarning)
-            problem.solve(solver=cp.CLARABEL, **_TOLERANCES)
-    except cp.error.SolverError as exc:
-        raise SolverError(f"the conic solver failed ({' '.join(str(exc).split())[:160]})") from None
-    return str(problem.status)
+    Where Clarabel's factorisation fails at its default static regularisation (1e-8; seen on
+    a two-link arm's log with a sign-flipped effort gain), it is tried again with each of
+    :data:`_REGULARISATIONS` before giving up."""
+    import cvxpy as cp  # deferred: cvxpy, only for the consistent solve
+
+    failure = None
+    for extra in ({},) + tuple({"static_regularization_constant": c} for c in _REGULARISATIONS):
+        try:
+            with warnings.catch_warnings():  # "may be inaccurate": the status says so, and the caller records it
+                warnings.filterwarnings("ignore", message="Solution may be inaccurate", category=UserWarning)
+                problem.solve(solver=cp.CLARABEL, **_TOLERANCES, **extra)
+            return str(problem.status)
+        except cp.error.SolverError as exc:
+            failure = exc
+    raise SolverError(f"the conic solver failed ({' '.join(str(failure).split())[:160]})") from None
 
 
 def _ridge(data: LeastSquares, rho: float, z0: NDArray[np.float64],
