@@ -241,8 +241,9 @@ def test_a_measured_log_gets_the_real_log_recipe_and_a_dataset_keeps_the_plain_d
     assert "is a measured log: the real-log recipe sets --filter butterworth" in err and "--no-offset" in err
     model = rd.load_model(tmp_path / "log.npz")
     assert model.filter.kind == defaults.LOG_RECIPE["filter"]
-    assert (model.coulomb_column, model.weighting, model.offset) == (
-        defaults.LOG_RECIPE["coulomb_column"], defaults.LOG_RECIPE["weighting"], defaults.LOG_RECIPE["offset"])
+    assert (model.coulomb_column, model.weighting, model.offset, model.effort_delay) == (
+        defaults.LOG_RECIPE["coulomb_column"], defaults.LOG_RECIPE["weighting"], defaults.LOG_RECIPE["offset"],
+        defaults.LOG_RECIPE["effort_delay"])
     # an option given wins over the recipe, and the note names only what the recipe set
     code, _, err = run(capsys, "train", "--model", "rigid-body", "--robot", "planar2", "--data",
                        tmp_path / "log.csv", "--columns", LOG_COLUMNS, "--filter", "none", "--no-offset",
@@ -261,8 +262,44 @@ def test_a_measured_log_gets_the_real_log_recipe_and_a_dataset_keeps_the_plain_d
     assert code == 0, err
     plain = rd.load_model(tmp_path / "sim_model.npz")
     assert "real-log recipe" not in err
-    assert (plain.filter.kind, plain.coulomb_column, plain.weighting, plain.offset) == (
-        "none", defaults.RIGID_BODY_COULOMB_COLUMN, defaults.RIGID_BODY_WEIGHTING, False)
+    assert (plain.filter.kind, plain.coulomb_column, plain.weighting, plain.offset, plain.effort_delay) == (
+        "none", defaults.RIGID_BODY_COULOMB_COLUMN, defaults.RIGID_BODY_WEIGHTING, False, "none")
+
+
+def test_a_log_whose_effort_lags_the_motion_gets_its_delay_found_printed_and_in_predict_torque(tmp_path, capsys):
+    # planar2 at 1 kHz, its torque exact, joint 2's effort recorded 20 ms late (a sensor's filter)
+    robot, lag = rd.robots.planar2(), 20
+    t = np.arange(4000) * 1e-3
+    w = 2 * np.pi * np.array([0.7, 1.1])
+    q = np.column_stack([0.8 * np.sin(w[0] * t), 0.6 * np.cos(w[1] * t)])
+    qd = np.column_stack([0.8 * w[0] * np.cos(w[0] * t), -0.6 * w[1] * np.sin(w[1] * t)])
+    qdd = np.column_stack([-0.8 * w[0] ** 2 * np.sin(w[0] * t), -0.6 * w[1] ** 2 * np.cos(w[1] * t)])
+    tau = robot.inverse_dynamics(q, qd, qdd)
+    tau[lag:, 1], tau[:lag, 1] = tau[:-lag, 1].copy(), tau[0, 1]
+    np.savetxt(tmp_path / "log.csv", np.column_stack([t, q, tau]), delimiter=",", header="time,p1,p2,e1,e2",
+               comments="", fmt="%.12g")
+    code, out, err = run(capsys, "train", "--model", "rigid-body", "--robot", "planar2", "--data",
+                         tmp_path / "log.csv", "--columns", LOG_COLUMNS, "--out", tmp_path / "m.npz")
+    assert code == 0, err
+    assert "--effort-delay auto" in err and "--effort-delay none" in err  # the recipe's note names it
+    assert "effort delay behind the motion (ms): q1 0, q2 20;" in out
+    np.testing.assert_allclose(rd.load_model(tmp_path / "m.npz").effort_delay_, [0.0, lag * 1e-3], atol=1e-12)
+    code, _, err = run(capsys, "predict", "--model", tmp_path / "m.npz", "--data", tmp_path / "log.csv",
+                       "--columns", LOG_COLUMNS, "--torque", "--out", tmp_path / "tau.csv")
+    assert code == 0, err
+    predicted = np.genfromtxt(tmp_path / "tau.csv", delimiter=",", names=True)
+    inside = slice(200, -200)  # the filter's edges and the delay's held start left out
+    error = np.abs(predicted["tau_hat2"][inside] - tau[inside, 1]).max() / np.abs(tau[:, 1]).max()
+    assert error < 0.02  # the delayed effort, within the 10 Hz filter's share of a smooth torque
+    # without the delay the same model misses the recorded effort by the lag's share of its motion
+    code, _, err = run(capsys, "train", "--model", "rigid-body", "--robot", "planar2", "--data",
+                       tmp_path / "log.csv", "--columns", LOG_COLUMNS, "--effort-delay", "none",
+                       "--out", tmp_path / "none.npz")
+    assert code == 0, err
+    code, _, err = run(capsys, "predict", "--model", tmp_path / "none.npz", "--data", tmp_path / "log.csv",
+                       "--columns", LOG_COLUMNS, "--torque", "--out", tmp_path / "none.csv")
+    ignored = np.genfromtxt(tmp_path / "none.csv", delimiter=",", names=True)
+    assert np.abs(ignored["tau_hat2"][inside] - tau[inside, 1]).max() / np.abs(tau[:, 1]).max() > 2 * error
 
 
 def test_torque_at_stamps_is_linear_between_the_grids_samples_and_nan_beside_an_edge():

@@ -72,7 +72,8 @@ RIGID_BODY_EFFORT_GAIN = True
 #: carry a constant bias per joint (the offset); the noise differs between joints (weighted
 #: least squares). robodyn's own datasets (simulations, exact to the integration error) keep the
 #: plain settings above. Measured in docs/real_robots.md.
-LOG_RECIPE = {"filter": "butterworth", "coulomb_column": "smooth", "weighting": "wls", "offset": True}
+LOG_RECIPE = {"filter": "butterworth", "coulomb_column": "smooth", "weighting": "wls", "offset": True,
+              "effort_delay": "auto"}
 
 
 def discretisation_default(kind: str) -> str:

@@ -243,7 +243,7 @@ _KIND_OPTIONS = {
     "lock": ("rigid-body", "hybrid"), "armature": ("rigid-body", "hybrid"), "viscous": ("rigid-body", "hybrid"),
     "coulomb": ("rigid-body", "hybrid"), "residual_inputs": ("hybrid",),
     "consistent": ("rigid-body",), "prior_weight": ("rigid-body",), "offset": ("rigid-body",),
-    "effort_scale": ("rigid-body",), "effort_gain": ("rigid-body",),
+    "effort_scale": ("rigid-body",), "effort_gain": ("rigid-body",), "effort_delay": ("rigid-body",),
 }
 
 
@@ -282,7 +282,7 @@ def _make_model(args):
         # data are scored (train prints the torque error on them), a least-squares fit has no early stopping
         given = {name: getattr(args, name) for name in ("weighting", "discretisation", "coulomb_column",
                                                         "consistent", "prior_weight", "offset", "effort_scale",
-                                                        "effort_gain", "acceleration")
+                                                        "effort_gain", "acceleration", "effort_delay")
                  if getattr(args, name) is not None}
         from .recipe import apply_log_recipe
 
@@ -320,7 +320,7 @@ def _cmd_train(args) -> None:
     model = _make_model(args)
     model._validate_params()
     copies = urdf_outside(model.stored_params(), args.out)  # refused before the work, not after
-    from .output import effort_scale_warnings, training_error_lines
+    from .output import effort_delay_line, effort_scale_warnings, training_error_lines
 
     data, validation = load_training_data(args)
     if args.model in ("rigid-body", "hybrid"):  # --robot must be the robot the data record (n, joint names)
@@ -334,7 +334,7 @@ def _cmd_train(args) -> None:
     advice = _training_warnings(model, data if validation is None else validation,
                                 "validation" if validation is not None else "training")
     advice += effort_scale_warnings(getattr(model, "robot_", None), data, model)
-    errors = training_error_lines(model, data, validation)
+    errors = training_error_lines(model, data, validation) + [x for x in [effort_delay_line(model)] if x]
     save_with_urdf(model, args.out, copies)
     for source, target, _ in copies:
         print(f"copied {source} to {target}: the model file names its URDF beside it")

@@ -30,7 +30,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["MIN_CORRELATION", "SCALE_FACTOR", "SLOW_SHARE", "at_stamps", "effort_scale_warnings",
+__all__ = ["MIN_CORRELATION", "SCALE_FACTOR", "SLOW_SHARE", "at_stamps", "effort_delay_line", "effort_scale_warnings",
            "predict_torque_command", "torque_predictions", "training_error_lines", "write_torque_predictions"]
 
 #: Share of samples, the slowest, on which efforts are compared with gravity.
@@ -70,6 +70,17 @@ def training_error_lines(model: Any, data: Any, validation: Any = None) -> list[
             lines.append(f"{which} torque error, filtered ({result['filter']}, % of the filtered torque): "
                          + _row(names, result["filtered_torque_rel_rms_pct"], recorded))
     return lines
+
+
+def effort_delay_line(model: Any) -> str | None:
+    """The line that names each joint's identified effort delay (ms), None where every one is 0."""
+    delay = getattr(model, "effort_delay_", None)
+    if delay is None or not np.any(delay):
+        return None
+    names = _names(model, len(delay))
+    shown = ", ".join(f"{name} {1e3 * d:.3g}" for name, d in zip(names, delay))
+    return (f"effort delay behind the motion (ms): {shown}; the model's torque for the log is delayed by it "
+            "(--effort-delay none fits without)")
 
 
 def effort_scale_warnings(robot: Any, data: Any, model: Any = None) -> list[str]:

@@ -154,7 +154,7 @@ def _columns(model, robot) -> tuple[list[str], list[str]]:
 
 def _states(n: int, p: int) -> tuple[NDArray[np.float64], ...]:
     """Seeded (q, q̇, q̈) states (N, n) each, in the box of the structural base."""
-    from ..models.rigid_body import STRUCTURAL_BOX
+    from ..models.rigid_body_dynamics import STRUCTURAL_BOX
 
     rng = np.random.default_rng(STATES_SEED)
     count = max(MIN_STATES, 10 * p // n)

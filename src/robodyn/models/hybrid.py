@@ -162,6 +162,9 @@ class Hybrid(HybridFiles, IdentifiedModel):
             raise SettingsError(f"<settings>: rigid_body must be a RigidBody, got {type(self.rigid_body).__name__}; "
                                 "fix: rigid_body=rd.RigidBody(robot=...)")
         self.rigid_body_estimator()._validate_params()
+        if self.rigid_body_estimator().effort_delay != "none":
+            raise SettingsError("<settings>: a hybrid model's rigid-body part takes no effort_delay (its one-step "
+                                "γ reads the efforts as recorded); fix: effort_delay='none', or a rigid-body model")
         if self.inputs not in INPUTS:
             raise SettingsError(f"inputs must be one of {list(INPUTS)}, got {self.inputs!r}; fix: 'joint' (each "
                                 "joint's own qd), 'velocity' (all qd) or 'state' (sin q, cos q, qd)")

@@ -28,9 +28,9 @@ the usual two-step WLS (σ_j² from the OLS residuals of joint j). Both assume u
 residuals: with ``"zoh"``, white torque noise is averaged over two samples and the
 deviations come out low by up to √2.
 
-The continuous interface is exact for a model linear in its parameters: column j of M(q)
-is ``Y(q, 0, e_j) π − Y(q, 0, 0) π``, and ``bias(q, q̇) = Y(q, q̇, 0) π`` includes friction
-(``τ = M q̈ + bias``).
+The regressor and the continuous interface (``inertia``, ``bias``, ``friction``) are
+:mod:`.rigid_body_dynamics`'s; the fit's least squares :mod:`.rigid_body_fit`'s; the effort's
+delay :mod:`.rigid_body_delay`'s.
 """
 
 from __future__ import annotations
@@ -44,28 +44,25 @@ import numpy as np
 
 from .. import defaults
 from ..data import Dataset
-from ..errors import DataError, ModelFileError, RobodynError, SettingsError
+from ..errors import RobodynError, SettingsError
 from ..io.named_files import urdf_named_inside
 from ..robots.base import Robot
 from ..signals import discretisation as disc
 from ..signals.filtering import NO_FILTER, FilterSettings, check_acceleration, filtered_signals
-from ..signals.friction import check_coulomb_column, coulomb_law
-from .base import TP_RTOL, IdentifiedModel, finite_positive
+from ..signals.friction import check_coulomb_column
+from .base import IdentifiedModel, finite_positive
 from .episodes import as_episodes
 from .filter_param import FilterParam
-from .qr_solve import joint_rss, merge_factors, solve_factors
-from .rigid_body_consistent import (DRIVE_KINDS, base_map, check_settings, consistent_parameters, effort_joints,
+from .qr_solve import joint_rss
+from .rigid_body_consistent import (base_map, check_settings, consistent_parameters, effort_joints,
                                     given_scale, scaled_columns, scaled_efforts)
+from .rigid_body_dynamics import RigidBodyDynamics
+from .rigid_body_delay import advanced_dataset, candidate_lags, check_effort_delay, delayed
+from .rigid_body_fit import check_episodes, chunk_items, factor_and_solve
 from .rigid_body_signals import chunk_signals, episode_columns, predict_gamma_columns
 
 __all__ = ["RigidBody", "RankDeficientWarning"]
 
-#: Seed of the random states that find the structural base (it must not depend on the data).
-STRUCTURAL_SEED = 0xB45E
-#: Their box: |q| ≤ π rad, |q̇| ≤ 2 rad/s, |q̈| ≤ 10 rad/s².
-STRUCTURAL_BOX = (np.pi, 2.0, 10.0)
-#: The part of each episode, at its end, that chooses the consistent solve's prior weight.
-VALIDATION_FRACTION = 0.2
 #: A base parameter whose unit vector lies this much in the data's null space is unexcited.
 NULL_FRACTION = 1e-8
 _ROBOT_FIX = "fix: pass robot='puma560', 'planar2', a robot description dict or a Robot"
@@ -76,7 +73,7 @@ class RankDeficientWarning(RuntimeWarning):
     """The data do not excite every base parameter of the robot's structure."""
 
 
-class RigidBody(FilterParam, IdentifiedModel):
+class RigidBody(RigidBodyDynamics, FilterParam, IdentifiedModel):
     """Rigid-body model ``τ = Y(q, q̇, q̈) π`` identified by least squares on base parameters.
 
     Parameters
@@ -111,6 +108,10 @@ class RigidBody(FilterParam, IdentifiedModel):
     acceleration : {"position", "velocity"}
         γ(k) from the (filtered) q (default), or from the measured velocity where the data
         have one (:func:`robodyn.signals.filtering.filtered_signals`).
+    effort_delay : "none", "auto" or tuple of float
+        How many seconds each joint's recorded effort lags the motion (:mod:`.rigid_body_delay`):
+        none (default), identified per joint in the fit ("auto", whole samples up to 80 ms), or
+        given (s, one value or one per joint).
     min_speed : float
         rad/s; samples where |q̇_j| is below it are left out of joint j's equations, where
         sign(q̇) is unreliable (reversals within a sample, sticking). Default 0: all samples.
@@ -151,10 +152,12 @@ class RigidBody(FilterParam, IdentifiedModel):
         ``inertia``, ``bias``, ``friction`` are N·m, ``predict_torque``, ``torque_input`` the log's units.
     fitted_joints_ : ndarray of int
         The joints whose torque equations were fitted (those with a recorded effort).
+    effort_delay_ : ndarray (n,)
+        Each joint's effort delay, s (whole samples; 0 without ``effort_delay``).
     """
 
     kind = "RigidBody"
-    tuple_params = ("effort_scale",)
+    tuple_params = ("effort_scale", "effort_delay")
     target_name = "tau"  # evaluate() reads target_*, predict_target, true_target
     target_unit = "N·m"
 
@@ -166,7 +169,7 @@ class RigidBody(FilterParam, IdentifiedModel):
                  progress: bool | None = None, n_jobs: int | None = None, consistent: bool | None = defaults.RIGID_BODY_CONSISTENT,
                  prior_weight: float | None = defaults.RIGID_BODY_PRIOR_WEIGHT, offset: bool = False,
                  effort_scale: tuple[float, ...] | None = None, effort_gain: bool = defaults.RIGID_BODY_EFFORT_GAIN,
-                 acceleration: str = "position"):
+                 acceleration: str = "position", effort_delay: str | tuple[float, ...] = "none"):
         self._robot_instance = robot if isinstance(robot, Robot) else None
         self.robot = robot.describe() if isinstance(robot, Robot) else robot
         self.armature, self.viscous, self.coulomb, self.coulomb_offset = armature, viscous, coulomb, coulomb_offset
@@ -176,6 +179,7 @@ class RigidBody(FilterParam, IdentifiedModel):
         self.consistent, self.prior_weight = consistent, prior_weight
         self.offset, self.effort_gain, self.acceleration = offset, effort_gain, acceleration
         self.effort_scale = tuple(effort_scale) if isinstance(effort_scale, (list, np.ndarray)) else effort_scale
+        self.effort_delay = tuple(effort_delay) if isinstance(effort_delay, (list, np.ndarray)) else effort_delay
 
     # -- settings and the regressor ------------------------------------------------------------
     def _validate_params(self) -> None:
@@ -195,6 +199,7 @@ class RigidBody(FilterParam, IdentifiedModel):
         disc.check_discretisation(self.discretisation)
         self._check_filter()
         check_coulomb_column(self.coulomb_column), check_acceleration(self.acceleration)
+        check_effort_delay(self.effort_delay)
         speed = self.min_speed
         if isinstance(speed, bool) or not isinstance(speed, (int, float)) or not 0 <= speed < np.inf:
             raise SettingsError(f"<settings>: min_speed must be a number >= 0 (rad/s), got {speed!r}")
@@ -229,33 +234,6 @@ class RigidBody(FilterParam, IdentifiedModel):
             raise error(f"{source}: cannot build the robot {str(self.robot)[:80]} "
                         f"({' '.join(str(exc).split())[:160]}); {_ROBOT_FIX}") from None
 
-    def _columns(self, robot: Robot) -> list[str]:
-        """Names of the regressor's p columns (see :func:`~robodyn.identification.parameter_names`)."""
-        from ..identification.regressor import parameter_names, pinocchio_model
-
-        names = parameter_names(robot, armature=bool(self.armature), viscous=bool(self.viscous),
-                                coulomb=bool(self.coulomb))
-        joints = list(pinocchio_model(robot).names)[1:]
-        return (names + [f"{j}.coulomb_offset" for j in (joints if self.coulomb_offset else [])]
-                + [f"{j}.offset" for j in (joints if self.offset else [])])
-
-    def _regress(self, model, data, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray,
-                 coulomb: np.ndarray | None = None, offset: np.ndarray | None = None) -> np.ndarray:
-        """The regressor (N, n, p) at (N, n) states: Pinocchio's, plus the offset columns;
-        ``coulomb``, ``offset`` (N, n) replace sign(q̇), |sign(q̇)| where given."""
-        from ..identification.regressor import regressor_batch
-
-        flags = (bool(self.armature), bool(self.viscous), bool(self.coulomb))
-        Y = regressor_batch(model, data, q, qd, qdd, flags, coulomb=coulomb)
-        diag, parts = np.arange(q.shape[1]), [Y]
-        for on, values in ((self.coulomb_offset, np.abs(np.sign(qd)) if offset is None else offset),
-                           (self.offset, np.ones_like(qd))):
-            if on:
-                extra = np.zeros(Y.shape[:2] + (q.shape[1],))
-                extra[:, diag, diag] = values
-                parts.append(extra)
-        return np.concatenate(parts, axis=2) if len(parts) > 1 else Y
-
     # -- the signals of one episode --------------------------------------------------------------
     def _raw(self) -> bool:
         """No filter: the signals are formed chunk by chunk from the samples (as they always were)."""
@@ -269,17 +247,6 @@ class RigidBody(FilterParam, IdentifiedModel):
         if self._raw() and episode.qd is None:
             return self._chunk(episode.q, episode.tau, Tp)
         return episode_columns(episode, Tp, self.discretisation, self.coulomb_column, self.filter, self.acceleration)
-
-    def _structural_base(self, model):
-        """The base columns from seeded random states (see the module docstring)."""
-        from ..identification.regressor import base_parameters
-
-        n = model.nv
-        p = 10 * (model.njoints - 1) + n * (self.armature + self.viscous + self.coulomb + self.coulomb_offset
-                                                 + self.offset)
-        rng = np.random.default_rng(STRUCTURAL_SEED)
-        q, qd, qdd = (rng.uniform(-b, b, (max(200, 10 * p // n), n)) for b in STRUCTURAL_BOX)
-        return base_parameters(self._regress(model, model.createData(), q, qd, qdd))
 
     # -- fitting -------------------------------------------------------------------------------
     def fit(self, dataset: Dataset | list[Dataset]) -> "RigidBody":
@@ -303,21 +270,11 @@ class RigidBody(FilterParam, IdentifiedModel):
             episode's, or exciting nothing.
         """
         from ..identification.regressor import pinocchio_model
-        from ..parallel import parallel_map, single_threaded_blas
-        from ..progress import progress_bar
-
         episodes = as_episodes(dataset)
         self._validate_params()
         robot = self._make_robot(SettingsError, "<settings>")
-        Tp, n, step = episodes[0].Tp, robot.n, int(self.chunk_size)
-        for i, episode in enumerate(episodes):
-            label = "the data" if len(episodes) == 1 else f"episode {i} of the data"
-            if episode.n != n:
-                raise DataError(f"<data>: {label} have {episode.n} joints but the robot {robot.name} has "
-                                f"{n}; fix: pass data of this robot, or its robot=")
-            if abs(episode.Tp - Tp) > TP_RTOL * Tp:
-                raise DataError(f"<data>: {label} have Tp = {episode.Tp:g} s but episode 0 has {Tp:g} s; "
-                                "fix: resample the episodes to one Tp")
+        Tp, n = episodes[0].Tp, robot.n
+        check_episodes(episodes, robot)
         self.filter.resolve(Tp, min(e.N for e in episodes))  # a cut-off above Nyquist: SettingsError now
         started = time.perf_counter()
         model = pinocchio_model(robot)
@@ -328,61 +285,12 @@ class RigidBody(FilterParam, IdentifiedModel):
             raise SettingsError(f"<settings>: prior_weight is the consistent solve's, off for {robot.name} (not a "
                                 "URDF); fix: drop prior_weight (--prior-weight) or pass consistent=True (--consistent)")
         hold = use_consistent and self.prior_weight is None  # the last part of each episode chooses ρ
-        items: list[tuple[np.ndarray, ...]] = []  # chunks of one episode each: none straddles a seam
-        held: list[bool] = []
-        for episode in episodes:
-            rows = episode.N - 2
-            cut = rows - int(round(VALIDATION_FRACTION * rows)) if hold else rows
-            signals = None if self._raw() and episode.qd is None else self._episode(episode, Tp)  # filter, measured q̇
-            for lo, hi in ((0, cut), (cut, rows)):
-                for a in range(lo, hi, step):
-                    b = min(a + step, hi)
-                    if signals is None:  # the samples k−1 … k+1 of each chunk; the signals are formed in it
-                        items.append((episode.q[a:b + 2], episode.tau[a:b + 2]))
-                    else:
-                        items.append(tuple(x[a:b] for x in signals))
-                    held.append(lo > 0)
+        lags, choice = candidate_lags(self.effort_delay, Tp, n)  # more than one: a τ column per candidate lag
+        items, held = chunk_items(self, episodes, Tp, hold, lags)
         fitted, given = np.isin(np.arange(n), effort_joints(episodes, n)), given_scale(self.effort_scale, n)
-
-        def factor(item: tuple[np.ndarray, ...]) -> tuple[np.ndarray, np.ndarray]:
-            qk, qd, gamma, tau_in, coulomb, offset = self._chunk(*item, Tp) if len(item) == 2 else item
-            Y = self._regress(model, model.createData(), np.ascontiguousarray(qk), qd, gamma, coulomb, offset)
-            used = (np.abs(qd) >= self.min_speed) & fitted  # (c, n): the rows each joint's equations keep
-            A = np.zeros((n, max(len(qk), r + 1), r + 1))
-            for j in range(n):
-                A[j, :len(qk), :r] = Y[:, j, cols]
-                A[j, :len(qk), r] = tau_in[:, j]
-                A[j, :len(qk)][~used[:, j]] = 0.0
-            del Y  # before the QR copies A: the peak is two chunk-sized arrays, not three
-            return np.linalg.qr(A, mode="r"), used.sum(axis=0)
-
-        quiet = None if self.progress is None else not self.progress
-        with single_threaded_blas(), progress_bar(total=len(items), desc=self.kind, unit="chunk",
-                                                  leave=False, disable=quiet) as bar:
-            factors = parallel_map(factor, items, n_jobs=self.n_jobs, poll=lambda k: bar.update(k - bar.n))
-            train = merge_factors([f for f, h in zip(factors, held) if not h])
-            held_out = merge_factors([f for f, h in zip(factors, held) if h])
-            for part in (train, held_out) if isinstance(self.effort_scale, tuple) else ():
-                if part is not None:  # τ = s_j · effort: the R factor's last column scales
-                    part[0][:, :, r] *= given[:, None]
-            Rj, counts = merge_factors([x for x in (train, held_out) if x is not None])
-            parts = {"all": Rj, "train": None if held_out is None else train[0],
-                     "held_out": None if held_out is None else held_out[0]}
-            total = int(counts.sum())
-            pi, cov, rank, null, R = solve_factors(Rj, fitted.astype(float), self.rcond, total)
-            if rank == 0:
-                raise DataError("<data>: the data excite none of the robot's base parameters (no motion, "
-                                "no torque); fix: record a moving trajectory")
-            rss = joint_rss(Rj, pi)
-            floor = (np.finfo(float).eps * np.linalg.norm(Rj[:, :, r], axis=1)) ** 2 + 1e-300
-            sigma2 = np.maximum(rss / np.maximum(counts - rank / max(fitted.sum(), 1), 1.0), floor)
-            weights = fitted / sigma2 if self.weighting == "wls" else fitted.astype(float)
-            if self.weighting == "wls":
-                pi, cov, rank, null, R = solve_factors(Rj, weights, self.rcond, total)
-                rss = joint_rss(Rj, pi)
-            else:
-                cov = cov * (rss.sum() / max(total - rank, 1))
-            s = np.linalg.svd(R, compute_uv=False)
+        Rj, counts, parts, choice, ls = factor_and_solve(self, model, items, held, Tp, cols, fitted, given, lags,
+                                                         choice)
+        pi, cov, rank, null, rss, s = ls["pi"], ls["cov"], ls["rank"], ls["null"], ls["rss"], ls["singular"]
         if rank < r and not use_consistent:  # (with the consistent solve the prior sets them)
             warnings.warn(f"the data excite only {rank} of the {r} base parameters of {robot.name}; the others "
                           "have infinite standard deviations; fix: use a richer excitation ('robodyn excite')",
@@ -400,107 +308,34 @@ class RigidBody(FilterParam, IdentifiedModel):
         self.effort_gain_ = 1.0 / given  # identified by the consistent solve where it runs
         self._set_weights()
         if use_consistent:
-            phi, self.consistent_ = consistent_parameters(self, model, base, parts, weights)
+            phi, self.consistent_ = consistent_parameters(self, model, base, parts, ls["weights"])
             self.full_parameters_, self.base_parameters_ = phi, K @ phi
             rss = joint_rss(scaled_columns(Rj, self.effort_gain_ * given), self.base_parameters_)
             self._set_weights()
         self.effort_scale_, self.residual_rms_ = 1.0 / self.effort_gain_, np.sqrt(rss / np.maximum(counts, 1))
-        self.joint_sigma_, self.rows_used_ = np.sqrt(sigma2), counts
+        self.joint_sigma_, self.rows_used_ = np.sqrt(ls["sigma2"]), counts
         self.n_episodes_ = len(episodes)
+        self.effort_delay_ = lags[choice] * Tp
         self.training_data_meta_ = dict(episodes[0].meta)
         self.fit_time_ = time.perf_counter() - started
         return self
 
-    def _set_weights(self) -> None:
-        """The identified π_b laid out for evaluation: rigid-body weights (10 per body) and
-        per-joint drive coefficients (armature, viscous, Coulomb, offset; those switched on)."""
-        from ..identification.regressor import pinocchio_model
-
-        self._model = pinocchio_model(self.robot_)
-        self._data = self._model.createData()
-        w = np.zeros(self.base_.p)  # π_b scattered over the p columns
-        w[list(self.base_columns_)] = self.base_parameters_
-        rigid, n = 10 * (self._model.njoints - 1), self.n_
-        names = [k for k in DRIVE_KINDS if getattr(self, k)]
-        self._w_rigid = w[:rigid]
-        self._w_drive = {k: w[rigid + i * n: rigid + (i + 1) * n] for i, k in enumerate(names)}
-
-    # -- the identified model ------------------------------------------------------------------
-    def _torque(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray, coulomb: np.ndarray | None = None,
-                offset: np.ndarray | None = None) -> np.ndarray:
-        """``Y(q, q̇, q̈) π`` for (N, n) states, without building Y: (N, n) N·m; ``coulomb``,
-        ``offset`` replace the Coulomb law's signals at q̇ (:func:`~robodyn.signals.friction.coulomb_law`) where given."""
-        from pinocchio import computeJointTorqueRegressor as regress
-
-        model, data, w = self._model, self._data, self._w_rigid
-        out = np.empty(q.shape)
-        for k in range(len(q)):
-            out[k] = regress(model, data, q[k], qd[k], qdd[k]) @ w
-        law, law_offset = coulomb_law(qd, self.coulomb_column)
-        signals = {"armature": qdd, "viscous": qd, "coulomb": law if coulomb is None else coulomb,
-                   "coulomb_offset": law_offset if offset is None else offset, "offset": 1.0}
-        for name, coefficient in self._w_drive.items():
-            out += coefficient * signals[name]
-        return out
-
-    def inertia(self, q: Any) -> np.ndarray:
-        """Identified M(q), (N, n, n) for q (N, n) or (n, n) for q (n,), kg·m² (armature included)."""
-        from pinocchio import computeJointTorqueRegressor as regress
-
-        states, single = self._as_states(q)
-        N, n = states.shape
-        model, data, w, zero, unit = self._model, self._data, self._w_rigid, np.zeros(n), np.eye(n)
-        M = np.empty((N, n, n))
-        for k in range(N):
-            g = regress(model, data, states[k], zero, zero) @ w
-            for j in range(n):  # column j: Y(q, 0, e_j) π − Y(q, 0, 0) π
-                M[k, :, j] = regress(model, data, states[k], zero, unit[j]) @ w - g
-        if "armature" in self._w_drive:
-            M[:, np.arange(n), np.arange(n)] += self._w_drive["armature"]
-        M = 0.5 * (M + M.transpose(0, 2, 1))
-        return M[0] if single else M
-
-    def bias(self, q: Any, qd: Any) -> np.ndarray:
-        """``Y(q, q̇, 0) π``: Coriolis, centrifugal, gravity and friction torque, N·m, for q, q̇
-        (n,) or (N, n) in rad, rad/s; ``τ = M(q) q̈ + bias(q, q̇)``."""
-        states, single = self._as_states(q)
-        velocities, _ = self._as_states(qd, "qd")
-        if velocities.shape != states.shape:
-            raise SettingsError(f"<array>: q and qd must have one shape, got {np.shape(q)} and {np.shape(qd)}")
-        H = self._torque(states, velocities, np.zeros_like(states))
-        return H[0] if single else H
-
-    def friction(self, qd: Any) -> np.ndarray:
-        """The identified friction, the part of :meth:`bias` it adds, N·m, with a robot's sign
-        (:mod:`robodyn.dynamics`; it opposes the motion): viscous·q̇ + coulomb·c(q̇)
-        [+ offset·|c(q̇)|], c = sign, or tanh(q̇/v_s) for ``coulomb_column="smooth"``; zero
-        without friction columns. Controllers feed it forward at the reference velocity."""
-        velocities, single = self._as_states(qd, "qd")
-        law, law_offset = coulomb_law(velocities, self.coulomb_column)
-        signals = {"viscous": velocities, "coulomb": law, "coulomb_offset": law_offset}
-        out = np.zeros_like(velocities)
-        for name, coefficient in self._w_drive.items():
-            if name in signals:
-                out += coefficient * signals[name]
-        return out[0] if single else out
-
-    def condition_number(self, q: Any) -> np.ndarray:
-        """2-norm condition number of the identified M at each q, (N,)."""
-        states, _ = self._as_states(q)
-        return np.linalg.cond(self.inertia(states))
-
-    def _checked(self, dataset: Dataset, newton: bool = True) -> Dataset:
-        self._check_fitted()
-        self.check_compatible(dataset)
-        return scaled_efforts(dataset, 1.0 / self.effort_gain_) if newton else dataset
+    # -- the identified model on data ----------------------------------------------------------
+    def _lags(self) -> np.ndarray:
+        """Each joint's effort delay in whole samples, (n,) int."""
+        return np.rint(self.effort_delay_ / self.Tp_).astype(int)
 
     def _per_episode(self, dataset: Dataset, one, newton: bool = True) -> np.ndarray:
-        """``one(episode, Tp)`` (rows k = 1 … N_e−2) per episode, stacked; efforts ÷ ``effort_gain_`` if ``newton``."""
-        dataset = self._checked(dataset, newton)
+        """``one(episode, Tp)`` (rows k = 1 … N_e−2) per episode, stacked; if ``newton``, efforts
+        ÷ ``effort_gain_`` and advanced by the effort delay (the torque at the motion's time)."""
+        self._check_fitted()
+        self.check_compatible(dataset)
+        dataset = scaled_efforts(dataset, 1.0 / self.effort_gain_) if newton else dataset
         episodes, Tp = as_episodes(dataset), dataset.Tp
+        lags = self._lags() if newton else np.zeros(0, dtype=int)
         if len(episodes) == 1:
-            return one(dataset, Tp)
-        return np.concatenate([one(episode, Tp) for episode in episodes])
+            return one(advanced_dataset(dataset, lags), Tp)
+        return np.concatenate([one(advanced_dataset(episode, lags), Tp) for episode in episodes])
 
     def predict(self, dataset: Dataset) -> np.ndarray:
         """One-step predictions ``q(k+1) = Tp² γ + 2q(k) − q(k−1)`` (measured q), k = 1 … N−2
@@ -527,10 +362,13 @@ class RigidBody(FilterParam, IdentifiedModel):
     def predict_torque(self, dataset: Dataset) -> np.ndarray:
         """τ̂(k) = Y(q(k), q̇(k), γ(k)) π, the torque input the model says moved the measured q,
         k = 1 … N−2 of each episode, on the model's (filtered) signals: (Σ N_e−2, n) in the log's
-        effort units, g_j × N·m (``effort_gain_``; compare with :meth:`torque_input`)."""
+        effort units, g_j × N·m (``effort_gain_``; compare with :meth:`torque_input`), delayed by
+        ``effort_delay_`` as the log records it (the first samples of an episode hold its first value)."""
+        lags = self._lags()
+
         def one(episode: Dataset, Tp: float) -> np.ndarray:
             qk, qd, gamma, _, coulomb, offset = self._episode(episode, Tp)
-            return self._torque(np.ascontiguousarray(qk), qd, gamma, coulomb, offset) * self.effort_gain_
+            return delayed(self._torque(np.ascontiguousarray(qk), qd, gamma, coulomb, offset) * self.effort_gain_, lags)
 
         return self._per_episode(dataset, one, newton=False)
 

@@ -40,6 +40,8 @@ def to_state(self: Any) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
     arrays = {"base_parameters": self.base_parameters_, "full_parameters": self.full_parameters_,
               "base_std": np.where(finite, self.base_std_, 0.0), "base_beta": self.base_.beta,
               "joint_sigma": self.joint_sigma_, "effort_gain": self.effort_gain_}
+    if np.any(self.effort_delay_):  # files of models without a delay stay as they were
+        arrays["effort_delay"] = self.effort_delay_
     state = {"base": {"independent": list(self.base_columns_), "tol": self.base_.tol,
                       "names": list(self.base_names_), "unexcited": np.flatnonzero(~finite).tolist()},
              "robot": self.robot_.describe(), "rank": self.rank_, "condition_number": self.condition_number_,
@@ -111,6 +113,10 @@ def from_state(cls: Any, params: dict[str, Any], arrays: dict[str, np.ndarray], 
     gains = np.asarray(gains, dtype=float) if ok else np.ones(n)
     model.effort_gain_ = gains if name == "effort_gain" else 1.0 / gains
     model.effort_scale_ = 1.0 / model.effort_gain_
+    delay = arrays.get("effort_delay")  # older files, and models without a delay: none
+    if delay is not None and not (np.shape(delay) == (n,) and np.all(np.isfinite(delay)) and np.all(delay >= 0)):
+        raise fail("array 'effort_delay' is not n finite delays >= 0 (s)")
+    model.effort_delay_ = np.zeros(n) if delay is None else np.asarray(delay, dtype=float)
     model.fitted_joints_ = np.asarray(get(state, "fitted_joints", "int-list", default=list(range(n)), minimum=0,
                                           maximum=n - 1, increasing=True, **opts), dtype=int)
     model._set_weights()

@@ -1,0 +1,175 @@
+"""The rigid-body fit's least squares: episodes into chunks, each chunk's R factors, the solve.
+
+Units: those of :mod:`robodyn.models.rigid_body` (q rad, τ N·m or the log's effort units).
+
+The steps :meth:`robodyn.models.rigid_body.RigidBody.fit` takes, in order:
+
+1. :func:`chunk_items`: each episode's rows in chunks of ``chunk_size`` (none straddles a
+   seam), the last part of each episode marked held out where the consistent solve chooses
+   its prior weight; with candidate effort delays (:mod:`.rigid_body_delay`) each chunk
+   carries τ_in(k + L) for every lag.
+2. :func:`chunk_factor`: per joint the R factor of ``[Y_b,j  τ_j …]`` of one chunk.
+3. :func:`delay_factors`: the lags chosen (or given), and the usual ``[Y_b,j τ_j]`` factors.
+4. :func:`weighted_solve`: OLS, or two-step WLS, from the merged factors.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from ..errors import DataError
+from ..parallel import parallel_map, single_threaded_blas
+from ..progress import progress_bar
+from .base import TP_RTOL
+from .qr_solve import joint_rss, merge_factors, solve_factors
+from .rigid_body_delay import choose_lags, lagged_efforts, select_lags
+
+__all__ = ["VALIDATION_FRACTION", "check_episodes", "chunk_factor", "chunk_items", "delay_factors", "factor_and_solve",
+           "weighted_solve"]
+
+#: The part of each episode, at its end, that chooses the consistent solve's prior weight.
+VALIDATION_FRACTION = 0.2
+
+
+def check_episodes(episodes: list[Any], robot: Any) -> None:
+    """DataError unless every episode has the robot's n joints and episode 0's Tp."""
+    Tp, n = episodes[0].Tp, robot.n
+    for i, episode in enumerate(episodes):
+        label = "the data" if len(episodes) == 1 else f"episode {i} of the data"
+        if episode.n != n:
+            raise DataError(f"<data>: {label} have {episode.n} joints but the robot {robot.name} has "
+                            f"{n}; fix: pass data of this robot, or its robot=")
+        if abs(episode.Tp - Tp) > TP_RTOL * Tp:
+            raise DataError(f"<data>: {label} have Tp = {episode.Tp:g} s but episode 0 has {Tp:g} s; "
+                            "fix: resample the episodes to one Tp")
+
+
+def chunk_items(model: Any, episodes: list[Any], Tp: float, hold: bool,
+                lags: np.ndarray) -> tuple[list[tuple[np.ndarray, ...]], list[bool]]:
+    """The fit's chunks and whether each is held out (the last :data:`VALIDATION_FRACTION` of
+    each episode, where ``hold``).
+
+    A chunk is ``(q, τ)`` of samples k−1 … k+1 (no filter, no measured q̇: its signals are
+    formed in it), or the slice of the episode's signals ``(q, q̇, γ, τ_in, coulomb, offset)``;
+    with more than one lag, τ_in is (c, n, nL) and a seventh entry marks the rows whose every
+    lag lies inside the episode.
+    """
+    step, search = int(model.chunk_size), len(lags) > 1
+    items: list[tuple[np.ndarray, ...]] = []
+    held: list[bool] = []
+    for episode in episodes:
+        rows = episode.N - 2
+        cut = rows - int(round(VALIDATION_FRACTION * rows)) if hold else rows
+        signals = None if model._raw() and episode.qd is None and not search else model._episode(episode, Tp)
+        if search:  # τ_in(k + L) per lag, and the rows inside the episode for every lag
+            tau_lags, inside = lagged_efforts(signals[3], lags)
+            signals = signals[:3] + (tau_lags,) + signals[4:6] + (inside,)
+        for lo, hi in ((0, cut), (cut, rows)):
+            for a in range(lo, hi, step):
+                b = min(a + step, hi)
+                if signals is None:  # the samples k−1 … k+1 of each chunk; the signals are formed in it
+                    items.append((episode.q[a:b + 2], episode.tau[a:b + 2]))
+                else:
+                    items.append(tuple(None if x is None else x[a:b] for x in signals))
+                held.append(lo > 0)
+    return items, held
+
+
+def chunk_factor(model: Any, pin_model: Any, item: tuple[np.ndarray, ...], Tp: float, cols: list[int],
+                 fitted: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Per joint the R factor of one chunk's ``[Y_b,j  τ_j …]`` (n, r+w, r+w), w τ columns (one,
+    or one per lag), and the rows each joint kept (n,): not below ``min_speed``, a fitted
+    joint, every lag inside the episode."""
+    n, r = len(fitted), len(cols)
+    qk, qd, gamma, tau_in, coulomb, offset = (model._chunk(*item, Tp) if len(item) == 2 else item)[:6]
+    Y = model._regress(pin_model, pin_model.createData(), np.ascontiguousarray(qk), qd, gamma, coulomb, offset)
+    used = (np.abs(qd) >= model.min_speed) & fitted  # (c, n): the rows each joint's equations keep
+    if len(item) == 7:  # with candidate lags: the rows whose every lag is inside the episode
+        used &= item[6][:, None]
+    width = tau_in.shape[2] if tau_in.ndim == 3 else 1
+    A = np.zeros((n, max(len(qk), r + width), r + width))
+    for j in range(n):
+        A[j, :len(qk), :r] = Y[:, j, cols]
+        A[j, :len(qk), r:] = tau_in[:, j].reshape(len(qk), width)
+        A[j, :len(qk)][~used[:, j]] = 0.0
+    del Y  # before the QR copies A: the peak is two chunk-sized arrays, not three
+    return np.linalg.qr(A, mode="r"), used.sum(axis=0)
+
+
+def delay_factors(parts: tuple[Any, Any], r: int, fitted: np.ndarray, rcond: float | None,
+                  choice: np.ndarray | None) -> tuple[tuple[Any, Any], np.ndarray]:
+    """The train and held-out (R factors, counts) of the chosen lags (``choice``: each joint's
+    index into the candidates, None: chosen here by :func:`~.rigid_body_delay.choose_lags`) and the choice."""
+    present = [p for p in parts if p is not None]
+    if choice is None:
+        total = int(sum(p[1].sum() for p in present))
+        ext = merge_factors(present)[0]
+        choice = choose_lags(ext, r, lambda Rs: solve_factors(Rs, fitted.astype(float), rcond, total)[0], fitted)
+    selected = tuple(None if p is None else (select_lags(p[0], r, choice), p[1]) for p in parts)
+    return selected, choice
+
+
+def factor_and_solve(model: Any, pin_model: Any, items: list, held: list[bool], Tp: float, cols: list[int],
+                     fitted: np.ndarray, given: np.ndarray, lags: np.ndarray, choice: np.ndarray | None):
+    """Steps 2–4 of the module for the chunks ``items`` (``held``: held out), in ``model.n_jobs``
+    workers with one BLAS thread each (the same sums for any number of workers).
+
+    Returns
+    -------
+    Rj, counts : ndarray (n, r+1, r+1), (n,)
+        The merged factors of the chosen lags and each joint's rows.
+    parts : dict
+        ``"all"``, ``"train"``, ``"held_out"`` factors (the last two None where nothing is held out).
+    choice : ndarray (n,) of int
+        Each joint's lag, an index into ``lags``.
+    solution : dict
+        :func:`weighted_solve`'s.
+    """
+    r = len(cols)
+    quiet = None if model.progress is None else not model.progress
+    with single_threaded_blas(), progress_bar(total=len(items), desc=model.kind, unit="chunk",
+                                              leave=False, disable=quiet) as bar:
+        factors = parallel_map(lambda item: chunk_factor(model, pin_model, item, Tp, cols, fitted), items,
+                               n_jobs=model.n_jobs, poll=lambda k: bar.update(k - bar.n))
+        train = merge_factors([f for f, h in zip(factors, held) if not h])
+        held_out = merge_factors([f for f, h in zip(factors, held) if h])
+        for part in (train, held_out) if isinstance(model.effort_scale, tuple) else ():
+            if part is not None:  # τ = s_j · effort: the R factor's τ columns scale
+                part[0][:, :, r:] *= given[:, None, None]
+        if len(lags) > 1:  # each joint's lag, then the usual [Y_j τ_j] factors of the chosen ones
+            (train, held_out), choice = delay_factors((train, held_out), r, fitted, model.rcond, choice)
+        Rj, counts = merge_factors([x for x in (train, held_out) if x is not None])
+        parts = {"all": Rj, "train": None if held_out is None else train[0],
+                 "held_out": None if held_out is None else held_out[0]}
+        return Rj, counts, parts, choice, weighted_solve(Rj, counts, fitted, model.weighting, model.rcond)
+
+
+def weighted_solve(Rj: np.ndarray, counts: np.ndarray, fitted: np.ndarray, weighting: str,
+                   rcond: float | None) -> dict[str, Any]:
+    """OLS (``weighting="ols"``) or two-step WLS from the merged factors (n, r+1, r+1).
+
+    Returns
+    -------
+    dict
+        ``pi`` (r,), ``cov`` (r, r), ``rank``, ``null`` (r,), ``R`` (r, r), ``rss`` (n,),
+        ``sigma2`` (n,) the OLS σ_j², ``weights`` (n,), ``singular`` (r,) of R.
+    """
+    r = Rj.shape[1] - 1
+    total = int(counts.sum())
+    pi, cov, rank, null, R = solve_factors(Rj, fitted.astype(float), rcond, total)
+    if rank == 0:
+        raise DataError("<data>: the data excite none of the robot's base parameters (no motion, "
+                        "no torque); fix: record a moving trajectory")
+    rss = joint_rss(Rj, pi)
+    floor = (np.finfo(float).eps * np.linalg.norm(Rj[:, :, r], axis=1)) ** 2 + 1e-300
+    sigma2 = np.maximum(rss / np.maximum(counts - rank / max(fitted.sum(), 1), 1.0), floor)
+    weights = fitted / sigma2 if weighting == "wls" else fitted.astype(float)
+    if weighting == "wls":
+        pi, cov, rank, null, R = solve_factors(Rj, weights, rcond, total)
+        rss = joint_rss(Rj, pi)
+    else:
+        cov = cov * (rss.sum() / max(total - rank, 1))
+    return {"pi": pi, "cov": cov, "rank": rank, "null": null, "R": R, "rss": rss, "sigma2": sigma2,
+            "weights": weights, "singular": np.linalg.svd(R, compute_uv=False)}
