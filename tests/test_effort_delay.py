@@ -125,3 +125,11 @@ def test_the_command_line_refuses_a_negative_delay_with_status_2(tmp_path):
                           str(tmp_path / "m.npz")], capture_output=True, text=True)
     assert out.returncode == 2 and "--effort-delay" in out.stderr and "from 0 to 1" in out.stderr
     assert not (tmp_path / "m.npz").exists()
+
+
+@pytest.mark.parametrize("setting", [{"effort_delay": "auto"}, {"acceleration": "auto"}])
+def test_a_hybrid_model_refuses_the_rigid_body_settings_its_own_gamma_does_not_follow(setting):
+    from robodyn.models.hybrid import Hybrid
+
+    with pytest.raises(SettingsError, match="hybrid model's rigid-body part takes"):
+        Hybrid(rigid_body=RigidBody(robot="planar2", **setting))._validate_params()

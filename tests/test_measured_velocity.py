@@ -129,3 +129,32 @@ def test_a_velocity_sensor_beats_an_encoders_second_difference():
         truth = exact[1:-1]
         errors[source] = 100 * np.linalg.norm(tau_hat - truth, axis=0) / np.linalg.norm(truth, axis=0)
     assert np.all(errors["velocity"] < 0.2 * errors["position"]), errors
+
+
+def test_auto_takes_the_acceleration_from_whichever_source_predicts_the_datas_last_part_better(tmp_path):
+    # the encoder log above: its velocity sensor wins; the same log with a velocity sensor that
+    # reads 40 % high and late (a bad one): the positions win; without a velocity: positions, no trial fits
+    from robodyn.signals.filtering import FilterSettings
+
+    train, _ = _encoder_log(0)
+    settings = dict(robot=rd.robots.planar2(**PLANAR_PARAMS), discretisation="zoh", viscous=False, coulomb=False,
+                    filter=FilterSettings("butterworth"))
+    auto = RigidBody(acceleration="auto", **settings).fit(train)
+    assert auto.acceleration_ == "velocity" and set(auto.acceleration_scores_) == {"position", "velocity"}
+    assert auto.acceleration_scores_["velocity"] < auto.acceleration_scores_["position"]
+    chosen = RigidBody(acceleration="velocity", **settings).fit(train)
+    np.testing.assert_array_equal(auto.base_parameters_, chosen.base_parameters_)  # refitted on all of it
+    bad = Dataset(train.t, train.q, train.tau, train.meta, 1.4 * np.roll(train.qd, 30, axis=0))
+    assert RigidBody(acceleration="auto", **settings).fit(bad).acceleration_ == "position"
+    none = Dataset(train.t, train.q, train.tau, train.meta)
+    plain = RigidBody(acceleration="auto", **settings).fit(none)
+    assert plain.acceleration_ == "position" and plain.acceleration_scores_ == {}
+    np.testing.assert_array_equal(plain.base_parameters_,
+                                  RigidBody(acceleration="position", **settings).fit(none).base_parameters_)
+    # the file keeps the source used; the setting stays "auto"
+    auto.save(tmp_path / "auto.npz")
+    again = rd.load_model(tmp_path / "auto.npz")
+    assert (again.acceleration, again.acceleration_) == ("auto", "velocity")
+    np.testing.assert_allclose(again.predict_torque(train), auto.predict_torque(train), rtol=1e-12, atol=1e-12)
+    with pytest.raises(SettingsError, match="acceleration must be one of"):
+        RigidBody(acceleration="sometimes", **settings).fit(train)

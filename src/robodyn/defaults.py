@@ -73,7 +73,7 @@ RIGID_BODY_EFFORT_GAIN = True
 #: least squares). robodyn's own datasets (simulations, exact to the integration error) keep the
 #: plain settings above. Measured in docs/real_robots.md.
 LOG_RECIPE = {"filter": "butterworth", "coulomb_column": "smooth", "weighting": "wls", "offset": True,
-              "effort_delay": "auto"}
+              "effort_delay": "auto", "acceleration": "auto"}
 
 
 def discretisation_default(kind: str) -> str:

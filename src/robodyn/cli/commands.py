@@ -188,10 +188,12 @@ def build_parser() -> argparse.ArgumentParser:
                             "tanh(qd/0.01 rad/s) (none for a joint at rest; default "
                             f"{defaults.LOG_RECIPE['coulomb_column']} for a measured log, "
                             f"{defaults.RIGID_BODY_COULOMB_COLUMN} for robodyn's own datasets)")
-    train.add_argument("--acceleration", choices=["position", "velocity"], default=None,
+    train.add_argument("--acceleration", choices=["position", "velocity", "auto"], default=None,
                        help="rigid-body, hybrid: the acceleration gamma(k) from the (filtered) positions, the "
-                            "discrete model's own (default), or from the measured velocity (a qd column) where "
-                            "the log has one, differenced once instead of q twice")
+                            "discrete model's own (the default for robodyn's own datasets), from the measured "
+                            "velocity (a qd column) where the log has one, differenced once instead of q twice, "
+                            "or auto (rigid-body: whichever of the two predicts the last 20 %% of each episode "
+                            "better, fitted on the rest; the default for a measured log)")
     train.add_argument("--filter", default=None, metavar="FILTER",
                        help="rigid-body, hybrid, pd-niim, pd-iim, lagrangian: zero-phase low-pass filter of q and tau "
                             "before the differences: none, butterworth[:CUTOFF_HZ], savgol[:CUTOFF_HZ] (default cut-off "
@@ -320,7 +322,7 @@ def _cmd_train(args) -> None:
     model = _make_model(args)
     model._validate_params()
     copies = urdf_outside(model.stored_params(), args.out)  # refused before the work, not after
-    from .output import effort_delay_line, effort_scale_warnings, training_error_lines
+    from .output import acceleration_line, effort_delay_line, effort_scale_warnings, training_error_lines
 
     data, validation = load_training_data(args)
     if args.model in ("rigid-body", "hybrid"):  # --robot must be the robot the data record (n, joint names)
@@ -334,7 +336,8 @@ def _cmd_train(args) -> None:
     advice = _training_warnings(model, data if validation is None else validation,
                                 "validation" if validation is not None else "training")
     advice += effort_scale_warnings(getattr(model, "robot_", None), data, model)
-    errors = training_error_lines(model, data, validation) + [x for x in [effort_delay_line(model)] if x]
+    errors = training_error_lines(model, data, validation) + [x for x in (acceleration_line(model),
+                                                                          effort_delay_line(model)) if x]
     save_with_urdf(model, args.out, copies)
     for source, target, _ in copies:
         print(f"copied {source} to {target}: the model file names its URDF beside it")

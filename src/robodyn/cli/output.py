@@ -30,7 +30,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["MIN_CORRELATION", "SCALE_FACTOR", "SLOW_SHARE", "at_stamps", "effort_delay_line", "effort_scale_warnings",
+__all__ = ["MIN_CORRELATION", "SCALE_FACTOR", "SLOW_SHARE", "acceleration_line", "at_stamps", "effort_delay_line", "effort_scale_warnings",
            "predict_torque_command", "torque_predictions", "training_error_lines", "write_torque_predictions"]
 
 #: Share of samples, the slowest, on which efforts are compared with gravity.
@@ -70,6 +70,18 @@ def training_error_lines(model: Any, data: Any, validation: Any = None) -> list[
             lines.append(f"{which} torque error, filtered ({result['filter']}, % of the filtered torque): "
                          + _row(names, result["filtered_torque_rel_rms_pct"], recorded))
     return lines
+
+
+def acceleration_line(model: Any) -> str | None:
+    """The line that says which source of γ ``acceleration="auto"`` chose, with both scores; None otherwise."""
+    scores = getattr(model, "acceleration_scores_", None) or {}
+    if len(scores) < 2:
+        return None
+    chosen = model.acceleration_
+    other = next(s for s in scores if s != chosen)
+    return (f"acceleration from the {'measured velocity' if chosen == 'velocity' else 'positions'} (auto): "
+            f"torque error on the last 20 % of the data {100 * scores[chosen]:.3g} % against {100 * scores[other]:.3g} % "
+            f"from the {'measured velocity' if other == 'velocity' else 'positions'} (--acceleration {other} to use it)")
 
 
 def effort_delay_line(model: Any) -> str | None:

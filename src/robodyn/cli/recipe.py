@@ -18,7 +18,8 @@ __all__ = ["apply_log_recipe", "log_recipe", "recipe_note"]
 #: recipe setting -> (the attribute of the parsed arguments, the flag a user writes to undo it)
 _UNDO = {"filter": ("filter", "--filter none"), "coulomb_column": ("coulomb_column", "--coulomb-column sign"),
          "weighting": ("weighting", "--weighting ols"), "offset": ("offset", "--no-offset"),
-         "effort_delay": ("effort_delay", "--effort-delay none")}
+         "effort_delay": ("effort_delay", "--effort-delay none"),
+         "acceleration": ("acceleration", "--acceleration position")}
 
 
 def log_recipe(args, is_log: bool) -> tuple[dict, str | None]:
@@ -45,7 +46,7 @@ def log_recipe(args, is_log: bool) -> tuple[dict, str | None]:
         attribute, _ = _UNDO[name]
         if getattr(args, attribute, None) is not None:
             continue
-        if name in ("offset", "effort_delay") and args.model != "rigid-body":
+        if name in ("offset", "effort_delay", "acceleration") and args.model != "rigid-body":
             continue  # the hybrid model's residual network takes what an offset would; its γ reads efforts undelayed
         if name == "coulomb_column" and getattr(args, "no_friction", False):
             continue  # no friction columns to shape

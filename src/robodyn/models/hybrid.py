@@ -165,6 +165,9 @@ class Hybrid(HybridFiles, IdentifiedModel):
         if self.rigid_body_estimator().effort_delay != "none":
             raise SettingsError("<settings>: a hybrid model's rigid-body part takes no effort_delay (its one-step "
                                 "γ reads the efforts as recorded); fix: effort_delay='none', or a rigid-body model")
+        if self.rigid_body_estimator().acceleration == "auto":
+            raise SettingsError("<settings>: a hybrid model's rigid-body part takes acceleration 'position' or "
+                                "'velocity', not 'auto'; fix: choose one, or a rigid-body model")
         if self.inputs not in INPUTS:
             raise SettingsError(f"inputs must be one of {list(INPUTS)}, got {self.inputs!r}; fix: 'joint' (each "
                                 "joint's own qd), 'velocity' (all qd) or 'state' (sin q, cos q, qd)")

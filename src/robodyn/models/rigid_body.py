@@ -48,7 +48,7 @@ from ..errors import RobodynError, SettingsError
 from ..io.named_files import urdf_named_inside
 from ..robots.base import Robot
 from ..signals import discretisation as disc
-from ..signals.filtering import NO_FILTER, FilterSettings, check_acceleration, filtered_signals
+from ..signals.filtering import NO_FILTER, FilterSettings, filtered_signals
 from ..signals.friction import check_coulomb_column
 from .base import IdentifiedModel, finite_positive
 from .episodes import as_episodes
@@ -58,7 +58,7 @@ from .rigid_body_consistent import (base_map, check_settings, consistent_paramet
                                     given_scale, scaled_columns, scaled_efforts)
 from .rigid_body_dynamics import RigidBodyDynamics
 from .rigid_body_delay import advanced_dataset, candidate_lags, check_effort_delay, delayed
-from .rigid_body_fit import check_episodes, chunk_items, factor_and_solve
+from .rigid_body_fit import check_acceleration_choice, check_episodes, choose_acceleration, chunk_items, factor_and_solve
 from .rigid_body_signals import chunk_signals, episode_columns, predict_gamma_columns
 
 __all__ = ["RigidBody", "RankDeficientWarning"]
@@ -105,9 +105,10 @@ class RigidBody(RigidBodyDynamics, FilterParam, IdentifiedModel):
     coulomb_column : {"sign", "window", "smooth"}
         The Coulomb column: sign(q̇(k)) (default), its mean over the window of γ(k), or
         tanh(q̇/v_s), none at rest (:mod:`robodyn.signals.friction`).
-    acceleration : {"position", "velocity"}
-        γ(k) from the (filtered) q (default), or from the measured velocity where the data
-        have one (:func:`robodyn.signals.filtering.filtered_signals`).
+    acceleration : {"position", "velocity", "auto"}
+        γ(k) from the (filtered) q (default), from the measured velocity where the data have
+        one (:func:`robodyn.signals.filtering.filtered_signals`), or whichever of the two
+        predicts the last 20 % of the data better (:func:`.rigid_body_fit.choose_acceleration`).
     effort_delay : "none", "auto" or tuple of float
         How many seconds each joint's recorded effort lags the motion (:mod:`.rigid_body_delay`):
         none (default), identified per joint in the fit ("auto", whole samples up to 80 ms), or
@@ -152,6 +153,8 @@ class RigidBody(RigidBodyDynamics, FilterParam, IdentifiedModel):
         ``inertia``, ``bias``, ``friction`` are N·m, ``predict_torque``, ``torque_input`` the log's units.
     fitted_joints_ : ndarray of int
         The joints whose torque equations were fitted (those with a recorded effort).
+    acceleration_, acceleration_scores_ : str, dict
+        The source of γ used ("position" or "velocity") and, for "auto", each one's score.
     effort_delay_ : ndarray (n,)
         Each joint's effort delay, s (whole samples; 0 without ``effort_delay``).
     """
@@ -198,7 +201,7 @@ class RigidBody(RigidBodyDynamics, FilterParam, IdentifiedModel):
                                 "fix: 'wls' weights each joint by 1/σ² of an OLS fit")
         disc.check_discretisation(self.discretisation)
         self._check_filter()
-        check_coulomb_column(self.coulomb_column), check_acceleration(self.acceleration)
+        check_coulomb_column(self.coulomb_column), check_acceleration_choice(self.acceleration)
         check_effort_delay(self.effort_delay)
         speed = self.min_speed
         if isinstance(speed, bool) or not isinstance(speed, (int, float)) or not 0 <= speed < np.inf:
@@ -246,7 +249,7 @@ class RigidBody(RigidBodyDynamics, FilterParam, IdentifiedModel):
         """The signals and columns of one episode (:func:`episode_columns`), (N−2, n) each."""
         if self._raw() and episode.qd is None:
             return self._chunk(episode.q, episode.tau, Tp)
-        return episode_columns(episode, Tp, self.discretisation, self.coulomb_column, self.filter, self.acceleration)
+        return episode_columns(episode, Tp, self.discretisation, self.coulomb_column, self.filter, self.acceleration_)
 
     # -- fitting -------------------------------------------------------------------------------
     def fit(self, dataset: Dataset | list[Dataset]) -> "RigidBody":
@@ -277,6 +280,8 @@ class RigidBody(RigidBodyDynamics, FilterParam, IdentifiedModel):
         check_episodes(episodes, robot)
         self.filter.resolve(Tp, min(e.N for e in episodes))  # a cut-off above Nyquist: SettingsError now
         started = time.perf_counter()
+        self.acceleration_, self.acceleration_scores_ = (choose_acceleration(self, episodes) if self.acceleration == "auto"
+                                                         else (self.acceleration, {}))
         model = pinocchio_model(robot)
         base = self._structural_base(model)
         cols, r = list(base.independent), base.rank
@@ -321,10 +326,6 @@ class RigidBody(RigidBodyDynamics, FilterParam, IdentifiedModel):
         return self
 
     # -- the identified model on data ----------------------------------------------------------
-    def _lags(self) -> np.ndarray:
-        """Each joint's effort delay in whole samples, (n,) int."""
-        return np.rint(self.effort_delay_ / self.Tp_).astype(int)
-
     def _per_episode(self, dataset: Dataset, one, newton: bool = True) -> np.ndarray:
         """``one(episode, Tp)`` (rows k = 1 … N_e−2) per episode, stacked; if ``newton``, efforts
         ÷ ``effort_gain_`` and advanced by the effort delay (the torque at the motion's time)."""
@@ -332,7 +333,7 @@ class RigidBody(RigidBodyDynamics, FilterParam, IdentifiedModel):
         self.check_compatible(dataset)
         dataset = scaled_efforts(dataset, 1.0 / self.effort_gain_) if newton else dataset
         episodes, Tp = as_episodes(dataset), dataset.Tp
-        lags = self._lags() if newton else np.zeros(0, dtype=int)
+        lags = np.rint(self.effort_delay_ / self.Tp_).astype(int) if newton else np.zeros(0, dtype=int)
         if len(episodes) == 1:
             return one(advanced_dataset(dataset, lags), Tp)
         return np.concatenate([one(advanced_dataset(episode, lags), Tp) for episode in episodes])
@@ -364,7 +365,7 @@ class RigidBody(RigidBodyDynamics, FilterParam, IdentifiedModel):
         k = 1 … N−2 of each episode, on the model's (filtered) signals: (Σ N_e−2, n) in the log's
         effort units, g_j × N·m (``effort_gain_``; compare with :meth:`torque_input`), delayed by
         ``effort_delay_`` as the log records it (the first samples of an episode hold its first value)."""
-        lags = self._lags()
+        lags = np.rint(self.effort_delay_ / self.Tp_).astype(int)
 
         def one(episode: Dataset, Tp: float) -> np.ndarray:
             qk, qd, gamma, _, coulomb, offset = self._episode(episode, Tp)

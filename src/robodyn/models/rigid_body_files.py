@@ -48,7 +48,8 @@ def to_state(self: Any) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
              "training": {"residual_rms": self.residual_rms_.tolist(), "rows_used": self.rows_used_.tolist(),
                           "n_samples": self.n_samples_, "episodes": self.n_episodes_, "fit_time_s": self.fit_time_,
                           "training_data": self.training_data_meta_},
-             "consistent": self.consistent_, "fitted_joints": self.fitted_joints_.tolist()}
+             "consistent": self.consistent_, "fitted_joints": self.fitted_joints_.tolist(),
+             "acceleration": self.acceleration_}
     return arrays, state
 
 
@@ -113,6 +114,10 @@ def from_state(cls: Any, params: dict[str, Any], arrays: dict[str, np.ndarray], 
     gains = np.asarray(gains, dtype=float) if ok else np.ones(n)
     model.effort_gain_ = gains if name == "effort_gain" else 1.0 / gains
     model.effort_scale_ = 1.0 / model.effort_gain_
+    used = state.get("acceleration", model.acceleration)  # older files: the setting (never "auto" there)
+    if used not in ("position", "velocity"):
+        raise fail(f"its acceleration {str(used)[:40]!r} is not 'position' or 'velocity'")
+    model.acceleration_, model.acceleration_scores_ = used, {}
     delay = arrays.get("effort_delay")  # older files, and models without a delay: none
     if delay is not None and not (np.shape(delay) == (n,) and np.all(np.isfinite(delay)) and np.all(delay >= 0)):
         raise fail("array 'effort_delay' is not n finite delays >= 0 (s)")

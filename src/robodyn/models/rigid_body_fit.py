@@ -11,26 +11,83 @@ The steps :meth:`robodyn.models.rigid_body.RigidBody.fit` takes, in order:
 2. :func:`chunk_factor`: per joint the R factor of ``[Y_b,j  τ_j …]`` of one chunk.
 3. :func:`delay_factors`: the lags chosen (or given), and the usual ``[Y_b,j τ_j]`` factors.
 4. :func:`weighted_solve`: OLS, or two-step WLS, from the merged factors.
+
+Before them, with ``acceleration="auto"``, :func:`choose_acceleration` decides where γ(k)
+comes from.
 """
 
 from __future__ import annotations
 
+import warnings
 from typing import Any
 
 import numpy as np
 
-from ..errors import DataError
+from ..errors import DataError, RobodynError, check_choice
+from ..signals.filtering import ACCELERATIONS
 from ..parallel import parallel_map, single_threaded_blas
 from ..progress import progress_bar
 from .base import TP_RTOL
 from .qr_solve import joint_rss, merge_factors, solve_factors
 from .rigid_body_delay import choose_lags, lagged_efforts, select_lags
 
-__all__ = ["VALIDATION_FRACTION", "check_episodes", "chunk_factor", "chunk_items", "delay_factors", "factor_and_solve",
+__all__ = ["ACCELERATION_CHOICES", "MIN_TAIL", "VALIDATION_FRACTION", "check_acceleration_choice", "check_episodes",
+           "choose_acceleration", "chunk_factor", "chunk_items", "delay_factors", "factor_and_solve",
            "weighted_solve"]
 
-#: The part of each episode, at its end, that chooses the consistent solve's prior weight.
+#: The part of each episode, at its end, that chooses the consistent solve's prior weight
+#: (and, with ``acceleration="auto"``, the source of γ).
 VALIDATION_FRACTION = 0.2
+#: ``acceleration`` of a rigid-body model: a source of γ, or "auto" (:func:`choose_acceleration`).
+ACCELERATION_CHOICES = ACCELERATIONS + ("auto",)
+#: The fewest samples of an episode's tail that :func:`choose_acceleration` scores.
+MIN_TAIL = 50
+
+
+def check_acceleration_choice(value: object) -> str:
+    """``value`` if it is one of :data:`ACCELERATION_CHOICES`; else a one-line SettingsError."""
+    return check_choice(value, ACCELERATION_CHOICES, "acceleration",
+                        "'position' (the second difference of q), 'velocity' (the difference of a measured q̇) "
+                        "or 'auto' (whichever predicts the data's last part better)")
+
+
+def choose_acceleration(model: Any, episodes: list[Any]) -> tuple[str, dict[str, float]]:
+    """The source of γ(k) for ``acceleration="auto"``, and each source's score.
+
+    Without a measured velocity in any episode: ``"position"`` (no extra fit). Else the model
+    is fitted with each source on the first 80 % of every episode and scored on the rest: the
+    mean over the fitted joints of the relative RMS error of its torque for the log against
+    the (filtered) torque input, ``‖τ̂ − τ‖ / ‖τ‖``; the lower wins, "position" on a tie or
+    where no episode has a tail of :data:`MIN_TAIL` samples. The trial fits' warnings are not
+    shown (the final fit gives its own). A source whose trial fit fails scores inf.
+    """
+    if all(e.qd is None for e in episodes):
+        return "position", {}
+    heads, tails = [], []
+    for e in episodes:
+        cut = e.N - int(round(VALIDATION_FRACTION * e.N))
+        if e.N - cut >= MIN_TAIL:
+            heads.append(e.slice(0, cut))
+            tails.append(e.slice(cut, e.N))
+    if not tails:
+        return "position", {}
+    fitted = np.asarray(episodes[0].effort_joints, dtype=int)
+    scores: dict[str, float] = {}
+    for source in ACCELERATIONS:
+        trial = type(model)(**{**model.get_params(deep=False), "acceleration": source, "progress": False})
+        trial._robot_instance = model._robot_instance
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                trial.fit(heads if len(heads) > 1 else heads[0])
+                tau_hat = np.concatenate([trial.predict_torque(e) for e in tails])
+                tau = np.concatenate([trial.torque_input(e) for e in tails])
+        except RobodynError:
+            scores[source] = float("inf")
+            continue
+        error = np.linalg.norm(tau_hat - tau, axis=0) / np.maximum(np.linalg.norm(tau, axis=0), 1e-300)
+        scores[source] = float(np.mean(error[fitted]))
+    return min(ACCELERATIONS, key=lambda s: (scores[s], ACCELERATIONS.index(s))), scores
 
 
 def check_episodes(episodes: list[Any], robot: Any) -> None:
