@@ -62,16 +62,18 @@ RIGID_BODY_PRIOR_WEIGHT = None
 #: A per-joint effort gain identified with the consistent solve (robodyn.models.rigid_body_gain).
 RIGID_BODY_EFFORT_GAIN = True
 
-#: The real-log recipe: the rigid-body model's settings (and the hybrid model's rigid part)
-#: when the training data are a measured log (a file read through ``--columns``, a Parquet
-#: file, a ROS 2 bag) and the option is not given. Measured q and τ carry noise that the
+#: The real-log recipe: the rigid-body model's settings (and the hybrid model's rigid part's, but
+#: the offset, the delay and the choice of γ) when the training data are a measured log (a
+#: file read through ``--columns``, a Parquet file, a ROS 2 bag) and the option is not given. Measured q and τ carry noise that the
 #: second difference amplifies by 4/Tp² (a 7-joint arm's log at 1 kHz: held-out torque error
-#: 23–108 % per joint with none of the recipe, 2.1–21 % with it); joints stand still for
+#: 23–108 % per joint with none of the recipe, 2.0–15 % with it); joints stand still for
 #: seconds, where the sign of a noise-sized velocity would flip the Coulomb torque (the TIAGo
 #: log's arm_1: 55.9 % held out with the window column, 37.4 % with the smooth one); efforts
 #: carry a constant bias per joint (the offset); the noise differs between joints (weighted
-#: least squares). robodyn's own datasets (simulations, exact to the integration error) keep the
-#: plain settings above. Measured in docs/real_robots.md.
+#: least squares); a torque sensor's filter delays the effort (the Panda's joint 7: 32 ms, held-out
+#: error 20.9 -> 15.1 %); whether γ is better from the positions or the measured velocity
+#: differs between logs (chosen on the data's last 20 %). robodyn's own datasets (simulations,
+#: exact to the integration error) keep the plain settings above. Measured in docs/real_robots.md.
 LOG_RECIPE = {"filter": "butterworth", "coulomb_column": "smooth", "weighting": "wls", "offset": True,
               "effort_delay": "auto", "acceleration": "auto"}
 
