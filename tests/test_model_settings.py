@@ -194,7 +194,11 @@ def test_get_and_set_params_follow_scikit_learn(planar_train):
     assert hybrid.rigid_body.weighting == "wls" and hybrid.hidden == (4,)
     with pytest.raises(SettingsError, match="'hidden__x' sets a setting of hidden, which is not an estimator"):
         hybrid.set_params(hidden__x=1)
-    # what __init__ derives follows: a Robot given stays the one the fit uses
+    # __init__ stores each setting as given (no logic there): a Robot, a list of scales
+    scales = [1.0, 1.0]
+    given = rd.RigidBody(robot=robot, effort_scale=scales)
+    assert given.robot is robot and given.effort_scale is scales
+    assert given.stored_params()["robot"] == robot.describe()  # a model file keeps its description
     model = rd.RigidBody(robot=robot, discretisation="zoh").set_params(weighting="wls")
     assert model._make_robot(SettingsError, "<test>") is robot and model.weighting == "wls"
     fitted = model.fit(data)

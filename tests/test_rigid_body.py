@@ -229,7 +229,7 @@ def test_save_load_gives_the_same_model_bit_for_bit(planar_data, planar_fits, tm
     model = planar_fits["zoh"]
     model.save(tmp_path / "rb.npz")
     loaded = load_model(tmp_path / "rb.npz")
-    assert type(loaded) is RigidBody and loaded.get_params() == model.get_params()
+    assert type(loaded) is RigidBody and loaded.stored_params() == model.stored_params()  # a Robot given: its description
     q = test.q[::7]
     for method, args in (("predict", (test,)), ("predict_torque", (test,)), ("inertia", (q,)), ("bias", (q, q))):
         assert np.array_equal(getattr(loaded, method)(*args), getattr(model, method)(*args)), method

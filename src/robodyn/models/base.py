@@ -31,6 +31,7 @@ from ..data import Dataset
 from ..errors import DataError, ModelFileError, SettingsError, check_fitted, is_fitted
 from ..io.model_files import write_model_file
 from ..lm import LMSettings
+from ..robots.base import Robot
 
 __all__ = ["IdentifiedModel", "TP_RTOL", "check_dataset", "check_lm_params", "is_int", "lm_settings_of"]
 
@@ -49,10 +50,15 @@ def check_dataset(value: Any, what: str = "dataset") -> Dataset:
 
 
 def _encode_setting(value: Any) -> Any:
-    """A hyperparameter as JSON: tuples as lists, LMSettings as a dict tagged with its type."""
+    """A hyperparameter as JSON: tuples, lists and arrays as lists, LMSettings as a dict tagged
+    with its type, a Robot as its description."""
     if isinstance(value, LMSettings):
         return {"LMSettings": dataclasses.asdict(value)}
-    if isinstance(value, tuple):
+    if isinstance(value, Robot):
+        return value.describe()
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, (tuple, list)):
         return [_encode_setting(v) for v in value]
     return value
 
@@ -116,11 +122,7 @@ class IdentifiedModel:
             else:
                 direct[name] = value
         if direct:  # through __init__, so that what it derives from a setting follows it
-            current = self.get_params(deep=False)
-            robot = getattr(self, "_robot_instance", None)
-            if robot is not None and "robot" not in direct:
-                current["robot"] = robot  # the Robot given, not only its description
-            type(self).__init__(self, **{**current, **direct})
+            type(self).__init__(self, **{**self.get_params(deep=False), **direct})
         for name, inner_params in nested.items():
             getattr(self, name).set_params(**inner_params)
         return self

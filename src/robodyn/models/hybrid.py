@@ -146,8 +146,7 @@ class Hybrid(HybridFiles, IdentifiedModel):
                  seed: int = 0, lm: LMSettings | None = None, weight_decay: float = 1e-4,
                  output_bound: float = 2.0, val_fraction: float | None = None, stride: int = 1,
                  chunk_size: int = 2000, progress: bool | None = None, n_jobs: int | None = None):
-        self._robot_instance = robot if isinstance(robot, Robot) else None
-        self.robot = robot.describe() if isinstance(robot, Robot) else robot
+        self.robot = robot  # stored as given (scikit-learn's rule)
         self.rigid_body, self.inputs = rigid_body, inputs
         self.hidden, self.activation, self.epochs, self.seed, self.lm = hidden, activation, epochs, seed, lm
         self.weight_decay, self.output_bound, self.val_fraction = weight_decay, output_bound, val_fraction
@@ -162,7 +161,7 @@ class Hybrid(HybridFiles, IdentifiedModel):
             raise SettingsError(f"<settings>: rigid_body must be a RigidBody, got {type(self.rigid_body).__name__}; "
                                 "fix: rigid_body=rd.RigidBody(robot=...)")
         self.rigid_body_estimator()._validate_params()
-        if self.rigid_body_estimator().effort_delay != "none":
+        if not isinstance(delay := self.rigid_body_estimator().effort_delay, str) or delay != "none":
             raise SettingsError("<settings>: a hybrid model's rigid-body part takes no effort_delay (its one-step "
                                 "γ reads the efforts as recorded); fix: effort_delay='none', or a rigid-body model")
         if self.rigid_body_estimator().acceleration == "auto":
@@ -192,7 +191,7 @@ class Hybrid(HybridFiles, IdentifiedModel):
         """A fresh, unfitted copy of the rigid-body estimator of the settings."""
         if self.rigid_body is not None:
             return RigidBody(**self.rigid_body.get_params(deep=False))
-        return RigidBody(robot=self._robot_instance or self.robot, progress=self.progress, n_jobs=self.n_jobs)
+        return RigidBody(robot=self.robot, progress=self.progress, n_jobs=self.n_jobs)
 
     def lm_settings(self) -> LMSettings:
         """The LM settings ``fit`` uses (``lm``, default 200 epochs, 25 validation failures)."""

@@ -173,16 +173,14 @@ class RigidBody(RigidBodyDynamics, FilterParam, IdentifiedModel):
                  prior_weight: float | None = defaults.RIGID_BODY_PRIOR_WEIGHT, offset: bool = False,
                  effort_scale: tuple[float, ...] | None = None, effort_gain: bool = defaults.RIGID_BODY_EFFORT_GAIN,
                  acceleration: str = "position", effort_delay: str | tuple[float, ...] = "none"):
-        self._robot_instance = robot if isinstance(robot, Robot) else None
-        self.robot = robot.describe() if isinstance(robot, Robot) else robot
+        self.robot = robot  # settings stored as given (scikit-learn's rule); checked and used at fit
         self.armature, self.viscous, self.coulomb, self.coulomb_offset = armature, viscous, coulomb, coulomb_offset
         self.weighting, self.discretisation, self.min_speed = weighting, discretisation, min_speed
         self.filter, self.coulomb_column = filter, coulomb_column
         self.rcond, self.chunk_size, self.progress, self.n_jobs = rcond, chunk_size, progress, n_jobs
         self.consistent, self.prior_weight = consistent, prior_weight
         self.offset, self.effort_gain, self.acceleration = offset, effort_gain, acceleration
-        self.effort_scale = tuple(effort_scale) if isinstance(effort_scale, (list, np.ndarray)) else effort_scale
-        self.effort_delay = tuple(effort_delay) if isinstance(effort_delay, (list, np.ndarray)) else effort_delay
+        self.effort_scale, self.effort_delay = effort_scale, effort_delay
 
     # -- settings and the regressor ------------------------------------------------------------
     def _validate_params(self) -> None:
@@ -190,7 +188,7 @@ class RigidBody(RigidBodyDynamics, FilterParam, IdentifiedModel):
         if robot is None:
             raise SettingsError("<settings>: a rigid-body model needs the robot's kinematics: pass robot=...; "
                                 "fix: robot='puma560', 'planar2', a robot description dict or a Robot")
-        if not (isinstance(robot, str) or (isinstance(robot, dict) and isinstance(robot.get("name"), str))):
+        if not (isinstance(robot, (str, Robot)) or (isinstance(robot, dict) and isinstance(robot.get("name"), str))):
             raise SettingsError(f"<settings>: robot is a {type(robot).__name__}, not a name or a "
                                 f"description; {_ROBOT_FIX}")
         for name in ("armature", "viscous", "coulomb", "coulomb_offset", "offset"):
@@ -221,8 +219,8 @@ class RigidBody(RigidBodyDynamics, FilterParam, IdentifiedModel):
 
     def _make_robot(self, error: type[Exception], source: str, folder: Path | None = None) -> Robot:
         """The robot of the settings; a URDF named by a model file only inside ``folder``."""
-        if self._robot_instance is not None:
-            return self._robot_instance
+        if isinstance(self.robot, Robot):
+            return self.robot
         from .. import robots
 
         desc = {"name": self.robot} if isinstance(self.robot, str) else dict(self.robot)

@@ -176,6 +176,7 @@ def check_settings(model: Any) -> None:
     from ..errors import SettingsError
 
     scale = model.effort_scale
+    scale = tuple(np.ravel(scale).tolist()) if isinstance(scale, (list, np.ndarray)) else scale
     if not (scale is None or (isinstance(scale, tuple) and scale and all(
             isinstance(v, (int, float)) and not isinstance(v, bool) and np.isfinite(v) and v != 0 for v in scale))):
         raise SettingsError(f"<settings>: effort_scale must be None or one nonzero number per joint (N·m per "
@@ -203,7 +204,7 @@ def given_scale(scale: Any, n: int) -> np.ndarray:
     """The given effort scales (n,), ones if none."""
     from ..errors import SettingsError
 
-    if not isinstance(scale, tuple):
+    if scale is None:
         return np.ones(n)
     if len(scale) not in (1, n):
         raise SettingsError(f"<settings>: effort_scale has {len(scale)} numbers for {n} joints; fix: give one per joint")

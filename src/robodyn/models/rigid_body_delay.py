@@ -55,9 +55,12 @@ ROUNDS = 4
 
 
 def check_effort_delay(value: object) -> object:
-    """``value`` if it is ``"none"``, ``"auto"`` or a tuple of delays ≥ 0 (s); else a one-line SettingsError."""
+    """``value`` (a sequence as a tuple) if it is ``"none"``, ``"auto"`` or delays ≥ 0 (s);
+    else a one-line SettingsError."""
     if isinstance(value, str) and value in DELAY_CHOICES:
         return value
+    if isinstance(value, (list, np.ndarray)):
+        value = tuple(np.ravel(value).tolist())
     if isinstance(value, tuple) and value and all(
             isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and 0 <= v <= 1.0
             for v in value):
@@ -72,9 +75,9 @@ def candidate_lags(setting: object, Tp: float, n: int) -> tuple[np.ndarray, np.n
 
     ``"none"``: (0,); ``"auto"``: 0, s, 2s, … ≤ :data:`MAX_DELAY`/Tp; a tuple: one delay for
     every joint or one per joint, rounded to whole samples."""
-    if setting == "none":
+    if isinstance(setting, str) and setting == "none":
         return np.zeros(1, dtype=int), np.zeros(n, dtype=int)
-    if setting == "auto":
+    if isinstance(setting, str) and setting == "auto":
         longest = int(math.floor(MAX_DELAY / Tp + 1e-9))
         step = max(1, math.ceil(longest / (MAX_CANDIDATES - 1)))
         return np.arange(0, longest + 1, step), None

@@ -75,7 +75,6 @@ def choose_acceleration(model: Any, episodes: list[Any]) -> tuple[str, dict[str,
     scores: dict[str, float] = {}
     for source in ACCELERATIONS:
         trial = type(model)(**{**model.get_params(deep=False), "acceleration": source, "progress": False})
-        trial._robot_instance = model._robot_instance
         try:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
@@ -192,7 +191,7 @@ def factor_and_solve(model: Any, pin_model: Any, items: list, held: list[bool], 
                                n_jobs=model.n_jobs, poll=lambda k: bar.update(k - bar.n))
         train = merge_factors([f for f, h in zip(factors, held) if not h])
         held_out = merge_factors([f for f, h in zip(factors, held) if h])
-        for part in (train, held_out) if isinstance(model.effort_scale, tuple) else ():
+        for part in (train, held_out) if model.effort_scale is not None else ():
             if part is not None:  # τ = s_j · effort: the R factor's τ columns scale
                 part[0][:, :, r:] *= given[:, None, None]
         if len(lags) > 1:  # each joint's lag, then the usual [Y_j τ_j] factors of the chosen ones
