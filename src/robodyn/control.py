@@ -15,6 +15,7 @@ from typing import Protocol
 import numpy as np
 
 from .dynamics import bias_with_friction_at, friction_of
+from .checks import check_array
 from .errors import SettingsError, check_fitted
 
 __all__ = ["CONTROLLERS", "ComputedTorque", "Controller", "SlidingMode", "controller_from_name",
@@ -64,11 +65,9 @@ def _per_joint(value, n: int, label: str) -> np.ndarray:
     arr = np.asarray(value, dtype=float)
     if arr.ndim == 0:
         arr = np.full(n, float(arr))
-    if arr.shape != (n,):
-        raise SettingsError(f"{label} must be a scalar or have {n} entries (one per joint), got shape {arr.shape}")
-    if not np.all(np.isfinite(arr)) or np.any(arr < 0):
-        raise SettingsError(f"{label} must be finite and non-negative, got {arr.tolist()}")
-    return arr
+    return check_array(
+        arr, lambda a: f"{label} must be finite and non-negative, got {a.tolist()}", shape=(n,), nonnegative=True,
+        shape_message=f"{label} must be a scalar or have {n} entries (one per joint), got shape {arr.shape}")
 
 
 def _joint_box(model) -> tuple[np.ndarray, np.ndarray]:

@@ -29,6 +29,7 @@ from typing import Any
 import numpy as np
 
 from . import interrupt
+from .checks import is_int
 from .errors import SettingsError
 
 __all__ = ["CONNECT_TIMEOUT", "ProgressBoard", "cli_n_jobs", "connect_scheduler", "effective_n_jobs",
@@ -40,8 +41,7 @@ CONNECT_TIMEOUT = 10
 
 def effective_n_jobs(n_jobs: int | None) -> int:
     """The number of processes ``n_jobs`` asks for (scikit-learn's convention, through joblib)."""
-    if n_jobs is not None and (isinstance(n_jobs, bool) or not isinstance(n_jobs, (int, np.integer))
-                               or n_jobs == 0):
+    if n_jobs is not None and (not is_int(n_jobs) or n_jobs == 0):
         raise SettingsError(f"n_jobs must be None or a non-zero integer, got {n_jobs!r}; "
                             "fix: pass None (one process), -1 (all cores) or a number of processes")
     import joblib

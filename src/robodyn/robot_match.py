@@ -27,6 +27,7 @@ from dataclasses import dataclass
 from pathlib import PurePath
 from typing import Any
 
+from .checks import is_int
 from .errors import SettingsError
 
 __all__ = ["RobotRecord", "check_model_data", "check_robot_data", "identity", "record_of_meta",
@@ -129,7 +130,7 @@ def record_of_meta(meta: Any) -> RobotRecord | None:
     if isinstance(ident, dict):
         if isinstance(ident.get("name"), str):
             name = ident["name"]
-        if isinstance(ident.get("n"), int) and not isinstance(ident.get("n"), bool) and ident["n"] > 0:
+        if is_int(ident.get("n"), numpy=False) and ident["n"] > 0:
             n = ident["n"]
         joints = ident.get("joint_names")
         if isinstance(joints, list) and joints and all(isinstance(x, str) for x in joints):

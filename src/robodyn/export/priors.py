@@ -25,6 +25,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from ..checks import check_array
 from ..errors import SettingsError
 from ..identification.pseudo_inertia import from_pseudo_inertia
 
@@ -91,13 +92,9 @@ def resolve_prior(prior: Any, model: Any, robot: Any, pin_model: Any, states: ND
             return np.concatenate([pi, np.zeros(p - len(pi))]), "robot"  # no Coulomb offset
         raise SettingsError(f"<argument>: prior {prior[:40]!r} is unknown; fix: pass None, 'robot', "
                             f"'neutral' or {p} standard parameters")
-    try:
-        vector = np.asarray(prior, dtype=float)
-    except (TypeError, ValueError):
-        vector = np.empty(0)
-    if vector.shape != (p,) or not np.all(np.isfinite(vector)):
-        raise SettingsError(f"<argument>: prior has shape {np.shape(prior)} or non-finite values; fix: pass "
-                            f"{p} finite standard parameters in the order of the model's columns")
+    wrong = (f"<argument>: prior has shape {np.shape(prior)} or non-finite values; fix: pass "
+             f"{p} finite standard parameters in the order of the model's columns")
+    vector = check_array(prior, wrong, type_message=wrong, shape=(p,))
     return vector, "given"
 
 

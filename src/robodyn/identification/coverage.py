@@ -27,6 +27,7 @@ from __future__ import annotations
 import numpy as np
 
 from .. import interrupt
+from ..checks import check_int
 from ..errors import SettingsError
 from .fourier import ExcitationLimits, FourierTrajectory, fourier_basis
 
@@ -92,8 +93,7 @@ def episode_excitations(limits: ExcitationLimits, count: int, period: float, *, 
     SettingsError
         A count < 1, an intensity_min outside (0, 1], or (a defect) an episode outside the limits.
     """
-    if isinstance(count, bool) or not isinstance(count, (int, np.integer)) or count < 1:
-        raise SettingsError(f"count must be a positive integer, got {count!r}")
+    check_int(count, f"count must be a positive integer, got {count!r}", low=1)
     if not 0 < intensity_min <= 1:
         raise SettingsError(f"intensity_min must be in (0, 1], got {intensity_min!r}; fix: e.g. 0.15")
     out = []

@@ -24,6 +24,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..paper import TABLE1
+from ..checks import check_array
 from ..errors import SettingsError
 from ..robots.base import Robot
 from ..trajectories import Trajectory
@@ -50,20 +51,12 @@ def fourier_basis(t: ArrayLike, harmonics: int, period: float) -> tuple[NDArray,
 
 
 def _vector(value: ArrayLike, what: str, owner: str, ndim: int = 1) -> NDArray[np.float64]:
-    try:
-        v = np.array(value, dtype=float)
-    except (TypeError, ValueError):
-        raise SettingsError(
-            f"<argument>: {owner}.{what} is not numeric; fix: pass floats"
-        ) from None
-    if v.ndim != ndim or v.size == 0:
-        raise SettingsError(
-            f"<argument>: {owner}.{what} has shape {v.shape}; fix: pass a non-empty "
-            f"{'vector (n,)' if ndim == 1 else 'array (L, n)'}"
-        )
-    if not np.all(np.isfinite(v)):
-        raise SettingsError(f"<argument>: {owner}.{what} holds NaN or Inf; fix: pass finite values")
-    return v
+    return check_array(
+        value, f"<argument>: {owner}.{what} holds NaN or Inf; fix: pass finite values",
+        type_message=f"<argument>: {owner}.{what} is not numeric; fix: pass floats",
+        shape_message=lambda v: (f"<argument>: {owner}.{what} has shape {v.shape}; fix: pass a non-empty "
+                                 f"{'vector (n,)' if ndim == 1 else 'array (L, n)'}"),
+        ndim=ndim, nonempty=True, copy=True)
 
 
 @dataclass(frozen=True)

@@ -26,6 +26,7 @@ import os
 from pathlib import Path
 from typing import Any
 
+from ..checks import is_real
 from ..errors import DataError, SettingsError
 from ..io.atomic import atomic_write
 from ..io.meta import clean_source, dumps_json, get, parse_json_object
@@ -116,7 +117,7 @@ def _rows(path: Any, doc: dict, key: str, n: int, root: str = _ROOT) -> list[lis
             raise _refuse(path, f"{where}[{l}] must be a list of numbers, got {_kind(row)}", fix)
         for j, v in enumerate(row):
             # Parsed JSON holds no NaN or inf (parse_json_object refuses them): types only.
-            if not isinstance(v, (int, float)) or isinstance(v, bool):
+            if not is_real(v):
                 raise _refuse(path, f"{where}[{l}][{j}] must be a number, got {_kind(v)}", fix)
         if len(row) != n:
             raise _refuse(path, f"{where}[{l}] has {len(row)} numbers but q0 has {n}", fix)

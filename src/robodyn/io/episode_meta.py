@@ -13,6 +13,7 @@ from typing import Any
 
 import numpy as np
 
+from ..checks import is_int
 from ..errors import DataError
 
 __all__ = ["RESERVED_META", "effort_joint_indices", "episode_starts"]
@@ -32,7 +33,7 @@ def episode_starts(meta: Mapping[str, Any], N: int, source: str) -> tuple[int, .
                             "episode starts in meta['episodes']")
         return (0,)
     ok = (isinstance(starts, (list, tuple)) and 1 <= len(starts) <= N
-          and all(isinstance(v, (int, np.integer)) and not isinstance(v, bool) and 0 <= v < N for v in starts))
+          and all(is_int(v) and 0 <= v < N for v in starts))
     if ok:
         bounds = [int(v) for v in starts] + [N]
         ok = bounds[0] == 0 and all(b - a >= 3 for a, b in zip(bounds[:-1], bounds[1:]))
@@ -56,7 +57,7 @@ def effort_joint_indices(meta: Mapping[str, Any], n: int, source: str) -> np.nda
     if chosen is None:
         return np.arange(n)
     ok = (isinstance(chosen, (list, tuple)) and 1 <= len(chosen) <= n
-          and all(isinstance(v, (int, np.integer)) and not isinstance(v, bool) and 0 <= v < n for v in chosen)
+          and all(is_int(v) and 0 <= v < n for v in chosen)
           and all(b > a for a, b in zip(chosen[:-1], chosen[1:])))
     if not ok:
         raise DataError(f"{source}: meta['effort_joints'] = {str(chosen)[:60]} is not a list of joint indices "

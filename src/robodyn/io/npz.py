@@ -35,7 +35,8 @@ from typing import IO
 import numpy as np
 from numpy.lib import format as npy_format
 
-from robodyn.errors import DataError, SettingsError
+from robodyn.checks import check_int
+from robodyn.errors import DataError
 from robodyn.io.meta import clean_source, quote
 
 from .zipcheck import _FIX_DAMAGED, _FIX_SAVE, _GiB, _MiB, MAX_DEFLATE_RATIO, _Bad, _open_regular, _open_zip, _size  # noqa: F401
@@ -92,9 +93,8 @@ class NpzLimits:
         for name in ("max_array_bytes", "max_total_bytes", "max_members", "max_ndim",
                      "max_text_bytes"):
             value = getattr(self, name)
-            if not isinstance(value, int) or isinstance(value, bool) or value < 0:
-                raise SettingsError(f"NpzLimits: {name} = {value!r} is not an integer ≥ 0; "
-                                    f"fix: give {name} in bytes (or a count) as an int")
+            check_int(value, f"NpzLimits: {name} = {value!r} is not an integer ≥ 0; "
+                      f"fix: give {name} in bytes (or a count) as an int", low=0, numpy=False)
 
 
 @dataclass(frozen=True)

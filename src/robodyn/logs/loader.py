@@ -26,6 +26,7 @@ from typing import Any
 import numpy as np
 
 from .._version import __version__
+from ..checks import check_int
 from ..data import UNIFORM_ATOL, UNIFORM_RTOL, Dataset
 from ..errors import DataError, SettingsError
 from ..io.meta import clean_source
@@ -239,9 +240,8 @@ def load_log(path: str | os.PathLike[str], *, mapping: ColumnMapping | Mapping[s
         bag, a missing optional dependency naming ``pip install 'robodyn[logs]'``).
     """
     source = clean_source(path)
-    if isinstance(min_samples, bool) or not isinstance(min_samples, int) or min_samples < 3:
-        raise SettingsError(f"{source}: min_samples = {min_samples!r} must be an integer >= 3; fix: "
-                            f"give e.g. {MIN_EPISODE_SAMPLES}")
+    check_int(min_samples, f"{source}: min_samples = {min_samples!r} must be an integer >= 3; fix: "
+              f"give e.g. {MIN_EPISODE_SAMPLES}", low=3, numpy=False)
     raw = read_log(path, mapping=mapping, topic=topic, joints=joints, degrees=degrees,
                    effort_joints=effort_joints)
     lower, upper = limits if limits is not None else (None, None)

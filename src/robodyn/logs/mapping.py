@@ -52,6 +52,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from ..checks import check_int
 from ..errors import SettingsError
 from ..io.meta import clean_source, parse_json_object, quote
 from .resolve import MAX_JOINTS, NAME, ResolvedColumns, placeholder as _placeholder, resolve_columns, shown_names
@@ -148,10 +149,10 @@ class ColumnMapping:
                 raise SettingsError(f"mapping: unknown unit {quote(unit)} for {role}; fix: use one "
                                     f"of {', '.join(UNITS[role])}")
         object.__setattr__(self, "units", units)
-        if self.n is not None and (isinstance(self.n, bool) or not isinstance(self.n, int)
-                                   or not 1 <= self.n <= MAX_JOINTS):
-            raise SettingsError(f"mapping: n = {quote(self.n)} is not a number of joints 1 … "
-                                f"{MAX_JOINTS}; fix: give n as an integer or leave it out")
+        if self.n is not None:
+            check_int(self.n, f"mapping: n = {quote(self.n)} is not a number of joints 1 … "
+                      f"{MAX_JOINTS}; fix: give n as an integer or leave it out", low=1, high=MAX_JOINTS,
+                      numpy=False)
 
     # ----------------------------------------------------------------- construction
     @classmethod

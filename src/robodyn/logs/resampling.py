@@ -40,13 +40,13 @@ mean step is allowed with a warning (it invents samples between the measured one
 
 from __future__ import annotations
 
-import numbers
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 from scipy.interpolate import CubicSpline, PchipInterpolator
 
+from ..checks import check_real
 from ..errors import DataError, SettingsError
 from ..io.meta import clean_source
 
@@ -228,9 +228,8 @@ def resample(t: np.ndarray, q: np.ndarray, tau: np.ndarray, Tp: float, *, max_ga
         Time going back; no episode long enough.
     """
     src = clean_source(source)
-    if isinstance(Tp, bool) or not (isinstance(Tp, numbers.Real) and np.isfinite(Tp) and Tp > 0):
-        raise SettingsError(f"{src}: resample step Tp = {Tp!r} is not a positive number of seconds; "
-                            "fix: give e.g. 0.01 for 100 Hz")
+    check_real(Tp, f"{src}: resample step Tp = {Tp!r} is not a positive number of seconds; "
+               "fix: give e.g. 0.01 for 100 Hz", low=0, low_open=True, numpy=True)
     if method not in METHODS:
         raise SettingsError(f"{src}: unknown resampling method {method!r}; fix: use one of "
                             f"{', '.join(METHODS)}")
@@ -276,7 +275,7 @@ def resample(t: np.ndarray, q: np.ndarray, tau: np.ndarray, Tp: float, *, max_ga
 def _max_gap(max_gap: float | None, median: float, src: str) -> float:
     if max_gap is None:
         return GAP_STEPS * median
-    if isinstance(max_gap, bool) or not (isinstance(max_gap, numbers.Real) and max_gap > 0):
-        raise SettingsError(f"{src}: max_gap = {max_gap!r} is not a positive number of seconds; fix: "
-                            "give the longest step to bridge, e.g. 0.05 (inf: never split)")
+    check_real(max_gap, f"{src}: max_gap = {max_gap!r} is not a positive number of seconds; fix: "
+               "give the longest step to bridge, e.g. 0.05 (inf: never split)", low=0, low_open=True,
+               finite=False, numpy=True)
     return float(max_gap)

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
+from ..checks import check_int, check_real
 from ..data import Dataset
 from ..errors import SettingsError
 from ..io.meta import quote
@@ -73,13 +74,10 @@ def split(episodes: Sequence[Dataset], *, val_fraction: float | None = None,
     if (val_fraction is None) == (val_episodes is None):
         raise SettingsError("split: give exactly one of val_fraction and val_episodes; fix: e.g. "
                             "val_fraction=0.2, or val_episodes=[-1]")
-    if isinstance(gap, bool) or not isinstance(gap, int) or gap < 0:
-        raise SettingsError(f"split: gap = {gap!r} is not a number of samples >= 0; fix: give e.g. 2")
+    check_int(gap, f"split: gap = {gap!r} is not a number of samples >= 0; fix: give e.g. 2", low=0, numpy=False)
     if val_fraction is not None:
-        if isinstance(val_fraction, bool) or not isinstance(val_fraction, (int, float)) \
-                or not 0.0 < val_fraction < 1.0:
-            raise SettingsError(f"split: val_fraction = {val_fraction!r} is not between 0 and 1; fix: "
-                                "give the validation share, e.g. 0.2")
+        check_real(val_fraction, f"split: val_fraction = {val_fraction!r} is not between 0 and 1; fix: "
+                   "give the validation share, e.g. 0.2", low=0.0, high=1.0, low_open=True, high_open=True)
         train, val = [], []
         for i, ds in enumerate(episodes):
             n_val = int(round(val_fraction * ds.N))

@@ -23,6 +23,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from ..checks import check_int
 from ..data import Dataset
 from ..errors import SettingsError
 
@@ -103,8 +104,7 @@ def decimate(episode: Dataset, factor: int) -> Dataset:
     """
     from ..signals.filtering import FilterSettings, smooth
 
-    if isinstance(factor, bool) or not isinstance(factor, int) or factor < 1:
-        raise SettingsError(f"--decimate {factor!r} is not a whole number >= 1; fix: e.g. --decimate 10")
+    check_int(factor, f"--decimate {factor!r} is not a whole number >= 1; fix: e.g. --decimate 10", low=1, numpy=False)
     if factor == 1:
         return episode
     Tp = episode.Tp

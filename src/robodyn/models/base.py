@@ -22,17 +22,17 @@ from __future__ import annotations
 
 import dataclasses
 import inspect
-import math
 from typing import Any, ClassVar
 
 import numpy as np
 
+from ..checks import finite_positive, is_int  # defined here before robodyn.checks
 from ..data import Dataset
 from ..errors import DataError, ModelFileError, SettingsError, check_fitted, is_fitted
 from ..io.model_files import write_model_file
 from ..lm import LMSettings
 
-__all__ = ["IdentifiedModel", "TP_RTOL", "check_dataset", "check_lm_params", "is_int", "lm_settings_of"]
+__all__ = ["IdentifiedModel", "TP_RTOL", "check_dataset", "check_lm_params", "finite_positive", "is_int", "lm_settings_of"]
 
 #: Relative tolerance when a dataset's Tp is compared with a model's.
 TP_RTOL = 1e-6
@@ -254,11 +254,6 @@ class IdentifiedModel:
                          state=relative_urdf_names(state, path), arrays=arrays)
 
 
-def is_int(value: Any) -> bool:
-    """True for an integer that is not a bool."""
-    return isinstance(value, (int, np.integer)) and not isinstance(value, bool)
-
-
 def check_lm_params(model: Any) -> None:
     """The settings every LM-trained kind shares: ``lm``, ``epochs`` (given once) and ``seed``."""
     if model.lm is not None and not isinstance(model.lm, LMSettings):
@@ -278,9 +273,3 @@ def lm_settings_of(model: Any, default: LMSettings) -> LMSettings:
     """``model.lm`` (or ``default``) with ``model.epochs`` where given."""
     settings = model.lm or default
     return settings if model.epochs is None else dataclasses.replace(settings, epochs=int(model.epochs))
-
-
-def finite_positive(value: Any) -> bool:
-    """True for a real, finite number > 0 (not a bool)."""
-    return (isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, bool)
-            and math.isfinite(value) and value > 0)

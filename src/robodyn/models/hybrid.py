@@ -42,6 +42,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from ..checks import check_int, check_real, finite_positive
 from ..data import Dataset
 from ..errors import DataError, SettingsError
 from ..lm import LMSettings, levenberg_marquardt
@@ -50,7 +51,7 @@ from ..progress import progress_bar
 from ..robots.base import Robot
 from ..signals import discretisation as disc
 from ..signals.filtering import filtered_signals
-from .base import IdentifiedModel, check_lm_params, finite_positive, is_int, lm_settings_of
+from .base import IdentifiedModel, check_lm_params, lm_settings_of
 from .episodes import as_episodes, episode_signals
 from .hybrid_files import HybridFiles
 from .mlp import ACTIVATIONS, MLP
@@ -170,17 +171,15 @@ class Hybrid(HybridFiles, IdentifiedModel):
             raise SettingsError(f"activation must be one of {sorted(ACTIVATIONS)}, got {self.activation!r}")
         check_lm_params(self)
         decay = self.weight_decay
-        if isinstance(decay, bool) or not isinstance(decay, (int, float)) or not np.isfinite(decay) or decay < 0:
-            raise SettingsError(f"weight_decay must be a finite number >= 0, got {decay!r}; fix: 0 (none) or e.g. 1e-4")
+        check_real(decay, f"weight_decay must be a finite number >= 0, got {decay!r}; fix: 0 (none) or e.g. 1e-4", low=0)
         if not finite_positive(self.output_bound):
             raise SettingsError(f"output_bound must be a finite number > 0, got {self.output_bound!r}; fix: e.g. 2")
         fraction = self.val_fraction
-        if fraction is not None and (isinstance(fraction, bool) or not isinstance(fraction, (int, float))
-                                     or not 0 <= fraction < 1):
-            raise SettingsError(f"val_fraction must be None or a number in [0, 1), got {fraction!r}")
+        if fraction is not None:
+            check_real(fraction, f"val_fraction must be None or a number in [0, 1), got {fraction!r}",
+                       low=0, high=1, high_open=True)
         for name in ("stride", "chunk_size"):
-            if not is_int(getattr(self, name)) or getattr(self, name) < 1:
-                raise SettingsError(f"{name} must be a positive integer, got {getattr(self, name)!r}")
+            check_int(getattr(self, name), f"{name} must be a positive integer, got {getattr(self, name)!r}", low=1)
 
     def rigid_body_estimator(self) -> RigidBody:
         """A fresh, unfitted copy of the rigid-body estimator of the settings."""

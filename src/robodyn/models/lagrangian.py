@@ -42,6 +42,7 @@ import numpy as np
 
 from ..defaults import (DISCRETISATION, LAGRANGIAN_FRICTION_LAW, LAGRANGIAN_TARGET, SEED, STRIDE,
                         STRUCTURED_HIDDEN, STRUCTURED_HIDDEN_BIAS)
+from ..checks import check_real
 from ..errors import SettingsError
 from ..lm import LMSettings
 from ..signals.filtering import NO_FILTER, FilterSettings
@@ -149,9 +150,8 @@ class Lagrangian(NeuralModel):
             raise SettingsError(f"target must be one of {list(TARGETS)}, got {self.target!r}; fix: 'torque' "
                                 "(inverse dynamics) or 'acceleration' (forward dynamics)")
         v = self.coulomb_velocity
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not np.isfinite(v) or v <= 0:
-            raise SettingsError(f"coulomb_velocity must be a finite number > 0 in rad/s, got {v!r}; "
-                                "fix: e.g. coulomb_velocity=0.01")
+        check_real(v, f"coulomb_velocity must be a finite number > 0 in rad/s, got {v!r}; "
+                   "fix: e.g. coulomb_velocity=0.01", low=0, low_open=True)
 
     # -- structure -----------------------------------------------------------------------------
     def _build(self, n: int) -> None:

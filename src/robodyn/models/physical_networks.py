@@ -32,6 +32,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from .. import interrupt
+from ..checks import check_int, check_real, finite_positive, is_int
 from ..data import Dataset
 from ..defaults import STRUCTURED_EPOCHS, STRUCTURED_MAX_FAIL
 from ..errors import ModelFileError, SettingsError
@@ -39,7 +40,7 @@ from ..lm import LMSettings, levenberg_marquardt
 from ..parallel import single_threaded_blas
 from ..progress import progress_bar
 from ..signals import discretisation as disc
-from .base import IdentifiedModel, check_dataset, check_lm_params, finite_positive, is_int, lm_settings_of
+from .base import IdentifiedModel, check_dataset, check_lm_params, lm_settings_of
 from .episodes import EpisodeSignals, as_episodes, episode_signals
 from .filter_param import FilterParam
 from .mlp import ACTIVATIONS, FEATURES
@@ -157,12 +158,10 @@ class NeuralModel(FilterParam, IdentifiedModel):
                                 "fix: 'trig' (sin q, cos q: revolute joints) or 'raw' (scaled q)")
         check_lm_params(self)
         decay = self.weight_decay
-        if isinstance(decay, bool) or not isinstance(decay, (int, float)) or not np.isfinite(decay) or decay < 0:
-            raise SettingsError(f"weight_decay must be a finite number >= 0, got {decay!r}; fix: 0 (none) or e.g. 1e-6")
-        if not is_int(self.stride) or self.stride < 1:
-            raise SettingsError(f"stride must be a positive integer, got {self.stride!r}; fix: stride=1 fits every sample")
-        if not is_int(self.chunk_size) or self.chunk_size < 1:
-            raise SettingsError(f"chunk_size must be a positive integer, got {self.chunk_size!r}")
+        check_real(decay, f"weight_decay must be a finite number >= 0, got {decay!r}; fix: 0 (none) or e.g. 1e-6", low=0)
+        check_int(self.stride, f"stride must be a positive integer, got {self.stride!r}; fix: stride=1 fits every sample",
+                  low=1)
+        check_int(self.chunk_size, f"chunk_size must be a positive integer, got {self.chunk_size!r}", low=1)
         disc.check_discretisation(self.discretisation)
         self._check_filter()
 

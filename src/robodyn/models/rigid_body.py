@@ -43,14 +43,15 @@ from typing import Any
 import numpy as np
 
 from .. import defaults
+from ..checks import check_int, check_real, finite_positive
 from ..data import Dataset
-from ..errors import DataError, ModelFileError, RobodynError, SettingsError
+from ..errors import DataError, RobodynError, SettingsError
 from ..io.named_files import urdf_named_inside
 from ..robots.base import Robot
 from ..signals import discretisation as disc
 from ..signals.filtering import NO_FILTER, FilterSettings, check_acceleration, filtered_signals
 from ..signals.friction import check_coulomb_column, coulomb_law
-from .base import TP_RTOL, IdentifiedModel, finite_positive
+from .base import TP_RTOL, IdentifiedModel
 from .episodes import as_episodes
 from .filter_param import FilterParam
 from .qr_solve import joint_rss, merge_factors, solve_factors
@@ -196,13 +197,11 @@ class RigidBody(FilterParam, IdentifiedModel):
         self._check_filter()
         check_coulomb_column(self.coulomb_column), check_acceleration(self.acceleration)
         speed = self.min_speed
-        if isinstance(speed, bool) or not isinstance(speed, (int, float)) or not 0 <= speed < np.inf:
-            raise SettingsError(f"<settings>: min_speed must be a number >= 0 (rad/s), got {speed!r}")
+        check_real(speed, f"<settings>: min_speed must be a number >= 0 (rad/s), got {speed!r}", low=0)
         if self.rcond is not None and not (finite_positive(self.rcond) and self.rcond < 1):
             raise SettingsError(f"<settings>: rcond must be None or a number in (0, 1), got {self.rcond!r}")
         chunk = self.chunk_size
-        if not isinstance(chunk, (int, np.integer)) or isinstance(chunk, bool) or not 1 <= chunk <= 10**7:
-            raise SettingsError(f"<settings>: chunk_size must be an integer 1..1e7, got {chunk!r}")
+        check_int(chunk, f"<settings>: chunk_size must be an integer 1..1e7, got {chunk!r}", low=1, high=10**7)
         check_settings(self)
 
     def _consistent_on(self, robot: Robot) -> bool:

@@ -18,6 +18,7 @@ from typing import Any
 
 import numpy as np
 
+from ..checks import check_bool, check_real, is_real
 from .rigid_body_gain import scaled_columns
 
 __all__ = ["DRIVE_KINDS", "EffortWarning", "FREE_KINDS", "check_efforts", "base_map", "check_settings", "consistent_parameters",
@@ -178,17 +179,17 @@ def check_settings(model: Any) -> None:
 
     scale = model.effort_scale
     if not (scale is None or (isinstance(scale, tuple) and scale and all(
-            isinstance(v, (int, float)) and not isinstance(v, bool) and np.isfinite(v) and v != 0 for v in scale))):
+            is_real(v) and np.isfinite(v) and v != 0 for v in scale))):
         raise SettingsError(f"<settings>: effort_scale must be None or one nonzero number per joint (N·m per "
                             f"effort unit, negative where the sign is flipped), got {str(scale)[:60]}")
-    if not isinstance(getattr(model, "effort_gain", True), (bool, np.bool_)):
-        raise SettingsError(f"<settings>: effort_gain must be True or False, got {model.effort_gain!r}")
-    if model.consistent is not None and not isinstance(model.consistent, (bool, np.bool_)):
-        raise SettingsError(f"<settings>: consistent must be None, True or False, got {model.consistent!r}")
+    gain = getattr(model, "effort_gain", True)
+    check_bool(gain, f"<settings>: effort_gain must be True or False, got {gain!r}")
+    if model.consistent is not None:
+        check_bool(model.consistent, f"<settings>: consistent must be None, True or False, got {model.consistent!r}")
     rho = model.prior_weight
-    if rho is not None and (isinstance(rho, bool) or not isinstance(rho, (int, float)) or not 0 <= rho < np.inf):
-        raise SettingsError(f"<settings>: prior_weight must be None or a number >= 0, got {rho!r}; "
-                            "fix: leave it None to choose it on held-out data")
+    if rho is not None:
+        check_real(rho, f"<settings>: prior_weight must be None or a number >= 0, got {rho!r}; "
+                   "fix: leave it None to choose it on held-out data", low=0)
     if rho is not None and model.consistent is False:
         raise SettingsError("<settings>: prior_weight is the consistent solve's, and consistent is off; "
                             "fix: drop prior_weight (--prior-weight) or consistent=False (--no-consistent)")

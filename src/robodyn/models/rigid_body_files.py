@@ -13,10 +13,10 @@ from typing import Any
 
 import numpy as np
 
+from ..checks import finite_positive, is_real
 from ..errors import ModelFileError, SettingsError
 from ..identification.regressor import BaseParameters
 from ..io.meta import get
-from .base import finite_positive
 
 __all__ = ["from_state", "to_state"]
 
@@ -29,9 +29,9 @@ def _summary(value: Any) -> dict[str, Any] | None:
     rho = value.get("rho")
     scores = value.get("validation") if isinstance(value.get("validation"), dict) else {}
     return {"prior": str(value.get("prior", ""))[:20], "method": str(value.get("method", ""))[:60],
-            "rho": float(rho) if isinstance(rho, (int, float)) and not isinstance(rho, bool) else float("nan"),
+            "rho": float(rho) if is_real(rho) else float("nan"),
             "validation": {str(k)[:20]: float(v) for k, v in list(scores.items())[:20]
-                           if isinstance(v, (int, float)) and not isinstance(v, bool)}}
+                           if is_real(v)}}
 
 
 def to_state(self: Any) -> tuple[dict[str, np.ndarray], dict[str, Any]]:

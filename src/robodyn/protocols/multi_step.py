@@ -19,6 +19,7 @@ from typing import Any
 
 import numpy as np
 
+from ..checks import check_real
 from ..control import ComputedTorque
 from ..data import Dataset
 from ..errors import SettingsError, check_fitted
@@ -103,8 +104,8 @@ def free_run(model: Any, dataset: Dataset, *, threshold_deg: float = 1.0, qd0: A
         ``keep_series``.
     """
     check_fitted(model)
-    if isinstance(threshold_deg, bool) or not (isinstance(threshold_deg, (int, float)) and np.isfinite(threshold_deg) and threshold_deg > 0):
-        raise SettingsError(f"threshold_deg must be a positive number of degrees, got {threshold_deg!r}")
+    check_real(threshold_deg, f"threshold_deg must be a positive number of degrees, got {threshold_deg!r}",
+               low=0, low_open=True)
     check_compatible(model, dataset)
     plant = ModelPlant(model)
     q0, qd0, how = _initial_state(dataset, qd0)

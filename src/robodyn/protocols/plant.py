@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 from scipy.linalg.lapack import dgesv
 
+from ..checks import is_int
 from ..errors import SettingsError, SimulationError, check_fitted
 from ..simulation import simulate
 
@@ -201,7 +202,7 @@ def initial_velocity(q: np.ndarray, Tp: float) -> np.ndarray:
 def substeps_from_meta(meta: Any) -> int:
     """The RK4 substeps a dataset was simulated with (``meta["substeps"]``), else 10."""
     value = meta.get("substeps") if isinstance(meta, dict) else None
-    if isinstance(value, (int, np.integer)) and not isinstance(value, bool) and 1 <= value <= MAX_SUBSTEPS:
+    if is_int(value) and 1 <= value <= MAX_SUBSTEPS:
         return int(value)
     return DEFAULT_SUBSTEPS
 

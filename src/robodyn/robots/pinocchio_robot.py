@@ -19,6 +19,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
+from ..checks import check_array
 from .base import Robot, RobotError, coulomb_viscous_friction
 
 __all__ = ["PinocchioRobot"]
@@ -90,9 +91,7 @@ class PinocchioRobot(Robot):
         if value is None:
             return np.zeros(self.n)
         v = np.broadcast_to(np.asarray(value, dtype=np.float64), (self.n,)).copy()
-        if not np.all(np.isfinite(v)):
-            raise RobotError(f"{self.name}: {what} must be finite, got {v}")
-        return v
+        return check_array(v, f"{self.name}: {what} must be finite, got {v}", error=RobotError)
 
     @property
     def gravity_vector(self) -> NDArray[np.float64]:

@@ -31,6 +31,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ..checks import check_array
 from .base import Robot, RobotError, coulomb_viscous_friction
 
 __all__ = ["Planar2", "planar2"]
@@ -94,9 +95,8 @@ class Planar2(Robot):
     @staticmethod
     def _pair(value: ArrayLike, what: str) -> NDArray[np.float64]:
         v = np.broadcast_to(np.asarray(value, dtype=np.float64), (2,)).copy()
-        if not np.all(np.isfinite(v)) or np.any(v < 0):
-            raise RobotError(f"planar2: {what} friction must be finite and ≥ 0, got {v}")
-        return v
+        return check_array(v, f"planar2: {what} friction must be finite and ≥ 0, got {v}", nonnegative=True,
+                           error=RobotError)
 
     @property
     def gravity_vector(self) -> NDArray[np.float64]:

@@ -69,7 +69,8 @@ from typing import Any
 import numpy as np
 
 from ..data import Dataset
-from ..errors import SettingsError, check_choice
+from ..checks import check_choice, in_range, is_int, is_real
+from ..errors import SettingsError
 from ..io.meta import get
 from .discretisation import check_discretisation, torque_input, velocity
 
@@ -191,18 +192,18 @@ class FilterSettings:
                        "keep the window (samples) or the cut-off (Hz)")
         if self.cutoff_hz is not None:
             c = self.cutoff_hz
-            if isinstance(c, bool) or not isinstance(c, (int, float)) or not math.isfinite(c) or c <= 0:
+            if not (is_real(c) and in_range(c, 0, low_open=True, finite=True)):
                 raise _bad(f"cutoff_hz = {c!r} is not a positive frequency", "give it in Hz, e.g. 10")
             object.__setattr__(self, "cutoff_hz", float(c))
         if self.order is not None:
             lo, hi = _ORDER_RANGE[self.kind]
-            if isinstance(self.order, bool) or not isinstance(self.order, int) or not lo <= self.order <= hi:
+            if not (is_int(self.order, numpy=False) and lo <= self.order <= hi):
                 what = "filter order" if self.kind == "butterworth" else "polynomial degree"
                 raise _bad(f"order = {self.order!r} is not a {what} {lo} … {hi}", f"give an integer "
                            f"in that range (default {DEFAULT_ORDER[self.kind]})")
         if self.window is not None:
             w, degree = self.window, self.order or DEFAULT_ORDER["savgol"]
-            if isinstance(w, bool) or not isinstance(w, int) or w % 2 == 0 or not degree + 2 <= w <= MAX_WINDOW:
+            if not is_int(w, numpy=False) or w % 2 == 0 or not degree + 2 <= w <= MAX_WINDOW:
                 raise _bad(f"window = {w!r} is not an odd number of samples from {degree + 2} to "
                            f"{MAX_WINDOW}", "give an odd window longer than the degree + 1, e.g. 17")
 

@@ -43,7 +43,7 @@ from collections.abc import Callable
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..errors import check_choice
+from ..checks import check_choice
 from .filtering import FilterSettings, smooth
 
 __all__ = ["COULOMB_COLUMNS", "centre_velocity", "check_coulomb_column", "coulomb_columns", "coulomb_law",
