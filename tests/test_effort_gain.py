@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 import robodyn as rd
-from robodyn.models import rigid_body_gain
+from robodyn.models import rigid_body_consistent, rigid_body_gain
 from robodyn.models.rigid_body import RigidBody
 from robodyn.models.rigid_body_gain import EffortGainWarning
 from test_consistent import PAPER, arm, exact_data  # noqa: F401  (arm: the fixture)
@@ -80,7 +80,7 @@ def test_the_alternation_lowers_its_objective_at_every_step(arm, monkeypatch):  
     # start far from the answer (the URDF regression's gains times 3 and 1/3: not a global rescale,
     # which φ would absorb): every step must still go down
     start = rigid_body_gain.initial_gains
-    monkeypatch.setattr(rigid_body_gain, "initial_gains", lambda urdf, w: [3.0, 1 / 3] * start(urdf, w))
+    monkeypatch.setattr(rigid_body_consistent, "initial_gains", lambda urdf, w: [3.0, 1 / 3] * start(urdf, w))
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", EffortGainWarning)
         model = RigidBody(robot=arm, **PAPER).fit(recorded)

@@ -4,6 +4,7 @@ functions), nothing imports the package root (it is lazy), and modules stay smal
 from __future__ import annotations
 
 import ast
+import re
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1] / "src" / "robodyn"
@@ -94,3 +95,51 @@ def test_the_signal_pipeline_is_below_every_model_and_protocol():
     up = {name: sorted(t for t in _imports(name, path, modules) if any(t == b or t.startswith(b + ".") for b in below))
           for name, path in modules.items() if name.startswith("robodyn.signals")}
     assert not {name: targets for name, targets in up.items() if targets}
+
+
+#: Function-level imports without a ``# deferred:`` comment, in the modules another change
+#: owns (the benchmarks' and the solver's work); the count may fall, never rise.
+UNSAID_DEFERRALS = {
+    "robodyn.models._kernels": 1,
+    "robodyn.models.paper_networks": 3,
+    "robodyn.reproduction.beyond": 9,
+    "robodyn.reproduction.report_beyond_figures": 1,
+    "robodyn.reproduction.report_plots": 2,
+}
+
+
+def _function_level_imports(path: Path) -> list[tuple[int, str]]:
+    """(line, source) of every import inside a function, its source lines joined."""
+    text = path.read_text(encoding="utf-8")
+    lines = text.splitlines()
+    found = []
+
+    def walk(node: ast.AST, inside: bool) -> None:
+        for child in ast.iter_child_nodes(node):
+            if inside and isinstance(child, (ast.Import, ast.ImportFrom)):
+                found.append((child.lineno, " ".join(lines[child.lineno - 1:child.end_lineno])))
+            walk(child, inside or isinstance(child, (ast.FunctionDef, ast.AsyncFunctionDef, ast.Lambda)))
+
+    walk(ast.parse(text), False)
+    return found
+
+
+def test_every_function_level_import_says_why_it_is_deferred():
+    # an import inside a function hides who depends on whom; it is there only to defer a heavy
+    # or optional dependency (or to stay within the CLI's signal handlers), and says so
+    unsaid: dict[str, list[str]] = {}
+    for name, path in _modules().items():
+        missing = [f"{line}: {source.strip()}" for line, source in _function_level_imports(path)
+                   if not re.search(r"#\s*deferred:\s*\S", source)]
+        if len(missing) > UNSAID_DEFERRALS.get(name, 0):
+            unsaid[name] = missing
+    assert not unsaid, unsaid
+
+
+def test_the_function_level_import_check_sees_an_unsaid_import(tmp_path):
+    module = tmp_path / "m.py"
+    module.write_text("import os\n\ndef f():\n    import json\n    from . import x  # deferred: x\n"
+                      "    return json\n", encoding="utf-8")
+    found = _function_level_imports(module)
+    assert [line for line, _ in found] == [4, 5]
+    assert [bool(re.search(r"#\s*deferred:\s*\S", source)) for _, source in found] == [False, True]

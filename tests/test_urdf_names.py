@@ -74,7 +74,7 @@ def test_a_model_file_written_with_an_absolute_path_loads_beside_its_urdf(log, t
     folder.mkdir()
     shutil.copy(urdf, folder / "arm.urdf")
     model = fitted(rd.robots.from_urdf(folder / "arm.urdf"), data)
-    monkeypatch.setattr("robodyn.models.urdf_names.relative_urdf_names", lambda value, path: value)
+    monkeypatch.setattr("robodyn.models.base.relative_urdf_names", lambda value, path: value)  # where save looks it up
     model.save(folder / "rb.npz")  # as robodyn wrote it before
     monkeypatch.undo()
     assert meta_of(folder / "rb.npz")["params"]["robot"]["path"] == str((folder / "arm.urdf").resolve())

@@ -129,7 +129,7 @@ def oracle_robot(meta: Any, *, base_dir: str | os.PathLike | None = None) -> tup
     (robot or None, reason)
         ``reason`` is "" when a robot is returned, else one sentence for the text output.
     """
-    from . import robots
+    from . import robots  # deferred: pinocchio (through robodyn.robots)
 
     description = meta.get("robot") if isinstance(meta, dict) else None
     if not isinstance(description, dict) or not isinstance(description.get("name"), str):
@@ -215,7 +215,7 @@ def _run_protocols(result: dict, series: dict, unavailable: dict, model, dataset
                    options: dict) -> None:
     """The protocols beyond one step (see :func:`evaluate`), into ``result``; their time
     series into ``series`` and the reasons a protocol could not run into ``unavailable``."""
-    from . import protocols
+    from . import protocols  # deferred: scipy.linalg, tqdm (through robodyn.protocols)
 
     keep_series, floors = options["keep_series"], options["floors"]
     reference, controller = options["reference"], options["controller"]
@@ -313,8 +313,8 @@ def evaluate(model, dataset: Dataset, *, robot=None, oracle_reason: str = "", fr
         under ``model_warnings``); ``protocol``, ``N``, ``model``. Non-finite
         numbers are left as they are here (``robodyn.io.meta.dumps_json`` writes null).
     """
-    from . import protocols
-    from .models.base import check_dataset
+    from . import protocols  # deferred: scipy.linalg, tqdm (through robodyn.protocols)
+    from .models.base import check_dataset  # deferred: scipy.linalg, pinocchio, tqdm (through robodyn.models.base)
 
     _check_model(model)
     dataset = check_dataset(dataset)
@@ -402,7 +402,7 @@ def _evaluate_episodes(model, dataset: Dataset, *, robot, oracle_reason: str, in
     """:func:`evaluate` of a dataset that joins several episodes: the one-step and torque
     scores of each episode (γ never across a seam), pooled over all samples; the protocols
     that follow a reference (free run, closed loop, computed torque) need one record."""
-    from . import protocols
+    from . import protocols  # deferred: scipy.linalg, tqdm (through robodyn.protocols)
 
     if robot is None:
         robot, reason = oracle_robot(dataset.meta)

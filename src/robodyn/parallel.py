@@ -20,6 +20,7 @@ Results do not depend on the number of workers: the items are independent.
 from __future__ import annotations
 
 import os
+import sys
 import tempfile
 import threading
 from collections.abc import Callable, Iterator, Sequence
@@ -27,6 +28,7 @@ from contextlib import contextmanager
 from typing import Any
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from . import interrupt
 from .checks import is_int
@@ -44,7 +46,7 @@ def effective_n_jobs(n_jobs: int | None) -> int:
     if n_jobs is not None and (not is_int(n_jobs) or n_jobs == 0):
         raise SettingsError(f"n_jobs must be None or a non-zero integer, got {n_jobs!r}; "
                             "fix: pass None (one process), -1 (all cores) or a number of processes")
-    import joblib
+    import joblib  # deferred: joblib, only when the work runs in worker processes
 
     return max(1, int(joblib.effective_n_jobs(None if n_jobs is None else int(n_jobs))))
 
@@ -68,7 +70,7 @@ def connect_scheduler(scheduler: str):
     """A ``distributed.Client`` of the Dask scheduler at ``scheduler`` (``tcp://host:8786``),
     not made the default client, or a one-line SettingsError naming the fix."""
     try:
-        from distributed import Client
+        from distributed import Client  # deferred: distributed, optional (robodyn[cluster])
     except ImportError:
         raise SettingsError("--scheduler needs dask.distributed, which is not installed; fix: "
                             "pip install 'robodyn[cluster]', or drop --scheduler to run in this process") from None
@@ -88,7 +90,7 @@ def on_scheduler(scheduler: str | None) -> Iterator[None]:
     if scheduler is None:
         yield
         return
-    import joblib
+    import joblib  # deferred: joblib, only when the work runs in worker processes
 
     client = connect_scheduler(scheduler)
     try:
@@ -121,8 +123,6 @@ def single_threaded_blas() -> Iterator[None]:
     global _BLAS_DEPTH, _BLAS_LIMITER
     with _BLAS_LOCK:
         if _BLAS_DEPTH == 0:
-            from threadpoolctl import threadpool_limits
-
             _BLAS_LIMITER = threadpool_limits(limits=1, user_api="blas")
         _BLAS_DEPTH += 1
     try:
@@ -205,7 +205,7 @@ def parallel_map(function: Callable, items: Sequence, *, n_jobs: int | None = No
             if poll is not None:
                 poll(len(results))
         return results
-    import joblib
+    import joblib  # deferred: joblib, only when the work runs in worker processes
 
     finished = [0]
     stop = threading.Event()
@@ -268,11 +268,9 @@ def shutdown_workers() -> None:
     stopped as it is: asking loky for "the reusable executor" with other arguments than
     joblib's would first wait for the running work to finish, however long it takes.
     """
-    import sys
-
     if "joblib.externals.loky" not in sys.modules:
         return
-    from joblib.externals.loky import reusable_executor
+    from joblib.externals.loky import reusable_executor  # deferred: joblib, only when the work runs in worker processes
 
     executor = getattr(reusable_executor, "_executor", None)
     if executor is None:

@@ -96,7 +96,7 @@ def record_of_robot(robot) -> RobotRecord:
 
 
 def _built_in(name: str) -> tuple[int | None, tuple[str, ...] | None]:
-    from . import robots
+    from . import robots  # deferred: pinocchio (through robodyn.robots)
 
     robot = robots.get(name)
     names = getattr(robot, "joint_names", None)

@@ -19,6 +19,7 @@ from ._version import __version__
 from .data import Dataset
 from . import interrupt
 from .errors import SettingsError, SimulationError
+from .robot_match import identity
 
 #: Most samples one simulation makes (10⁷: 28 hours at 100 Hz, 1.4 GB of q, τ and q̇ for 6 joints).
 MAX_SAMPLES = 10**7
@@ -256,6 +257,4 @@ def simulate(
 
 def _identity(robot) -> dict:
     """The robot's own name, n and joint names (:func:`robodyn.robot_match.identity`)."""
-    from .robot_match import identity
-
     return identity(robot)

@@ -24,16 +24,21 @@ from pathlib import Path
 from typing import Any
 
 from . import interrupt
+from .data import load_dataset
 from .errors import SettingsError
-from .parallel import connect_scheduler
+from .evaluation import evaluate
+from .io.atomic import atomic_write, check_writable
+from .io.meta import dumps_json
+from .parallel import connect_scheduler, single_threaded_blas
 from .sweep_spec import Cell, SweepSpec
+from .sweep_summary import summarise, write_summary
 
 __all__ = ["fit_cell", "make_estimator", "run_sweep"]
 
 
 def make_estimator(cell: Cell):
     """The estimator of one cell, built as ``robodyn train`` builds it (one process)."""
-    from .models import model_class
+    from .models import model_class  # deferred: scipy.linalg, pinocchio, tqdm (through robodyn.models)
 
     options: dict[str, Any] = {"seed": cell.seed}
     for name in ("epochs", "hidden", "discretisation"):
@@ -45,7 +50,7 @@ def make_estimator(cell: Cell):
 def _where() -> str:
     """The address of the Dask worker running this, or ``"in-process"``."""
     try:
-        from distributed import get_worker
+        from distributed import get_worker  # deferred: distributed, optional (robodyn[cluster])
 
         return str(get_worker().address)
     except (ImportError, ValueError):
@@ -68,9 +73,6 @@ def fit_cell(cell: Cell, data, validation) -> dict:
         :func:`robodyn.evaluate` returns them (Qav/Qmax in degrees, floors, protocols);
         ``worker`` where it ran (not part of the results).
     """
-    from .evaluation import evaluate
-    from .parallel import single_threaded_blas
-
     with single_threaded_blas():
         model = make_estimator(cell)
         model.fit(data, validation=validation)
@@ -81,8 +83,6 @@ def fit_cell(cell: Cell, data, validation) -> dict:
 
 def _prepare_out(out: Path, cells: tuple[Cell, ...]) -> Path:
     """``DIR/cells`` made, every target checked writable: before any work."""
-    from .io.atomic import check_writable
-
     if out.exists() and not out.is_dir():
         raise SettingsError(f"{str(out)[:80]}: is a file, and --out names a folder; fix: choose another --out")
     folder = out / "cells"
@@ -100,9 +100,6 @@ def _prepare_out(out: Path, cells: tuple[Cell, ...]) -> Path:
 
 
 def _write_cell(folder: Path, spec: SweepSpec, result: dict) -> None:
-    from .io.atomic import atomic_write
-    from .io.meta import dumps_json
-
     cell: Cell = result["cell"]
     result["model"].save(folder / f"{cell.name}.npz")
     document = {"cell": {"name": cell.name, "model": cell.kind, "seed": cell.seed, "epochs": cell.epochs,
@@ -120,7 +117,7 @@ def _in_process(spec: SweepSpec, data, validation, done) -> None:
 
 
 def _on_cluster(client, spec: SweepSpec, data, validation, done) -> None:
-    from distributed import as_completed
+    from distributed import as_completed  # deferred: distributed, optional (robodyn[cluster])
 
     shared = client.scatter([data, validation], broadcast=True)
     futures = [client.submit(fit_cell, cell, *shared, key=f"robodyn-sweep-{cell.name}-{os.getpid()}",
@@ -153,9 +150,6 @@ def run_sweep(spec: SweepSpec, out: str | os.PathLike[str], *, scheduler: str | 
         The summary (:func:`robodyn.sweep_summary.summarise`) and, under ``"workers"``,
         where each cell ran (cell name -> worker address or ``"in-process"``).
     """
-    from .data import load_dataset
-    from .sweep_summary import summarise, write_summary
-
     out = Path(out)
     data, validation = load_dataset(spec.data), load_dataset(spec.validation)  # refused before DIR is made
     if data.n != validation.n:

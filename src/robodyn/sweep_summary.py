@@ -13,6 +13,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .io.atomic import atomic_write
+from .io.meta import dumps_json
 from .sweep_spec import Cell
 
 __all__ = ["format_summary", "summarise", "write_summary"]
@@ -68,9 +70,6 @@ def format_summary(summary: dict) -> str:
 
 def write_summary(out: Path, summary: dict) -> None:
     """``out/summary.json`` and ``out/summary.md``, each written atomically."""
-    from .io.atomic import atomic_write
-    from .io.meta import dumps_json
-
     text = dumps_json(summary, indent=2)
     atomic_write(out / "summary.json", lambda f: f.write(text), text=True)
     table = "# Sweep summary\n\n" + format_summary(summary) + "\n\nPer joint: summary.json.\n"

@@ -24,6 +24,8 @@ import signal
 import sys
 
 from .. import interrupt
+from ..errors import RobodynError
+from .warning_lines import warning_channel
 
 EXIT_OK, EXIT_INTERNAL, EXIT_USAGE, EXIT_SIGINT, EXIT_SIGTERM = 0, 1, 2, 130, 143
 _HANDLED = (signal.SIGINT, signal.SIGTERM)
@@ -94,8 +96,6 @@ _TRACKER_WARNING = "ignore:resource_tracker:UserWarning"
 
 def _quiet_worker_bookkeeping() -> None:
     """Keep the resource tracker (started with the first worker) to the one-line contract."""
-    import os
-
     current = os.environ.get("PYTHONWARNINGS", "")
     if _TRACKER_WARNING not in current:
         os.environ["PYTHONWARNINGS"] = ",".join(filter(None, [current, _TRACKER_WARNING]))
@@ -110,8 +110,6 @@ def _stop_workers() -> None:
 
 def _is_robodyn_error(exc: BaseException) -> bool:
     """True for the errors robodyn raises on purpose: bad input or usage (exit 2)."""
-    from ..errors import RobodynError
-
     return isinstance(exc, RobodynError)
 
 
@@ -121,8 +119,6 @@ def main(argv: list[str] | None = None) -> int:
     SIGINT and SIGTERM are handled while it runs (see :func:`_on_signal`); the handlers it
     replaced are back in place when it returns, after the clean-up.
     """
-    from .warning_lines import warning_channel
-
     interrupt.clear()
     previous = _install_signal_handlers()
     try:
@@ -134,13 +130,11 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _run_verb(argv: list[str] | None) -> int:
-    import traceback
-
     try:
         _quiet_worker_bookkeeping()
         # everything else is imported here, inside the handlers: an interrupt while robodyn
         # loads ends like any other, with one line
-        from .commands import COMMANDS, build_parser
+        from .commands import COMMANDS, build_parser  # deferred: within the signal handlers (see above)
 
         parser = build_parser()
         try:
@@ -165,6 +159,8 @@ def _run_verb(argv: list[str] | None) -> int:
             return EXIT_USAGE
         # an internal error: keep the trace for a bug report
         if os.environ.get("ROBODYN_DEBUG"):
+            import traceback  # deferred: traceback, only for an internal error with ROBODYN_DEBUG
+
             traceback.print_exc()
         print(f"robodyn: internal error: {type(exc).__name__}: {_one_line(exc)[:300]} "
               "(set ROBODYN_DEBUG=1 for the traceback)", file=sys.stderr)

@@ -7,15 +7,20 @@ starts any work; then it calls the Python API. :mod:`robodyn.cli` runs them.
 from __future__ import annotations
 
 import argparse
+import math
 
 from .. import defaults
+from .._version import __version__
 from ..errors import SettingsError
 from .common import check_output, robot_from_spec
-from .data import add_log_options, add_split_options, is_bag
+from .data import add_log_options, add_split_options, is_bag, load_training_data
+from .effort import add_effort_options
 from .evaluate import add_evaluate_parser, cmd_evaluate
+from .hybrid import hybrid_from_args
 from .motion import cmd_excite, cmd_simulate
 from .parser import DESCRIPTION, Parser
 from .predict import add_predict_parser, cmd_predict
+from .recipe import apply_log_recipe, recipe_note
 from .robot import add_robot_options
 from .sweep import add_sweep_parser, cmd_sweep
 from .warning_lines import say
@@ -40,8 +45,6 @@ def _integer(minimum: int, maximum: int):
 
 def _number(*, positive: bool):
     """A finite number > 0 (``positive``) or >= 0, with a message naming the rule."""
-    import math
-
     rule = "a positive number" if positive else "a non-negative number"
 
     def parse(text: str) -> float:
@@ -75,8 +78,6 @@ def _widths(widths: tuple[int, ...]) -> str:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from .._version import __version__
-
     parser = Parser(prog="robodyn", description=DESCRIPTION)
     parser.add_argument("--version", action="version", version=f"robodyn {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=Parser)
@@ -179,7 +180,6 @@ def build_parser() -> argparse.ArgumentParser:
     train.add_argument("--prior-weight", type=_nonnegative_float, default=None, metavar="RHO",
                        help="rigid-body, consistent: the prior's weight relative to the data's (default: chosen on "
                             "the last 20%% of each episode)")
-    from .effort import add_effort_options
 
     add_effort_options(train)
     train.add_argument("--coulomb-column", choices=["sign", "window", "smooth"], default=None,
@@ -249,8 +249,8 @@ _KIND_OPTIONS = {
 
 def _make_model(args):
     """The estimator ``train`` fits, from the options (each checked against the kind)."""
-    from ..models import model_class
-    from ..parallel import cli_n_jobs
+    from ..models import model_class  # deferred: numpy, kept out of the CLI's start
+    from ..parallel import cli_n_jobs  # deferred: numpy, kept out of the CLI's start
 
     for option, kinds in _KIND_OPTIONS.items():
         if getattr(args, option) is not None and args.model not in kinds:
@@ -259,7 +259,7 @@ def _make_model(args):
     cls = model_class("rigid-body" if args.model == "hybrid" else args.model)
     extra = {}
     if args.filter is not None:
-        from ..signals.filtering import FilterSettings
+        from ..signals.filtering import FilterSettings  # deferred: numpy, kept out of the CLI's start
 
         extra["filter"] = FilterSettings.parse(args.filter)
     if args.joints is not None and args.model not in ("rigid-body", "hybrid") and not is_bag(args.data) \
@@ -284,14 +284,11 @@ def _make_model(args):
                                                         "consistent", "prior_weight", "offset", "effort_scale",
                                                         "effort_gain", "acceleration")
                  if getattr(args, name) is not None}
-        from .recipe import apply_log_recipe
 
         given, extra = apply_log_recipe(args, given, extra)  # a measured log: the real-log recipe
         rigid = cls(robot=robot_from_spec(args), viscous=not args.no_friction, coulomb=not args.no_friction,
                     **given, **extra)
         if args.model == "hybrid":
-            from .hybrid import hybrid_from_args
-
             return hybrid_from_args(args, rigid)
         return rigid
     if args.weighting is not None or args.no_friction:
@@ -312,19 +309,17 @@ def _make_model(args):
 
 
 def _cmd_train(args) -> None:
-    from .data import load_training_data
-
     check_output(args.out, (".npz",), "model files", args.data, args.val)
-    from ..models.urdf_names import save_with_urdf, urdf_outside
+    from ..models.urdf_names import save_with_urdf, urdf_outside  # deferred: numpy, kept out of the CLI's start
 
     model = _make_model(args)
     model._validate_params()
     copies = urdf_outside(model.stored_params(), args.out)  # refused before the work, not after
-    from .output import effort_scale_warnings, training_error_lines
+    from .output import effort_scale_warnings, training_error_lines  # deferred: numpy, kept out of the CLI's start
 
     data, validation = load_training_data(args)
     if args.model in ("rigid-body", "hybrid"):  # --robot must be the robot the data record (n, joint names)
-        from ..robot_match import check_robot_data
+        from ..robot_match import check_robot_data  # deferred: numpy, kept out of the CLI's start
         for line in check_robot_data(robot_from_spec(args), data.meta, spec=args.robot, data_path=args.data,
                                      drive=False):
             say(line)
@@ -340,7 +335,6 @@ def _cmd_train(args) -> None:
         print(f"copied {source} to {target}: the model file names its URDF beside it")
     print(f"wrote {args.out}: {model.kind}, {_training_summary(model)}")
     if args.model in ("rigid-body", "hybrid"):  # what the real-log recipe chose, once the fit stands
-        from .recipe import recipe_note
 
         recipe_note(args)
     for line in errors:
@@ -352,7 +346,7 @@ def _cmd_train(args) -> None:
 def _training_warnings(model, data, which: str) -> list[str]:
     """What a person should know before using the model, judged on ``data`` (one step and
     torque only: the quick protocols), as warning lines."""
-    from ..evaluation import advice, evaluate
+    from ..evaluation import advice, evaluate  # deferred: numpy, kept out of the CLI's start
 
     scores = evaluate(model, data, free_run=False, inertia=False, robot=None, oracle_reason="not needed")
     lines = advice(scores)
@@ -382,8 +376,8 @@ def _training_summary(model) -> str:
 
 
 def _cmd_export(args) -> None:
-    from ..export import export_urdf
-    from ..models import load_model
+    from ..export import export_urdf  # deferred: numpy, kept out of the CLI's start
+    from ..models import load_model  # deferred: numpy, kept out of the CLI's start
 
     check_output(args.out, (".urdf",), "robot descriptions", args.model, args.urdf)
     report = export_urdf(load_model(args.model), args.urdf, args.out)
@@ -391,9 +385,9 @@ def _cmd_export(args) -> None:
 
 
 def _cmd_reproduce(args) -> None:
-    from ..parallel import cli_n_jobs, on_scheduler
-    from ..reproduction.beyond import BeyondSettings
-    from ..reproduction.reproduce import ReproductionSettings, reproduce
+    from ..parallel import cli_n_jobs, on_scheduler  # deferred: numpy, kept out of the CLI's start
+    from ..reproduction.beyond import BeyondSettings  # deferred: numpy, kept out of the CLI's start
+    from ..reproduction.reproduce import ReproductionSettings, reproduce  # deferred: numpy, kept out of the CLI's start
 
     if args.no_beyond and args.beyond_seeds is not None:
         raise SettingsError("--beyond-seeds sets the second part, and --no-beyond skips it; fix: drop one of them")

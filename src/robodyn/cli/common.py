@@ -10,13 +10,14 @@ import os
 from pathlib import Path
 
 from ..errors import SettingsError
+from .robot import check_robot_spec, robot_from_args
 
 __all__ = ["check_output", "refuse_same", "robot_from_spec"]
 
 
 def check_output(path: str, suffixes: tuple[str, ...], what: str, *inputs) -> None:
     """An output path of the right kind, not one of the inputs, writable: before any work."""
-    from ..io.atomic import check_writable
+    from ..io.atomic import check_writable  # deferred: io.atomic (secrets, hashlib), kept out of the CLI's start
 
     if Path(path).suffix.lower() not in suffixes:
         shown = " or ".join(suffixes)
@@ -42,13 +43,10 @@ def robot_from_spec(spec, **kwargs):
     (``--joints``, ``--lock``, ``--armature``, ``--viscous``, ``--coulomb``) apply too
     (:func:`robodyn.cli.robot.robot_from_args`).
     """
-    from .. import robots
+    from .. import robots  # deferred: numpy, kept out of the CLI's start
 
     if not isinstance(spec, str):
-        from .robot import robot_from_args
-
         return robot_from_args(spec, **kwargs)
-    from .robot import check_robot_spec
 
     check_robot_spec(spec)
     if spec.lower().endswith(".urdf") or os.sep in spec:

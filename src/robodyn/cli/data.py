@@ -29,12 +29,14 @@ grid (its Tp) unless ``--resample`` says otherwise.
 
 from __future__ import annotations
 
+import argparse
 import re
 import sys
 import warnings
 from pathlib import Path
 
 from ..errors import DataError, SettingsError
+from .warning_lines import say
 
 __all__ = ["add_log_options", "add_split_options", "is_bag", "is_log", "load_data", "load_model_and_data",
            "load_training_data", "log_samples"]
@@ -86,8 +88,6 @@ def add_split_options(parser) -> None:
 
 
 def _joint_names(text: str) -> list[str]:
-    import argparse
-
     names = [part.strip() for part in text.split(",")]
     if not names or not all(names):
         raise argparse.ArgumentTypeError(f"must be joint names separated by commas, got {text[:60]!r}")
@@ -97,7 +97,7 @@ def _joint_names(text: str) -> list[str]:
 def is_bag(path: str) -> bool:
     """A ROS 2 bag, by content (:func:`robodyn.logs.bag_kind.bag_kind`): a directory, or a
     ``.db3`` or ``.mcap`` file."""
-    from ..logs.bag_kind import bag_kind
+    from ..logs.bag_kind import bag_kind  # deferred: numpy, kept out of the CLI's start
 
     return bag_kind(path) == "ros2"
 
@@ -108,7 +108,7 @@ def is_log(path: str, args) -> bool:
     asked = any(getattr(args, name, None) is not None for name in ("columns", "topic", "resample", "max_gap"))
     if asked or p.suffix.lower() in _LOG_ONLY:
         return True
-    from ..logs.bag_kind import bag_kind
+    from ..logs.bag_kind import bag_kind  # deferred: numpy, kept out of the CLI's start
 
     return bag_kind(p) is not None  # a bag of either ROS by content (ROS 1: refused, with the fix)
 
@@ -127,7 +127,6 @@ def _resample(text: str | None):
 
 def _print_warnings(caught, args=None) -> None:
     # one channel: warning_lines.say prints each of robodyn's warnings once per run
-    from .warning_lines import say
 
     for w in caught:
         say(w.message)
@@ -137,11 +136,11 @@ def load_data(path: str, args, *, model=None, window: str | None = None):
     """``path`` as one Dataset (a log's episodes joined), by the options in ``args``; with
     ``model`` (evaluate, predict) a log is read onto the model's grid and joints where it
     needs them; ``window`` (default ``args.window``) the part of the log's time to keep."""
-    from .logdata import dataset_episodes, finish
+    from .logdata import dataset_episodes, finish  # deferred: numpy, kept out of the CLI's start
 
     window = getattr(args, "window", None) if window is None else window
     if not is_log(path, args):
-        from ..data import load_dataset
+        from ..data import load_dataset  # deferred: numpy, kept out of the CLI's start
 
         try:
             data = load_dataset(path, degrees=args.degrees)
@@ -151,7 +150,7 @@ def load_data(path: str, args, *, model=None, window: str | None = None):
                                 f"or map the log's columns, e.g. {_COLUMNS_EXAMPLE}") from None
             raise
         return finish(dataset_episodes(data, args), args, window, model=model)
-    from ..logs import load_log
+    from ..logs import load_log  # deferred: numpy, kept out of the CLI's start
 
     resample = _resample(args.resample)
     grid = None if model is None else float(model.Tp_)
@@ -196,7 +195,7 @@ def log_samples(path: str, args, model=None):
     samples are the stamps)."""
     if not is_log(path, args):
         return None
-    from ..logs.loader import read_log
+    from ..logs.loader import read_log  # deferred: numpy, kept out of the CLI's start
 
     raw = read_log(path, **_read_options(path, args, model))
     return raw.t + raw.t0, raw.tau
@@ -221,7 +220,7 @@ def _log_joints(path: str, args, model) -> list[str] | None:
     joints = getattr(args, "joints", None)
     if is_bag(path):
         return joints
-    from ..logs import as_mapping
+    from ..logs import as_mapping  # deferred: numpy, kept out of the CLI's start
 
     if args.columns is None or not as_mapping(args.columns).names_joints:
         return None
@@ -254,14 +253,14 @@ def _episode_choice(text: str, count: int) -> list:
 
 def load_training_data(args):
     """The training data and the validation data (or None) of ``train``."""
-    from ..data import join_episodes
+    from ..data import join_episodes  # deferred: numpy, kept out of the CLI's start
 
     fraction, chosen, val_window = args.val_fraction, args.val_episodes, getattr(args, "val_window", None)
     given = [flag for flag, v in (("--val", args.val), ("--val-fraction", fraction), ("--val-episodes", chosen),
                                   ("--val-window", val_window)) if v is not None]
     if len(given) > 1:
         raise SettingsError(f"{' and '.join(given)} all choose the validation data; fix: give one of them")
-    from .logdata import check_windows
+    from .logdata import check_windows  # deferred: numpy, kept out of the CLI's start
 
     check_windows(args)
     data = load_data(args.data, args)
@@ -269,7 +268,7 @@ def load_training_data(args):
         return data, load_data(args.data, args, window=val_window)
     if fraction is None and chosen is None:
         return data, (load_data(args.val, args) if args.val else None)
-    from ..logs import split
+    from ..logs import split  # deferred: numpy, kept out of the CLI's start
 
     episodes = data.episodes()
     names = None if chosen is None else _episode_choice(chosen, len(episodes))
@@ -280,9 +279,8 @@ def load_training_data(args):
 def load_model_and_data(args):
     """``--model`` and ``--data`` of evaluate and predict: the model, and the data read onto
     its grid and joints, checked against the robot the model was made for."""
-    from ..models import load_model
-    from ..robot_match import check_model_data
-    from .warning_lines import say
+    from ..models import load_model  # deferred: numpy, kept out of the CLI's start
+    from ..robot_match import check_model_data  # deferred: numpy, kept out of the CLI's start
 
     model = load_model(args.model)
     data = load_data(args.data, args, model=model)

@@ -42,10 +42,10 @@ def add_evaluate_parser(sub) -> argparse.ArgumentParser:
 
 def cmd_evaluate(args) -> None:
     """Run ``evaluate``: every output name checked before any data are read; files written atomically."""
-    from ..evaluation import evaluate, oracle_robot
-    from ..io.atomic import atomic_write
-    from ..io.meta import dumps_json
-    from ..reproduction.report import format_scores
+    from ..evaluation import evaluate, oracle_robot  # deferred: numpy, kept out of the CLI's start
+    from ..io.atomic import atomic_write  # deferred: io.atomic (secrets, hashlib), kept out of the CLI's start
+    from ..io.meta import dumps_json  # deferred: numpy, kept out of the CLI's start
+    from ..reproduction.report import format_scores  # deferred: numpy, kept out of the CLI's start
 
     if args.json:
         check_output(args.json, (".json",), "scores", args.model, args.data)
@@ -70,26 +70,26 @@ def cmd_evaluate(args) -> None:
     if robot is None:
         robot, reason = oracle_robot(data.meta, base_dir=Path(args.data).parent)
     else:
-        from ..robot_match import check_robot_data
+        from ..robot_match import check_robot_data  # deferred: numpy, kept out of the CLI's start
         for line in check_robot_data(robot, data.meta, spec=args.robot, data_path=args.data):
             say(line)
     controller = None
     if args.controller and args.closed_loop:
         if robot is None:
             raise SettingsError("--controller builds the controller from the robot's model; fix: pass --robot")
-        from ..control import controller_from_name
+        from ..control import controller_from_name  # deferred: numpy, kept out of the CLI's start
 
         controller = controller_from_name(args.controller, robot)
     scores = evaluate(model, data, robot=robot, oracle_reason=reason, free_run=not args.no_free_run,
                       closed_loop=args.closed_loop, computed_torque=args.computed_torque,
                       controller=controller, keep_series=bool(args.plot))
-    from .output import effort_scale_warnings
+    from .output import effort_scale_warnings  # deferred: numpy, kept out of the CLI's start
 
     scores.setdefault("warnings", []).extend(effort_scale_warnings(robot or getattr(model, "robot_", None), data,
                                                                      model))
     print(format_scores(scores))
     if args.plot:
-        from ..reproduction.report import plot_evaluation
+        from ..reproduction.report import plot_evaluation  # deferred: numpy, kept out of the CLI's start
 
         plot_evaluation(model, data, scores, args.plot, robot=robot,
                         title=f"{model.kind} on {Path(args.data).name[:60]}")

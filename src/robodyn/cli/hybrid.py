@@ -17,7 +17,7 @@ __all__ = ["hybrid_from_args"]
 def hybrid_from_args(args: Any, rigid_body: Any) -> Any:
     """A :class:`~robodyn.models.hybrid.Hybrid` estimator on ``rigid_body`` (a RigidBody
     built from the same options)."""
-    from ..models.hybrid import Hybrid
+    from ..models.hybrid import Hybrid  # deferred: numpy, kept out of the CLI's start
 
     options: dict[str, Any] = {"rigid_body": rigid_body, "seed": args.seed or 0, "epochs": args.epochs}
     if args.hidden:

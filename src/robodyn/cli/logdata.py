@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..data import Dataset, join_episodes
 from ..errors import SettingsError
 
 __all__ = ["check_windows", "dataset_episodes", "finish"]
@@ -20,8 +21,7 @@ __all__ = ["check_windows", "dataset_episodes", "finish"]
 
 def dataset_episodes(data, args) -> list:
     """A dataset file's episodes, with ``--effort-joints`` applied (the others' τ set to 0.0)."""
-    from ..data import Dataset
-    from ..logs.resolve import effort_indices
+    from ..logs.resolve import effort_indices  # deferred: scipy.linalg, scipy.optimize, scipy.interpolate (robodyn.logs.resolve), only for this verb
 
     names = getattr(args, "effort_joints", None)
     episodes = data.episodes()
@@ -44,8 +44,7 @@ def finish(episodes: list, args, window: str | None, model=None):
     With ``model`` (evaluate, predict) and neither option given, data sampled a whole number
     of times finer than the model's Tp (a model trained with ``--decimate``) are decimated to
     it, as the model's own training data were."""
-    from ..data import Dataset, join_episodes
-    from ..logs.windows import decimate, parse_window, target_factor, time_window
+    from ..logs.windows import decimate, parse_window, target_factor, time_window  # deferred: scipy.linalg, scipy.optimize, scipy.interpolate (robodyn.logs.windows), only for this verb
 
     if window is not None:
         episodes = time_window(episodes, *parse_window(window), option="--window")
@@ -77,7 +76,7 @@ def finish(episodes: list, args, window: str | None, model=None):
 def _model_factor(Tp: float, model_Tp: float) -> int | None:
     """K where ``model_Tp`` = K ``Tp`` (K >= 2 whole, to the models' own Tp tolerance), else
     None (the model's check of the data's Tp then speaks)."""
-    from ..models.base import TP_RTOL
+    from ..models.base import TP_RTOL  # deferred: scipy.linalg, pinocchio, tqdm (robodyn.models.base), only for this verb
 
     ratio = model_Tp / Tp
     K = round(ratio)
@@ -92,7 +91,7 @@ def _offset(episode) -> float:
 
 def check_windows(args) -> None:
     """``--val-window`` needs ``--window`` for the training part, and the two must not overlap."""
-    from ..logs.windows import parse_window
+    from ..logs.windows import parse_window  # deferred: scipy.linalg, scipy.optimize, scipy.interpolate (robodyn.logs.windows), only for this verb
 
     val = getattr(args, "val_window", None)
     if val is None:

@@ -6,6 +6,8 @@ Units: SI and radians inside; the box options of ``excite`` in degrees (they say
 
 from __future__ import annotations
 
+import sys
+import time
 from pathlib import Path
 
 from ..errors import SettingsError
@@ -18,10 +20,10 @@ __all__ = ["cmd_excite", "cmd_simulate"]
 def _reference(args, robot):
     """The reference trajectory and the simulated duration (s) of ``simulate``."""
     if args.preset:
-        from ..paper import DURATION, preset_trajectory
+        from ..paper import DURATION, preset_trajectory  # deferred: numpy, kept out of the CLI's start
 
         return preset_trajectory(args.preset), args.duration or DURATION, args.preset
-    from ..identification import load_trajectories
+    from ..identification import load_trajectories  # deferred: numpy, kept out of the CLI's start
 
     trajectories = load_trajectories(args.trajectory)
     if len(trajectories) > 1:
@@ -31,10 +33,10 @@ def _reference(args, robot):
 
 def cmd_simulate(args) -> None:
 
-    from ..control import controller_from_name
-    from ..data import check_output_path
-    from ..paper import TP
-    from ..simulation import simulate
+    from ..control import controller_from_name  # deferred: numpy, kept out of the CLI's start
+    from ..data import check_output_path  # deferred: numpy, kept out of the CLI's start
+    from ..paper import TP  # deferred: numpy, kept out of the CLI's start
+    from ..simulation import simulate  # deferred: numpy, kept out of the CLI's start
 
     check_output_path(args.out)
     if args.plot:
@@ -55,7 +57,7 @@ def cmd_simulate(args) -> None:
     dataset = simulate(robot, trajectory, controller, Tp=TP, T=duration, measurement=measurement, meta=meta)
     dataset.save(args.out)
     if args.plot:
-        from ..reproduction.report import plot_dataset
+        from ..reproduction.report import plot_dataset  # deferred: numpy, kept out of the CLI's start
 
         plot_dataset(dataset, trajectory, args.plot, title=f"{label}, {args.controller}")
     print(f"wrote {args.out}: {dataset.N} samples, {dataset.n} joints, Tp = {dataset.Tp:g} s")
@@ -70,9 +72,9 @@ def _check_joints(n: int, robot, args, label: str) -> None:
 
 def _measurement(args, seed):
     """The recorded q's noise and quantisation of ``--noise-deg``/``--quantum-deg`` (None: exact)."""
-    import numpy as np
+    import numpy as np  # deferred: numpy, kept out of the CLI's start
 
-    from ..simulation import Measurement
+    from ..simulation import Measurement  # deferred: numpy, kept out of the CLI's start
 
     if not (args.noise_deg or args.quantum_deg):
         return None
@@ -83,12 +85,12 @@ def _simulate_episodes(args, robot, trajectories: list, duration, label: str) ->
     """``simulate`` of an episode set: each episode from its own reference, joined into one
     dataset whose meta keeps the boundaries (``robodyn.data.join_episodes``)."""
 
-    from ..control import controller_from_name
-    from ..data import join_episodes
-    from ..paper import TP
-    from ..parallel import cli_n_jobs, parallel_map
-    from ..progress import progress_bar
-    from ..simulation import simulate
+    from ..control import controller_from_name  # deferred: numpy, kept out of the CLI's start
+    from ..data import join_episodes  # deferred: numpy, kept out of the CLI's start
+    from ..paper import TP  # deferred: numpy, kept out of the CLI's start
+    from ..parallel import cli_n_jobs, parallel_map  # deferred: numpy, kept out of the CLI's start
+    from ..progress import progress_bar  # deferred: tqdm (robodyn.progress), only for this verb
+    from ..simulation import simulate  # deferred: numpy, kept out of the CLI's start
 
     _check_joints(trajectories[0].n, robot, args, label)
     if args.plot:
@@ -115,9 +117,9 @@ def _simulate_episodes(args, robot, trajectories: list, duration, label: str) ->
 
 
 def _excitation_limits(args, robot):
-    import numpy as np
+    import numpy as np  # deferred: numpy, kept out of the CLI's start
 
-    from ..identification import ExcitationLimits, limits_from_robot, paper_box
+    from ..identification import ExcitationLimits, limits_from_robot, paper_box  # deferred: numpy, kept out of the CLI's start
 
     if (args.q_min_deg is None) != (args.q_max_deg is None):
         raise SettingsError("--q-min-deg and --q-max-deg go together; fix: give both, one value per joint")
@@ -145,10 +147,8 @@ def _excitation_limits(args, robot):
 
 
 def _excite_episodes(args, robot, limits) -> None:
-    import time
-
-    from ..identification import episode_excitations, save_episodes
-    from ..identification.coverage import episodes_condition_number
+    from ..identification import episode_excitations, save_episodes  # deferred: numpy, kept out of the CLI's start
+    from ..identification.coverage import episodes_condition_number  # deferred: numpy, kept out of the CLI's start
 
     if args.starts is not None or args.time_budget is not None:
         raise SettingsError("--starts and --time-budget set the optimiser, and --episodes makes random "
@@ -172,9 +172,9 @@ def _excite_episodes(args, robot, limits) -> None:
 
 
 def cmd_excite(args) -> None:
-    from ..identification import optimise_excitation, save_trajectory
-    from ..identification.excitation import DEFAULT_STARTS
-    from ..progress import progress_bar
+    from ..identification import optimise_excitation, save_trajectory  # deferred: numpy, kept out of the CLI's start
+    from ..identification.excitation import DEFAULT_STARTS  # deferred: numpy, kept out of the CLI's start
+    from ..progress import progress_bar  # deferred: tqdm (robodyn.progress), only for this verb
 
     check_output(args.out, (".json",), "trajectories")
     robot = robot_from_spec(args)
@@ -198,8 +198,6 @@ def cmd_excite(args) -> None:
                     matrix="base regressor (rigid body, armature, viscous, Coulomb columns), SI units, "
                            "no column scaling, 1000 samples per period")
     if info.condition_number > 1e3:
-        import sys
-
         print(f"robodyn: warning: the condition number {info.condition_number:.3g} is high: the limits leave the "
               "robot little room to move; widen the box or raise --qd-max/--qdd-max", file=sys.stderr)
     print(f"wrote {args.out}: condition number {info.condition_number:.4g} of the base regressor "

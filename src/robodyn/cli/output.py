@@ -30,6 +30,10 @@ from typing import Any
 
 import numpy as np
 
+from ..io.atomic import atomic_write
+from ..reproduction.report_plots import plot_torque
+from .data import log_samples
+
 __all__ = ["MIN_CORRELATION", "SCALE_FACTOR", "SLOW_SHARE", "at_stamps", "effort_scale_warnings",
            "predict_torque_command", "torque_predictions", "training_error_lines", "write_torque_predictions"]
 
@@ -54,7 +58,7 @@ def _row(names: list[str], values: list, recorded: list) -> str:
 
 def training_error_lines(model: Any, data: Any, validation: Any = None) -> list[str]:
     """Lines of the torque error per joint on the training (and validation) data."""
-    from ..protocols import torque_error
+    from ..protocols import torque_error  # deferred: scipy.linalg, tqdm (robodyn.protocols), only for this verb
 
     lines = []
     for which, part in (("training", data), ("validation", validation)):
@@ -107,7 +111,7 @@ def effort_scale_warnings(robot: Any, data: Any, model: Any = None) -> list[str]
 def torque_predictions(model: Any, data: Any) -> tuple[np.ndarray, np.ndarray]:
     """The model's torque τ̂ at every sample of ``data``: t (N,) s in the log's own time and
     τ̂ (N, n) in the log's effort units (``predict_torque``'s), NaN at the first and last sample of each episode."""
-    from ..protocols import torque_error
+    from ..protocols import torque_error  # deferred: scipy.linalg, tqdm (robodyn.protocols), only for this verb
 
     with np.errstate(all="ignore"):
         series = torque_error(model, data, keep_series=True)["series"]
@@ -144,8 +148,6 @@ def at_stamps(t: np.ndarray, values: np.ndarray, stamps: np.ndarray) -> tuple[np
 
 def write_torque_predictions(path: str, t: np.ndarray, tau_hat: np.ndarray) -> int:
     """Write ``t,tau_hat1..tau_hatn`` (see the module docstring) atomically; the rows predicted."""
-    from ..io.atomic import atomic_write
-
     header = "t," + ",".join(f"tau_hat{j + 1}" for j in range(tau_hat.shape[1]))
 
     def write(f) -> None:
@@ -160,8 +162,6 @@ def predict_torque_command(args: Any, model: Any, data: Any) -> None:
     """``robodyn predict --torque [--plot FIG]``: the file, at the log's own stamps where
     ``data`` were resampled or decimated onto the model's grid, the line that says what it
     holds, and the figure of the torque against the measured effort (the torque computed once)."""
-    from .data import log_samples
-
     resampling = data.meta.get("resampling")
     resampled = (isinstance(resampling, dict) and resampling.get("resampled")) or data.meta.get("decimation")
     raw = log_samples(args.data, args, model) if resampled else None
@@ -179,8 +179,6 @@ def predict_torque_command(args: Any, model: Any, data: Any) -> None:
 
 def _plot_torque(args: Any, model: Any, data: Any, t: np.ndarray, tau_hat: np.ndarray, raw) -> None:
     """The figure of ``predict --torque --plot``: the joints with an effort, at the rows written."""
-    from ..reproduction.report_plots import plot_torque
-
     if raw is None:
         tau = data.tau
     else:

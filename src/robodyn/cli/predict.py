@@ -40,9 +40,9 @@ def add_predict_parser(sub) -> argparse.ArgumentParser:
 
 def cmd_predict(args) -> None:
     """Run ``predict``: every name checked before any data are read; files written atomically."""
-    import numpy as np
+    import numpy as np  # deferred: numpy, kept out of the CLI's start
 
-    from ..io.atomic import atomic_write
+    from ..io.atomic import atomic_write  # deferred: io.atomic (secrets, hashlib), kept out of the CLI's start
 
     check_output(args.out, (".csv",), "predictions", args.model, args.data)
     if args.plot is not None:
@@ -52,10 +52,10 @@ def cmd_predict(args) -> None:
         check_output(args.plot, (".png",), "figures", args.model, args.data, args.out)
     model, data = load_model_and_data(args)
     if args.torque:
-        from .output import predict_torque_command
+        from .output import predict_torque_command  # deferred: numpy, kept out of the CLI's start
 
         return predict_torque_command(args, model, data)
-    from ..protocols.partial_effort import one_step_prediction
+    from ..protocols.partial_effort import one_step_prediction  # deferred: numpy, kept out of the CLI's start
 
     with np.errstate(all="ignore"):
         q_next = one_step_prediction(model, data)  # nan on joints without a recorded effort

@@ -12,6 +12,7 @@ from __future__ import annotations
 import sys
 
 from .. import defaults
+from .data import is_log
 
 __all__ = ["apply_log_recipe", "log_recipe", "recipe_note"]
 
@@ -69,11 +70,9 @@ def apply_log_recipe(args, given: dict, extra: dict) -> tuple[dict, dict]:
     """``given`` (the estimator options set on the command line) and ``extra`` (the filter)
     with the recipe's settings for what they leave unset, when ``--data`` is a measured log
     (:func:`recipe_note` names them once the fit has succeeded)."""
-    from .data import is_log
-
     recipe, note = log_recipe(args, is_log(args.data, args))
     if "filter" in recipe:
-        from ..signals.filtering import FilterSettings
+        from ..signals.filtering import FilterSettings  # deferred: numpy, kept out of the CLI's start
 
         extra = {**extra, "filter": FilterSettings.parse(recipe.pop("filter"))}
     return {**recipe, **given}, extra
@@ -81,8 +80,6 @@ def apply_log_recipe(args, given: dict, extra: dict) -> tuple[dict, dict]:
 
 def recipe_note(args) -> None:
     """Print on stderr the note naming what the recipe set for ``args`` (nothing if none)."""
-    from .data import is_log
-
     _, note = log_recipe(args, is_log(args.data, args))
     if note:
         print(note, file=sys.stderr)

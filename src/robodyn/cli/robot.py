@@ -14,6 +14,7 @@ import argparse
 import math
 import os
 import sys
+from pathlib import Path
 from typing import Any
 
 from ..errors import SettingsError
@@ -93,8 +94,7 @@ def check_robot_spec(spec: str) -> None:
     SettingsError
         The file does not exist (the message suggests the closest name, or the .urdf suffix).
     """
-    import difflib
-    from pathlib import Path
+    import difflib  # deferred: difflib, only for a robot name not known
 
     if spec in _BUILT_IN or spec == "urdf" or os.path.exists(spec):
         return
@@ -145,7 +145,7 @@ def robot_from_args(args: argparse.Namespace, **kwargs: Any):
     RobotError
         From the factory: e.g. a joint name the URDF does not have (the message lists them).
     """
-    from .. import robots
+    from .. import robots  # deferred: numpy, kept out of the CLI's start
 
     spec = args.robot
     check_robot_spec(spec)
@@ -198,7 +198,7 @@ def warn_tracking(datasets, robot, controller_name: str) -> float:
     worst : float
         The largest tracking error, degrees (NaN when no meta has one).
     """
-    from ..simulation import TRACKING_TOLERANCE_DEG
+    from ..simulation import TRACKING_TOLERANCE_DEG  # deferred: numpy, kept out of the CLI's start
 
     recorded = [d.meta.get("tracking_error_deg") for d in (datasets if isinstance(datasets, list) else [datasets])
                 if isinstance(d.meta, dict)]

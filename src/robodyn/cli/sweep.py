@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from .common import refuse_same
+
 __all__ = ["add_sweep_parser", "cmd_sweep"]
 
 
@@ -21,10 +23,9 @@ def add_sweep_parser(sub) -> None:
 
 
 def cmd_sweep(args) -> None:
-    from .common import refuse_same
-    from ..sweep import run_sweep
-    from ..sweep_spec import load_spec
-    from ..sweep_summary import format_summary
+    from ..sweep import run_sweep  # deferred: numpy, kept out of the CLI's start
+    from ..sweep_spec import load_spec  # deferred: numpy, kept out of the CLI's start
+    from ..sweep_summary import format_summary  # deferred: numpy, kept out of the CLI's start
 
     spec = load_spec(args.spec)
     refuse_same(args.out, args.spec, spec.data, spec.validation)

@@ -46,9 +46,11 @@ from numpy.typing import NDArray
 
 from ..errors import SettingsError
 from ..identification.consistent import is_consistent, nearest_consistent
-from ..models.rigid_body_consistent import FREE_KINDS
+from ..models.rigid_body_consistent import DRIVE_KINDS, FREE_KINDS
 from . import priors
 from ..identification.pseudo_inertia import pseudo_inertia
+from ..identification.regressor import pinocchio_model
+from ..models.rigid_body import STRUCTURAL_BOX, RigidBody
 
 __all__ = ["PhysicalParameters", "physical_parameters"]
 
@@ -135,8 +137,6 @@ class PhysicalParameters:
 
 # ------------------------------------------------------------------------------ the problem
 def _rigid_body(model: Any):
-    from ..models.rigid_body import RigidBody
-
     if not isinstance(model, RigidBody):
         kind = getattr(model, "kind", type(model).__name__)
         raise SettingsError(f"a {kind} model has no standard rigid-body parameters to export; only "
@@ -147,15 +147,11 @@ def _rigid_body(model: Any):
 
 def _columns(model, robot) -> tuple[list[str], list[str]]:
     """The model's p column names and its switched-on drive kinds."""
-    from ..models.rigid_body_consistent import DRIVE_KINDS
-
     return model._columns(robot), [k for k in DRIVE_KINDS if getattr(model, k, False)]
 
 
 def _states(n: int, p: int) -> tuple[NDArray[np.float64], ...]:
     """Seeded (q, q̇, q̈) states (N, n) each, in the box of the structural base."""
-    from ..models.rigid_body import STRUCTURAL_BOX
-
     rng = np.random.default_rng(STATES_SEED)
     count = max(MIN_STATES, 10 * p // n)
     return tuple(rng.uniform(-b, b, (count, n)) for b in STRUCTURAL_BOX)
@@ -192,8 +188,6 @@ def physical_parameters(model: Any, *, prior: Any = None) -> PhysicalParameters:
     NotFittedError
         The model is not fitted.
     """
-    from ..identification.regressor import pinocchio_model
-
     model = _rigid_body(model)
     robot = model.robot_
     pin_model = pinocchio_model(robot)

@@ -28,6 +28,8 @@ from numpy.typing import NDArray
 from ..checks import check_array
 from ..errors import SettingsError
 from ..identification.pseudo_inertia import from_pseudo_inertia
+from ..identification.regressor import parameter_vector
+from ..robots.urdf import URDFRobot
 
 #: m/s², the torque scale's gravity.
 STANDARD_GRAVITY = 9.81
@@ -76,9 +78,6 @@ def resolve_prior(prior: Any, model: Any, robot: Any, pin_model: Any, states: ND
                   p: int) -> tuple[NDArray[np.float64], str]:
     """The prior vector (p,) in the model's column order, and its kind
     (``"robot"``, ``"neutral"``, ``"given"``). ``prior`` may have a ``vector`` attribute."""
-    from ..identification.regressor import parameter_vector
-    from ..robots.urdf import URDFRobot
-
     nb = pin_model.njoints - 1
     prior = getattr(prior, "vector", prior)
     if prior is None:

@@ -28,9 +28,14 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import pinocchio as pin
 from numpy.typing import NDArray
 
 from ..errors import RobotError, SettingsError
+from ..identification.regressor import pinocchio_model, regressor_batch
+from ..io.atomic import atomic_write, check_writable
+from ..robots.urdf import MAX_URDF_BYTES, URDFRobot, from_urdf, to_urdf
+from ..signals.friction import SMOOTH_VELOCITY
 from .physical import PhysicalParameters, _rigid_body, physical_parameters
 
 __all__ = ["ExportReport", "export_urdf"]
@@ -92,8 +97,6 @@ class ExportReport:
 
         It has the model's M, C, G, viscous and symmetric Coulomb friction; not a Coulomb
         offset (the URDF keeps that in a comment only)."""
-        from ..robots.urdf import from_urdf
-
         return from_urdf(self.path, motor_inertia=self.armature, friction=True, gravity=self.gravity,
                          joints=self.joints, locked=self.locked)
 
@@ -111,8 +114,6 @@ class ExportReport:
             text += (f"\narmature per joint, kg·m² (also in the file's comments): [{values}]; load with "
                      f"robodyn.robots.from_urdf({str(self.path)!r}, motor_inertia=[{values}], friction=True)")
         if self.coulomb_column == "smooth":
-            from ..signals.friction import SMOOTH_VELOCITY
-
             text += (f"\nnote: the model's Coulomb friction is friction x tanh(qd / {SMOOTH_VELOCITY:g} rad/s); "
                      "a robot loaded from the URDF applies friction x sign(qd)")
         return text
@@ -128,8 +129,6 @@ def _comment(text: str) -> ET.Element:
 
 def _read(path: Path) -> tuple[bytes, str]:
     """The bytes and SHA-256 of an input URDF, bounded as from_urdf bounds them."""
-    from ..robots.urdf import MAX_URDF_BYTES
-
     try:
         with open(path, "rb") as f:
             raw = f.read(MAX_URDF_BYTES + 1)
@@ -162,10 +161,6 @@ def _same_file(a: Path, b: Path) -> bool:
 
 def _check_kinematics(robot, pin_model, other, source: str) -> None:
     """Refuse a URDF whose joints (count, frames, axes) differ from the model's robot."""
-    import pinocchio as pin
-
-    from ..identification.regressor import regressor_batch
-
     mine, theirs = list(pin_model.names)[1:], list(other.names)[1:]
     same = other.nv == pin_model.nv and other.njoints == pin_model.njoints
     if same:
@@ -185,9 +180,6 @@ def _check_kinematics(robot, pin_model, other, source: str) -> None:
 def _input(model, urdf_in, out: Path) -> tuple[ET.Element, str, list[str]]:
     """The URDF to copy, parsed, its name and its moving joints (in the model's order);
     checked against the model's robot."""
-    from ..identification.regressor import pinocchio_model
-    from ..robots.urdf import URDFRobot, from_urdf, to_urdf
-
     robot = model.robot_
     pin_model = pinocchio_model(robot)
     if urdf_in is None and isinstance(robot, URDFRobot):
@@ -301,8 +293,6 @@ def _header(params: PhysicalParameters, gravity: float, coulomb_column: str = "s
             f"physically consistent; base-parameter residual {params.base_residual:.3g} (relative RMS torque); "
             f"prior {params.prior}; gravity {gravity:g} m/s²")
     if coulomb_column == "smooth":
-        from ..signals.friction import SMOOTH_VELOCITY
-
         text += (f"; Coulomb friction identified as friction x tanh(qd / {SMOOTH_VELOCITY:g} rad/s), "
                  "not friction x sign(qd)")
     armature = params.drive.get("armature")
@@ -314,8 +304,6 @@ def _header(params: PhysicalParameters, gravity: float, coulomb_column: str = "s
 
 def _round_trip(text: str, params: PhysicalParameters, joint_names: list[str]) -> None:
     """The written file holds the solved parameters (a self-check, not an input check)."""
-    import pinocchio as pin
-
     model = pin.buildModelFromXML(text)
     written = np.array([model.inertias[model.getJointId(name)].toDynamicParameters() for name in joint_names])
     scale = np.abs(params.standard).max(axis=1, keepdims=True)
@@ -353,8 +341,6 @@ def export_urdf(model: Any, urdf_in: str | os.PathLike[str] | None, out_path: st
     OutputError
         The output cannot be written.
     """
-    from ..io.atomic import atomic_write, check_writable
-
     model = _rigid_body(model)
     out = Path(out_path)
     check_writable(out)

@@ -46,7 +46,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import RobodynError
-from .pseudo_inertia import BASIS, pseudo_inertia
+from .pseudo_inertia import BASIS, from_pseudo_inertia, pseudo_inertia
 
 __all__ = ["MARGIN", "RHO_GRID", "ConsistentSolution", "LeastSquares", "Program", "SolverError", "fit_consistent",
            "is_consistent", "nearest_consistent", "solve"]
@@ -136,7 +136,7 @@ def is_consistent(z: NDArray[np.float64], nb: int, bounded: NDArray[np.bool_], m
 
 def _constraints(z: Any, nb: int, bounded: NDArray[np.bool_], margin: float) -> list[Any]:
     """cvxpy constraints: one PSD 4×4 variable per body equal to ``J(z_i) − ε1``; bounds."""
-    import cvxpy as cp
+    import cvxpy as cp  # deferred: cvxpy, slow to import (0.8 s), only for the consistent solve
 
     flat = BASIS.reshape(10, 16).T  # vec J(z_i) = flat @ z_i
     out = []
@@ -150,7 +150,7 @@ def _constraints(z: Any, nb: int, bounded: NDArray[np.bool_], margin: float) -> 
 
 def _run(problem: Any) -> str:
     """Solve a cvxpy problem with Clarabel; its status, or SolverError."""
-    import cvxpy as cp
+    import cvxpy as cp  # deferred: cvxpy, slow to import (0.8 s), only for the consistent solve
 
     try:
         with warnings.catch_warnings():  # "may be inaccurate": the status says so, and the caller records it
@@ -186,7 +186,7 @@ class Program:
     """
 
     def __init__(self, p: int, nb: int, bounded: NDArray[np.bool_], margin: float = MARGIN):
-        import cvxpy as cp
+        import cvxpy as cp  # deferred: cvxpy, slow to import (0.8 s), only for the consistent solve
 
         self.nb, self.bounded, self.margin = nb, np.asarray(bounded, bool), margin
         self.T, self.t = cp.Parameter((p, p)), cp.Parameter(p)
@@ -270,8 +270,6 @@ def fit_consistent(train: LeastSquares, held_out: LeastSquares | None, everythin
 
 def _inside(z: NDArray[np.float64], nb: int, margin: float) -> NDArray[np.float64]:
     """z with every body's scaled pseudo-inertia's eigenvalues raised to ``2·margin``."""
-    from .pseudo_inertia import from_pseudo_inertia
-
     z = z.copy()
     for i in range(nb):
         w, V = np.linalg.eigh(pseudo_inertia(z[10 * i:10 * i + 10]))
@@ -296,7 +294,7 @@ def nearest_consistent(M: NDArray[np.float64], target: NDArray[np.float64], z0: 
     consistent z of least ``‖M z − target‖``, z₀ breaking ties (met False); and how.
 
     Exact equality by construction: z = z_p + N y with N a basis of M's null space."""
-    import cvxpy as cp
+    import cvxpy as cp  # deferred: cvxpy, slow to import (0.8 s), only for the consistent solve
 
     zp, N = _affine(M, target, np.zeros(len(z0), bool))
     guess = zp + N @ (N.T @ (z0 - zp))  # the projection of z₀ onto the affine set

@@ -29,7 +29,9 @@ import numpy as np
 from .. import interrupt
 from ..checks import check_int
 from ..errors import SettingsError
+from .excitation import structural_base
 from .fourier import ExcitationLimits, FourierTrajectory, fourier_basis
+from .regressor import condition_number, regressor
 
 __all__ = ["episode_excitations", "episodes_condition_number", "random_excitation", "DEFAULT_SWING"]
 
@@ -114,9 +116,6 @@ def episodes_condition_number(robot, trajectories: list[FourierTrajectory], limi
     """Condition number (SI, unscaled) of the base regressor (rigid body, armature, viscous and
     Coulomb columns; the robot's structural base in ``limits``) of all episodes stacked,
     ``samples`` instants per episode: how well the set identifies the rigid body."""
-    from .excitation import structural_base
-    from .regressor import condition_number, regressor
-
     base = structural_base(robot, limits)
     rows = []
     for trajectory in trajectories:

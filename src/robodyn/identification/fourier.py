@@ -23,6 +23,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from .._version import __version__
 from ..paper import TABLE1
 from ..checks import check_array
 from ..errors import SettingsError
@@ -146,8 +147,6 @@ class FourierTrajectory(Trajectory):
     def to_json_dict(self, *, condition_number: float | None = None, **extra: Any) -> dict:
         """:meth:`describe` plus ``condition_number`` (None if unknown or not finite), the
         robodyn version and any `extra` entries (robot, limits, seed, ...)."""
-        from .._version import __version__
-
         reserved = {"kind", "period", "q0", "a", "b", "harmonics", "robodyn_version"} & set(extra)
         if reserved:
             raise SettingsError(

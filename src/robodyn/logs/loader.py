@@ -20,6 +20,7 @@ import math
 import os
 import warnings
 from collections.abc import Mapping, Sequence
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -31,12 +32,16 @@ from ..data import UNIFORM_ATOL, UNIFORM_RTOL, Dataset
 from ..errors import DataError, SettingsError
 from ..io.meta import clean_source
 from .bag_kind import bag_kind
+from .csv_log import read_csv_log
 from .mapping import ColumnMapping, as_mapping
 from .grids import nice_step
+from .parquet_log import read_parquet_log
 from .plausibility import check_plausibility
 from .repeats import repeated_rows
 from .resampling import (GAP_STEPS, MIN_EPISODE_SAMPLES, Episode, clean_times, jitter_us, resample as
                        _resample, split_episodes)
+from .resolve import effort_indices
+from .rosbag_log import read_rosbag_log
 from .table import RawLog
 
 __all__ = ["load_log", "read_log", "LogWarning", "LOG_SUFFIXES"]
@@ -66,7 +71,6 @@ def read_log(path: str | os.PathLike[str], *, mapping: Any = None, topic: str | 
         if mapping is not None:
             raise SettingsError(f"{source}: a column mapping applies to CSV and Parquet logs, not to "
                                 "bags; fix: choose the joints by name (joints=, --joints)")
-        from .rosbag_log import read_rosbag_log
 
         raw = read_rosbag_log(p, topic=topic, joints=list(joints) if joints is not None else None)
         if degrees:
@@ -87,12 +91,8 @@ def read_log(path: str | os.PathLike[str], *, mapping: Any = None, topic: str | 
         cols = cols.with_q_unit("deg")
     suffix = p.suffix.lower()
     if suffix == ".csv":
-        from .csv_log import read_csv_log
-
         return read_csv_log(p, cols, joints=joints, effort_joints=effort_joints)
     if suffix in (".parquet", ".pq"):
-        from .parquet_log import read_parquet_log
-
         return read_parquet_log(p, cols, joints=joints, effort_joints=effort_joints)
     if not p.exists():
         raise DataError(f"{source}: no such file or directory; fix: check the path")
@@ -102,10 +102,6 @@ def read_log(path: str | os.PathLike[str], *, mapping: Any = None, topic: str | 
 
 def _only_efforts(raw: RawLog, effort_joints: Sequence[str | int], source: str) -> RawLog:
     """A bag's log with τ kept only on the joints named (the others 0.0)."""
-    from dataclasses import replace
-
-    from .resolve import effort_indices
-
     labels = [name.rsplit(".", 1)[0] for name in raw.columns["q"]]
     effort = effort_indices(effort_joints, labels, source)
     tau = np.zeros_like(raw.tau)

@@ -37,7 +37,7 @@ _TS_FACTOR = {"s": 1.0, "ms": 1e-3, "us": 1e-6, "ns": 1e-9}
 def require_pyarrow(source: str) -> Any:
     """``pyarrow.parquet``, or a SettingsError naming the extra to install."""
     try:
-        import pyarrow.parquet as pq
+        import pyarrow.parquet as pq  # deferred: pyarrow, optional (robodyn[logs])
     except ImportError:
         raise SettingsError(f"{source}: reading Parquet needs pyarrow, which is not installed; "
                             f"fix: {INSTALL_HINT}") from None
@@ -45,7 +45,7 @@ def require_pyarrow(source: str) -> Any:
 
 
 def _column(pf: Any, name: str, source: str) -> Any:
-    import pyarrow as pa
+    import pyarrow as pa  # deferred: pyarrow, optional (robodyn[logs])
 
     try:
         table = pf.read(columns=[name], use_threads=True)
@@ -62,7 +62,7 @@ def _column(pf: Any, name: str, source: str) -> Any:
 
 def _numbers(column: Any, name: str, source: str, *, time: bool) -> tuple[np.ndarray, float | None]:
     """The column as float64 or int64 numbers, and its own unit factor for timestamps."""
-    import pyarrow as pa
+    import pyarrow as pa  # deferred: pyarrow, optional (robodyn[logs])
 
     kind = column.type
     if time and (pa.types.is_timestamp(kind) or pa.types.is_duration(kind)):
@@ -104,7 +104,7 @@ def read_parquet_log(path: str | os.PathLike[str], mapping: ColumnMapping, *, jo
     """
     source = clean_source(path)
     pq = require_pyarrow(source)
-    import pyarrow as pa
+    import pyarrow as pa  # deferred: pyarrow, optional (robodyn[logs])
 
     p = Path(path)
     if not p.is_file():

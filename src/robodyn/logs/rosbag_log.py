@@ -68,7 +68,7 @@ def is_rosbag(path: Path) -> bool:
 
 
 def _errors() -> tuple[type[BaseException], ...]:
-    from rosbags.rosbag2 import ReaderError
+    from rosbags.rosbag2 import ReaderError  # deferred: rosbags, optional (robodyn[logs])
 
     return (ReaderError, OSError, ValueError, KeyError, IndexError, EOFError,
             struct.error, sqlite3.Error, UnicodeDecodeError)
@@ -251,8 +251,8 @@ def read_rosbag_log(path: str | os.PathLike[str], *, topic: str | None = None,
     """
     source = clean_source(path)
     try:
-        from rosbags.rosbag2 import Reader
-        from rosbags.typesys import Stores, get_typestore
+        from rosbags.rosbag2 import Reader  # deferred: rosbags, optional (robodyn[logs])
+        from rosbags.typesys import Stores, get_typestore  # deferred: rosbags, optional (robodyn[logs])
     except ImportError:
         raise SettingsError(f"{source}: reading ROS 2 bags needs rosbags, which is not installed; "
                             f"fix: {_INSTALL}") from None

@@ -26,6 +26,7 @@ import numpy as np
 from ..checks import check_int
 from ..data import Dataset
 from ..errors import SettingsError
+from ..signals.filtering import FilterSettings, smooth
 
 __all__ = ["ANTI_ALIAS", "MIN_WINDOW_SAMPLES", "decimate", "parse_window", "target_factor", "time_window"]
 
@@ -102,8 +103,6 @@ def decimate(episode: Dataset, factor: int) -> Dataset:
     Dataset
         At K·Tp; ``meta["decimation"]`` records K, the cut-off (Hz) and the filter.
     """
-    from ..signals.filtering import FilterSettings, smooth
-
     check_int(factor, f"--decimate {factor!r} is not a whole number >= 1; fix: e.g. --decimate 10", low=1, numpy=False)
     if factor == 1:
         return episode

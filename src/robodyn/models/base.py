@@ -31,6 +31,7 @@ from ..data import Dataset
 from ..errors import DataError, ModelFileError, SettingsError, check_fitted, is_fitted
 from ..io.model_files import write_model_file
 from ..lm import LMSettings
+from .urdf_names import relative_urdf_names
 
 __all__ = ["IdentifiedModel", "TP_RTOL", "check_dataset", "check_lm_params", "finite_positive", "is_int", "lm_settings_of"]
 
@@ -245,8 +246,6 @@ class IdentifiedModel:
         A URDF the model needs is named relative to the file's folder, with its SHA-256
         (:mod:`robodyn.models.urdf_names`): it must lie in that folder (ModelFileError if not).
         """
-        from .urdf_names import relative_urdf_names
-
         self._check_fitted()
         arrays, state = self.to_state()
         write_model_file(path, kind=self.kind, n=self.n_, Tp=self.Tp_,

@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import ModelFileError, SettingsError
+from ..io.meta import get
 from .base import finite_positive, is_int
 from .residual import features
 from .rigid_body import RigidBody
@@ -65,8 +66,6 @@ class HybridFiles:
 
     @classmethod
     def from_state(cls, params, arrays, state, *, n, Tp, source):
-        from ..io.meta import get
-
         def fail(problem: str) -> ModelFileError:
             return ModelFileError(f"{source}: {problem}; fix: the file is damaged, retrain the model")
 

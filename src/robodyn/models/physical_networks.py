@@ -36,6 +36,7 @@ from ..checks import check_int, check_real, finite_positive, is_int
 from ..data import Dataset
 from ..defaults import STRUCTURED_EPOCHS, STRUCTURED_MAX_FAIL
 from ..errors import ModelFileError, SettingsError
+from ..io.meta import get
 from ..lm import LMSettings, levenberg_marquardt
 from ..parallel import single_threaded_blas
 from ..progress import progress_bar
@@ -334,8 +335,6 @@ class NeuralModel(FilterParam, IdentifiedModel):
 
     @classmethod
     def from_state(cls, params, arrays, state, *, n, Tp, source):
-        from ..io.meta import get
-
         model = cls(**cls.decode_filter(params, source))
         model._build(n)
         P = model.layout_.n_params

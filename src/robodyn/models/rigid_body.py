@@ -41,13 +41,17 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from pinocchio import computeJointTorqueRegressor as regress
 
-from .. import defaults
+from .. import defaults, robots
 from ..checks import check_int, check_real, finite_positive
 from ..data import Dataset
 from ..errors import DataError, RobodynError, SettingsError
 from ..io.named_files import urdf_named_inside
+from ..parallel import parallel_map, single_threaded_blas
+from ..progress import progress_bar
 from ..robots.base import Robot
+from ..robots.urdf import URDFRobot
 from ..signals import discretisation as disc
 from ..signals.filtering import NO_FILTER, FilterSettings, check_acceleration, filtered_signals
 from ..signals.friction import check_coulomb_column, coulomb_law
@@ -206,15 +210,12 @@ class RigidBody(FilterParam, IdentifiedModel):
 
     def _consistent_on(self, robot: Robot) -> bool:
         """Whether the fit is the consistent one (None: for a URDF robot)."""
-        from ..robots.urdf import URDFRobot
-
         return isinstance(robot, URDFRobot) if self.consistent is None else bool(self.consistent)
 
     def _make_robot(self, error: type[Exception], source: str, folder: Path | None = None) -> Robot:
         """The robot of the settings; a URDF named by a model file only inside ``folder``."""
         if self._robot_instance is not None:
             return self._robot_instance
-        from .. import robots
 
         desc = {"name": self.robot} if isinstance(self.robot, str) else dict(self.robot)
         if desc["name"] == "urdf" and folder is not None:
@@ -230,7 +231,7 @@ class RigidBody(FilterParam, IdentifiedModel):
 
     def _columns(self, robot: Robot) -> list[str]:
         """Names of the regressor's p columns (see :func:`~robodyn.identification.parameter_names`)."""
-        from ..identification.regressor import parameter_names, pinocchio_model
+        from ..identification.regressor import parameter_names, pinocchio_model  # deferred: scipy.optimize (through robodyn.identification.regressor)
 
         names = parameter_names(robot, armature=bool(self.armature), viscous=bool(self.viscous),
                                 coulomb=bool(self.coulomb))
@@ -242,7 +243,7 @@ class RigidBody(FilterParam, IdentifiedModel):
                  coulomb: np.ndarray | None = None, offset: np.ndarray | None = None) -> np.ndarray:
         """The regressor (N, n, p) at (N, n) states: Pinocchio's, plus the offset columns;
         ``coulomb``, ``offset`` (N, n) replace sign(q̇), |sign(q̇)| where given."""
-        from ..identification.regressor import regressor_batch
+        from ..identification.regressor import regressor_batch  # deferred: scipy.optimize (through robodyn.identification.regressor)
 
         flags = (bool(self.armature), bool(self.viscous), bool(self.coulomb))
         Y = regressor_batch(model, data, q, qd, qdd, flags, coulomb=coulomb)
@@ -271,7 +272,7 @@ class RigidBody(FilterParam, IdentifiedModel):
 
     def _structural_base(self, model):
         """The base columns from seeded random states (see the module docstring)."""
-        from ..identification.regressor import base_parameters
+        from ..identification.regressor import base_parameters  # deferred: scipy.optimize (through robodyn.identification.regressor)
 
         n = model.nv
         p = 10 * (model.njoints - 1) + n * (self.armature + self.viscous + self.coulomb + self.coulomb_offset
@@ -301,9 +302,7 @@ class RigidBody(FilterParam, IdentifiedModel):
             frequency); data of another n than the robot's or another Tp than the first
             episode's, or exciting nothing.
         """
-        from ..identification.regressor import pinocchio_model
-        from ..parallel import parallel_map, single_threaded_blas
-        from ..progress import progress_bar
+        from ..identification.regressor import pinocchio_model  # deferred: scipy.optimize (through robodyn.identification.regressor)
 
         episodes = as_episodes(dataset)
         self._validate_params()
@@ -413,7 +412,7 @@ class RigidBody(FilterParam, IdentifiedModel):
     def _set_weights(self) -> None:
         """The identified π_b laid out for evaluation: rigid-body weights (10 per body) and
         per-joint drive coefficients (armature, viscous, Coulomb, offset; those switched on)."""
-        from ..identification.regressor import pinocchio_model
+        from ..identification.regressor import pinocchio_model  # deferred: scipy.optimize (through robodyn.identification.regressor)
 
         self._model = pinocchio_model(self.robot_)
         self._data = self._model.createData()
@@ -429,8 +428,6 @@ class RigidBody(FilterParam, IdentifiedModel):
                 offset: np.ndarray | None = None) -> np.ndarray:
         """``Y(q, q̇, q̈) π`` for (N, n) states, without building Y: (N, n) N·m; ``coulomb``,
         ``offset`` replace the Coulomb law's signals at q̇ (:func:`~robodyn.signals.friction.coulomb_law`) where given."""
-        from pinocchio import computeJointTorqueRegressor as regress
-
         model, data, w = self._model, self._data, self._w_rigid
         out = np.empty(q.shape)
         for k in range(len(q)):
@@ -444,8 +441,6 @@ class RigidBody(FilterParam, IdentifiedModel):
 
     def inertia(self, q: Any) -> np.ndarray:
         """Identified M(q), (N, n, n) for q (N, n) or (n, n) for q (n,), kg·m² (armature included)."""
-        from pinocchio import computeJointTorqueRegressor as regress
-
         states, single = self._as_states(q)
         N, n = states.shape
         model, data, w, zero, unit = self._model, self._data, self._w_rigid, np.zeros(n), np.eye(n)
@@ -548,12 +543,12 @@ class RigidBody(FilterParam, IdentifiedModel):
 
     # -- files ------------------------------------------------------------------------------------
     def to_state(self) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
-        from .rigid_body_files import to_state
+        from .rigid_body_files import to_state  # deferred: scipy.optimize (through robodyn.models.rigid_body_files)
 
         return to_state(self)
 
     @classmethod
     def from_state(cls, params, arrays, state, *, n, Tp, source):
-        from .rigid_body_files import from_state
+        from .rigid_body_files import from_state  # deferred: scipy.optimize (through robodyn.models.rigid_body_files)
 
         return from_state(cls, params, arrays, state, n=n, Tp=Tp, source=source)

@@ -14,12 +14,16 @@ definite at every q by construction (each body's spatial inertia is).
 
 from __future__ import annotations
 
+import warnings
 from typing import Any
 
 import numpy as np
 
 from ..checks import check_bool, check_real, is_real
-from .rigid_body_gain import scaled_columns
+from ..data import Dataset
+from ..errors import SettingsError
+from ..robots.urdf import URDFRobot
+from .rigid_body_gain import alternate, gain_warnings, identifiable, initial_gains, scaled_columns
 
 __all__ = ["DRIVE_KINDS", "EffortWarning", "FREE_KINDS", "check_efforts", "base_map", "check_settings", "consistent_parameters",
            "effort_joints", "given_scale", "scaled_columns", "scaled_efforts"]
@@ -52,8 +56,6 @@ def check_efforts(Rj: np.ndarray, weights: np.ndarray, K: np.ndarray, pi0: np.nd
     carries less than :data:`MIN_SHARE` of the effort's RMS (a light wrist whose torque is
     mostly its drive's: the gain says nothing there), nor with ``warn`` off (the gains are
     identified: :mod:`.rigid_body_gain` warns about them)."""
-    import warnings
-
     n, r = len(Rj), Rj.shape[1] - 1
     rigid = pi0.copy()
     rigid[10 * nb:] = 0.0
@@ -83,7 +85,6 @@ def scaled_efforts(dataset: Any, gains: np.ndarray) -> Any:
     """``dataset`` with τ = gains · effort (a new Dataset; the same one if every gain is 1)."""
     if np.all(gains == 1.0):
         return dataset
-    from ..data import Dataset
 
     return Dataset(dataset.t, dataset.q, dataset.tau * gains, meta=dict(dataset.meta))
 
@@ -121,9 +122,8 @@ def consistent_parameters(model: Any, pin_model: Any, base: Any, factors: dict[s
     effort gains are identified with φ (:mod:`.rigid_body_gain`) and set as
     ``model.effort_gain_`` (n,) (and ``model.gain_history_``, the objective per step).
     """
-    from ..export import priors
-    from ..identification.consistent import LeastSquares, fit_consistent
-    from ..robots.urdf import URDFRobot
+    from ..export import priors  # deferred: scipy.optimize (through robodyn.export.priors)
+    from ..identification.consistent import LeastSquares, fit_consistent  # deferred: scipy.optimize (through robodyn.identification.consistent)
 
     nb, n = pin_model.njoints - 1, pin_model.nv
     kinds = [k for k in DRIVE_KINDS if getattr(model, k)]
@@ -145,8 +145,6 @@ def consistent_parameters(model: Any, pin_model: Any, base: Any, factors: dict[s
                                        if kind == "robot" else (None, None))
     free = np.zeros(len(weights), bool)
     if identify:
-        from .rigid_body_gain import identifiable, initial_gains
-
         start = initial_gains(model.urdf_effort_gain_, weights > 0)
         free = identifiable(start, shares, weights, MIN_SHARE, PLAUSIBLE_GAIN)
     if kind == "robot" and not free.any():  # no gain to identify: the plain consistent fit, its warnings said
@@ -155,8 +153,6 @@ def consistent_parameters(model: Any, pin_model: Any, base: Any, factors: dict[s
         if identify:
             model.effort_gain_, model.gain_history_ = np.ones(len(weights)), []
     if free.any():
-        from .rigid_body_gain import alternate, gain_warnings
-
         solution, gains, history = alternate(factors, weights, KS, z0, nb, bounded, model.prior_weight,
                                              np.where(free, start, 1.0), free)
         gain_warnings(gains, weights > 0, list(pin_model.names)[1:])
@@ -175,8 +171,6 @@ def consistent_parameters(model: Any, pin_model: Any, base: Any, factors: dict[s
 
 def check_settings(model: Any) -> None:
     """SettingsError for unusable ``effort_scale``, ``effort_gain``, ``consistent`` or ``prior_weight``."""
-    from ..errors import SettingsError
-
     scale = model.effort_scale
     if not (scale is None or (isinstance(scale, tuple) and scale and all(
             is_real(v) and np.isfinite(v) and v != 0 for v in scale))):
@@ -203,8 +197,6 @@ def effort_joints(episodes: list[Any], n: int) -> np.ndarray:
 
 def given_scale(scale: Any, n: int) -> np.ndarray:
     """The given effort scales (n,), ones if none."""
-    from ..errors import SettingsError
-
     if not isinstance(scale, tuple):
         return np.ones(n)
     if len(scale) not in (1, n):

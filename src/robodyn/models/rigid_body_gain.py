@@ -39,6 +39,7 @@ N·m, every fitted joint's gain is identified; else only none.
 from __future__ import annotations
 
 import warnings
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -154,9 +155,7 @@ def alternate(factors: dict[str, np.ndarray | None], weights: np.ndarray, KS: np
     history : list of float
         The objective after each step (φ, g, φ, g, ...): non-increasing up to the solver's tolerance.
     """
-    from dataclasses import replace
-
-    from ..identification.consistent import LeastSquares, Program, fit_consistent
+    from ..identification.consistent import LeastSquares, Program, fit_consistent  # deferred: scipy.optimize (through robodyn.identification.consistent)
 
     g = np.asarray(g0, dtype=float).copy()
     free = weights > 0 if free is None else np.asarray(free, bool) & (weights > 0)

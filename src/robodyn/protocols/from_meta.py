@@ -22,8 +22,11 @@ from __future__ import annotations
 import json
 from typing import Any
 
+from ..control import CONTROLLERS, ComputedTorque, SlidingMode, controller_from_name
 from ..errors import RobodynError, SettingsError
 from ..io.meta import get
+from ..paper import PRESETS, preset_trajectory
+from ..trajectories import CosineTrajectory
 
 __all__ = ["controller_from_meta", "reference_from_meta", "MAX_HARMONICS", "MAX_JOINTS"]
 
@@ -89,8 +92,6 @@ def reference_from_meta(meta: Any, *, n: int | None = None) -> tuple[Any, str]:
         return None, reason
     try:
         if isinstance(description, str):
-            from ..paper import PRESETS, preset_trajectory
-
             if description not in PRESETS:
                 return None, f"the data's trajectory {description[:40]!r} is not a preset robodyn knows"
             trajectory = preset_trajectory(description)
@@ -99,15 +100,13 @@ def reference_from_meta(meta: Any, *, n: int | None = None) -> tuple[Any, str]:
             kind = get(description, "kind", str, source=_SOURCE, root=root, required=True,
                        choices=("cosine", "fourier"))
             if kind == "cosine":
-                from ..trajectories import CosineTrajectory
-
                 q_min = _numbers(description, "q_min", root, n)
                 values = {k: _numbers(description, k, root, len(q_min)) for k in ("q_max", "omega", "phi")}
                 name = get(description, "name", str, source=_SOURCE, root=root, default="cosine")
                 trajectory = CosineTrajectory(q_min=tuple(q_min), name=name[:100],
                                               **{k: tuple(v) for k, v in values.items()})
             else:
-                from ..identification.fourier import FourierTrajectory
+                from ..identification.fourier import FourierTrajectory  # deferred: scipy.optimize, pinocchio (through robodyn.identification.fourier)
 
                 period = get(description, "period", float, source=_SOURCE, root=root, required=True,
                              positive=True)
@@ -150,8 +149,6 @@ def controller_from_meta(meta: Any, robot: Any) -> tuple[Any, str]:
         recorded controller model differs from ``robot``; None and why where it cannot be
         rebuilt.
     """
-    from ..control import CONTROLLERS, ComputedTorque, SlidingMode, controller_from_name
-
     if robot is None or not isinstance(getattr(robot, "n", None), int):
         return None, "no robot is known to build the data's controller on"
     description, reason = _section(meta, "controller")

@@ -29,6 +29,7 @@ import math
 from typing import Any
 
 import numpy as np
+import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
 from ..checks import check_array
@@ -130,8 +131,6 @@ class Planar2(Robot):
             Two revolute joints ``"joint1"``, ``"joint2"`` and body frames ``"link1"``,
             ``"link2"``; ``pin.rnea`` on it equals ``M qdd + C qd + G`` of this arm.
         """
-        import pinocchio as pin  # the closed form itself does not need Pinocchio
-
         model = pin.Model()
         model.name = self.name
         model.gravity = pin.Motion(np.array([0.0, 0.0, -self.g]), np.zeros(3))

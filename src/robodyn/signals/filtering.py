@@ -67,6 +67,7 @@ from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
+from numpy.polynomial import polynomial
 
 from ..data import Dataset
 from ..checks import check_choice, in_range, is_int, is_real
@@ -117,7 +118,7 @@ def _savgol_f3db(window: int, order: int, Tp: float) -> float:
     The first frequency at which ``|H₂(f)| / (2πf)²`` (the γ it gives over the true q̈ of a
     sinusoid) drops below 1/√2; a γ filter, not the smoother, is what the window must fit.
     """
-    from scipy import signal
+    from scipy import signal  # deferred: scipy.signal, slow to import (1.2 s)
 
     h = signal.savgol_coeffs(window, order, deriv=2, delta=Tp)
     size = 1 << max(13, (16 * window).bit_length())  # ≥ 16 frequencies per main-lobe width
@@ -310,7 +311,7 @@ def check_filter(value: Any) -> FilterSettings:
 
 def smooth(x: np.ndarray, Tp: float, settings: FilterSettings, deriv: int = 0) -> np.ndarray:
     """`x` (N, m) filtered along time (deriv 1, 2: Savitzky–Golay derivatives, /s, /s²)."""
-    from scipy import signal
+    from scipy import signal  # deferred: scipy.signal, slow to import (1.2 s)
 
     s = settings.resolve(Tp, len(x))
     if s.kind == "none":
@@ -326,8 +327,6 @@ def smooth(x: np.ndarray, Tp: float, settings: FilterSettings, deriv: int = 0) -
 
 def _extend(x: np.ndarray, fit: int, pad: int) -> np.ndarray:
     """`x` (N, m) with `pad` samples added at each end by a cubic fitted to `fit` end samples."""
-    from numpy.polynomial import polynomial
-
     n = len(x)
     fit = max(2, min(n, fit))
     degree = min(EDGE_DEGREE, fit - 1)
