@@ -8,7 +8,8 @@ import inspect
 import pytest
 
 from robodyn import defaults
-from robodyn.cli.commands import _make_model, build_parser
+from robodyn.cli.commands import build_parser
+from robodyn.cli.train import _make_model
 from robodyn.models import CLI_NAMES, MODEL_KINDS
 
 

@@ -7,9 +7,10 @@ Long work shows progress bars on a terminal only. Options are checked, and every
 name with them, before any data is read or any work is done.
 
 The package is the application above the library, which never imports it:
-:mod:`.commands` builds the parser and holds train, export and reproduce;
-:mod:`.evaluate` evaluate; :mod:`.predict` predict; :mod:`.motion` simulate and excite; :mod:`.sweep` the sweep; :mod:`.parser` the parser's
-rules (an option given twice is refused); :mod:`.data` and :mod:`.logdata` read ``--data``
+:mod:`.commands` assembles the parser from each verb's and holds export and reproduce;
+:mod:`.train` train; :mod:`.evaluate` evaluate; :mod:`.predict` predict; :mod:`.motion`
+simulate and excite; :mod:`.sweep` the sweep; :mod:`.parser` the parser's rules (an option
+given twice is refused) and :mod:`.values` its value types (numbers in a range); :mod:`.data` and :mod:`.logdata` read ``--data``
 (datasets and logs, windows, decimation); :mod:`.recipe` the real-log recipe;
 :mod:`.robot`, :mod:`.effort` and :mod:`.hybrid` the options that build a robot, the
 efforts' scale and a hybrid model; :mod:`.output` what train, evaluate and predict print and

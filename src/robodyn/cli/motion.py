@@ -6,15 +6,72 @@ Units: SI and radians inside; the box options of ``excite`` in degrees (they say
 
 from __future__ import annotations
 
+import argparse
 import sys
 import time
 from pathlib import Path
 
 from ..errors import SettingsError
 from .common import check_output, refuse_same, robot_from_spec
-from .robot import warn_tracking
+from .robot import add_robot_options, warn_tracking
+from .values import integer, nonnegative_float, positive_float
 
-__all__ = ["cmd_excite", "cmd_simulate"]
+__all__ = ["add_excite_parser", "add_simulate_parser", "cmd_excite", "cmd_simulate"]
+
+ROBOT_HELP = "the robot: puma560, planar2 or the path of a URDF file (.urdf; default puma560)"
+
+
+def add_simulate_parser(sub) -> argparse.ArgumentParser:
+    """The ``simulate`` verb and its options."""
+    sim = sub.add_parser("simulate", help="simulate a robot along a reference trajectory; write a dataset")
+    reference = sim.add_mutually_exclusive_group(required=True)
+    reference.add_argument("--preset", choices=["paper-test", "paper-train"], help="the paper's Table 1 trajectories")
+    reference.add_argument("--trajectory", help="a Fourier excitation written by 'robodyn excite' (.json)")
+    sim.add_argument("--duration", type=positive_float, default=None,
+                     help="simulated time, s (default: 10 s for a preset, one period for --trajectory)")
+    sim.add_argument("--robot", default="puma560", help=ROBOT_HELP)
+    add_robot_options(sim)
+    sim.add_argument("--controller", default="smc-sign", choices=["smc-sign", "smc-sat", "computed-torque"],
+                     help="smc-sign: classic chattering sliding mode (default); smc-sat: boundary layer")
+    sim.add_argument("--seed", type=integer(0, 2**32 - 1), default=0, help="seed of the measurement noise (default 0)")
+    sim.add_argument("--noise-deg", type=nonnegative_float, default=0.0,
+                     help="std of Gaussian noise on recorded q, degrees (default 0)")
+    sim.add_argument("--quantum-deg", type=nonnegative_float, default=0.0,
+                     help="encoder resolution of recorded q, degrees (default 0: off)")
+    sim.add_argument("--friction", action="store_true", help="switch the plant's joint friction on")
+    sim.add_argument("--out", required=True, help="dataset file, .npz or .csv")
+    sim.add_argument("--plot", help="figure of trajectories and torques, .png")
+    return sim
+
+
+def add_excite_parser(sub) -> argparse.ArgumentParser:
+    """The ``excite`` verb and its options."""
+    ex = sub.add_parser("excite", help="optimise a periodic Fourier excitation for identification; write TRAJ.json")
+    ex.add_argument("--robot", default="puma560", help=ROBOT_HELP)
+    add_robot_options(ex)
+    ex.add_argument("--harmonics", type=integer(1, 50), default=None,
+                    help="count of harmonics L per joint (default 5; 3 with --episodes)")
+    ex.add_argument("--period", type=positive_float, default=None,
+                    help="period of the excitation, s (default 10; 2 with --episodes)")
+    ex.add_argument("--episodes", type=integer(1, 10_000), default=1,
+                    help="count of episodes: 1 (default) one optimised excitation; K > 1: K short random excitations across the "
+                         "box, one episode each (data for the neural kinds)")
+    ex.add_argument("--intensity-min", type=positive_float, default=None,
+                    help="with --episodes: the least share of the speed and acceleration limits an episode uses "
+                         "(each draws one in [this, 1]; default 0.15)")
+    ex.add_argument("--seed", type=integer(0, 2**32 - 1), default=0, help="seed of the random starts (default 0)")
+    ex.add_argument("--starts", type=integer(1, 1000), default=None,
+                    help="optimiser starts; they decide the result with --seed (default 8; not with --episodes)")
+    ex.add_argument("--time-budget", type=positive_float, default=None,
+                    help="wall time limit of the optimiser, s (default: none). A limit makes the result depend "
+                         "on the machine's speed and load (how many starts finish); not with --episodes")
+    ex.add_argument("--qd-max", type=positive_float, default=2.0, help="joint speed limit, rad/s (default 2)")
+    ex.add_argument("--qdd-max", type=positive_float, default=10.0,
+                    help="joint acceleration limit, rad/s^2 (default 10)")
+    ex.add_argument("--q-min-deg", type=float, nargs="+", help="position box, lower ends, degrees (one per joint)")
+    ex.add_argument("--q-max-deg", type=float, nargs="+", help="position box, upper ends, degrees (one per joint)")
+    ex.add_argument("--out", required=True, help="trajectory file, .json")
+    return ex
 
 
 def _reference(args, robot):
