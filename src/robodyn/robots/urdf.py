@@ -118,6 +118,26 @@ def from_urdf(
         plant options that do not fit the kept joints. The message names the file.
     """
     path = Path(path)
+    digest, root = _read_urdf(path, sha256)
+    _check_joints(path, root)
+    model = _build_model(path, root)
+    name = model.name or path.stem
+    model, positions = (reduce_model(model, joints=joints, locked=locked, source=str(path))
+                        if joints is not None or locked else (model, {}))
+    armature = _per_joint(path, "motor_inertia", motor_inertia, model.nv, "kg·m²")
+    viscous_v = _per_joint(path, "viscous", viscous, model.nv, "N·m·s/rad")
+    coulomb_v = _per_joint(path, "coulomb", coulomb, model.nv, "N·m")
+    kwargs = _friction(model, friction, viscous_v, coulomb_v)
+    settings = _settings(path, digest, armature, friction, gravity, positions, list(model.names)[1:], viscous_v,
+                         coulomb_v)
+    robot = URDFRobot(model, name=name, armature=armature, gravity=gravity, settings=settings, **kwargs)
+    robot.path = str(path.resolve())
+    _check_inertia(path, model, robot)
+    return robot
+
+
+def _read_urdf(path: Path, sha256: str | None) -> tuple[str, ET.Element]:
+    """The file's SHA-256 and its XML root, refused if missing, too large, changed or not URDF."""
     if not path.is_file():
         raise _fail(path, "no such file", "check the path to the URDF file")
     try:
@@ -146,7 +166,12 @@ def from_urdf(
         raise _fail(
             path, f"is not URDF: the root element is <{root.tag}>, not <robot>", "pass a URDF file"
         )
+    return digest, root
 
+
+def _check_joints(path: Path, root: ET.Element) -> None:
+    """Refuse a floating or planar joint, no moving joint or too many; make each continuous
+    joint a revolute one without position limits (one coordinate per joint)."""
     moving = 0
     for joint in root.findall("joint"):  # the robot's joints, not those named inside <transmission>
         kind = joint.get("type", "")
@@ -173,6 +198,9 @@ def from_urdf(
             path, "has no revolute, prismatic or continuous joint", "describe the robot's moving joints"
         )
 
+
+def _build_model(path: Path, root: ET.Element) -> pin.Model:
+    """Pinocchio's model of the (checked) URDF: one coordinate per joint, some mass."""
     try:
         model = pin.buildModelFromXML(ET.tostring(root, encoding="unicode"))
     except (ValueError, RuntimeError) as exc:
@@ -185,15 +213,13 @@ def from_urdf(
         )
     if sum(model.inertias[i].mass for i in range(1, model.njoints)) <= 0:
         raise _fail(path, "every link has zero mass", "give the moving links <inertial> data")
-    name = model.name or path.stem
-    if joints is not None or locked:
-        model, positions = reduce_model(model, joints=joints, locked=locked, source=str(path))
-    else:
-        positions = {}
+    return model
 
-    armature = _per_joint(path, "motor_inertia", motor_inertia, model.nv, "kg·m²")
-    viscous_v = _per_joint(path, "viscous", viscous, model.nv, "N·m·s/rad")
-    coulomb_v = _per_joint(path, "coulomb", coulomb, model.nv, "N·m")
+
+def _friction(model: pin.Model, friction: bool, viscous_v: np.ndarray | None,
+              coulomb_v: np.ndarray | None) -> dict[str, Any]:
+    """The friction keywords of :class:`URDFRobot`: the file's (``friction``), replaced by
+    the viscous (N·m·s/rad) and Coulomb (N·m) values given."""
     kwargs: dict[str, Any] = {}
     if friction:
         kwargs = dict(
@@ -205,6 +231,13 @@ def from_urdf(
         kwargs["viscous"] = viscous_v
     if coulomb_v is not None:
         kwargs.update(coulomb_pos=coulomb_v, coulomb_neg=-coulomb_v)
+    return kwargs
+
+
+def _settings(path: Path, digest: str, armature: np.ndarray | None, friction: bool, gravity: float,
+              positions: dict[str, float], kept: list[str], viscous_v: np.ndarray | None,
+              coulomb_v: np.ndarray | None) -> dict[str, Any]:
+    """What ``describe()`` records so that ``robots.get(**robot.describe())`` rebuilds the plant."""
     settings: dict[str, Any] = {
         "path": str(path.resolve()),
         "sha256": digest,
@@ -213,15 +246,17 @@ def from_urdf(
         "gravity": float(gravity),
     }
     if positions:
-        settings["joints"] = list(model.names)[1:]
+        settings["joints"] = kept
         settings["locked"] = positions
     if viscous_v is not None:
         settings["viscous"] = viscous_v.tolist()
     if coulomb_v is not None:
         settings["coulomb"] = coulomb_v.tolist()
-    robot = URDFRobot(model, name=name, armature=armature, gravity=gravity, settings=settings, **kwargs)
-    robot.path = str(path.resolve())
+    return settings
 
+
+def _check_inertia(path: Path, model: pin.Model, robot: URDFRobot) -> None:
+    """Refuse a robot whose M(q) is singular (a joint that moves no mass)."""
     # A joint that moves no mass gives a singular M; test at a generic configuration.
     lo = np.clip(np.array(model.lowerPositionLimit), -math.pi, math.pi)
     hi = np.clip(np.array(model.upperPositionLimit), -math.pi, math.pi)
@@ -234,7 +269,6 @@ def from_urdf(
             "its inertia matrix M(q) is singular: some joint moves no mass or inertia",
             "add <inertial> data to the links that joint carries, or pass motor_inertia",
         ) from None
-    return robot
 
 
 def _per_joint(path: Path, what: str, value: ArrayLike | None, n: int, unit: str) -> np.ndarray | None:
