@@ -26,7 +26,7 @@ from robodyn.identification import (
     structural_base,
     trajectory_condition_number,
 )
-from robodyn.identification import excitation as ex
+from robodyn.identification import excitation_search as search
 from robodyn.identification.trajectory_file import MAX_BYTES
 
 from conftest import PLANAR_PARAMS
@@ -198,11 +198,11 @@ def test_make_feasible_holds_between_samples() -> None:
     """Bernstein's margin: inside on the check grid means inside for every t."""
     rng = np.random.default_rng(3)
     C = 3.0 * rng.normal(size=(10, 2))  # far outside the box
-    q0, C2, s = ex._make_feasible(np.array([0.2, 0.0]), C, ARM_BOX, 10.0, grid=400)
+    q0, C2, s = search.make_feasible(np.array([0.2, 0.0]), C, ARM_BOX, 10.0, grid=400)
     assert np.all(s < 1)
     fine = np.linspace(0.0, 10.0, 200_001)
     assert ARM_BOX.slack(FourierTrajectory.from_coefficients(10.0, q0, C2), fine) >= 0
-    _, C3, s3 = ex._make_feasible(q0, 0.5 * C2, ARM_BOX, 10.0, grid=400)
+    _, C3, s3 = search.make_feasible(q0, 0.5 * C2, ARM_BOX, 10.0, grid=400)
     np.testing.assert_array_equal(s3, 1.0)  # already feasible: untouched
     np.testing.assert_array_equal(C3, 0.5 * C2)
 
@@ -213,8 +213,8 @@ def test_make_feasible_holds_between_samples() -> None:
 def test_objective_gradient_matches_finite_differences(robot, box) -> None:
     base = structural_base(robot, box)
     t = np.arange(40) * 10.0 / 40
-    objective = ex._Objective(robot, base, t, 3, 10.0, (True, True, True))
-    x = ex._random_start(np.random.default_rng(1), box, 3, 10.0)
+    objective = search.Objective(robot, base, t, 3, 10.0, (True, True, True))
+    x = search.random_start(np.random.default_rng(1), box, 3, 10.0)
     f, g = objective(x)
     assert f == pytest.approx(math.log(trajectory_condition_number(
         robot, FourierTrajectory.from_coefficients(10.0, x[:robot.n], x[robot.n:].reshape(6, -1)),

@@ -18,11 +18,11 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-import pinocchio as pin
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 from scipy.optimize import minimize
 
 from .. import interrupt
+from ..checks import in_range, is_int, is_real
 from ..errors import SettingsError
 from ..parallel import single_threaded_blas
 from ..robots.base import Robot
@@ -30,7 +30,6 @@ from ..trajectories import Trajectory
 from .fourier import (
     ExcitationLimits,
     FourierTrajectory,
-    fourier_basis,
     limits_from_robot,
     paper_box,
 )
@@ -40,8 +39,8 @@ from .regressor import (
     condition_number,
     pinocchio_model,
     regressor,
-    regressor_batch,
 )
+from .excitation_search import Objective, linear_limits, make_feasible, random_start
 from .trajectory_file import load_trajectory, save_trajectory
 
 __all__ = [
@@ -131,187 +130,16 @@ class ExcitationInfo:
     settings: dict[str, Any] = field(default_factory=dict)
 
 
-class _Objective:
-    """``log cond`` of the base regressor on a sample grid, and its exact gradient.
-
-    With ``W = U Σ Vᵀ`` and simple extreme singular values, ``d log σ_j = u_jᵀ dW v_j / σ_j``
-    (Magnus & Neudecker).
-    For sample k, ``u_kᵀ (∂Y_k/∂x) v`` is the derivative of ``u_kᵀ τ(x; π = v)``, the
-    inverse dynamics of a robot whose parameters are the singular vector v, which
-    Pinocchio's analytic RNEA derivatives give. RNEA needs positive masses, so τ is
-    evaluated at ``v + o`` and at ``o`` (o: 2 kg point masses) and subtracted (τ is linear
-    in π). Three RNEA-derivative calls per sample replace about 4n regressor calls of finite
-    differences; viscous columns add ``diag(v_viscous)`` to ∂τ/∂qd, Coulomb ones nothing.
-    """
-
-    def __init__(self, robot: Robot, base: BaseParameters, t: NDArray, harmonics: int,
-                 period: float, flags: tuple[bool, bool, bool]) -> None:
-        self.model = pinocchio_model(robot)
-        self.data = self.model.createData()
-        self.n, self.nb = robot.n, self.model.njoints - 1
-        self.flags = flags
-        self.Bq, self.Bqd, self.Bqdd = fourier_basis(t, harmonics, period)
-        self.ind = np.array(base.independent)
-        self.p = base.p
-        self.offset = np.r_[2.0, np.zeros(9)]
-        self.models = [pin.Model(self.model) for _ in range(3)]
-        self.datas = [m.createData() for m in self.models]
-        self._set_parameters(self.models[0], np.zeros(self.p))
-
-    def trajectory(self, x: NDArray) -> tuple[NDArray, NDArray, NDArray]:
-        C = x[self.n:].reshape(-1, self.n)
-        return x[: self.n] + self.Bq @ C, self.Bqd @ C, self.Bqdd @ C
-
-    def __call__(self, x: NDArray) -> tuple[float, NDArray]:
-        q, qd, qdd = self.trajectory(x)
-        K, n = q.shape
-        Y = regressor_batch(self.model, self.data, q, qd, qdd, self.flags)
-        W = Y[:, :, self.ind].reshape(K * n, self.ind.size)
-        lam, V = np.linalg.eigh(W.T @ W)  # σ² ascending: far cheaper than an SVD of W
-        if not lam[0] > 1e-20 * lam[-1]:
-            return 25.0, np.zeros_like(x)  # numerically rank deficient: flat and high
-        # Left factors u_j / σ_j = W v_j / σ_j², signed for log σ_max - log σ_min.
-        lefts, rights = [], []
-        for col, sign in ((-1, 1.0), (0, -1.0)):
-            v = np.zeros(self.p)
-            v[self.ind] = V[:, col]
-            lefts.append(sign * (W @ V[:, col]).reshape(K, n) / lam[col])
-            rights.append(v)
-        self._set_parameters(self.models[1], rights[0])
-        self._set_parameters(self.models[2], rights[1])
-        g = np.zeros((3, K, n))
-        rd = pin.computeRNEADerivatives
-        m0, m1, m2 = self.models
-        d0, d1, d2 = self.datas
-        u1, u2 = lefts
-        for k in range(K):
-            z = rd(m0, d0, q[k], qd[k], qdd[k])
-            a = rd(m1, d1, q[k], qd[k], qdd[k])
-            b = rd(m2, d2, q[k], qd[k], qdd[k])
-            for j in range(3):
-                g[j, k] = u1[k] @ (a[j] - z[j]) + u2[k] @ (b[j] - z[j])
-        if self.flags[1]:
-            off = 10 * self.nb + self.n * self.flags[0]
-            g[1] += u1 * rights[0][off: off + n] + u2 * rights[1][off: off + n]
-        gC = self.Bq.T @ g[0] + self.Bqd.T @ g[1] + self.Bqdd.T @ g[2]
-        return 0.5 * math.log(lam[-1] / lam[0]), np.concatenate([g[0].sum(axis=0), gC.ravel()])
-
-    def _set_parameters(self, model: pin.Model, v: NDArray) -> None:
-        rigid = v[: 10 * self.nb].reshape(self.nb, 10)
-        for i in range(self.nb):
-            model.inertias[i + 1] = pin.Inertia.FromDynamicParameters(rigid[i] + self.offset)
-        arm = v[10 * self.nb: 10 * self.nb + self.n] if self.flags[0] else np.zeros(self.n)
-        model.armature = np.array(arm)
-
-
-def _linear_limits(limits: ExcitationLimits, t: NDArray, harmonics: int, period: float,
-                   margin: float) -> tuple[NDArray, NDArray, NDArray]:
-    """``lo <= A x <= hi`` for the position, speed and acceleration at times t."""
-    q_min, q_max, qd_max, qdd_max = limits.arrays()
-    n, L2 = limits.n, 2 * harmonics
-    bases = fourier_basis(t, harmonics, period)
-    centre, half = (q_max + q_min) / 2, (q_max - q_min) / 2
-    blocks, lo, hi = [], [], []
-    for i in range(n):
-        for B, c, h, with_q0 in zip(bases, (centre[i], 0.0, 0.0),
-                                    (half[i], qd_max[i], qdd_max[i]), (True, False, False)):
-            A = np.zeros((t.size, n + L2 * n))
-            A[:, n + i:: n] = B
-            if with_q0:
-                A[:, i] = 1.0
-            blocks.append(A)
-            lo.append(np.full(t.size, c - margin * h))
-            hi.append(np.full(t.size, c + margin * h))
-    return np.vstack(blocks), np.concatenate(lo), np.concatenate(hi)
-
-
-def _make_feasible(q0: NDArray, C: NDArray, limits: ExcitationLimits, period: float,
-                   grid: int) -> tuple[NDArray, NDArray, NDArray]:
-    """Shrink each joint's harmonics (``C[:, i] *= s_i <= 1``) so that the limits hold for
-    every t, not only on a grid.
-
-    On ``grid`` equispaced samples the bounds are tightened by ``1 - π L / grid``: by
-    Bernstein's inequality (``|p'| <= L ω_f max|p|`` for a trigonometric polynomial p of
-    degree L) a polynomial within ``(1 - π L / grid) h`` at every sample stays within h
-    between them. q0 is first clipped into the tightened box.
-    """
-    q_min, q_max, qd_max, qdd_max = limits.arrays()
-    L = C.shape[0] // 2
-    m = 1.0 - math.pi * L / grid
-    centre, half = (q_max + q_min) / 2, m * (q_max - q_min) / 2
-    q0 = np.clip(q0, centre - half, centre + half)
-    Bq, Bqd, Bqdd = fourier_basis(np.arange(grid) * period / grid, L, period)
-    osc, qd, qdd = Bq @ C, Bqd @ C, Bqdd @ C
-    with np.errstate(divide="ignore", invalid="ignore"):
-        room = np.where(osc > 0, (centre + half - q0) / osc,
-                        np.where(osc < 0, (centre - half - q0) / osc, np.inf))
-        s = np.minimum.reduce([np.ones(limits.n), room.min(axis=0),
-                               m * qd_max / np.abs(qd).max(axis=0),
-                               m * qdd_max / np.abs(qdd).max(axis=0)])
-    s = np.clip(np.nan_to_num(s, nan=1.0), 0.0, 1.0)
-    return q0, C * s, s
-
-
-def _random_start(rng: np.random.Generator, limits: ExcitationLimits, harmonics: int,
-                  period: float, fill: float = 0.9) -> NDArray:
-    """Normal random coefficients, scaled per joint to `fill` of its tightest limit, and
-    q0 centring the motion in the position box."""
-    n = limits.n
-    C = rng.standard_normal((2 * harmonics, n))
-    q_min, q_max, qd_max, qdd_max = limits.arrays()
-    Bq, Bqd, Bqdd = fourier_basis(np.arange(512) * period / 512, harmonics, period)
-    osc = Bq @ C
-    lo, hi = osc.min(axis=0), osc.max(axis=0)
-    s = fill * np.minimum.reduce([(q_max - q_min) / (hi - lo),
-                                  qd_max / np.abs(Bqd @ C).max(axis=0),
-                                  qdd_max / np.abs(Bqdd @ C).max(axis=0)])
-    q0 = (q_max + q_min) / 2 - s * (hi + lo) / 2
-    return np.concatenate([q0, (C * s).ravel()])
-
-
 def optimise_excitation(
-    robot: Robot,
-    limits: ExcitationLimits,
-    *,
-    harmonics: int = 5,
-    period: float = 10.0,
-    samples: int = 100,
-    eval_samples: int = 1000,
-    starts: int = DEFAULT_STARTS,
-    seed: int = 0,
-    time_budget: float | None = None,
-    max_iter: int = 200,
-    armature: bool = True,
-    viscous: bool = True,
-    coulomb: bool = True,
+    robot: Robot, limits: ExcitationLimits, *, harmonics: int = 5, period: float = 10.0, samples: int = 100,
+    eval_samples: int = 1000, starts: int = DEFAULT_STARTS, seed: int = 0, time_budget: float | None = None,
+    max_iter: int = 200, armature: bool = True, viscous: bool = True, coulomb: bool = True,
     progress: Callable[[int, int, float], None] | None = None,
 ) -> tuple[FourierTrajectory, ExcitationInfo]:
     """A Fourier excitation that minimises the condition number of the base regressor.
 
-    Objective: ``log cond(Y_base)`` over `samples` equispaced samples of one period, with
-    Y_base the rigid-body, armature, viscous and Coulomb columns (switchable) in SI units,
-    unscaled, and its base columns found once by :func:`structural_base` (the structural
-    base does not depend on the trajectory). The log has the same minimiser as cond but a
-    scale-free gradient, which keeps the quasi-Newton model sane when cond starts in the
-    hundreds; maximising log det (D-optimality) would optimise a different figure (the
-    volume of the confidence ellipsoid) from the one the issue measures, and cond is
-    what makes a least-squares fit sensitive to noise. The gradient is exact (see
-    :class:`_Objective`): one evaluation with it costs about 5 ms for the PUMA at 100
-    samples, against about 0.2 s for finite differences.
-
-    Constraints are linear in ``x = (q0, a, b)``: the position box, ``|qd| <= qd_max`` and
-    ``|qdd| <= qdd_max`` at the samples, tightened by ``cos(π L / samples)`` (the worst
-    overshoot of the top harmonic between samples). SLSQP solves each start: it handles
-    the thousands of linear inequalities (3600 for the PUMA at 100 samples) and the
-    non-smooth extreme singular values better than a quadratic penalty with L-BFGS-B or
-    BFGS (measured on the PUMA 560, three starts: cond 35–47 against 46–80; the
-    penalty's line searches stall). The result is then
-    made feasible for *every* t (:func:`_make_feasible`: each joint's harmonics shrink
-    if needed, checked on a fine grid with a Bernstein margin; in practice it shrinks
-    nothing or a few per cent), and its condition number is measured on `eval_samples`
-    samples. q0 is free (the starts centre the motion in the box). Each start is a
-    local optimum (35–56 for the PUMA); more starts buy a little (PUMA, seed 0: 8 starts
-    39.0 in 20 s of CPU, 16 starts 38.2 in 66 s, one core, 2026-12-22).
+    The objective, its gradient, the constraints and the feasibility step are those of
+    :mod:`robodyn.identification.excitation_search`, whose docstring says why they are so.
 
     Parameters
     ----------
@@ -362,57 +190,14 @@ def optimise_excitation(
     flags = (bool(armature), bool(viscous), bool(coulomb))
     start_time = time.perf_counter()
     deadline = math.inf if time_budget is None else start_time + float(time_budget)
-    n, L = robot.n, int(harmonics)
+    L = int(harmonics)
     kwargs = dict(armature=flags[0], viscous=flags[1], coulomb=flags[2])
     with single_threaded_blas():
         # The structural base does not depend on the trajectory, nor (so that figures of
         # different seeds compare) on the seed.
         base = structural_base(robot, limits, **kwargs)
-        if samples * n < 2 * base.rank:
-            raise SettingsError(
-                f"<argument>: samples = {samples} gives {samples * n} regressor rows for "
-                f"{base.rank} base parameters; fix: use samples >= {-(-2 * base.rank // n)}"
-            )
-        t = np.arange(samples) * period / samples
-        t_eval = np.arange(eval_samples) * period / eval_samples
-        objective = _Objective(robot, base, t, L, period, flags)
-        A, lo, hi = _linear_limits(limits, t, L, period, math.cos(math.pi * L / samples))
-        A2, b2 = np.vstack([A, -A]), np.concatenate([-lo, hi])
-        constraint = {"type": "ineq", "fun": lambda x: A2 @ x + b2, "jac": lambda x: A2}
-
-        def stop_at_deadline(intermediate_result: Any) -> None:
-            interrupt.check()  # a stop request ends the optimisation between iterations
-            if time.perf_counter() > deadline:
-                raise StopIteration
-
-        best: tuple[float, FourierTrajectory, float] | None = None
-        records: list[dict[str, Any]] = []
-        reason = "all starts done"
-        for start in range(starts):
-            interrupt.check()
-            if start > 0 and time.perf_counter() > deadline:
-                reason = "time budget reached"
-                break
-            x0 = _random_start(np.random.default_rng([int(seed), start]), limits, L, period)
-            res = minimize(objective, x0, jac=True, method="SLSQP", constraints=[constraint],
-                           callback=stop_at_deadline, options={"maxiter": int(max_iter)})
-            x = res.x if np.all(np.isfinite(res.x)) else x0
-            q0, C, shrink = _make_feasible(x[:n], x[n:].reshape(2 * L, n), limits, period,
-                                           grid=max(4096, 400 * L))
-            trajectory = FourierTrajectory.from_coefficients(period, q0, C)
-            initial = FourierTrajectory.from_coefficients(period, x0[:n], x0[n:].reshape(2 * L, n))
-            c = trajectory_condition_number(robot, trajectory, base, t_eval, **kwargs)
-            c0 = trajectory_condition_number(robot, initial, base, t_eval, **kwargs)
-            records.append({"start": start, "initial": c0, "final": c, "iterations": int(res.nit),
-                            "shrink": shrink.tolist(), "message": str(res.message)})
-            if best is None or c < best[0]:
-                best = (c, trajectory, c0)
-            if progress is not None:
-                progress(start + 1, starts, best[0])
-            if time.perf_counter() > deadline and start + 1 < starts:
-                reason = "time budget reached"
-                break
-    assert best is not None
+        best, records, reason = _run_starts(robot, limits, base, L, period, samples, eval_samples, starts, seed,
+                                            max_iter, deadline, flags, progress)
     settings = dict(harmonics=L, period=float(period), samples=int(samples),
                     eval_samples=int(eval_samples), starts=int(starts), seed=int(seed),
                     max_iter=int(max_iter), time_budget=time_budget, **kwargs)
@@ -420,6 +205,63 @@ def optimise_excitation(
                           starts=records, wall_time=time.perf_counter() - start_time,
                           reason=reason, base=base, settings=settings)
     return best[1], info
+
+
+def _run_starts(robot: Robot, limits: ExcitationLimits, base: BaseParameters, L: int, period: float,
+                samples: int, eval_samples: int, starts: int, seed: int, max_iter: int, deadline: float,
+                flags: tuple[bool, bool, bool], progress: Callable[[int, int, float], None] | None,
+                ) -> tuple[tuple[float, FourierTrajectory, float], list[dict[str, Any]], str]:
+    """SLSQP from each random start until the starts or the time (``deadline``, of
+    ``time.perf_counter``) run out: the best (condition number, trajectory, its start's
+    condition number), every start's record and why the search ended."""
+    n = robot.n
+    kwargs = dict(armature=flags[0], viscous=flags[1], coulomb=flags[2])
+    if samples * n < 2 * base.rank:
+        raise SettingsError(
+            f"<argument>: samples = {samples} gives {samples * n} regressor rows for "
+            f"{base.rank} base parameters; fix: use samples >= {-(-2 * base.rank // n)}"
+        )
+    t = np.arange(samples) * period / samples
+    t_eval = np.arange(eval_samples) * period / eval_samples
+    objective = Objective(robot, base, t, L, period, flags)
+    A, lo, hi = linear_limits(limits, t, L, period, math.cos(math.pi * L / samples))
+    A2, b2 = np.vstack([A, -A]), np.concatenate([-lo, hi])
+    constraint = {"type": "ineq", "fun": lambda x: A2 @ x + b2, "jac": lambda x: A2}
+
+    def stop_at_deadline(intermediate_result: Any) -> None:
+        interrupt.check()  # a stop request ends the optimisation between iterations
+        if time.perf_counter() > deadline:
+            raise StopIteration
+
+    best: tuple[float, FourierTrajectory, float] | None = None
+    records: list[dict[str, Any]] = []
+    reason = "all starts done"
+    for start in range(starts):
+        interrupt.check()
+        if start > 0 and time.perf_counter() > deadline:
+            reason = "time budget reached"
+            break
+        x0 = random_start(np.random.default_rng([int(seed), start]), limits, L, period)
+        res = minimize(objective, x0, jac=True, method="SLSQP", constraints=[constraint],
+                       callback=stop_at_deadline, options={"maxiter": int(max_iter)})
+        x = res.x if np.all(np.isfinite(res.x)) else x0
+        q0, C, shrink = make_feasible(x[:n], x[n:].reshape(2 * L, n), limits, period,
+                                      grid=max(4096, 400 * L))
+        trajectory = FourierTrajectory.from_coefficients(period, q0, C)
+        initial = FourierTrajectory.from_coefficients(period, x0[:n], x0[n:].reshape(2 * L, n))
+        c = trajectory_condition_number(robot, trajectory, base, t_eval, **kwargs)
+        c0 = trajectory_condition_number(robot, initial, base, t_eval, **kwargs)
+        records.append({"start": start, "initial": c0, "final": c, "iterations": int(res.nit),
+                        "shrink": shrink.tolist(), "message": str(res.message)})
+        if best is None or c < best[0]:
+            best = (c, trajectory, c0)
+        if progress is not None:
+            progress(start + 1, starts, best[0])
+        if time.perf_counter() > deadline and start + 1 < starts:
+            reason = "time budget reached"
+            break
+    assert best is not None
+    return best, records, reason
 
 
 def _check_settings(robot: Robot, limits: ExcitationLimits, harmonics: int, period: float,
@@ -432,14 +274,14 @@ def _check_settings(robot: Robot, limits: ExcitationLimits, harmonics: int, peri
         raise bad("limits", type(limits).__name__, "pass ExcitationLimits (see paper_box)")
     if limits.n != robot.n:
         raise bad("limits.n", limits.n, f"give one limit per joint ({robot.n})")
-    if not (isinstance(harmonics, int) and 1 <= harmonics <= 100):
+    if not (is_int(harmonics, numpy=False) and 1 <= harmonics <= 100):
         raise bad("harmonics", harmonics, "use an integer 1 … 100")
-    if not (isinstance(period, (int, float)) and math.isfinite(period) and period > 0):
+    if not (is_real(period) and in_range(period, 0, low_open=True, finite=True)):
         raise bad("period", period, "use a finite period > 0 in s")
     for what, value, least in (("samples", samples, 4 * harmonics + 1),
                                ("eval_samples", eval_samples, 4 * harmonics + 1),
                                ("starts", starts, 1), ("max_iter", max_iter, 1)):
-        if not (isinstance(value, int) and value >= least):
+        if not (is_int(value, numpy=False) and value >= least):
             raise bad(what, value, f"use an integer >= {least}")
     if time_budget is not None and not (math.isfinite(time_budget) and time_budget > 0):
         raise bad("time_budget", time_budget, "use a number of seconds > 0, or None")
