@@ -180,6 +180,29 @@ def simulate(
     SimulationError
         If the closed loop diverges.
     """
+    n_samples = _sample_count(Tp, T, substeps)
+    if trajectory.n != robot.n:
+        raise SettingsError(f"the trajectory has {trajectory.n} joints but the robot has {robot.n}")
+    substeps = int(substeps)
+    t = np.arange(n_samples) * Tp
+    q_ref, qd_ref, qdd_ref = trajectory.evaluate(t)
+    q = np.array(q_ref[0] if q0 is None else q0, dtype=float)
+    qd = np.array(qd_ref[0] if qd0 is None else qd0, dtype=float)
+    if q.shape != (robot.n,) or qd.shape != (robot.n,):
+        raise SettingsError(f"q0 and qd0 must have shape ({robot.n},)")
+    q_log, tau_log = _closed_loop(robot, controller, t, (q_ref, qd_ref, qdd_ref), q, qd, Tp / substeps, substeps,
+                                  progress)
+    tracking = np.rad2deg(np.abs(q_log - q_ref).max(axis=0))
+    if measurement is not None:
+        q_log = measurement.apply(q_log)
+    info = _meta(robot, controller, trajectory, Tp, T, substeps, measurement, tracking)
+    if meta:
+        info.update(meta)
+    return Dataset(t=t, q=q_log, tau=tau_log, meta=info)
+
+
+def _sample_count(Tp: float, T: float, substeps: int) -> int:
+    """``N = round(T / Tp)``, refused unless Tp, T and substeps are positive and 3 <= N <= MAX_SAMPLES."""
     if not (Tp > 0 and T > 0):
         raise SettingsError(f"Tp and T must be positive, got Tp={Tp}, T={T}")
     if int(substeps) < 1:
@@ -190,19 +213,18 @@ def simulate(
     if n_samples > MAX_SAMPLES:
         raise SettingsError(f"T = {T:.4g} s at Tp = {Tp:g} s is more than {MAX_SAMPLES} samples; fix: simulate a "
                             "shorter duration (a trajectory file's period sets it unless --duration is given)")
-    if trajectory.n != robot.n:
-        raise SettingsError(f"the trajectory has {trajectory.n} joints but the robot has {robot.n}")
-    substeps = int(substeps)
-    t = np.arange(n_samples) * Tp
-    q_ref, qd_ref, qdd_ref = trajectory.evaluate(t)
-    q = np.array(q_ref[0] if q0 is None else q0, dtype=float)
-    qd = np.array(qd_ref[0] if qd0 is None else qd0, dtype=float)
-    if q.shape != (robot.n,) or qd.shape != (robot.n,):
-        raise SettingsError(f"q0 and qd0 must have shape ({robot.n},)")
+    return n_samples
 
+
+def _closed_loop(robot, controller, t: np.ndarray, reference: tuple[np.ndarray, np.ndarray, np.ndarray],
+                 q: np.ndarray, qd: np.ndarray, dt: float, substeps: int,
+                 progress: bool | None) -> tuple[np.ndarray, np.ndarray]:
+    """The recorded q (N, n) rad and the held torque (N, n) N·m of the loop from (q, qd):
+    the controller once per sample, RK4 ``substeps`` times in between (step ``dt`` s)."""
+    q_ref, qd_ref, qdd_ref = reference
+    n_samples = t.size
     q_log = np.empty((n_samples, robot.n))
     tau_log = np.empty((n_samples, robot.n))
-    dt = Tp / substeps
     bar = progress_bar(range(n_samples), desc="simulate", unit="sample", leave=False,
                disable=None if progress is None else not progress)
     diverged = ("the closed loop diverged at t = {:.3f} s (non-finite state or torque); "
@@ -229,11 +251,13 @@ def simulate(
                     raise SimulationError(diverged.format(t[k])) from exc
                 raise
             q, qd = q_next, qd_next
+    return q_log, tau_log
 
-    tracking = np.rad2deg(np.abs(q_log - q_ref).max(axis=0))
-    if measurement is not None:
-        q_log = measurement.apply(q_log)
-    info = {
+
+def _meta(robot, controller, trajectory, Tp: float, T: float, substeps: int, measurement: Measurement | None,
+          tracking: np.ndarray) -> dict:
+    """The dataset's ``meta``: every setting of the run and its tracking error (deg)."""
+    return {
         "robodyn_version": __version__,
         "robot": robot.describe(),
         "robot_identity": _identity(robot),
@@ -250,9 +274,6 @@ def simulate(
         "source": "simulation",
         "tracking_error_deg": tracking.tolist(),
     }
-    if meta:
-        info.update(meta)
-    return Dataset(t=t, q=q_log, tau=tau_log, meta=info)
 
 
 def _identity(robot) -> dict:
