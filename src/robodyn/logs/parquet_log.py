@@ -103,10 +103,31 @@ def read_parquet_log(path: str | os.PathLike[str], mapping: ColumnMapping, *, jo
         columns found), no rows, a column of text, nulls, NaN or inf.
     """
     source = clean_source(path)
+    pf, schema, rows = _open(Path(path), source)
+    names = list(schema.names)
+    cols = mapping.resolve(names, source=source, joints=joints, effort_joints=effort_joints)
+    if rows == 0:
+        raise DataError(f"{source}: the file has no rows; fix: give a log with one row per sample")
+    if rows > MAX_SAMPLES:
+        raise DataError(f"{source}: {rows} rows, more than {MAX_SAMPLES}; fix: split the log")
+    t, t0, units, notes = _time(pf, schema, mapping, cols, rows, source)
+    q, tau, qd = _signals(pf, names, cols, rows, source)
+    check_finite(q, list(cols.names["q"]), source, t=t)
+    check_finite(tau[:, list(cols.effort_joints)], list(cols.names["tau"]), source, t=t)
+    if qd is not None:
+        check_finite(qd, list(cols.names["qd"]), source, t=t)
+    meta = {"format": "parquet", "mapping": {**mapping.describe(), "units": units}}
+    if cols.joints is not None:
+        meta["joints"] = list(cols.joints)
+    return RawLog(t=t, q=q, tau=tau, t0=t0, columns={role: list(v) for role, v in cols.names.items()},
+                  meta=meta, notes=notes, qd=qd, effort=cols.effort)
+
+
+def _open(p: Path, source: str) -> tuple[Any, Any, int]:
+    """The Parquet file, its Arrow schema and its row count."""
     pq = require_pyarrow(source)
     import pyarrow as pa  # deferred: pyarrow, optional (robodyn[logs])
 
-    p = Path(path)
     if not p.is_file():
         raise DataError(f"{source}: {'no such file' if not p.exists() else 'not a regular file'}; "
                         "fix: give the path of a .parquet file")
@@ -117,13 +138,14 @@ def read_parquet_log(path: str | os.PathLike[str], mapping: ColumnMapping, *, jo
     except (pa.ArrowException, OSError, ValueError) as exc:
         raise DataError(f"{source}: not a readable Parquet file ({quote(str(exc), 80)}); fix: give a "
                         "file written by pyarrow, pandas or another Parquet writer") from None
-    names = list(schema.names)
-    cols = mapping.resolve(names, source=source, joints=joints, effort_joints=effort_joints)
-    if rows == 0:
-        raise DataError(f"{source}: the file has no rows; fix: give a log with one row per sample")
-    if rows > MAX_SAMPLES:
-        raise DataError(f"{source}: {rows} rows, more than {MAX_SAMPLES}; fix: split the log")
-    t_name = names[cols.t]
+    return pf, schema, rows
+
+
+def _time(pf: Any, schema: Any, mapping: ColumnMapping, cols: Any, rows: int,
+          source: str) -> tuple[np.ndarray, float, dict[str, str], list[str]]:
+    """t (N,) s from the first sample, the first sample's time (s), the units recorded and
+    the notes (a timestamp column's own unit wins over the mapping's)."""
+    t_name = schema.names[cols.t]
     t_raw, t_factor = _numbers(_column(pf, t_name, source), t_name, source, time=True)
     if len(t_raw) != rows:
         raise DataError(f"{source}: column {quote(t_name)} has {len(t_raw)} rows but the file "
@@ -140,7 +162,12 @@ def read_parquet_log(path: str | os.PathLike[str], mapping: ColumnMapping, *, jo
     check_finite(t_raw.astype(np.float64, copy=False), [t_name], source)
     t = (t_raw - t_raw[0]).astype(np.float64) * t_factor
     t0 = float(t_raw[0]) * t_factor
-    del t_raw
+    return t, t0, units, notes
+
+
+def _signals(pf: Any, names: list[str], cols: Any, rows: int,
+             source: str) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+    """q, τ and q̇ (N, n) in SI units, read column by column (τ 0.0 on a joint without effort)."""
     n = cols.n
     q = np.empty((rows, n))
     tau = np.zeros((rows, n))  # a joint without effort holds 0.0
@@ -159,12 +186,4 @@ def read_parquet_log(path: str | os.PathLike[str], mapping: ColumnMapping, *, jo
             out[:, j] = values
             if factor != 1.0:
                 out[:, j] *= factor
-    check_finite(q, list(cols.names["q"]), source, t=t)
-    check_finite(tau[:, list(cols.effort_joints)], list(cols.names["tau"]), source, t=t)
-    if qd is not None:
-        check_finite(qd, list(cols.names["qd"]), source, t=t)
-    meta = {"format": "parquet", "mapping": {**mapping.describe(), "units": units}}
-    if cols.joints is not None:
-        meta["joints"] = list(cols.joints)
-    return RawLog(t=t, q=q, tau=tau, t0=t0, columns={role: list(v) for role, v in cols.names.items()},
-                  meta=meta, notes=notes, qd=qd, effort=cols.effort)
+    return q, tau, qd

@@ -256,12 +256,43 @@ def read_rosbag_log(path: str | os.PathLike[str], *, topic: str | None = None,
     except ImportError:
         raise SettingsError(f"{source}: reading ROS 2 bags needs rosbags, which is not installed; "
                             f"fix: {_INSTALL}") from None
+    joints = _check_joints(joints, source)
+    p = _check_bag_path(Path(path), source)
+    decoder = _Decoder(get_typestore(Stores.ROS2_HUMBLE), joints, 0)
+    name = _decode(Reader, p, topic, decoder, source)
+    out = decoder.out
+    _check_decoded(decoder, name, source)
+    wanted = decoder.joints or []
+    n = out.count
+    t, stamp, order, clock, notes = _time_order(out, decoder, name)
+    q, tau, qd = out.q[:n][order], out.tau[:n][order], out.qd[:n][order]
+    check_finite(q, [f"{j} position" for j in wanted], source, row="message", t=t)
+    check_finite(tau, [f"{j} effort" for j in wanted], source, row="message", t=t)
+    if not np.isfinite(qd).all():  # a velocity is used only where every message carries one
+        if np.isfinite(qd).any():
+            notes.append("some messages carry no velocity (or a non-finite one): the velocity is not used")
+        qd = None
+    columns = {"t": [clock], "q": [f"{j}.position" for j in wanted], "tau": [f"{j}.effort" for j in wanted]}
+    if qd is not None:
+        columns["qd"] = [f"{j}.velocity" for j in wanted]
+    return RawLog(t=t, q=q, tau=tau, t0=float(stamp[0]) * 1e-9, columns=columns,
+                  meta={"format": "rosbag2", "topic": name, "joints": wanted, "clock": clock,
+                        "units": {"t": "ns", "q": "rad", "tau": "N.m", **({"qd": "rad/s"} if qd is not None else {})}},
+                  notes=notes, qd=qd)
+
+
+def _check_joints(joints: list[str] | None, source: str) -> list[str] | None:
+    """The joint names asked for, as a list, refused if empty, repeated or not names."""
     if joints is not None:
         joints = list(joints)
         if not joints or len(set(joints)) != len(joints) or not all(isinstance(j, str) for j in joints):
             raise SettingsError(f"{source}: joints must be distinct joint names, got "
                                 f"{shown_names([str(j) for j in joints])}; fix: name each joint once")
-    p = Path(path)
+    return joints
+
+
+def _check_bag_path(p: Path, source: str) -> Path:
+    """``p`` if it is a bag file or a rosbag2 directory within the bounds."""
     if not p.exists():
         raise DataError(f"{source}: no such file or directory; fix: check the path")
     if p.is_dir():
@@ -269,7 +300,11 @@ def read_rosbag_log(path: str | os.PathLike[str], *, topic: str | None = None,
             raise DataError(f"{source}: a directory without metadata.yaml, not a rosbag2 bag; fix: "
                             "give the bag directory, or its .db3 or .mcap file")
         _check_directory(p, source)
-    decoder = _Decoder(get_typestore(Stores.ROS2_HUMBLE), joints, 0)
+    return p
+
+
+def _decode(Reader: Any, p: Path, topic: str | None, decoder: _Decoder, source: str) -> str:
+    """Feed every message of the JointState topic to ``decoder``, in blocks; its name."""
     try:
         with Reader(p) as reader:
             name = _pick_topic(reader.topics, topic, source)
@@ -292,6 +327,11 @@ def read_rosbag_log(path: str | os.PathLike[str], *, topic: str | None = None,
         raise DataError(f"{source}: not a readable ROS 2 bag ({type(exc).__name__}: "
                         f"{quote(str(exc), 80)}); fix: give a rosbag2 directory, .db3 or .mcap "
                         "file, undamaged") from None
+    return name
+
+
+def _check_decoded(decoder: _Decoder, name: str, source: str) -> None:
+    """Refuse a topic without messages, or whose messages all lacked a joint, a position or an effort."""
     out = decoder.out
     if out is None:
         raise DataError(f"{source}: topic {quote(name)} holds no messages; fix: record the joint "
@@ -309,6 +349,12 @@ def read_rosbag_log(path: str | os.PathLike[str], *, topic: str | None = None,
         raise DataError(f"{source}: the JointState messages on {quote(name)} carry no {what} values "
                         f"for the joints; fix: record a topic whose messages fill {what} "
                         "(one value per name)")
+
+
+def _time_order(out: Any, decoder: _Decoder,
+                name: str) -> tuple[np.ndarray, np.ndarray, np.ndarray, str, list[str]]:
+    """t (N,) s from the first message, the sorted stamps (ns), the messages' order, the
+    clock used (header stamps, or the receive time where one is zero) and the notes."""
     n = out.count
     stamp, received = out.stamp[:n], out.received[:n]
     notes = []
@@ -331,17 +377,4 @@ def read_rosbag_log(path: str | os.PathLike[str], *, topic: str | None = None,
             notes.append(f"{decoder.skipped[key]} messages on {quote(name)} {text} and were skipped")
     stamp = np.sort(stamp, kind="stable")
     t = (stamp - stamp[0]).astype(np.float64) * 1e-9
-    q, tau, qd = out.q[:n][order], out.tau[:n][order], out.qd[:n][order]
-    check_finite(q, [f"{j} position" for j in wanted], source, row="message", t=t)
-    check_finite(tau, [f"{j} effort" for j in wanted], source, row="message", t=t)
-    if not np.isfinite(qd).all():  # a velocity is used only where every message carries one
-        if np.isfinite(qd).any():
-            notes.append("some messages carry no velocity (or a non-finite one): the velocity is not used")
-        qd = None
-    columns = {"t": [clock], "q": [f"{j}.position" for j in wanted], "tau": [f"{j}.effort" for j in wanted]}
-    if qd is not None:
-        columns["qd"] = [f"{j}.velocity" for j in wanted]
-    return RawLog(t=t, q=q, tau=tau, t0=float(stamp[0]) * 1e-9, columns=columns,
-                  meta={"format": "rosbag2", "topic": name, "joints": wanted, "clock": clock,
-                        "units": {"t": "ns", "q": "rad", "tau": "N.m", **({"qd": "rad/s"} if qd is not None else {})}},
-                  notes=notes, qd=qd)
+    return t, stamp, order, clock, notes
