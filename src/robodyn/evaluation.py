@@ -1,36 +1,21 @@
-"""Quality indexes of one-step prediction (paper eqs. 17–19) and the floors beside them.
+"""A model's scores: one-step Qav/Qmax beside the naive and oracle floors
+(:mod:`robodyn.floors`, re-exported here), the torque error and the protocols beyond one
+step (:mod:`robodyn.protocols`), with the advice a person should read before trusting it.
 
 Units: predictions and data in rad; Qav and Qmax reported in degrees (where a person reads).
-
-Every score is reported beside two floors (``docs/paper.md``, finding 1):
-
-- naive: ``q(k+1) = 2q(k) − q(k−1)``, i.e. γ = 0; a model that does not beat it has learnt
-  nothing usable for one-step prediction;
-- oracle: the same one-step formula with the true M and H of the robot that made the data
-  (velocity estimated by the backward difference ``(q(k) − q(k−1))/Tp``, as the discrete
-  model (1) has it); it shows what the discrete model itself allows (finding 4).
-
-The oracle's robot is rebuilt from the data's ``meta`` only for robodyn's built-in robots.
-A data file never makes robodyn open another file: a URDF named in ``meta`` is used only
-when the caller allows a folder (the data file's own, from the command line) and the file
-lies inside it, is a regular file under :data:`MAX_URDF_BYTES` and has the SHA-256 the
-meta records (:mod:`robodyn.io.named_files`, the one policy for files that name files);
-otherwise the oracle floor is "not available", with the reason.
 """
 
 from __future__ import annotations
 
-import os
 import warnings
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from .data import Dataset
-from .errors import RobodynError, SettingsError, check_fitted
-from .io.named_files import MAX_URDF_BYTES, urdf_named_inside
-from .signals.discretisation import check_discretisation, predict_gamma, torque_input
+from .errors import check_fitted
+from .floors import (MAX_URDF_BYTES, lagged_prediction, naive_prediction, oracle_gamma, oracle_prediction,
+                     oracle_robot, quality_indexes, robot_from_meta)
 
 __all__ = [
     "MAX_URDF_BYTES",
@@ -44,115 +29,11 @@ __all__ = [
     "robot_from_meta",
 ]
 
-_BUILT_IN = ("puma560", "planar2")
-
-
-def quality_indexes(q_pred: np.ndarray, q_true: np.ndarray) -> dict:
-    """Qav,i = mean_k |e_i(k)| and Qmax,i = max_k |e_i(k)|, e = q_pred − q_true, in degrees.
-
-    Parameters
-    ----------
-    q_pred, q_true : ndarray, shape (K, n)
-        Predicted and measured positions, rad.
-
-    Returns
-    -------
-    dict
-        ``{"Qav_deg": [n], "Qmax_deg": [n]}`` (lists of float; inf or nan where the
-        prediction overflowed).
-    """
-    q_pred, q_true = np.asarray(q_pred, dtype=float), np.asarray(q_true, dtype=float)
-    if q_pred.shape != q_true.shape or q_pred.ndim != 2:
-        raise SettingsError(f"q_pred and q_true must be equal (K, n) arrays, got {q_pred.shape} and {q_true.shape}")
-    with np.errstate(over="ignore", invalid="ignore"):
-        error = np.rad2deg(np.abs(q_pred - q_true))
-        return {"Qav_deg": error.mean(axis=0).tolist(), "Qmax_deg": error.max(axis=0).tolist()}
-
-
-def naive_prediction(dataset: Dataset) -> np.ndarray:
-    """``q(k+1) ≈ 2q(k) − q(k−1)`` for k = 1 … N−2, (N−2, n) rad."""
-    q = dataset.q
-    return 2.0 * q[1:-1] - q[:-2]
-
-
-def lagged_prediction(dataset: Dataset) -> np.ndarray:
-    """``q(k−1)`` offered as a prediction of ``q(k+1)``, (N−2, n) rad.
-
-    Not a predictor: the two-sample misalignment that reproduces the paper's IIM rows of
-    Table 2 (``docs/paper.md``, finding 2). Kept so the report can compute that claim.
-    """
-    return dataset.q[:-2]
-
-
 def _torque_text(model) -> str:
     """The torque a model's discretisation feeds it, as the protocol line names it."""
     if getattr(model, "discretisation", "paper") == "zoh":
         return "(tau(k-1) + tau(k))/2"
     return "tau(k)"
-
-
-def oracle_gamma(dataset: Dataset, robot, discretisation: str = "paper") -> np.ndarray:
-    """γ(k) by the true robot's dynamics in the discrete model (:mod:`robodyn.signals.discretisation`):
-    "paper": forward dynamics at q(k), the backward-difference q̇ and τ(k); "zoh": the
-    held-torque model, (τ(k−1) + τ(k))/2 and the velocity that goes with it."""
-    q, tau = dataset.q, dataset.tau
-    if robot.n != dataset.n:
-        raise SettingsError(f"the robot has {robot.n} joints but the data have {dataset.n}; "
-                            "fix: name the robot that recorded the data")
-    discretisation = check_discretisation(discretisation)
-    if discretisation == "paper":
-        qd = (q[1:-1] - q[:-2]) / dataset.Tp
-        return np.asarray(robot.forward_dynamics(q[1:-1], qd, tau[1:-1]))
-    return predict_gamma(robot.inertia, robot.bias,
-                         q[1:-1], q[:-2], torque_input(tau, discretisation), dataset.Tp, discretisation)
-
-
-def oracle_prediction(dataset: Dataset, robot, discretisation: str = "paper") -> np.ndarray:
-    """One-step prediction (7) with the true M and H of ``robot``, (N−2, n) rad."""
-    q = dataset.q
-    return dataset.Tp**2 * oracle_gamma(dataset, robot, discretisation) + 2.0 * q[1:-1] - q[:-2]
-
-
-def oracle_robot(meta: Any, *, base_dir: str | os.PathLike | None = None) -> tuple[Any, str]:
-    """The robot that made a dataset, rebuilt from ``meta["robot"]``, and why not if not.
-
-    Parameters
-    ----------
-    meta : dict
-        The dataset's metadata (untrusted).
-    base_dir : path, optional
-        A folder whose URDF files may be opened (the data file's own folder); without it a
-        URDF robot in meta is never loaded.
-
-    Returns
-    -------
-    (robot or None, reason)
-        ``reason`` is "" when a robot is returned, else one sentence for the text output.
-    """
-    from . import robots  # deferred: pinocchio (through robodyn.robots)
-
-    description = meta.get("robot") if isinstance(meta, dict) else None
-    if not isinstance(description, dict) or not isinstance(description.get("name"), str):
-        return None, "the data name no robot"
-    name = description["name"]
-    if name == "urdf":
-        if base_dir is None:
-            return None, "the data name a URDF robot; pass the robot (--robot PATH) to use it"
-        description, reason = urdf_named_inside(description, Path(base_dir))
-        if description is None:
-            return None, reason + "; pass the robot (--robot PATH) to use it"
-    elif name not in _BUILT_IN:
-        return None, f"the data name a robot robodyn does not know ({name[:40]!r})"
-    settings = {k: v for k, v in description.items() if k != "name"}
-    try:
-        return robots.get(name, **settings), ""
-    except (RobodynError, TypeError, ValueError, OSError, MemoryError, RecursionError):
-        return None, "the robot the data name cannot be rebuilt from its settings"
-
-
-def robot_from_meta(meta: Any):
-    """The built-in robot a dataset's meta names, or None (never opens a file)."""
-    return oracle_robot(meta)[0]
 
 
 def _pop_series(out: dict):
@@ -324,6 +205,32 @@ def evaluate(model, dataset: Dataset, *, robot=None, oracle_reason: str = "", fr
     q_true = dataset.q[2:]
     effort = np.asarray(dataset.effort_joints, dtype=int)
     partial = len(effort) < dataset.n  # efforts on some joints: predict those rows only
+    q_pred, messages, model_warnings = _one_step(model, dataset, effort, partial)
+    result: dict[str, Any] = quality_indexes(q_pred, q_true)
+    result["naive"] = quality_indexes(naive_prediction(dataset), q_true)
+    series: dict[str, Any] = {}
+    if keep_series:
+        series["one_step"] = {"t": dataset.t[2:], "model": q_pred, "naive": naive_prediction(dataset), "q": q_true}
+    robot = _oracle_floor(result, series, model, dataset, robot, oracle_reason, partial)
+    result["skill"] = protocols.skill(result, result["naive"])["skill"]
+    unavailable: dict[str, str] = {}
+    _run_protocols(result, series, unavailable, model, dataset, robot, dict(
+        free_run=free_run, closed_loop=closed_loop, computed_torque=computed_torque, inertia=inertia,
+        controller=controller, reference=reference, keep_series=keep_series, floors=floors))
+    unavailable = {k: v for k, v in unavailable.items() if v}
+    if unavailable:
+        result["unavailable"] = unavailable
+    _model_scores(result, model, dataset)
+    _describe_run(result, model, dataset, effort, partial, messages, model_warnings)
+    if keep_series:
+        result["series"] = series
+    return result
+
+
+def _one_step(model, dataset: Dataset, effort: np.ndarray, partial: bool) -> tuple[np.ndarray, list[str], list[str]]:
+    """The model's one-step prediction (N-2, n) rad, the warnings to show and the model's own."""
+    from . import protocols  # deferred: scipy.linalg, tqdm (through robodyn.protocols)
+
     with warnings.catch_warnings(record=True) as caught, np.errstate(all="ignore"):
         warnings.simplefilter("always")
         q_pred = protocols.partial_prediction(model, dataset) if partial else model.predict(dataset)
@@ -331,33 +238,33 @@ def evaluate(model, dataset: Dataset, *, robot=None, oracle_reason: str = "", fr
     model_warnings = list(messages)
     if not np.all(np.isfinite(q_pred[:, effort])):
         messages.append("the model's prediction overflowed (non-finite values); its scores are null")
-    result: dict[str, Any] = quality_indexes(q_pred, q_true)
-    result["naive"] = quality_indexes(naive_prediction(dataset), q_true)
+    return q_pred, messages, model_warnings
+
+
+def _oracle_floor(result: dict, series: dict, model, dataset: Dataset, robot, oracle_reason: str, partial: bool):
+    """Score the oracle floor where the robot is known (given, or rebuilt from the data's
+    meta), else say why not; the robot (or None)."""
+    from . import protocols  # deferred: scipy.linalg, tqdm (through robodyn.protocols)
+
     if robot is None:
         robot, reason = oracle_robot(dataset.meta)
         oracle_reason = oracle_reason or reason
     discretisation = getattr(model, "discretisation", "paper")
-    unavailable: dict[str, str] = {}
-    series: dict[str, Any] = {}
-    if keep_series:
-        series["one_step"] = {"t": dataset.t[2:], "model": q_pred, "naive": naive_prediction(dataset), "q": q_true}
     if robot is not None:
         q_oracle = (protocols.partial_prediction(robot, dataset, discretisation) if partial
                     else oracle_prediction(dataset, robot, discretisation))
-        result["oracle"] = quality_indexes(q_oracle, q_true)
+        result["oracle"] = quality_indexes(q_oracle, dataset.q[2:])
         result["oracle"]["discretisation"] = discretisation
-        if keep_series:
+        if "one_step" in series:
             series["one_step"]["oracle"] = q_oracle
     else:
         result["oracle_unavailable"] = oracle_reason or "the data name no robot"
-    result["skill"] = protocols.skill(result, result["naive"])["skill"]
+    return robot
 
-    _run_protocols(result, series, unavailable, model, dataset, robot, dict(
-        free_run=free_run, closed_loop=closed_loop, computed_torque=computed_torque, inertia=inertia,
-        controller=controller, reference=reference, keep_series=keep_series, floors=floors))
-    unavailable = {k: v for k, v in unavailable.items() if v}
-    if unavailable:
-        result["unavailable"] = unavailable
+
+def _model_scores(result: dict, model, dataset: Dataset) -> None:
+    """What only some kinds have: the error of their own target, the condition number of
+    their inertia, and (every kind) the share of samples where M is positive definite."""
     if hasattr(model, "predict_target"):
         with np.errstate(all="ignore"):
             target_error = model.predict_target(dataset) - model.true_target(dataset)
@@ -374,6 +281,11 @@ def evaluate(model, dataset: Dataset, *, robot=None, oracle_reason: str = "", fr
             cond = model.condition_number(dataset.q[1:-1])
         result["condition_number"] = {"max": float(np.max(cond)), "median": float(np.median(cond))}
     result["spd_fraction"] = _spd_fraction(model, dataset.q[1:-1])
+
+
+def _describe_run(result: dict, model, dataset: Dataset, effort: np.ndarray, partial: bool, messages: list[str],
+                  model_warnings: list[str]) -> None:
+    """The warnings (with the advice), the protocol line, N, the kind and where it beats the naive floor."""
     messages += advice(result)
     result["warnings"] = messages
     result["model_warnings"] = model_warnings
@@ -382,13 +294,10 @@ def evaluate(model, dataset: Dataset, *, robot=None, oracle_reason: str = "", fr
         result["protocol"] += ("; efforts on joints " + ",".join(str(j + 1) for j in effort) + " only: their rows "
                                "predicted with the other joints' acceleration from the past, the others not recorded")
         result["one_step_recorded"] = np.isin(np.arange(dataset.n), effort).tolist()
-    result["N"] = int(len(q_true))
+    result["N"] = int(len(dataset.q[2:]))
     result["model"] = model.kind
     ours = np.asarray(result["Qav_deg"], dtype=float)
     result["beats_naive_Qav"] = (np.isfinite(ours) & (ours < np.asarray(result["naive"]["Qav_deg"]))).tolist()
-    if keep_series:
-        result["series"] = series
-    return result
 
 
 def _pooled(parts: list[dict], weights: np.ndarray) -> dict:
