@@ -22,7 +22,6 @@ step ``t[k] - t[k-1]`` is within ``1e-6 * Tp + 1e-9 s`` of the median step ``Tp`
 
 from __future__ import annotations
 
-import json
 import os
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -33,8 +32,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from robodyn.errors import DataError, UsageError
-from robodyn.io.atomic import check_writable
-from robodyn.io.dataset_files import read_csv, read_npz_dataset, write_csv, write_npz
+from robodyn.io.dataset_files import (check_output_path, dataset_suffix, meta_json, read_csv, read_npz_dataset,
+                                      write_csv, write_npz)
 from robodyn.io.episode_meta import RESERVED_META, effort_joint_indices, episode_starts
 from robodyn.io.validation import UNIFORM_ATOL, UNIFORM_RTOL, validate_arrays, validate_velocity
 
@@ -48,46 +47,13 @@ __all__ = [
     "UNIFORM_ATOL",
 ]
 
-_EXTENSIONS = (".npz", ".csv")
 _ARRAY_SOURCE = "<array>"
-
-
-def _one_line(text: object) -> str:
-    return " ".join(str(text).split())
 
 
 def _frozen(a: ArrayLike) -> NDArray[np.float64]:
     out = np.array(a, dtype=np.float64, copy=True)
     out.setflags(write=False)
     return out
-
-
-def _check_meta_keys(obj: object, where: str, source: str) -> None:
-    # json.dumps would silently turn int keys into strings: the round trip would not be exact.
-    if isinstance(obj, Mapping):
-        for key, value in obj.items():
-            if not isinstance(key, str):
-                raise DataError(
-                    f"{source}: meta key {key!r} at {where} is not a string; "
-                    "fix: use str keys in meta (JSON objects only have string keys)"
-                )
-            _check_meta_keys(value, f"{where}[{key!r}]", source)
-    elif isinstance(obj, (list, tuple)):
-        for i, value in enumerate(obj):
-            _check_meta_keys(value, f"{where}[{i}]", source)
-
-
-def _meta_json(meta: Mapping[str, Any], source: str) -> str:
-    """`meta` as one line of standard JSON, or a DataError naming `source`."""
-    _check_meta_keys(meta, "meta", source)
-    try:
-        return json.dumps(meta, allow_nan=False, ensure_ascii=True)
-    except (TypeError, ValueError, RecursionError) as exc:
-        raise DataError(
-            f"{source}: meta is not JSON-serialisable ({_one_line(exc)}); fix: keep meta to str, "
-            "int, finite float, bool, None, lists and dicts with str keys (convert NumPy values "
-            "with .item() or .tolist())"
-        ) from None
 
 
 # ------------------------------------------------------------------------------ Dataset
@@ -294,7 +260,7 @@ class Dataset:
         OutputError
             If the file cannot be written; an existing file is left as it was.
         """
-        suffix = _suffix(path, action="save")
+        suffix = dataset_suffix(path, action="save")
         if suffix == ".npz":
             self.to_npz(path)
         else:
@@ -305,7 +271,7 @@ class Dataset:
 
         The extension is not checked here: use :meth:`save` for that. Raises as :meth:`save`.
         """
-        write_npz(path, self.t, self.q, self.tau, _meta_json(self.meta, str(path)), qd=self.qd)
+        write_npz(path, self.t, self.q, self.tau, meta_json(self.meta, str(path)), qd=self.qd)
 
     def to_csv(self, path: str | os.PathLike[str]) -> None:
         """Write a ``.csv`` file (``# meta:`` line, header, ``%.17g`` rows; ``qd1..qdn`` after the
@@ -313,7 +279,7 @@ class Dataset:
 
         The extension is not checked here: use :meth:`save` for that. Raises as :meth:`save`.
         """
-        write_csv(path, self.t, self.q, self.tau, _meta_json(self.meta, str(path)), qd=self.qd)
+        write_csv(path, self.t, self.q, self.tau, meta_json(self.meta, str(path)), qd=self.qd)
 
 
 def join_episodes(episodes: list[Dataset], meta: Mapping[str, Any] | None = None) -> Dataset:
@@ -365,39 +331,6 @@ def join_episodes(episodes: list[Dataset], meta: Mapping[str, Any] | None = None
 # ------------------------------------------------------------------------- file I/O
 
 
-def _suffix(path: str | os.PathLike[str], *, action: str) -> str:
-    suffix = Path(path).suffix.lower()
-    if suffix not in _EXTENSIONS:
-        shown = f"'{Path(path).suffix}'" if Path(path).suffix else "none"
-        raise DataError(
-            f"{path}: cannot {action} a dataset with extension {shown}; "
-            "fix: use a file name ending in .npz or .csv"
-        )
-    return suffix
-
-
-def check_output_path(path: str | os.PathLike[str]) -> Path:
-    """Check before long work that a dataset can be saved to `path`.
-
-    Checks the extension (``.npz``/``.csv``) and that the directory is writable, without
-    writing anything.
-
-    Returns
-    -------
-    pathlib.Path
-        `path` as a :class:`~pathlib.Path`.
-
-    Raises
-    ------
-    DataError
-        If the extension is not ``.npz`` or ``.csv``.
-    OutputError
-        If the file could not be written (see :func:`robodyn.io.atomic.check_writable`).
-    """
-    _suffix(path, action="save")
-    return check_writable(path)
-
-
 def load_dataset(path: str | os.PathLike[str], *, degrees: bool = False) -> Dataset:
     """Read and validate a dataset file, format by extension (``.npz`` or ``.csv``).
 
@@ -425,7 +358,7 @@ def load_dataset(path: str | os.PathLike[str], *, degrees: bool = False) -> Data
     """
     p = Path(path)
     source = str(path)
-    suffix = _suffix(path, action="load")
+    suffix = dataset_suffix(path, action="load")
     if not p.exists():
         raise DataError(f"{source}: no such file; fix: check the path")
     if not p.is_file():

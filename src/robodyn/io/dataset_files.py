@@ -25,8 +25,10 @@ return a :class:`RawDataset`; :func:`robodyn.data.load_dataset` validates it int
 
 from __future__ import annotations
 
+import json
 import os
 import re
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import IO, Any
@@ -34,17 +36,20 @@ from typing import IO, Any
 import numpy as np
 
 from ..errors import DataError
-from .atomic import atomic_write
+from .atomic import atomic_write, check_writable
 from .meta import parse_json_object, quote, validate_dataset_meta
 from .npz import ExpectedArray, NpzLimits, read_npz
 
-__all__ = ["MAX_CSV_BYTES", "NPZ_LIMITS", "RawDataset", "csv_header", "read_csv", "read_npz_dataset",
-           "write_csv", "write_npz"]
+__all__ = ["DATASET_EXTENSIONS", "MAX_CSV_BYTES", "NPZ_LIMITS", "RawDataset", "check_output_path", "csv_header",
+           "dataset_suffix", "meta_json", "read_csv", "read_npz_dataset", "write_csv", "write_npz"]
 
 #: The largest dataset CSV read, bytes (about 10⁷ rows of 6 joints).
 MAX_CSV_BYTES = 4 * 2**30
 #: Bounds on a dataset .npz: 2 GiB per array, 6 GiB in all.
 NPZ_LIMITS = NpzLimits(max_array_bytes=2 * 2**30, max_total_bytes=6 * 2**30)
+
+#: The dataset files robodyn reads and writes, by extension
+DATASET_EXTENSIONS = (".npz", ".csv")
 
 _DESCRIPTION = {
     "t": "the time stamps, shape (N,) in s",
@@ -75,6 +80,68 @@ class RawDataset:
 
 def _one_line(text: object) -> str:
     return " ".join(str(text).split())
+
+
+def dataset_suffix(path: str | os.PathLike[str], *, action: str) -> str:
+    """The extension of a dataset file (``.npz`` or ``.csv``, lower case), refused if another."""
+    suffix = Path(path).suffix.lower()
+    if suffix not in DATASET_EXTENSIONS:
+        shown = f"'{Path(path).suffix}'" if Path(path).suffix else "none"
+        raise DataError(
+            f"{path}: cannot {action} a dataset with extension {shown}; "
+            "fix: use a file name ending in .npz or .csv"
+        )
+    return suffix
+
+
+def check_output_path(path: str | os.PathLike[str]) -> Path:
+    """Check before long work that a dataset can be saved to `path`.
+
+    Checks the extension (``.npz``/``.csv``) and that the directory is writable, without
+    writing anything.
+
+    Returns
+    -------
+    pathlib.Path
+        `path` as a :class:`~pathlib.Path`.
+
+    Raises
+    ------
+    DataError
+        If the extension is not ``.npz`` or ``.csv``.
+    OutputError
+        If the file could not be written (see :func:`robodyn.io.atomic.check_writable`).
+    """
+    dataset_suffix(path, action="save")
+    return check_writable(path)
+
+
+def _check_meta_keys(obj: object, where: str, source: str) -> None:
+    # json.dumps would silently turn int keys into strings: the round trip would not be exact.
+    if isinstance(obj, Mapping):
+        for key, value in obj.items():
+            if not isinstance(key, str):
+                raise DataError(
+                    f"{source}: meta key {key!r} at {where} is not a string; "
+                    "fix: use str keys in meta (JSON objects only have string keys)"
+                )
+            _check_meta_keys(value, f"{where}[{key!r}]", source)
+    elif isinstance(obj, (list, tuple)):
+        for i, value in enumerate(obj):
+            _check_meta_keys(value, f"{where}[{i}]", source)
+
+
+def meta_json(meta: Mapping[str, Any], source: str) -> str:
+    """`meta` as one line of standard JSON (what both formats store), or a DataError naming `source`."""
+    _check_meta_keys(meta, "meta", source)
+    try:
+        return json.dumps(meta, allow_nan=False, ensure_ascii=True)
+    except (TypeError, ValueError, RecursionError) as exc:
+        raise DataError(
+            f"{source}: meta is not JSON-serialisable ({_one_line(exc)}); fix: keep meta to str, "
+            "int, finite float, bool, None, lists and dicts with str keys (convert NumPy values "
+            "with .item() or .tolist())"
+        ) from None
 
 
 def _check_size(path: Path, source: str, limit: int) -> None:
