@@ -169,10 +169,9 @@ def _uniform_episodes(raw: RawLog, max_gap: float | None, min_samples: int, sour
 
 
 def load_log(path: str | os.PathLike[str], *, mapping: ColumnMapping | Mapping[str, Any] | str | None = None,
-             topic: str | None = None, joints: Sequence[str] | None = None,
-             resample: float | str | None = None, degrees: bool = False, max_gap: float | None = None,
-             method: str = "cubic", min_samples: int = MIN_EPISODE_SAMPLES,
-             limits: tuple[Any, Any] | None = None,
+             topic: str | None = None, joints: Sequence[str] | None = None, resample: float | str | None = None,
+             degrees: bool = False, max_gap: float | None = None, method: str = "cubic",
+             min_samples: int = MIN_EPISODE_SAMPLES, limits: tuple[Any, Any] | None = None,
              effort_joints: Sequence[str | int] | None = None) -> list[Dataset]:
     """Load a robot's log as uniform, validated episodes.
 
@@ -240,11 +239,29 @@ def load_log(path: str | os.PathLike[str], *, mapping: ColumnMapping | Mapping[s
               f"give e.g. {MIN_EPISODE_SAMPLES}", low=3, numpy=False)
     raw = read_log(path, mapping=mapping, topic=topic, joints=joints, degrees=degrees,
                    effort_joints=effort_joints)
+    found = _plausibility(raw, degrees, limits, source)
+    notes = [f"{source}: {note}" for note in raw.notes]
+    episodes, info, more = _episodes(raw, resample, max_gap, method, min_samples, source)
+    said = found + notes + more
+    for line in said:
+        warnings.warn(line, LogWarning, stacklevel=2)
+    base = _base_meta(raw, Path(path).name, info, len(episodes))
+    del raw  # the raw arrays are not needed any more: keep the peak at about 3× the data
+    return _datasets(episodes, base, Path(path).name, notes, said, source)
+
+
+def _plausibility(raw: RawLog, degrees: bool, limits: tuple[Any, Any] | None, source: str) -> list[str]:
+    """What looks wrong in the log's values (:mod:`.plausibility`), one warning line each."""
     lower, upper = limits if limits is not None else (None, None)
     labels = raw.meta.get("joints") or raw.columns["q"]
-    found = check_plausibility(raw.q, raw.tau, degrees=degrees, names=labels,
-                               lower=lower, upper=upper, source=source, effort=raw.effort)
-    notes = [f"{source}: {note}" for note in raw.notes]
+    return check_plausibility(raw.q, raw.tau, degrees=degrees, names=labels,
+                              lower=lower, upper=upper, source=source, effort=raw.effort)
+
+
+def _episodes(raw: RawLog, resample: float | str | None, max_gap: float | None, method: str, min_samples: int,
+              source: str) -> tuple[list[Episode], dict[str, Any], list[str]]:
+    """The log's uniform episodes (resampled onto Tp, or as logged where it is uniform; rows
+    that repeat the row before dropped), the resampling's info and its warnings."""
     stale, said_repeats = _repeats(raw, resample is not None, source)
     if resample is None:
         episodes, info, more = _uniform_episodes(raw, max_gap, min_samples, source)
@@ -263,18 +280,23 @@ def load_log(path: str | os.PathLike[str], *, mapping: ColumnMapping | Mapping[s
         if auto is not None:
             info["auto"] = auto
     info["repeated_rows"] = int(stale.sum())
-    more = said_repeats + more
-    said = found + notes + more
-    for line in said:
-        warnings.warn(line, LogWarning, stacklevel=2)
-    name = Path(path).name
+    return episodes, info, said_repeats + more
+
+
+def _base_meta(raw: RawLog, name: str, info: dict[str, Any], n_episodes: int) -> dict[str, Any]:
+    """The meta every episode of the log shares (see :func:`load_log`)."""
     units = raw.meta.get("units") or raw.meta.get("mapping", {}).get("units")
     base = {key: value for key, value in raw.meta.items() if key != "units"}
     base |= {"source": name, "units": units, "columns": raw.columns, "Tp": info["Tp"],
-             "resampling": info, "n_episodes": len(episodes), "t_offset": raw.t0}
+             "resampling": info, "n_episodes": n_episodes, "t_offset": raw.t0}
     if raw.effort is not None:
         base["effort_joints"] = [int(j) for j in raw.effort]
-    del raw  # the raw arrays are not needed any more: keep the peak at about 3× the data
+    return base
+
+
+def _datasets(episodes: list[Episode], base: dict[str, Any], name: str, notes: list[str], said: list[str],
+              source: str) -> list[Dataset]:
+    """One validated Dataset per episode, each dropped from ``episodes`` once made (the peak stays low)."""
     out = []
     for i in range(len(episodes)):
         ep, episodes[i] = episodes[i], None  # type: ignore[call-overload]
