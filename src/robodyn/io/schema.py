@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import json
 import math
-from collections.abc import Collection, Mapping, Sequence
+from collections.abc import Callable, Collection, Mapping, Sequence
 from typing import Any
 
 from robodyn.errors import DataError, ModelFileError
@@ -89,22 +89,10 @@ def _number(value: object, want_int: bool, finite: bool, positive: bool,
 
 
 def get(
-    meta: object,
-    path: str | Sequence[str],
-    kind: type | str,
-    *,
-    source: str,
-    error: type[Exception] = DataError,
-    root: str = "meta",
-    required: bool = False,
-    default: Any = None,
-    minimum: float | None = None,
-    maximum: float | None = None,
-    positive: bool = False,
-    finite: bool = True,
-    choices: Collection[object] | None = None,
-    length: int | None = None,
-    increasing: bool = False,
+    meta: object, path: str | Sequence[str], kind: type | str, *, source: str, error: type[Exception] = DataError,
+    root: str = "meta", required: bool = False, default: Any = None, minimum: float | None = None,
+    maximum: float | None = None, positive: bool = False, finite: bool = True,
+    choices: Collection[object] | None = None, length: int | None = None, increasing: bool = False,
     fix: str | None = None,
 ) -> Any:
     """Read one typed value from a parsed JSON document; never KeyError/TypeError.
@@ -164,20 +152,44 @@ def get(
         sep = "" if problem.startswith("[") else " "  # meta.q0[1] ...
         return _fail(error, source, f"{where}{sep}{problem}", how)
 
+    node = _walk(meta, keys, root, required, refuse, lambda holder, problem: _fail(
+        error, source, problem, fix or f"write {holder} as a JSON object"))
+    if node is _ABSENT:
+        return default
+    value = _typed(node, kind, expected, (finite, positive, minimum, maximum), increasing, refuse)
+    if length is not None and isinstance(value, list) and len(value) != length:
+        raise refuse(f"has {len(value)} entries, expected {length}")
+    if choices is not None and value not in list(choices):
+        shown = quote(value) if isinstance(value, str) else _plain(value)
+        raise refuse(f"is {shown}, not one of {', '.join(repr(c) for c in choices)}")
+    return value
+
+
+#: What :func:`_walk` returns for a key that is missing or null (``get`` gives its default).
+_ABSENT = object()
+
+
+def _walk(meta: object, keys: list[str], root: str, required: bool, refuse: Callable[[str], Exception],
+          not_object: Callable[[str, str], Exception]) -> object:
+    """The node at ``keys`` in the document, or :data:`_ABSENT` where a key is missing or
+    null and not ``required``; a holder that is no object is refused by ``not_object``."""
     node: object = meta
     for depth, key in enumerate(keys):
         if not isinstance(node, Mapping):
             holder = _dotted(root, keys[:depth])
-            raise _fail(error, source, f"{holder} must be an object holding {quote(key)}, "
-                        f"got {_got(node)}", fix or f"write {holder} as a JSON object")
+            raise not_object(holder, f"{holder} must be an object holding {quote(key)}, got {_got(node)}")
         if node.get(key) is None:
             if not required:
-                return default
+                return _ABSENT
             found = ", ".join(quote(k) for k in list(node)[:8]) + (", …" if len(node) > 8 else "")
             raise refuse("is null" if key in node else f"is missing (found: {found or 'none'})")
         node = node[key]
-    value: Any = node
-    checks = (finite, positive, minimum, maximum)
+    return node
+
+
+def _typed(value: Any, kind: type | str, expected: str, checks: tuple[bool, bool, float | None, float | None],
+           increasing: bool, refuse: Callable[[str], Exception]) -> Any:
+    """``value`` as ``kind`` (a number, a list of numbers, or the JSON type), checked."""
     if kind in ("number-list", "int-list"):
         if not isinstance(value, list):
             raise refuse(f"must be {expected}, got {_got(value)}")
@@ -199,11 +211,6 @@ def get(
         value = number
     elif isinstance(value, bool) != (kind is bool) or not isinstance(value, kind):  # type: ignore[arg-type]
         raise refuse(f"must be {expected}, got {_got(value)}")
-    if length is not None and isinstance(value, list) and len(value) != length:
-        raise refuse(f"has {len(value)} entries, expected {length}")
-    if choices is not None and value not in list(choices):
-        shown = quote(value) if isinstance(value, str) else _plain(value)
-        raise refuse(f"is {shown}, not one of {', '.join(repr(c) for c in choices)}")
     return value
 
 
