@@ -116,102 +116,114 @@ def resolve_columns(mapping: Any, names: Sequence[str], *, source: str, factors:
     and the module docstring); ``factors`` are its unit factors per role, ``default`` says
     it is robodyn's own header (for the advice)."""
     src = clean_source(source)
-    where: dict[str, list[int]] = {}
-    for j, name in enumerate(names):
-        where.setdefault(name, []).append(j)
-    found = shown_names(list(names))
-    hint = ("give a mapping naming the log's columns, e.g. " + _EXAMPLE if default
-            else "correct the mapping to the log's column names")
-
-    def index(name: str, role: str) -> int:
-        if name not in where:
-            raise DataError(f"{src}: the mapping's {role} column {quote(name)} is not in the log "
-                            f"(columns found: {found}); fix: {hint}")
-        if len(where[name]) > 1:
-            a, b = where[name][:2]
-            raise DataError(f"{src}: column {quote(name)} appears twice in the header (columns "
-                            f"{a + 1} and {b + 1}); fix: rename one, or map the other")
-        return where[name][0]
-
-    def numbered(role: str, spec: str, holder: str, start: int) -> list[str]:
-        head, tail = spec.split(holder)
-        digits = "0|[1-9][0-9]*" if start == 0 else "[1-9][0-9]*"
-        rx = re.compile(re.escape(head) + f"({digits})" + re.escape(tail))
-        ks = {int(m.group(1)): name for name in names if (m := rx.fullmatch(name))}
-        if not ks:
-            raise DataError(f"{src}: the mapping {role}={quote(spec)} matches no column (columns "
-                            f"found: {found}); fix: {hint}")
-        last = start + mapping.n - 1 if mapping.n is not None else max(ks)
-        if last - start + 1 > MAX_JOINTS:
-            raise DataError(f"{src}: the mapping {role}={quote(spec)} finds joint {last}, more "
-                            f"than {MAX_JOINTS} joints; fix: give n= or list the columns")
-        gaps = [k for k in range(start, last + 1) if k not in ks]
-        if gaps:
-            want = head + str(gaps[0]) + tail
-            matched = shown_names([ks[k] for k in sorted(ks)])
-            raise DataError(f"{src}: the mapping {role}={quote(spec)} has no column {quote(want)} "
-                            f"for joint {gaps[0]} (found: {matched}); fix: add the column, or "
-                            "list the columns explicitly (q=a|b|c) or give n=")
-        return [ks[k] for k in range(start, last + 1)]
-
-    labels: list[str] | None = list(joints) if joints is not None else None
-
-    def named(role: str, spec: str) -> list[str]:
-        nonlocal labels
-        head, tail = spec.split(NAME)
-        if labels is None:  # the joints are the columns that match, in the header's order
-            rx = re.compile(re.escape(head) + "(.+)" + re.escape(tail))
-            labels = [m.group(1) for name in names if (m := rx.fullmatch(name))]
-            if not labels:
-                raise DataError(f"{src}: the mapping {role}={quote(spec)} matches no column (columns "
-                                f"found: {found}); fix: {hint}")
-            if len(labels) > MAX_JOINTS:
-                raise DataError(f"{src}: the mapping {role}={quote(spec)} matches {len(labels)} columns, "
-                                f"more than {MAX_JOINTS} joints; fix: name the joints (--joints)")
-        return [head + label + tail for label in labels]
-
-    def columns(role: str) -> list[str]:
-        spec = getattr(mapping, role)
-        if not isinstance(spec, str):
-            return list(spec)
-        holder, start = placeholder(spec)  # type: ignore[misc]
-        return named(role, spec) if holder == NAME else numbered(role, spec, holder, start)
-
-    t = index(mapping.t, "t")
-    q_names = columns("q")
+    header = _Header(mapping, names, src, default, joints)
+    t = header.index(mapping.t, "t")
+    q_names = header.columns("q")
     n = len(q_names)
     if joints is not None and len(joints) != n:
         raise SettingsError(f"{src}: {len(joints)} joints are named but the mapping's q has {n} columns; "
                             "fix: name the joints in a q={name}_... pattern, or drop the joint names")
-    joint_labels = list(labels) if labels is not None else q_names
+    joint_labels = list(header.labels) if header.labels is not None else q_names
     effort = None if effort_joints is None else effort_indices(effort_joints, joint_labels, src)
-    tau_names = _tau_names(mapping, columns, effort, n, labels, src)
-    missing = [j for j, name in enumerate(tau_names) if name not in where]
+    tau_names = _tau_names(mapping, header.columns, effort, n, header.labels, src)
+    missing = [j for j, name in enumerate(tau_names) if name not in header.where]
     if effort is None and missing and len(missing) < n:
         have = [joint_labels[j] for j in range(n) if j not in missing]
         raise DataError(f"{src}: the log has tau columns for {n - len(missing)} of the {n} joints (no "
                         f"{quote(tau_names[missing[0]])}); fix: name the joints whose effort is recorded, "
                         f"--effort-joints {','.join(have)} (effort_joints=)")
-    qd_names = columns("qd") if mapping.qd is not None else None
+    qd_names = header.columns("qd") if mapping.qd is not None else None
     if qd_names is not None and len(qd_names) != n:
         raise DataError(f"{src}: the mapping gives {n} q columns but {len(qd_names)} qd columns; fix: map "
                         "one velocity column per joint position column")
-    q = tuple(index(name, "q") for name in q_names)
-    tau = tuple(index(name, "tau") for name in tau_names)
-    qd = None if qd_names is None else tuple(index(name, "qd") for name in qd_names)
-    used: dict[int, str] = {}
-    for role, cols in (("t", (t,)), ("q", q), ("tau", tau), ("qd", qd or ())):
-        for j in cols:
-            if j in used:
-                raise DataError(f"{src}: column {quote(names[j])} is mapped twice ({used[j]} and "
-                                f"{role}); fix: give each column one role")
-            used[j] = role
+    q = tuple(header.index(name, "q") for name in q_names)
+    tau = tuple(header.index(name, "tau") for name in tau_names)
+    qd = None if qd_names is None else tuple(header.index(name, "qd") for name in qd_names)
+    _check_roles(names, (("t", (t,)), ("q", q), ("tau", tau), ("qd", qd or ())), src)
     shown = {"t": (mapping.t,), "q": tuple(q_names), "tau": tuple(tau_names)}
     if qd_names is not None:
         shown["qd"] = tuple(qd_names)
     return ResolvedColumns(t=t, q=q, tau=tau, names=shown, qd=qd, effort=effort,
                            factors=factors,
-                           joints=None if labels is None else tuple(labels))
+                           joints=None if header.labels is None else tuple(header.labels))
+
+
+def _check_roles(names: Sequence[str], roles: tuple[tuple[str, tuple[int, ...]], ...], src: str) -> None:
+    """Refuse a column mapped to two roles."""
+    used: dict[int, str] = {}
+    for role, cols in roles:
+        for j in cols:
+            if j in used:
+                raise DataError(f"{src}: column {quote(names[j])} is mapped twice ({used[j]} and "
+                                f"{role}); fix: give each column one role")
+            used[j] = role
+
+
+class _Header:
+    """A log's header as a mapping reads it: where each name stands, and the joints a
+    ``{name}`` pattern found (``labels``; the names given, if any)."""
+
+    def __init__(self, mapping: Any, names: Sequence[str], src: str, default: bool,
+                 joints: Sequence[str] | None) -> None:
+        self.mapping, self.names, self.src = mapping, names, src
+        self.where: dict[str, list[int]] = {}
+        for j, name in enumerate(names):
+            self.where.setdefault(name, []).append(j)
+        self.found = shown_names(list(names))
+        self.hint = ("give a mapping naming the log's columns, e.g. " + _EXAMPLE if default
+                     else "correct the mapping to the log's column names")
+        self.labels: list[str] | None = list(joints) if joints is not None else None
+
+    def index(self, name: str, role: str) -> int:
+        if name not in self.where:
+            raise DataError(f"{self.src}: the mapping's {role} column {quote(name)} is not in the log "
+                            f"(columns found: {self.found}); fix: {self.hint}")
+        if len(self.where[name]) > 1:
+            a, b = self.where[name][:2]
+            raise DataError(f"{self.src}: column {quote(name)} appears twice in the header (columns "
+                            f"{a + 1} and {b + 1}); fix: rename one, or map the other")
+        return self.where[name][0]
+
+    def numbered(self, role: str, spec: str, holder: str, start: int) -> list[str]:
+        head, tail = spec.split(holder)
+        digits = "0|[1-9][0-9]*" if start == 0 else "[1-9][0-9]*"
+        rx = re.compile(re.escape(head) + f"({digits})" + re.escape(tail))
+        ks = {int(m.group(1)): name for name in self.names if (m := rx.fullmatch(name))}
+        if not ks:
+            raise DataError(f"{self.src}: the mapping {role}={quote(spec)} matches no column (columns "
+                            f"found: {self.found}); fix: {self.hint}")
+        last = start + self.mapping.n - 1 if self.mapping.n is not None else max(ks)
+        if last - start + 1 > MAX_JOINTS:
+            raise DataError(f"{self.src}: the mapping {role}={quote(spec)} finds joint {last}, more "
+                            f"than {MAX_JOINTS} joints; fix: give n= or list the columns")
+        gaps = [k for k in range(start, last + 1) if k not in ks]
+        if gaps:
+            want = head + str(gaps[0]) + tail
+            matched = shown_names([ks[k] for k in sorted(ks)])
+            raise DataError(f"{self.src}: the mapping {role}={quote(spec)} has no column {quote(want)} "
+                            f"for joint {gaps[0]} (found: {matched}); fix: add the column, or "
+                            "list the columns explicitly (q=a|b|c) or give n=")
+        return [ks[k] for k in range(start, last + 1)]
+
+    def named(self, role: str, spec: str) -> list[str]:
+        head, tail = spec.split(NAME)
+        if self.labels is None:  # the joints are the columns that match, in the header's order
+            rx = re.compile(re.escape(head) + "(.+)" + re.escape(tail))
+            self.labels = [m.group(1) for name in self.names if (m := rx.fullmatch(name))]
+            if not self.labels:
+                raise DataError(f"{self.src}: the mapping {role}={quote(spec)} matches no column (columns "
+                                f"found: {self.found}); fix: {self.hint}")
+            if len(self.labels) > MAX_JOINTS:
+                raise DataError(f"{self.src}: the mapping {role}={quote(spec)} matches {len(self.labels)} columns, "
+                                f"more than {MAX_JOINTS} joints; fix: name the joints (--joints)")
+        return [head + label + tail for label in self.labels]
+
+    def columns(self, role: str) -> list[str]:
+        spec = getattr(self.mapping, role)
+        if not isinstance(spec, str):
+            return list(spec)
+        holder, start = placeholder(spec)  # type: ignore[misc]
+        return self.named(role, spec) if holder == NAME else self.numbered(role, spec, holder, start)
 
 
 def _tau_names(mapping: Any, columns, effort: tuple[int, ...] | None, n: int,
