@@ -85,7 +85,13 @@ def validate_arrays(t: ArrayLike, q: ArrayLike, tau: ArrayLike, *, source: str) 
     t_a = _numeric(t, "t", source)
     q_a = _numeric(q, "q", source)
     tau_a = _numeric(tau, "tau", source)
+    _check_shapes(t_a, q_a, tau_a, source)
+    _check_finite(t_a, q_a, tau_a, source)
+    _check_uniform_time(t_a, source)
 
+
+def _check_shapes(t_a: np.ndarray, q_a: np.ndarray, tau_a: np.ndarray, source: str) -> None:
+    """t (N,), q and tau (N, n) with n >= 1 and N >= 3."""
     if t_a.ndim != 1:
         raise DataError(
             f"{source}: 't' must be 1-D with shape (N,) in s, got shape {t_a.shape}; "
@@ -121,6 +127,9 @@ def validate_arrays(t: ArrayLike, q: ArrayLike, tau: ArrayLike, *, source: str) 
             "q(k+1)); fix: record a longer log"
         )
 
+
+def _check_finite(t_a: np.ndarray, q_a: np.ndarray, tau_a: np.ndarray, source: str) -> None:
+    """Every value finite; else the first bad sample (and column) is named."""
     for name, a in (("t", t_a), ("q", q_a), ("tau", tau_a)):
         finite = np.isfinite(a)
         if not finite.all():
@@ -134,6 +143,9 @@ def validate_arrays(t: ArrayLike, q: ArrayLike, tau: ArrayLike, *, source: str) 
                 "fix: remove or interpolate the bad samples so that every value is finite"
             )
 
+
+def _check_uniform_time(t_a: np.ndarray, source: str) -> None:
+    """t strictly increasing and uniform: every step within the tolerance of the median step."""
     t_f = t_a.astype(np.float64, copy=False)
     dt = np.diff(t_f)
     not_increasing = np.flatnonzero(dt <= 0.0)

@@ -112,17 +112,7 @@ def torque_error(model: Any, dataset: Dataset, *, discretisation: str | None = N
     q_k, qd, gamma, tau = filtered_signals(dataset if len(episodes) == 1 else episodes, flt, d)
     step = max(1, int(chunk))
     with np.errstate(all="ignore"):
-        own = getattr(model, "predict_torque", None)
-        if own is not None and discretisation is None:
-            # a model with a discrete form of its own (the paper's networks) says best what
-            # torque it holds responsible: M_NN γ + H_NN(q(k), q(k−1)) as it was trained
-            tau_hat = np.asarray(own(dataset), dtype=float)
-        else:
-            tau_hat = np.empty_like(tau)
-            for start in range(0, len(tau), step):
-                sl = slice(start, start + step)
-                M = np.asarray(model.inertia(q_k[sl]), dtype=float)
-                tau_hat[sl] = np.einsum("kij,kj->ki", M, gamma[sl]) + model.bias(q_k[sl], qd[sl])
+        tau_hat = _predicted_torque(model, dataset, discretisation is None, (q_k, qd, gamma), tau, step)
         measured = np.concatenate([torque_input(e.tau, d) for e in episodes]) if flt.kind != "none" else tau
         out: dict[str, Any] = _errors(tau_hat, measured, "")
         if flt.kind != "none":
@@ -134,14 +124,7 @@ def torque_error(model: Any, dataset: Dataset, *, discretisation: str | None = N
                 "torque_rms": np.sqrt(np.mean(measured**2, axis=0)).tolist(),
                 "units": {"torque_rel_rms_pct": "%", "torque_rms_error": "N·m", "torque_rms": "N·m"}})
     if robot is not None:
-        if robot.n != dataset.n:
-            raise SettingsError(f"the robot has {robot.n} joints but the data have {dataset.n}; "
-                                "fix: pass the robot that recorded the data")
-        column = getattr(model, "coulomb_column", "sign")
-        with np.errstate(all="ignore"):
-            oracle = np.concatenate([_true_torque(robot, e, flt, d, column, step) for e in episodes])
-            out.update(_errors(oracle, measured, "oracle_"))
-        out["units"].update({"oracle_torque_rel_rms_pct": "%", "oracle_torque_rms_error": "N·m"})
+        _oracle_errors(out, model, robot, dataset, episodes, flt, d, step, measured)
     for key, values in out.items():  # a joint without a recorded torque is not scored
         if key.endswith(("torque_rel_rms_pct", "torque_rms_error", "torque_rms")) and not recorded.all():
             out[key] = [v if r else float("nan") for v, r in zip(values, recorded)]
@@ -151,6 +134,37 @@ def torque_error(model: Any, dataset: Dataset, *, discretisation: str | None = N
         if flt.kind != "none":
             out["series"]["tau_filtered"] = tau
     return out
+
+
+def _predicted_torque(model: Any, dataset: Dataset, own_form: bool,
+                      signals: tuple[np.ndarray, np.ndarray, np.ndarray], tau: np.ndarray, step: int) -> np.ndarray:
+    """τ̂ (K, n) N·m: the model's own ``predict_torque`` (``own_form``, where it has one), else
+    ``M(q) γ + bias(q, q̇)`` on the signals (q, q̇, γ), ``step`` samples at a time."""
+    q_k, qd, gamma = signals
+    own = getattr(model, "predict_torque", None)
+    if own is not None and own_form:
+        # a model with a discrete form of its own (the paper's networks) says best what
+        # torque it holds responsible: M_NN γ + H_NN(q(k), q(k−1)) as it was trained
+        return np.asarray(own(dataset), dtype=float)
+    tau_hat = np.empty_like(tau)
+    for start in range(0, len(tau), step):
+        sl = slice(start, start + step)
+        M = np.asarray(model.inertia(q_k[sl]), dtype=float)
+        tau_hat[sl] = np.einsum("kij,kj->ki", M, gamma[sl]) + model.bias(q_k[sl], qd[sl])
+    return tau_hat
+
+
+def _oracle_errors(out: dict[str, Any], model: Any, robot: Any, dataset: Dataset, episodes: list[Dataset],
+                   flt: FilterSettings, d: str, step: int, measured: np.ndarray) -> None:
+    """The true robot's torque errors through the same pipeline, as ``oracle_*`` in ``out``."""
+    if robot.n != dataset.n:
+        raise SettingsError(f"the robot has {robot.n} joints but the data have {dataset.n}; "
+                            "fix: pass the robot that recorded the data")
+    column = getattr(model, "coulomb_column", "sign")
+    with np.errstate(all="ignore"):
+        oracle = np.concatenate([_true_torque(robot, e, flt, d, column, step) for e in episodes])
+        out.update(_errors(oracle, measured, "oracle_"))
+    out["units"].update({"oracle_torque_rel_rms_pct": "%", "oracle_torque_rms_error": "N·m"})
 
 
 def _errors(tau_hat: np.ndarray, tau: np.ndarray, prefix: str) -> dict[str, list[float]]:
