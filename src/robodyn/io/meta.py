@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import json
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from typing import Any
 
 import numpy as np
@@ -112,13 +112,8 @@ def _depth_and_text_problem(doc: object, max_depth: int) -> str | None:
 
 
 def parse_json_object(
-    text_or_bytes: str | bytes | bytearray | memoryview,
-    *,
-    source: str,
-    where: str,
-    max_bytes: int = MAX_JSON_BYTES,
-    max_depth: int = MAX_JSON_DEPTH,
-    error: type[Exception] = DataError,
+    text_or_bytes: str | bytes | bytearray | memoryview, *, source: str, where: str,
+    max_bytes: int = MAX_JSON_BYTES, max_depth: int = MAX_JSON_DEPTH, error: type[Exception] = DataError,
     fix: str = _FIX_JSON,
 ) -> dict[str, Any]:
     """Parse one JSON object from an untrusted file, within limits.
@@ -158,24 +153,7 @@ def parse_json_object(
     def refuse(problem: str, how: str = fix) -> Exception:
         return _fail(error, source, f"{where} {problem}", how)
 
-    if isinstance(text_or_bytes, str):
-        size = len(text_or_bytes) if len(text_or_bytes) > max_bytes else len(
-            text_or_bytes.encode("utf-8", "surrogatepass"))
-    elif isinstance(text_or_bytes, (bytes, bytearray, memoryview)):
-        size = memoryview(text_or_bytes).nbytes
-    else:
-        raise refuse(f"is {type(text_or_bytes).__name__}, not JSON text")
-    if size > max_bytes:
-        raise refuse(f"is {size} bytes long, more than the limit of {max_bytes} bytes",
-                     "keep it small: settings and provenance, not data")
-    if isinstance(text_or_bytes, str):
-        text = text_or_bytes
-    else:
-        try:
-            text = bytes(text_or_bytes).decode("utf-8")
-        except UnicodeDecodeError as exc:
-            raise refuse(f"is not UTF-8 text (invalid byte at offset {exc.start})",
-                         "write the JSON as UTF-8") from None
+    text = _bounded_text(text_or_bytes, max_bytes, refuse)
     try:
         doc = json.loads(text, parse_int=_parse_int, parse_float=_parse_float,
                          parse_constant=_parse_constant, object_pairs_hook=_object)
@@ -194,6 +172,29 @@ def parse_json_object(
     if not isinstance(doc, dict):
         raise refuse(f"is a JSON {_json_type(doc)}, not an object")
     return doc
+
+
+def _bounded_text(text_or_bytes: object, max_bytes: int, refuse: Callable[..., Exception]) -> str:
+    """The document as text: at most ``max_bytes`` bytes of UTF-8 (checked before decoding)."""
+    if isinstance(text_or_bytes, str):
+        size = len(text_or_bytes) if len(text_or_bytes) > max_bytes else len(
+            text_or_bytes.encode("utf-8", "surrogatepass"))
+    elif isinstance(text_or_bytes, (bytes, bytearray, memoryview)):
+        size = memoryview(text_or_bytes).nbytes
+    else:
+        raise refuse(f"is {type(text_or_bytes).__name__}, not JSON text")
+    if size > max_bytes:
+        raise refuse(f"is {size} bytes long, more than the limit of {max_bytes} bytes",
+                     "keep it small: settings and provenance, not data")
+    if isinstance(text_or_bytes, str):
+        text = text_or_bytes
+    else:
+        try:
+            text = bytes(text_or_bytes).decode("utf-8")
+        except UnicodeDecodeError as exc:
+            raise refuse(f"is not UTF-8 text (invalid byte at offset {exc.start})",
+                         "write the JSON as UTF-8") from None
+    return text
 
 
 # ------------------------------------------------------------------------ typed look-ups

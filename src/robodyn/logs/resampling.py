@@ -248,6 +248,23 @@ def resample(t: np.ndarray, q: np.ndarray, tau: np.ndarray, Tp: float, *, max_ga
     if Tp < 0.5 * mean:
         warnings.append(f"{src}: the resample step {Tp:.6g} s is less than half the log's mean step "
                         f"{mean:.6g} s: the samples in between are interpolated, not measured")
+    episodes, dropped = _on_grids(t, q, tau, qd, stale, ranges, Tp, method, min_samples)
+    if dropped:
+        warnings.append(f"{src}: {dropped} episode(s) shorter than {max(3, min_samples)} samples "
+                        "between gaps were dropped")
+    if not episodes:
+        raise DataError(f"{src}: no stretch between gaps longer than {max(3, min_samples)} samples "
+                        f"(gaps are steps over {gap:.6g} s); fix: raise max_gap, or give a longer log")
+    info = {"Tp": float(Tp), "method": method, "mean_step": mean, "median_step": median,
+            "jitter_std_us": std, "jitter_max_us": largest, "max_gap": gap, "gaps": len(ranges) - 1,
+            "duplicates": duplicates, "dropped_episodes": dropped}
+    return Resampled(episodes=episodes, Tp=float(Tp), info=info, warnings=warnings)
+
+
+def _on_grids(t: np.ndarray, q: np.ndarray, tau: np.ndarray, qd: np.ndarray | None, stale: np.ndarray | None,
+              ranges: list[tuple[int, int]], Tp: float, method: str, min_samples: int) -> tuple[list[Episode], int]:
+    """Each stretch between gaps (``ranges`` of samples) on a grid of step Tp from its first
+    stamp: q (and q̇) interpolated past the stale rows, τ held; and how many were too short."""
     episodes, dropped = [], 0
     for a, b in ranges:
         span = t[b - 1] - t[a]
@@ -260,16 +277,7 @@ def resample(t: np.ndarray, q: np.ndarray, tau: np.ndarray, Tp: float, *, max_ga
         episodes.append(Episode(t=grid, q=_interpolate(t[ok], q[ok], grid, method),
                                 tau=_hold(t[a:b], tau[a:b], grid, Tp), start=a, stop=b,
                                 qd=None if qd is None else _interpolate(t[ok], qd[ok], grid, method)))
-    if dropped:
-        warnings.append(f"{src}: {dropped} episode(s) shorter than {max(3, min_samples)} samples "
-                        "between gaps were dropped")
-    if not episodes:
-        raise DataError(f"{src}: no stretch between gaps longer than {max(3, min_samples)} samples "
-                        f"(gaps are steps over {gap:.6g} s); fix: raise max_gap, or give a longer log")
-    info = {"Tp": float(Tp), "method": method, "mean_step": mean, "median_step": median,
-            "jitter_std_us": std, "jitter_max_us": largest, "max_gap": gap, "gaps": len(ranges) - 1,
-            "duplicates": duplicates, "dropped_episodes": dropped}
-    return Resampled(episodes=episodes, Tp=float(Tp), info=info, warnings=warnings)
+    return episodes, dropped
 
 
 def _max_gap(max_gap: float | None, median: float, src: str) -> float:

@@ -61,13 +61,8 @@ def _unique_frame_names(model: pin.Model) -> pin.Model:
     return model
 
 
-def reduce_model(
-    model: pin.Model,
-    *,
-    joints: Sequence[str] | None = None,
-    locked: Mapping[str, float] | None = None,
-    source: str = "<robot>",
-) -> tuple[pin.Model, dict[str, float]]:
+def reduce_model(model: pin.Model, *, joints: Sequence[str] | None = None, locked: Mapping[str, float] | None = None,
+                 source: str = "<robot>") -> tuple[pin.Model, dict[str, float]]:
     """The model with only ``joints`` moving and every other joint locked.
 
     Parameters
@@ -100,18 +95,7 @@ def reduce_model(
     """
     known = list(model.names)[1:]
     kept = None if joints is None else _names(source, "joint", joints, known)
-    given: dict[str, float] = {}
-    if locked:
-        if not isinstance(locked, Mapping):
-            raise RobotError(f"{source}: locked must map joint names to positions, got "
-                             f"{type(locked).__name__}; fix: pass e.g. {{{known[-1]!r}: 0.0}}")
-        _names(source, "joint", list(locked), known)
-        for name, value in locked.items():
-            try:
-                given[str(name)] = float(value)
-            except (TypeError, ValueError):
-                raise RobotError(f"{source}: the position {value!r} of locked joint {name!r} is not a number; "
-                                 "fix: give it in rad (m for a prismatic joint)") from None
+    given = _given_positions(locked, known, source)
     if kept is not None:
         both = [n for n in kept if n in given]
         if both:
@@ -143,3 +127,20 @@ def reduce_model(
     reduced = pin.buildReducedModel(model, ids, np.asarray(reference, dtype=float))
     reduced.name = model.name
     return reduced, positions
+
+
+def _given_positions(locked: Mapping[str, float] | None, known: list[str], source: str) -> dict[str, float]:
+    """The positions ``locked`` gives, as floats, refused for a joint the model does not have."""
+    given: dict[str, float] = {}
+    if locked:
+        if not isinstance(locked, Mapping):
+            raise RobotError(f"{source}: locked must map joint names to positions, got "
+                             f"{type(locked).__name__}; fix: pass e.g. {{{known[-1]!r}: 0.0}}")
+        _names(source, "joint", list(locked), known)
+        for name, value in locked.items():
+            try:
+                given[str(name)] = float(value)
+            except (TypeError, ValueError):
+                raise RobotError(f"{source}: the position {value!r} of locked joint {name!r} is not a number; "
+                                 "fix: give it in rad (m for a prismatic joint)") from None
+    return given
