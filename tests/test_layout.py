@@ -8,8 +8,24 @@ import re
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1] / "src" / "robodyn"
-#: the longest module allowed, lines (the project aims at about 400)
-MAX_LINES = 560
+#: the longest module allowed, lines
+MAX_LINES = 400
+#: the longest function allowed, lines from its ``def`` to its last line (docstring included)
+MAX_FUNCTION_LINES = 80
+#: Modules and functions over the limits that another change owns (the solver, the paper's
+#: networks, the rigid-body model, the signal pipeline, the reproduction), at their size
+#: today: they may shrink (then leave this list), never grow.
+OVERSIZE_MODULES = {
+    "robodyn.models.paper_networks": 455,
+    "robodyn.models.rigid_body": 554,
+    "robodyn.signals.filtering": 428,
+}
+OVERSIZE_FUNCTIONS = {
+    "robodyn.lm.solver:levenberg_marquardt": 131,
+    "robodyn.models.rigid_body:RigidBody.fit": 126,
+    "robodyn.reproduction.beyond:run_beyond": 82,
+    "robodyn.reproduction.reproduce:_run": 134,
+}
 
 
 def _modules() -> dict[str, Path]:
@@ -60,10 +76,57 @@ def test_no_import_cycles_and_no_import_of_the_package_root():
             visit(node, [])
 
 
+def _over(sizes: dict[str, int], limit: int, allowed: dict[str, int]) -> dict[str, str]:
+    """What breaks the size rule: over ``limit`` and not allowed, grown past its allowance,
+    or allowed though no longer over (the allowance should go)."""
+    wrong = {name: f"{n} lines, more than {limit}" for name, n in sizes.items()
+             if n > limit and name not in allowed}
+    wrong |= {name: f"{sizes[name]} lines, grown past its allowance of {most}" for name, most in allowed.items()
+              if name in sizes and sizes[name] > most}
+    wrong |= {name: f"{sizes.get(name, 0)} lines, no longer over {limit}: drop it from the allowance"
+              for name in allowed if sizes.get(name, 0) <= limit}
+    return wrong
+
+
+def _function_sizes(name: str, path: Path) -> dict[str, int]:
+    """``module:Class.function`` -> lines from the ``def`` to the function's last line."""
+    sizes: dict[str, int] = {}
+
+    def walk(node: ast.AST, prefix: str) -> None:
+        for child in ast.iter_child_nodes(node):
+            if isinstance(child, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                qualified = f"{prefix}{child.name}"
+                sizes[f"{name}:{qualified}"] = child.end_lineno - child.lineno + 1
+                walk(child, qualified + ".")
+            elif isinstance(child, ast.ClassDef):
+                walk(child, f"{prefix}{child.name}.")
+            else:
+                walk(child, prefix)
+
+    walk(ast.parse(path.read_text(encoding="utf-8")), "")
+    return sizes
+
+
 def test_modules_stay_small():
-    long = {name: n for name, path in _modules().items()
-            if (n := len(path.read_text(encoding="utf-8").splitlines())) > MAX_LINES}
-    assert not long, long
+    sizes = {name: len(path.read_text(encoding="utf-8").splitlines()) for name, path in _modules().items()}
+    assert not _over(sizes, MAX_LINES, OVERSIZE_MODULES)
+
+
+def test_functions_stay_small():
+    sizes = {key: n for name, path in _modules().items() for key, n in _function_sizes(name, path).items()}
+    assert not _over(sizes, MAX_FUNCTION_LINES, OVERSIZE_FUNCTIONS)
+
+
+def test_the_size_rule_sees_a_long_function_a_grown_allowance_and_a_stale_one(tmp_path):
+    module = tmp_path / "m.py"
+    module.write_text("class A:\n    def f(self):\n" + "        x = 1\n" * 5 + "\ndef g():\n    pass\n",
+                      encoding="utf-8")
+    sizes = _function_sizes("m", module)
+    assert sizes == {"m:A.f": 6, "m:g": 2}
+    assert set(_over(sizes, 5, {})) == {"m:A.f"}
+    assert "grown" in _over(sizes, 5, {"m:A.f": 5})["m:A.f"]
+    assert _over(sizes, 5, {"m:A.f": 6}) == {}
+    assert "drop it" in _over(sizes, 5, {"m:A.f": 6, "m:g": 9})["m:g"]
 
 
 def test_the_library_never_imports_the_command_line():
