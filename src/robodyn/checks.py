@@ -10,7 +10,10 @@ caller's exception type.
 
 Predicates (:func:`is_int`, :func:`is_real`, :func:`finite_positive`) answer without
 raising; the ``check_*`` functions raise ``error(message)`` and return the value as given,
-so a caller keeps its own conversion (``float(value)``) and its own message.
+so a caller keeps its own conversion (``float(value)``) and its own message. Every
+``check_*`` takes ``value`` (the setting as given), ``message`` (the one-line error, naming
+the setting, the problem and the fix) and ``error`` (the exception type, a
+:class:`~robodyn.errors.RobodynError`; default :class:`~robodyn.errors.SettingsError`).
 
 This module sits low in the import graph: it imports :mod:`robodyn.errors` and numpy only.
 """
@@ -77,21 +80,9 @@ def in_range(value: float, low: float | None = None, high: float | None = None, 
 
 def check_int(value: Any, message: str, *, low: int | None = None, high: int | None = None,
               numpy: bool = True, error: type[Exception] = SettingsError) -> Any:
-    """``value`` if it is an integer (not a bool) in ``[low, high]``; else raise ``error(message)``.
-
-    Parameters
-    ----------
-    value
-        The setting as given.
-    message
-        The one-line error, naming the setting, the problem and the fix.
-    low, high
-        Inclusive bounds; ``None`` for none.
-    numpy
-        Whether numpy integers count (``False`` for settings stored as JSON).
-    error
-        The exception type to raise (a :class:`robodyn.errors.RobodynError`).
-    """
+    """``value`` if it is an integer (not a bool) in ``[low, high]`` (inclusive bounds,
+    ``None`` for none); else raise ``error(message)``. ``numpy``: whether numpy integers
+    count (``False`` for settings stored as JSON)."""
     if not is_int(value, numpy=numpy) or not in_range(value, low, high):
         raise error(message)
     return value
@@ -102,20 +93,9 @@ def check_real(value: Any, message: str, *, low: float | None = None, high: floa
                numpy: bool = False, error: type[Exception] = SettingsError) -> Any:
     """``value`` if it is a real number (not a bool) in the range; else raise ``error(message)``.
 
-    Parameters
-    ----------
-    value
-        The setting as given.
-    message
-        The one-line error, naming the setting, the problem and the fix.
-    low, high
-        Bounds; ``None`` for none. Inclusive unless ``low_open``/``high_open``.
-    finite
-        Refuse the infinities (a NaN is refused always).
-    numpy
-        Whether numpy numbers count beside ``int`` and ``float``.
-    error
-        The exception type to raise.
+    The bounds ``low``/``high`` (``None`` for none) are inclusive unless ``low_open``/
+    ``high_open``; ``finite`` refuses the infinities too (a NaN is refused always);
+    ``numpy``: whether numpy numbers count beside ``int`` and ``float``.
     """
     if not is_real(value, numpy=numpy) or not in_range(value, low, high, low_open=low_open,
                                                        high_open=high_open, finite=finite):

@@ -17,17 +17,10 @@ from .errors import check_fitted
 from .floors import (MAX_URDF_BYTES, lagged_prediction, naive_prediction, oracle_gamma, oracle_prediction,
                      oracle_robot, quality_indexes, robot_from_meta)
 
-__all__ = [
-    "MAX_URDF_BYTES",
-    "evaluate",
-    "lagged_prediction",
-    "naive_prediction",
-    "oracle_gamma",
-    "oracle_prediction",
-    "oracle_robot",
-    "quality_indexes",
-    "robot_from_meta",
-]
+# the floors (robodyn.floors) stay importable from here, as they were before they moved
+__all__ = ["MAX_URDF_BYTES", "evaluate", "lagged_prediction", "naive_prediction", "oracle_gamma", "oracle_prediction",
+           "oracle_robot", "quality_indexes", "robot_from_meta"]
+
 
 def _torque_text(model) -> str:
     """The torque a model's discretisation feeds it, as the protocol line names it."""

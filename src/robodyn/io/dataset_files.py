@@ -95,23 +95,10 @@ def dataset_suffix(path: str | os.PathLike[str], *, action: str) -> str:
 
 
 def check_output_path(path: str | os.PathLike[str]) -> Path:
-    """Check before long work that a dataset can be saved to `path`.
-
-    Checks the extension (``.npz``/``.csv``) and that the directory is writable, without
-    writing anything.
-
-    Returns
-    -------
-    pathlib.Path
-        `path` as a :class:`~pathlib.Path`.
-
-    Raises
-    ------
-    DataError
-        If the extension is not ``.npz`` or ``.csv``.
-    OutputError
-        If the file could not be written (see :func:`robodyn.io.atomic.check_writable`).
-    """
+    """Check before long work that a dataset can be saved to `path`, writing nothing: `path`
+    as a :class:`~pathlib.Path`; a :class:`~robodyn.errors.DataError` for an extension other
+    than ``.npz``/``.csv``, an :class:`~robodyn.errors.OutputError` where the file could not
+    be written (:func:`robodyn.io.atomic.check_writable`)."""
     dataset_suffix(path, action="save")
     return check_writable(path)
 
