@@ -27,7 +27,7 @@ from dataclasses import dataclass
 from pathlib import PurePath
 from typing import Any
 
-from .checks import is_int
+from .checks import is_int, is_real
 from .errors import SettingsError
 
 __all__ = ["RobotRecord", "check_model_data", "check_robot_data", "identity", "record_of_meta",
@@ -197,7 +197,7 @@ def _values(description: dict, key: str, n: int) -> list[float] | None:
         return None  # puma560's motor_inertia=True: not a list of numbers
     if isinstance(value, (int, float)):
         value = [value] * n
-    if isinstance(value, list) and len(value) == n and all(isinstance(v, (int, float)) for v in value):
+    if isinstance(value, list) and len(value) == n and all(is_real(v) for v in value):
         return [float(v) for v in value]
     return None
 

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..checks import is_real
 from ..data import Dataset, join_episodes
 from ..errors import SettingsError
 
@@ -86,7 +87,7 @@ def _model_factor(Tp: float, model_Tp: float) -> int | None:
 def _offset(episode) -> float:
     """The log's first stamp on its own clock, s (a log's t counts from it), or 0."""
     offset = episode.meta.get("t_offset")
-    return float(offset) if isinstance(offset, (int, float)) and np.isfinite(offset) else 0.0
+    return float(offset) if is_real(offset) and np.isfinite(offset) else 0.0
 
 
 def check_windows(args) -> None:

@@ -23,7 +23,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from ..checks import check_int
+from ..checks import check_int, is_real
 from ..data import Dataset
 from ..errors import SettingsError
 from ..signals.filtering import FilterSettings, smooth
@@ -76,7 +76,7 @@ def time_window(episodes: Sequence[Dataset], start: float, end: float, *, option
 
 def _clock(episode: Dataset) -> float:
     offset = episode.meta.get("t_offset")
-    return float(offset) if isinstance(offset, (int, float)) and math.isfinite(offset) else 0.0
+    return float(offset) if is_real(offset) and math.isfinite(offset) else 0.0
 
 
 def target_factor(Tp: float, target: float) -> int:

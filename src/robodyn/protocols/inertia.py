@@ -9,6 +9,7 @@ from typing import Any
 
 import numpy as np
 
+from ..checks import check_int
 from ..data import Dataset
 from ..errors import SettingsError, check_fitted
 
@@ -100,8 +101,7 @@ def inertia_errors(model: Any, robot: Any, dataset: Dataset, *, n_random: int = 
     n = getattr(model, "n_", getattr(model, "n", None))
     if n != robot.n or dataset.n != robot.n:
         raise SettingsError(f"model ({n}), robot ({robot.n}) and data ({dataset.n}) must have the same joints")
-    if not (isinstance(n_random, (int, np.integer)) and 0 <= n_random <= MAX_RANDOM):
-        raise SettingsError(f"n_random must be an integer 0 … {MAX_RANDOM}, got {n_random!r}")
+    check_int(n_random, f"n_random must be an integer 0 … {MAX_RANDOM}, got {n_random!r}", low=0, high=MAX_RANDOM)
     q = dataset.q
     if len(q) > max_samples:
         q = q[np.unique(np.linspace(0, len(q) - 1, int(max_samples)).round().astype(int))]

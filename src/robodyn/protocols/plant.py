@@ -54,7 +54,7 @@ class ModelPlant:
         check_fitted(model)
         n = getattr(model, "n_", None)
         n = getattr(model, "n", None) if n is None else n
-        if not (isinstance(n, (int, np.integer)) and n >= 1) or not callable(getattr(model, "inertia", None)) \
+        if not (is_int(n) and n >= 1) or not callable(getattr(model, "inertia", None)) \
                 or not callable(getattr(model, "bias", None)):
             raise SettingsError(f"ModelPlant needs a fitted model with inertia(q), bias(q, qd) and n_, "
                                 f"got {type(model).__name__}; fix: fit the model or load it with rd.load_model")
