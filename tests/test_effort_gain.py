@@ -17,7 +17,10 @@ import robodyn as rd
 from robodyn.models import rigid_body_consistent, rigid_body_gain
 from robodyn.models.rigid_body import RigidBody
 from robodyn.models.rigid_body_gain import EffortGainWarning
-from test_consistent import PAPER, arm, exact_data  # noqa: F401  (arm: the fixture)
+import test_consistent
+from test_consistent import PAPER, exact_data
+
+arm = test_consistent.arm  # the fixture, shared with test_consistent
 
 GAINS = np.array([0.02, -0.5])  # the log's effort units per N·m; the elbow's sign is flipped
 NOISE = 0.02  # the measured torque's noise, a fraction of each joint's RMS torque
@@ -35,7 +38,7 @@ def held_out_error(model, test: rd.Dataset) -> np.ndarray:
     return np.linalg.norm(tau_hat - tau, axis=0) / np.linalg.norm(tau, axis=0)
 
 
-def test_on_efforts_in_newton_metres_the_gains_are_one_and_the_fit_unchanged(arm):  # noqa: F811
+def test_on_efforts_in_newton_metres_the_gains_are_one_and_the_fit_unchanged(arm):
     data = exact_data(arm)
     with warnings.catch_warnings():
         warnings.simplefilter("error", EffortGainWarning)
@@ -54,7 +57,7 @@ def test_on_efforts_in_newton_metres_the_gains_are_one_and_the_fit_unchanged(arm
                                atol=NOISE * np.std(log.tau, axis=0).max())
 
 
-def test_known_gains_and_a_flipped_sign_are_recovered_with_one_warning_per_joint(arm):  # noqa: F811
+def test_known_gains_and_a_flipped_sign_are_recovered_with_one_warning_per_joint(arm):
     data = noisy(exact_data(arm, T=20.0))
     recorded = rd.Dataset(data.t, data.q, data.tau * GAINS)
     cut = int(0.75 * data.N)
@@ -74,7 +77,7 @@ def test_known_gains_and_a_flipped_sign_are_recovered_with_one_warning_per_joint
     np.testing.assert_allclose(model.inertia(q), plain.inertia(q), atol=5 * NOISE * np.abs(plain.inertia(q)).max())
 
 
-def test_the_alternation_lowers_its_objective_at_every_step(arm, monkeypatch):  # noqa: F811
+def test_the_alternation_lowers_its_objective_at_every_step(arm, monkeypatch):
     data = noisy(exact_data(arm))
     recorded = rd.Dataset(data.t, data.q, data.tau * GAINS)
     # start far from the answer (the URDF regression's gains times 3 and 1/3: not a global rescale,
@@ -92,7 +95,7 @@ def test_the_alternation_lowers_its_objective_at_every_step(arm, monkeypatch):  
     # its passes: the URDF regression's start is what makes the gains come out right, test above)
 
 
-def test_the_models_torque_for_the_log_is_in_the_logs_units_and_its_physics_in_newton_metres(arm):  # noqa: F811
+def test_the_models_torque_for_the_log_is_in_the_logs_units_and_its_physics_in_newton_metres(arm):
     data = exact_data(arm)
     recorded = rd.Dataset(data.t, data.q, data.tau * GAINS)
     with warnings.catch_warnings():
@@ -108,7 +111,7 @@ def test_the_models_torque_for_the_log_is_in_the_logs_units_and_its_physics_in_n
     np.testing.assert_allclose(model.predict(recorded), plain.predict(data), atol=1e-6)
 
 
-def test_effort_gains_are_saved_and_older_files_load_with_theirs(arm, tmp_path):  # noqa: F811
+def test_effort_gains_are_saved_and_older_files_load_with_theirs(arm, tmp_path):
     data = exact_data(arm)
     recorded = rd.Dataset(data.t, data.q, data.tau * GAINS)
     with warnings.catch_warnings():
@@ -129,7 +132,7 @@ def test_effort_gains_are_saved_and_older_files_load_with_theirs(arm, tmp_path):
     np.testing.assert_array_equal(scaled.effort_gain_, [0.5, -0.25])  # N·m per unit: the gain is its inverse
 
 
-def test_a_given_scale_fixes_the_gain_and_no_effort_gain_switches_it_off(arm):  # noqa: F811
+def test_a_given_scale_fixes_the_gain_and_no_effort_gain_switches_it_off(arm):
     data = exact_data(arm)
     recorded = rd.Dataset(data.t, data.q, data.tau * GAINS)
     given = RigidBody(robot=arm, effort_scale=tuple(1.0 / GAINS), **PAPER).fit(recorded)
@@ -143,7 +146,7 @@ def test_a_given_scale_fixes_the_gain_and_no_effort_gain_switches_it_off(arm):  
         RigidBody(robot=arm, effort_gain="yes").fit(data)
 
 
-def test_the_command_line_identifies_gains_by_default_and_takes_no_effort_gain(arm, tmp_path, capsys):  # noqa: F811
+def test_the_command_line_identifies_gains_by_default_and_takes_no_effort_gain(arm, tmp_path, capsys):
     from robodyn import cli
 
     folder = Path(arm.path).parent
@@ -182,7 +185,7 @@ def test_a_gain_the_urdfs_torque_says_little_about_is_held_at_one_unless_plainly
     assert identifiable(start, None, weights, *rule).tolist() == [True, False, True, True, False, False]
 
 
-def test_the_one_step_on_a_log_with_some_efforts_divides_them_by_the_gains(arm):  # noqa: F811
+def test_the_one_step_on_a_log_with_some_efforts_divides_them_by_the_gains(arm):
     from robodyn.protocols.partial_effort import partial_prediction
 
     data = exact_data(arm)

@@ -39,9 +39,9 @@ from robodyn.checks import check_int
 from robodyn.errors import DataError
 from robodyn.io.meta import clean_source, quote
 
-from .zipcheck import _FIX_DAMAGED, _FIX_SAVE, _GiB, _MiB, MAX_DEFLATE_RATIO, _Bad, _open_regular, _open_zip, _size  # noqa: F401
+from .zipcheck import MAX_DEFLATE_RATIO, _FIX_SAVE, _GiB, _MiB, _Bad, _open_regular, _open_zip, _size
 
-__all__ = ["NpzMember", "NpzLimits", "ExpectedArray", "inspect_npz", "read_npz"]
+__all__ = ["MAX_DEFLATE_RATIO", "NpzMember", "NpzLimits", "ExpectedArray", "inspect_npz", "read_npz"]
 
 #: Largest ``.npy`` header read, bytes (NumPy's own ``max_header_size`` default).
 MAX_HEADER_BYTES = 10_000
