@@ -131,5 +131,5 @@ def test_the_command_line_refuses_a_negative_delay_with_status_2(tmp_path):
 def test_a_hybrid_model_refuses_the_rigid_body_settings_its_own_gamma_does_not_follow(setting):
     from robodyn.models.hybrid import Hybrid
 
-    with pytest.raises(SettingsError, match="hybrid model's rigid-body part takes"):
+    with pytest.raises(SettingsError, match="hybrid's rigid-body part takes effort_delay='none'"):
         Hybrid(rigid_body=RigidBody(robot="planar2", **setting))._validate_params()

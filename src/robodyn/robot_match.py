@@ -27,6 +27,7 @@ from dataclasses import dataclass
 from pathlib import PurePath
 from typing import Any
 
+from .checks import is_int, is_real
 from .errors import SettingsError
 
 __all__ = ["RobotRecord", "check_model_data", "check_robot_data", "identity", "record_of_meta",
@@ -95,7 +96,7 @@ def record_of_robot(robot) -> RobotRecord:
 
 
 def _built_in(name: str) -> tuple[int | None, tuple[str, ...] | None]:
-    from . import robots
+    from . import robots  # deferred: pinocchio (through robodyn.robots)
 
     robot = robots.get(name)
     names = getattr(robot, "joint_names", None)
@@ -129,7 +130,7 @@ def record_of_meta(meta: Any) -> RobotRecord | None:
     if isinstance(ident, dict):
         if isinstance(ident.get("name"), str):
             name = ident["name"]
-        if isinstance(ident.get("n"), int) and not isinstance(ident.get("n"), bool) and ident["n"] > 0:
+        if is_int(ident.get("n"), numpy=False) and ident["n"] > 0:
             n = ident["n"]
         joints = ident.get("joint_names")
         if isinstance(joints, list) and joints and all(isinstance(x, str) for x in joints):
@@ -196,7 +197,7 @@ def _values(description: dict, key: str, n: int) -> list[float] | None:
         return None  # puma560's motor_inertia=True: not a list of numbers
     if isinstance(value, (int, float)):
         value = [value] * n
-    if isinstance(value, list) and len(value) == n and all(isinstance(v, (int, float)) for v in value):
+    if isinstance(value, list) and len(value) == n and all(is_real(v) for v in value):
         return [float(v) for v in value]
     return None
 

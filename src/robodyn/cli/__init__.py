@@ -7,9 +7,10 @@ Long work shows progress bars on a terminal only. Options are checked, and every
 name with them, before any data is read or any work is done.
 
 The package is the application above the library, which never imports it:
-:mod:`.commands` builds the parser and holds train, export and reproduce;
-:mod:`.evaluate` evaluate; :mod:`.predict` predict; :mod:`.motion` simulate and excite; :mod:`.sweep` the sweep; :mod:`.parser` the parser's
-rules (an option given twice is refused); :mod:`.data` and :mod:`.logdata` read ``--data``
+:mod:`.commands` assembles the parser from each verb's and holds export and reproduce;
+:mod:`.train` train; :mod:`.evaluate` evaluate; :mod:`.predict` predict; :mod:`.motion`
+simulate and excite; :mod:`.sweep` the sweep; :mod:`.parser` the parser's rules (an option
+given twice is refused) and :mod:`.values` its value types (numbers in a range); :mod:`.data` and :mod:`.logdata` read ``--data``
 (datasets and logs, windows, decimation); :mod:`.recipe` the real-log recipe;
 :mod:`.robot`, :mod:`.effort` and :mod:`.hybrid` the options that build a robot, the
 efforts' scale and a hybrid model; :mod:`.output` what train, evaluate and predict print and
@@ -24,6 +25,8 @@ import signal
 import sys
 
 from .. import interrupt
+from ..errors import RobodynError
+from .warning_lines import warning_channel
 
 EXIT_OK, EXIT_INTERNAL, EXIT_USAGE, EXIT_SIGINT, EXIT_SIGTERM = 0, 1, 2, 130, 143
 _HANDLED = (signal.SIGINT, signal.SIGTERM)
@@ -94,8 +97,6 @@ _TRACKER_WARNING = "ignore:resource_tracker:UserWarning"
 
 def _quiet_worker_bookkeeping() -> None:
     """Keep the resource tracker (started with the first worker) to the one-line contract."""
-    import os
-
     current = os.environ.get("PYTHONWARNINGS", "")
     if _TRACKER_WARNING not in current:
         os.environ["PYTHONWARNINGS"] = ",".join(filter(None, [current, _TRACKER_WARNING]))
@@ -110,8 +111,6 @@ def _stop_workers() -> None:
 
 def _is_robodyn_error(exc: BaseException) -> bool:
     """True for the errors robodyn raises on purpose: bad input or usage (exit 2)."""
-    from ..errors import RobodynError
-
     return isinstance(exc, RobodynError)
 
 
@@ -121,8 +120,6 @@ def main(argv: list[str] | None = None) -> int:
     SIGINT and SIGTERM are handled while it runs (see :func:`_on_signal`); the handlers it
     replaced are back in place when it returns, after the clean-up.
     """
-    from .warning_lines import warning_channel
-
     interrupt.clear()
     previous = _install_signal_handlers()
     try:
@@ -134,13 +131,11 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _run_verb(argv: list[str] | None) -> int:
-    import traceback
-
     try:
         _quiet_worker_bookkeeping()
         # everything else is imported here, inside the handlers: an interrupt while robodyn
         # loads ends like any other, with one line
-        from .commands import COMMANDS, build_parser
+        from .commands import COMMANDS, build_parser  # deferred: within the signal handlers (see above)
 
         parser = build_parser()
         try:
@@ -165,6 +160,8 @@ def _run_verb(argv: list[str] | None) -> int:
             return EXIT_USAGE
         # an internal error: keep the trace for a bug report
         if os.environ.get("ROBODYN_DEBUG"):
+            import traceback  # deferred: traceback, only for an internal error with ROBODYN_DEBUG
+
             traceback.print_exc()
         print(f"robodyn: internal error: {type(exc).__name__}: {_one_line(exc)[:300]} "
               "(set ROBODYN_DEBUG=1 for the traceback)", file=sys.stderr)

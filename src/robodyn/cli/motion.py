@@ -6,22 +6,81 @@ Units: SI and radians inside; the box options of ``excite`` in degrees (they say
 
 from __future__ import annotations
 
+import argparse
+import sys
+import time
 from pathlib import Path
 
 from ..errors import SettingsError
 from .common import check_output, refuse_same, robot_from_spec
-from .robot import warn_tracking
+from .robot import add_robot_options, warn_tracking
+from .values import integer, nonnegative_float, positive_float
 
-__all__ = ["cmd_excite", "cmd_simulate"]
+__all__ = ["add_excite_parser", "add_simulate_parser", "cmd_excite", "cmd_simulate"]
+
+ROBOT_HELP = "the robot: puma560, planar2 or the path of a URDF file (.urdf; default puma560)"
+
+
+def add_simulate_parser(sub) -> argparse.ArgumentParser:
+    """The ``simulate`` verb and its options."""
+    sim = sub.add_parser("simulate", help="simulate a robot along a reference trajectory; write a dataset")
+    reference = sim.add_mutually_exclusive_group(required=True)
+    reference.add_argument("--preset", choices=["paper-test", "paper-train"], help="the paper's Table 1 trajectories")
+    reference.add_argument("--trajectory", help="a Fourier excitation written by 'robodyn excite' (.json)")
+    sim.add_argument("--duration", type=positive_float, default=None,
+                     help="simulated time, s (default: 10 s for a preset, one period for --trajectory)")
+    sim.add_argument("--robot", default="puma560", help=ROBOT_HELP)
+    add_robot_options(sim)
+    sim.add_argument("--controller", default="smc-sign", choices=["smc-sign", "smc-sat", "computed-torque"],
+                     help="smc-sign: classic chattering sliding mode (default); smc-sat: boundary layer")
+    sim.add_argument("--seed", type=integer(0, 2**32 - 1), default=0, help="seed of the measurement noise (default 0)")
+    sim.add_argument("--noise-deg", type=nonnegative_float, default=0.0,
+                     help="std of Gaussian noise on recorded q, degrees (default 0)")
+    sim.add_argument("--quantum-deg", type=nonnegative_float, default=0.0,
+                     help="encoder resolution of recorded q, degrees (default 0: off)")
+    sim.add_argument("--friction", action="store_true", help="switch the plant's joint friction on")
+    sim.add_argument("--out", required=True, help="dataset file, .npz or .csv")
+    sim.add_argument("--plot", help="figure of trajectories and torques, .png")
+    return sim
+
+
+def add_excite_parser(sub) -> argparse.ArgumentParser:
+    """The ``excite`` verb and its options."""
+    ex = sub.add_parser("excite", help="optimise a periodic Fourier excitation for identification; write TRAJ.json")
+    ex.add_argument("--robot", default="puma560", help=ROBOT_HELP)
+    add_robot_options(ex)
+    ex.add_argument("--harmonics", type=integer(1, 50), default=None,
+                    help="count of harmonics L per joint (default 5; 3 with --episodes)")
+    ex.add_argument("--period", type=positive_float, default=None,
+                    help="period of the excitation, s (default 10; 2 with --episodes)")
+    ex.add_argument("--episodes", type=integer(1, 10_000), default=1,
+                    help="count of episodes: 1 (default) one optimised excitation; K > 1: K short random excitations across the "
+                         "box, one episode each (data for the neural kinds)")
+    ex.add_argument("--intensity-min", type=positive_float, default=None,
+                    help="with --episodes: the least share of the speed and acceleration limits an episode uses "
+                         "(each draws one in [this, 1]; default 0.15)")
+    ex.add_argument("--seed", type=integer(0, 2**32 - 1), default=0, help="seed of the random starts (default 0)")
+    ex.add_argument("--starts", type=integer(1, 1000), default=None,
+                    help="optimiser starts; they decide the result with --seed (default 8; not with --episodes)")
+    ex.add_argument("--time-budget", type=positive_float, default=None,
+                    help="wall time limit of the optimiser, s (default: none). A limit makes the result depend "
+                         "on the machine's speed and load (how many starts finish); not with --episodes")
+    ex.add_argument("--qd-max", type=positive_float, default=2.0, help="joint speed limit, rad/s (default 2)")
+    ex.add_argument("--qdd-max", type=positive_float, default=10.0,
+                    help="joint acceleration limit, rad/s^2 (default 10)")
+    ex.add_argument("--q-min-deg", type=float, nargs="+", help="position box, lower ends, degrees (one per joint)")
+    ex.add_argument("--q-max-deg", type=float, nargs="+", help="position box, upper ends, degrees (one per joint)")
+    ex.add_argument("--out", required=True, help="trajectory file, .json")
+    return ex
 
 
 def _reference(args, robot):
     """The reference trajectory and the simulated duration (s) of ``simulate``."""
     if args.preset:
-        from ..paper import DURATION, preset_trajectory
+        from ..paper import DURATION, preset_trajectory  # deferred: numpy, kept out of the CLI's start
 
         return preset_trajectory(args.preset), args.duration or DURATION, args.preset
-    from ..identification import load_trajectories
+    from ..identification import load_trajectories  # deferred: numpy, kept out of the CLI's start
 
     trajectories = load_trajectories(args.trajectory)
     if len(trajectories) > 1:
@@ -31,10 +90,10 @@ def _reference(args, robot):
 
 def cmd_simulate(args) -> None:
 
-    from ..control import controller_from_name
-    from ..data import check_output_path
-    from ..paper import TP
-    from ..simulation import simulate
+    from ..control import controller_from_name  # deferred: numpy, kept out of the CLI's start
+    from ..data import check_output_path  # deferred: numpy, kept out of the CLI's start
+    from ..paper import TP  # deferred: numpy, kept out of the CLI's start
+    from ..simulation import simulate  # deferred: numpy, kept out of the CLI's start
 
     check_output_path(args.out)
     if args.plot:
@@ -55,7 +114,7 @@ def cmd_simulate(args) -> None:
     dataset = simulate(robot, trajectory, controller, Tp=TP, T=duration, measurement=measurement, meta=meta)
     dataset.save(args.out)
     if args.plot:
-        from ..reproduction.report import plot_dataset
+        from ..reproduction.report import plot_dataset  # deferred: numpy, kept out of the CLI's start
 
         plot_dataset(dataset, trajectory, args.plot, title=f"{label}, {args.controller}")
     print(f"wrote {args.out}: {dataset.N} samples, {dataset.n} joints, Tp = {dataset.Tp:g} s")
@@ -70,9 +129,9 @@ def _check_joints(n: int, robot, args, label: str) -> None:
 
 def _measurement(args, seed):
     """The recorded q's noise and quantisation of ``--noise-deg``/``--quantum-deg`` (None: exact)."""
-    import numpy as np
+    import numpy as np  # deferred: numpy, kept out of the CLI's start
 
-    from ..simulation import Measurement
+    from ..simulation import Measurement  # deferred: numpy, kept out of the CLI's start
 
     if not (args.noise_deg or args.quantum_deg):
         return None
@@ -83,12 +142,12 @@ def _simulate_episodes(args, robot, trajectories: list, duration, label: str) ->
     """``simulate`` of an episode set: each episode from its own reference, joined into one
     dataset whose meta keeps the boundaries (``robodyn.data.join_episodes``)."""
 
-    from ..control import controller_from_name
-    from ..data import join_episodes
-    from ..paper import TP
-    from ..parallel import cli_n_jobs, parallel_map
-    from ..progress import progress_bar
-    from ..simulation import simulate
+    from ..control import controller_from_name  # deferred: numpy, kept out of the CLI's start
+    from ..data import join_episodes  # deferred: numpy, kept out of the CLI's start
+    from ..paper import TP  # deferred: numpy, kept out of the CLI's start
+    from ..parallel import cli_n_jobs, parallel_map  # deferred: numpy, kept out of the CLI's start
+    from ..progress import progress_bar  # deferred: tqdm (robodyn.progress), only for this verb
+    from ..simulation import simulate  # deferred: numpy, kept out of the CLI's start
 
     _check_joints(trajectories[0].n, robot, args, label)
     if args.plot:
@@ -115,9 +174,9 @@ def _simulate_episodes(args, robot, trajectories: list, duration, label: str) ->
 
 
 def _excitation_limits(args, robot):
-    import numpy as np
+    import numpy as np  # deferred: numpy, kept out of the CLI's start
 
-    from ..identification import ExcitationLimits, limits_from_robot, paper_box
+    from ..identification import ExcitationLimits, limits_from_robot, paper_box  # deferred: numpy, kept out of the CLI's start
 
     if (args.q_min_deg is None) != (args.q_max_deg is None):
         raise SettingsError("--q-min-deg and --q-max-deg go together; fix: give both, one value per joint")
@@ -145,10 +204,8 @@ def _excitation_limits(args, robot):
 
 
 def _excite_episodes(args, robot, limits) -> None:
-    import time
-
-    from ..identification import episode_excitations, save_episodes
-    from ..identification.coverage import episodes_condition_number
+    from ..identification import episode_excitations, save_episodes  # deferred: numpy, kept out of the CLI's start
+    from ..identification.coverage import episodes_condition_number  # deferred: numpy, kept out of the CLI's start
 
     if args.starts is not None or args.time_budget is not None:
         raise SettingsError("--starts and --time-budget set the optimiser, and --episodes makes random "
@@ -172,9 +229,9 @@ def _excite_episodes(args, robot, limits) -> None:
 
 
 def cmd_excite(args) -> None:
-    from ..identification import optimise_excitation, save_trajectory
-    from ..identification.excitation import DEFAULT_STARTS
-    from ..progress import progress_bar
+    from ..identification import optimise_excitation, save_trajectory  # deferred: numpy, kept out of the CLI's start
+    from ..identification.excitation import DEFAULT_STARTS  # deferred: numpy, kept out of the CLI's start
+    from ..progress import progress_bar  # deferred: tqdm (robodyn.progress), only for this verb
 
     check_output(args.out, (".json",), "trajectories")
     robot = robot_from_spec(args)
@@ -198,8 +255,6 @@ def cmd_excite(args) -> None:
                     matrix="base regressor (rigid body, armature, viscous, Coulomb columns), SI units, "
                            "no column scaling, 1000 samples per period")
     if info.condition_number > 1e3:
-        import sys
-
         print(f"robodyn: warning: the condition number {info.condition_number:.3g} is high: the limits leave the "
               "robot little room to move; widen the box or raise --qd-max/--qdd-max", file=sys.stderr)
     print(f"wrote {args.out}: condition number {info.condition_number:.4g} of the base regressor "

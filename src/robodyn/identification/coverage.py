@@ -27,8 +27,11 @@ from __future__ import annotations
 import numpy as np
 
 from .. import interrupt
+from ..checks import check_int
 from ..errors import SettingsError
+from .excitation import structural_base
 from .fourier import ExcitationLimits, FourierTrajectory, fourier_basis
+from .regressor import condition_number, regressor
 
 __all__ = ["episode_excitations", "episodes_condition_number", "random_excitation", "DEFAULT_SWING"]
 
@@ -92,8 +95,7 @@ def episode_excitations(limits: ExcitationLimits, count: int, period: float, *, 
     SettingsError
         A count < 1, an intensity_min outside (0, 1], or (a defect) an episode outside the limits.
     """
-    if isinstance(count, bool) or not isinstance(count, (int, np.integer)) or count < 1:
-        raise SettingsError(f"count must be a positive integer, got {count!r}")
+    check_int(count, f"count must be a positive integer, got {count!r}", low=1)
     if not 0 < intensity_min <= 1:
         raise SettingsError(f"intensity_min must be in (0, 1], got {intensity_min!r}; fix: e.g. 0.15")
     out = []
@@ -114,9 +116,6 @@ def episodes_condition_number(robot, trajectories: list[FourierTrajectory], limi
     """Condition number (SI, unscaled) of the base regressor (rigid body, armature, viscous and
     Coulomb columns; the robot's structural base in ``limits``) of all episodes stacked,
     ``samples`` instants per episode: how well the set identifies the rigid body."""
-    from .excitation import structural_base
-    from .regressor import condition_number, regressor
-
     base = structural_base(robot, limits)
     rows = []
     for trajectory in trajectories:

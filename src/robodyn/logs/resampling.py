@@ -40,13 +40,13 @@ mean step is allowed with a warning (it invents samples between the measured one
 
 from __future__ import annotations
 
-import numbers
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 from scipy.interpolate import CubicSpline, PchipInterpolator
 
+from ..checks import check_real
 from ..errors import DataError, SettingsError
 from ..io.meta import clean_source
 
@@ -228,9 +228,8 @@ def resample(t: np.ndarray, q: np.ndarray, tau: np.ndarray, Tp: float, *, max_ga
         Time going back; no episode long enough.
     """
     src = clean_source(source)
-    if isinstance(Tp, bool) or not (isinstance(Tp, numbers.Real) and np.isfinite(Tp) and Tp > 0):
-        raise SettingsError(f"{src}: resample step Tp = {Tp!r} is not a positive number of seconds; "
-                            "fix: give e.g. 0.01 for 100 Hz")
+    check_real(Tp, f"{src}: resample step Tp = {Tp!r} is not a positive number of seconds; "
+               "fix: give e.g. 0.01 for 100 Hz", low=0, low_open=True, numpy=True)
     if method not in METHODS:
         raise SettingsError(f"{src}: unknown resampling method {method!r}; fix: use one of "
                             f"{', '.join(METHODS)}")
@@ -249,18 +248,7 @@ def resample(t: np.ndarray, q: np.ndarray, tau: np.ndarray, Tp: float, *, max_ga
     if Tp < 0.5 * mean:
         warnings.append(f"{src}: the resample step {Tp:.6g} s is less than half the log's mean step "
                         f"{mean:.6g} s: the samples in between are interpolated, not measured")
-    episodes, dropped = [], 0
-    for a, b in ranges:
-        span = t[b - 1] - t[a]
-        count = int(np.floor(span / Tp + 1e-9)) + 1
-        if count < max(3, min_samples):
-            dropped += 1
-            continue
-        grid = t[a] + np.arange(count) * Tp
-        ok = slice(a, b) if stale is None else a + np.flatnonzero(~stale[a:b])
-        episodes.append(Episode(t=grid, q=_interpolate(t[ok], q[ok], grid, method),
-                                tau=_hold(t[a:b], tau[a:b], grid, Tp), start=a, stop=b,
-                                qd=None if qd is None else _interpolate(t[ok], qd[ok], grid, method)))
+    episodes, dropped = _on_grids(t, q, tau, qd, stale, ranges, Tp, method, min_samples)
     if dropped:
         warnings.append(f"{src}: {dropped} episode(s) shorter than {max(3, min_samples)} samples "
                         "between gaps were dropped")
@@ -273,10 +261,29 @@ def resample(t: np.ndarray, q: np.ndarray, tau: np.ndarray, Tp: float, *, max_ga
     return Resampled(episodes=episodes, Tp=float(Tp), info=info, warnings=warnings)
 
 
+def _on_grids(t: np.ndarray, q: np.ndarray, tau: np.ndarray, qd: np.ndarray | None, stale: np.ndarray | None,
+              ranges: list[tuple[int, int]], Tp: float, method: str, min_samples: int) -> tuple[list[Episode], int]:
+    """Each stretch between gaps (``ranges`` of samples) on a grid of step Tp from its first
+    stamp: q (and q̇) interpolated past the stale rows, τ held; and how many were too short."""
+    episodes, dropped = [], 0
+    for a, b in ranges:
+        span = t[b - 1] - t[a]
+        count = int(np.floor(span / Tp + 1e-9)) + 1
+        if count < max(3, min_samples):
+            dropped += 1
+            continue
+        grid = t[a] + np.arange(count) * Tp
+        ok = slice(a, b) if stale is None else a + np.flatnonzero(~stale[a:b])
+        episodes.append(Episode(t=grid, q=_interpolate(t[ok], q[ok], grid, method),
+                                tau=_hold(t[a:b], tau[a:b], grid, Tp), start=a, stop=b,
+                                qd=None if qd is None else _interpolate(t[ok], qd[ok], grid, method)))
+    return episodes, dropped
+
+
 def _max_gap(max_gap: float | None, median: float, src: str) -> float:
     if max_gap is None:
         return GAP_STEPS * median
-    if isinstance(max_gap, bool) or not (isinstance(max_gap, numbers.Real) and max_gap > 0):
-        raise SettingsError(f"{src}: max_gap = {max_gap!r} is not a positive number of seconds; fix: "
-                            "give the longest step to bridge, e.g. 0.05 (inf: never split)")
+    check_real(max_gap, f"{src}: max_gap = {max_gap!r} is not a positive number of seconds; fix: "
+               "give the longest step to bridge, e.g. 0.05 (inf: never split)", low=0, low_open=True,
+               finite=False, numpy=True)
     return float(max_gap)

@@ -23,8 +23,10 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from ..checks import check_int, is_real
 from ..data import Dataset
 from ..errors import SettingsError
+from ..signals.filtering import FilterSettings, smooth
 
 __all__ = ["ANTI_ALIAS", "MIN_WINDOW_SAMPLES", "decimate", "parse_window", "target_factor", "time_window"]
 
@@ -74,7 +76,7 @@ def time_window(episodes: Sequence[Dataset], start: float, end: float, *, option
 
 def _clock(episode: Dataset) -> float:
     offset = episode.meta.get("t_offset")
-    return float(offset) if isinstance(offset, (int, float)) and math.isfinite(offset) else 0.0
+    return float(offset) if is_real(offset) and math.isfinite(offset) else 0.0
 
 
 def target_factor(Tp: float, target: float) -> int:
@@ -101,10 +103,7 @@ def decimate(episode: Dataset, factor: int) -> Dataset:
     Dataset
         At K·Tp; ``meta["decimation"]`` records K, the cut-off (Hz) and the filter.
     """
-    from ..signals.filtering import FilterSettings, smooth
-
-    if isinstance(factor, bool) or not isinstance(factor, int) or factor < 1:
-        raise SettingsError(f"--decimate {factor!r} is not a whole number >= 1; fix: e.g. --decimate 10")
+    check_int(factor, f"--decimate {factor!r} is not a whole number >= 1; fix: e.g. --decimate 10", low=1, numpy=False)
     if factor == 1:
         return episode
     Tp = episode.Tp

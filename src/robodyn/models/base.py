@@ -22,18 +22,19 @@ from __future__ import annotations
 
 import dataclasses
 import inspect
-import math
 from typing import Any, ClassVar
 
 import numpy as np
 
+from ..checks import finite_positive, is_int  # defined here before robodyn.checks
 from ..data import Dataset
 from ..errors import DataError, ModelFileError, SettingsError, check_fitted, is_fitted
 from ..io.model_files import write_model_file
 from ..lm import LMSettings
 from ..robots.base import Robot
+from .urdf_names import relative_urdf_names
 
-__all__ = ["IdentifiedModel", "TP_RTOL", "check_dataset", "check_lm_params", "is_int", "lm_settings_of"]
+__all__ = ["IdentifiedModel", "TP_RTOL", "check_dataset", "check_lm_params", "finite_positive", "is_int", "lm_settings_of"]
 
 #: Relative tolerance when a dataset's Tp is compared with a model's.
 TP_RTOL = 1e-6
@@ -247,18 +248,11 @@ class IdentifiedModel:
         A URDF the model needs is named relative to the file's folder, with its SHA-256
         (:mod:`robodyn.models.urdf_names`): it must lie in that folder (ModelFileError if not).
         """
-        from .urdf_names import relative_urdf_names
-
         self._check_fitted()
         arrays, state = self.to_state()
         write_model_file(path, kind=self.kind, n=self.n_, Tp=self.Tp_,
                          params=relative_urdf_names(self.stored_params(), path),
                          state=relative_urdf_names(state, path), arrays=arrays)
-
-
-def is_int(value: Any) -> bool:
-    """True for an integer that is not a bool."""
-    return isinstance(value, (int, np.integer)) and not isinstance(value, bool)
 
 
 def check_lm_params(model: Any) -> None:
@@ -280,9 +274,3 @@ def lm_settings_of(model: Any, default: LMSettings) -> LMSettings:
     """``model.lm`` (or ``default``) with ``model.epochs`` where given."""
     settings = model.lm or default
     return settings if model.epochs is None else dataclasses.replace(settings, epochs=int(model.epochs))
-
-
-def finite_positive(value: Any) -> bool:
-    """True for a real, finite number > 0 (not a bool)."""
-    return (isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, bool)
-            and math.isfinite(value) and value > 0)

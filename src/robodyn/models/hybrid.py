@@ -42,6 +42,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from ..checks import check_int, check_real, finite_positive
 from ..data import Dataset
 from ..errors import DataError, SettingsError
 from ..lm import LMSettings, levenberg_marquardt
@@ -50,7 +51,7 @@ from ..progress import progress_bar
 from ..robots.base import Robot
 from ..signals import discretisation as disc
 from ..signals.filtering import filtered_signals
-from .base import IdentifiedModel, check_lm_params, finite_positive, is_int, lm_settings_of
+from .base import IdentifiedModel, check_lm_params, lm_settings_of
 from .episodes import as_episodes, episode_signals
 from .hybrid_files import HybridFiles
 from .mlp import ACTIVATIONS, MLP
@@ -146,8 +147,7 @@ class Hybrid(HybridFiles, IdentifiedModel):
                  seed: int = 0, lm: LMSettings | None = None, weight_decay: float = 1e-4,
                  output_bound: float = 2.0, val_fraction: float | None = None, stride: int = 1,
                  chunk_size: int = 2000, progress: bool | None = None, n_jobs: int | None = None):
-        self.robot = robot  # stored as given (scikit-learn's rule)
-        self.rigid_body, self.inputs = rigid_body, inputs
+        self.robot, self.rigid_body, self.inputs = robot, rigid_body, inputs  # as given (scikit-learn's rule)
         self.hidden, self.activation, self.epochs, self.seed, self.lm = hidden, activation, epochs, seed, lm
         self.weight_decay, self.output_bound, self.val_fraction = weight_decay, output_bound, val_fraction
         self.stride, self.chunk_size, self.progress, self.n_jobs = stride, chunk_size, progress, n_jobs
@@ -160,13 +160,10 @@ class Hybrid(HybridFiles, IdentifiedModel):
         if self.rigid_body is not None and not isinstance(self.rigid_body, RigidBody):
             raise SettingsError(f"<settings>: rigid_body must be a RigidBody, got {type(self.rigid_body).__name__}; "
                                 "fix: rigid_body=rd.RigidBody(robot=...)")
-        self.rigid_body_estimator()._validate_params()
-        if not isinstance(delay := self.rigid_body_estimator().effort_delay, str) or delay != "none":
-            raise SettingsError("<settings>: a hybrid model's rigid-body part takes no effort_delay (its one-step "
-                                "γ reads the efforts as recorded); fix: effort_delay='none', or a rigid-body model")
-        if self.rigid_body_estimator().acceleration == "auto":
-            raise SettingsError("<settings>: a hybrid model's rigid-body part takes acceleration 'position' or "
-                                "'velocity', not 'auto'; fix: choose one, or a rigid-body model")
+        (rb := self.rigid_body_estimator())._validate_params()
+        if not (isinstance(rb.effort_delay, str) and rb.effort_delay == "none") or rb.acceleration == "auto":
+            raise SettingsError("<settings>: a hybrid's rigid-body part takes effort_delay='none' and acceleration 'position' "
+                                "or 'velocity' (its γ reads the efforts as recorded); fix: those, or a rigid-body model")
         if self.inputs not in INPUTS:
             raise SettingsError(f"inputs must be one of {list(INPUTS)}, got {self.inputs!r}; fix: 'joint' (each "
                                 "joint's own qd), 'velocity' (all qd) or 'state' (sin q, cos q, qd)")
@@ -175,17 +172,15 @@ class Hybrid(HybridFiles, IdentifiedModel):
             raise SettingsError(f"activation must be one of {sorted(ACTIVATIONS)}, got {self.activation!r}")
         check_lm_params(self)
         decay = self.weight_decay
-        if isinstance(decay, bool) or not isinstance(decay, (int, float)) or not np.isfinite(decay) or decay < 0:
-            raise SettingsError(f"weight_decay must be a finite number >= 0, got {decay!r}; fix: 0 (none) or e.g. 1e-4")
+        check_real(decay, f"weight_decay must be a finite number >= 0, got {decay!r}; fix: 0 (none) or e.g. 1e-4", low=0)
         if not finite_positive(self.output_bound):
             raise SettingsError(f"output_bound must be a finite number > 0, got {self.output_bound!r}; fix: e.g. 2")
         fraction = self.val_fraction
-        if fraction is not None and (isinstance(fraction, bool) or not isinstance(fraction, (int, float))
-                                     or not 0 <= fraction < 1):
-            raise SettingsError(f"val_fraction must be None or a number in [0, 1), got {fraction!r}")
+        if fraction is not None:
+            check_real(fraction, f"val_fraction must be None or a number in [0, 1), got {fraction!r}",
+                       low=0, high=1, high_open=True)
         for name in ("stride", "chunk_size"):
-            if not is_int(getattr(self, name)) or getattr(self, name) < 1:
-                raise SettingsError(f"{name} must be a positive integer, got {getattr(self, name)!r}")
+            check_int(getattr(self, name), f"{name} must be a positive integer, got {getattr(self, name)!r}", low=1)
 
     def rigid_body_estimator(self) -> RigidBody:
         """A fresh, unfitted copy of the rigid-body estimator of the settings."""

@@ -42,15 +42,17 @@ from typing import Any
 
 import numpy as np
 
-from .. import defaults
+from .. import defaults, robots
+from ..checks import check_int, check_real, finite_positive
 from ..data import Dataset
 from ..errors import RobodynError, SettingsError
 from ..io.named_files import urdf_named_inside
 from ..robots.base import Robot
+from ..robots.urdf import URDFRobot
 from ..signals import discretisation as disc
 from ..signals.filtering import NO_FILTER, FilterSettings, filtered_signals
 from ..signals.friction import check_coulomb_column
-from .base import IdentifiedModel, finite_positive
+from .base import IdentifiedModel
 from .episodes import as_episodes
 from .filter_param import FilterParam
 from .qr_solve import joint_rss
@@ -202,27 +204,21 @@ class RigidBody(RigidBodyDynamics, FilterParam, IdentifiedModel):
         check_coulomb_column(self.coulomb_column), check_acceleration_choice(self.acceleration)
         check_effort_delay(self.effort_delay)
         speed = self.min_speed
-        if isinstance(speed, bool) or not isinstance(speed, (int, float)) or not 0 <= speed < np.inf:
-            raise SettingsError(f"<settings>: min_speed must be a number >= 0 (rad/s), got {speed!r}")
+        check_real(speed, f"<settings>: min_speed must be a number >= 0 (rad/s), got {speed!r}", low=0)
         if self.rcond is not None and not (finite_positive(self.rcond) and self.rcond < 1):
             raise SettingsError(f"<settings>: rcond must be None or a number in (0, 1), got {self.rcond!r}")
         chunk = self.chunk_size
-        if not isinstance(chunk, (int, np.integer)) or isinstance(chunk, bool) or not 1 <= chunk <= 10**7:
-            raise SettingsError(f"<settings>: chunk_size must be an integer 1..1e7, got {chunk!r}")
+        check_int(chunk, f"<settings>: chunk_size must be an integer 1..1e7, got {chunk!r}", low=1, high=10**7)
         check_settings(self)
 
     def _consistent_on(self, robot: Robot) -> bool:
         """Whether the fit is the consistent one (None: for a URDF robot)."""
-        from ..robots.urdf import URDFRobot
-
         return isinstance(robot, URDFRobot) if self.consistent is None else bool(self.consistent)
 
     def _make_robot(self, error: type[Exception], source: str, folder: Path | None = None) -> Robot:
         """The robot of the settings; a URDF named by a model file only inside ``folder``."""
         if isinstance(self.robot, Robot):
             return self.robot
-        from .. import robots
-
         desc = {"name": self.robot} if isinstance(self.robot, str) else dict(self.robot)
         if desc["name"] == "urdf" and folder is not None:
             desc, reason = urdf_named_inside(desc, folder, named_by="the model file names", owner="model file")
@@ -270,7 +266,7 @@ class RigidBody(RigidBodyDynamics, FilterParam, IdentifiedModel):
             frequency); data of another n than the robot's or another Tp than the first
             episode's, or exciting nothing.
         """
-        from ..identification.regressor import pinocchio_model
+        from ..identification.regressor import pinocchio_model  # deferred: scipy.optimize (through robodyn.identification.regressor)
         episodes = as_episodes(dataset)
         self._validate_params()
         robot = self._make_robot(SettingsError, "<settings>")
@@ -386,12 +382,12 @@ class RigidBody(RigidBodyDynamics, FilterParam, IdentifiedModel):
 
     # -- files ------------------------------------------------------------------------------------
     def to_state(self) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
-        from .rigid_body_files import to_state
+        from .rigid_body_files import to_state  # deferred: scipy.optimize (through robodyn.models.rigid_body_files)
 
         return to_state(self)
 
     @classmethod
     def from_state(cls, params, arrays, state, *, n, Tp, source):
-        from .rigid_body_files import from_state
+        from .rigid_body_files import from_state  # deferred: scipy.optimize (through robodyn.models.rigid_body_files)
 
         return from_state(cls, params, arrays, state, n=n, Tp=Tp, source=source)

@@ -15,11 +15,15 @@ definite at every q by construction (each body's spatial inertia is).
 from __future__ import annotations
 
 import dataclasses
+import warnings
 from typing import Any
 
 import numpy as np
 
-from .rigid_body_gain import scaled_columns
+from ..checks import check_bool, check_real, is_real
+from ..errors import SettingsError
+from ..robots.urdf import URDFRobot
+from .rigid_body_gain import alternate, gain_warnings, identifiable, initial_gains, scaled_columns
 
 __all__ = ["DRIVE_KINDS", "EffortWarning", "FREE_KINDS", "check_efforts", "base_map", "check_settings", "consistent_parameters",
            "effort_joints", "given_scale", "scaled_columns", "scaled_efforts"]
@@ -52,8 +56,6 @@ def check_efforts(Rj: np.ndarray, weights: np.ndarray, K: np.ndarray, pi0: np.nd
     carries less than :data:`MIN_SHARE` of the effort's RMS (a light wrist whose torque is
     mostly its drive's: the gain says nothing there), nor with ``warn`` off (the gains are
     identified: :mod:`.rigid_body_gain` warns about them)."""
-    import warnings
-
     n, r = len(Rj), Rj.shape[1] - 1
     rigid = pi0.copy()
     rigid[10 * nb:] = 0.0
@@ -119,9 +121,8 @@ def consistent_parameters(model: Any, pin_model: Any, base: Any, factors: dict[s
     effort gains are identified with φ (:mod:`.rigid_body_gain`) and set as
     ``model.effort_gain_`` (n,) (and ``model.gain_history_``, the objective per step).
     """
-    from ..export import priors
-    from ..identification.consistent import LeastSquares, fit_consistent
-    from ..robots.urdf import URDFRobot
+    from ..export import priors  # deferred: scipy.optimize (through robodyn.export.priors)
+    from ..identification.consistent import LeastSquares, fit_consistent  # deferred: scipy.optimize (through robodyn.identification.consistent)
 
     nb, n = pin_model.njoints - 1, pin_model.nv
     kinds = [k for k in DRIVE_KINDS if getattr(model, k)]
@@ -143,8 +144,6 @@ def consistent_parameters(model: Any, pin_model: Any, base: Any, factors: dict[s
                                        if kind == "robot" else (None, None))
     free = np.zeros(len(weights), bool)
     if identify:
-        from .rigid_body_gain import identifiable, initial_gains
-
         start = initial_gains(model.urdf_effort_gain_, weights > 0)
         free = identifiable(start, shares, weights, MIN_SHARE, PLAUSIBLE_GAIN)
     if kind == "robot" and not free.any():  # no gain to identify: the plain consistent fit, its warnings said
@@ -153,8 +152,6 @@ def consistent_parameters(model: Any, pin_model: Any, base: Any, factors: dict[s
         if identify:
             model.effort_gain_, model.gain_history_ = np.ones(len(weights)), []
     if free.any():
-        from .rigid_body_gain import alternate, gain_warnings
-
         solution, gains, history = alternate(factors, weights, KS, z0, nb, bounded, model.prior_weight,
                                              np.where(free, start, 1.0), free)
         gain_warnings(gains, weights > 0, list(pin_model.names)[1:])
@@ -173,22 +170,20 @@ def consistent_parameters(model: Any, pin_model: Any, base: Any, factors: dict[s
 
 def check_settings(model: Any) -> None:
     """SettingsError for unusable ``effort_scale``, ``effort_gain``, ``consistent`` or ``prior_weight``."""
-    from ..errors import SettingsError
-
     scale = model.effort_scale
     scale = tuple(np.ravel(scale).tolist()) if isinstance(scale, (list, np.ndarray)) else scale
     if not (scale is None or (isinstance(scale, tuple) and scale and all(
-            isinstance(v, (int, float)) and not isinstance(v, bool) and np.isfinite(v) and v != 0 for v in scale))):
+            is_real(v) and np.isfinite(v) and v != 0 for v in scale))):
         raise SettingsError(f"<settings>: effort_scale must be None or one nonzero number per joint (N·m per "
                             f"effort unit, negative where the sign is flipped), got {str(scale)[:60]}")
-    if not isinstance(getattr(model, "effort_gain", True), (bool, np.bool_)):
-        raise SettingsError(f"<settings>: effort_gain must be True or False, got {model.effort_gain!r}")
-    if model.consistent is not None and not isinstance(model.consistent, (bool, np.bool_)):
-        raise SettingsError(f"<settings>: consistent must be None, True or False, got {model.consistent!r}")
+    gain = getattr(model, "effort_gain", True)
+    check_bool(gain, f"<settings>: effort_gain must be True or False, got {gain!r}")
+    if model.consistent is not None:
+        check_bool(model.consistent, f"<settings>: consistent must be None, True or False, got {model.consistent!r}")
     rho = model.prior_weight
-    if rho is not None and (isinstance(rho, bool) or not isinstance(rho, (int, float)) or not 0 <= rho < np.inf):
-        raise SettingsError(f"<settings>: prior_weight must be None or a number >= 0, got {rho!r}; "
-                            "fix: leave it None to choose it on held-out data")
+    if rho is not None:
+        check_real(rho, f"<settings>: prior_weight must be None or a number >= 0, got {rho!r}; "
+                   "fix: leave it None to choose it on held-out data", low=0)
     if rho is not None and model.consistent is False:
         raise SettingsError("<settings>: prior_weight is the consistent solve's, and consistent is off; "
                             "fix: drop prior_weight (--prior-weight) or consistent=False (--no-consistent)")
@@ -202,8 +197,6 @@ def effort_joints(episodes: list[Any], n: int) -> np.ndarray:
 
 def given_scale(scale: Any, n: int) -> np.ndarray:
     """The given effort scales (n,), ones if none."""
-    from ..errors import SettingsError
-
     if scale is None:
         return np.ones(n)
     if len(scale) not in (1, n):

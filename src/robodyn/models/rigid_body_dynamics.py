@@ -15,6 +15,7 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+from pinocchio import computeJointTorqueRegressor as regress
 
 from ..errors import SettingsError
 from ..robots.base import Robot
@@ -36,7 +37,7 @@ class RigidBodyDynamics:
     # -- the regressor ----------------------------------------------------------------------------
     def _columns(self, robot: Robot) -> list[str]:
         """Names of the regressor's p columns (see :func:`~robodyn.identification.parameter_names`)."""
-        from ..identification.regressor import parameter_names, pinocchio_model
+        from ..identification.regressor import parameter_names, pinocchio_model  # deferred: scipy.optimize (through robodyn.identification.regressor)
 
         names = parameter_names(robot, armature=bool(self.armature), viscous=bool(self.viscous),
                                 coulomb=bool(self.coulomb))
@@ -48,7 +49,7 @@ class RigidBodyDynamics:
                  coulomb: np.ndarray | None = None, offset: np.ndarray | None = None) -> np.ndarray:
         """The regressor (N, n, p) at (N, n) states: Pinocchio's, plus the offset columns;
         ``coulomb``, ``offset`` (N, n) replace sign(q̇), |sign(q̇)| where given."""
-        from ..identification.regressor import regressor_batch
+        from ..identification.regressor import regressor_batch  # deferred: scipy.optimize (through robodyn.identification.regressor)
 
         flags = (bool(self.armature), bool(self.viscous), bool(self.coulomb))
         Y = regressor_batch(model, data, q, qd, qdd, flags, coulomb=coulomb)
@@ -63,7 +64,7 @@ class RigidBodyDynamics:
 
     def _structural_base(self, model):
         """The base columns from seeded random states (see the module docstring)."""
-        from ..identification.regressor import base_parameters
+        from ..identification.regressor import base_parameters  # deferred: scipy.optimize (through robodyn.identification.regressor)
 
         n = model.nv
         p = 10 * (model.njoints - 1) + n * (self.armature + self.viscous + self.coulomb + self.coulomb_offset
@@ -76,7 +77,7 @@ class RigidBodyDynamics:
     def _set_weights(self) -> None:
         """The identified π_b laid out for evaluation: rigid-body weights (10 per body) and
         per-joint drive coefficients (armature, viscous, Coulomb, offset; those switched on)."""
-        from ..identification.regressor import pinocchio_model
+        from ..identification.regressor import pinocchio_model  # deferred: scipy.optimize (through robodyn.identification.regressor)
 
         self._model = pinocchio_model(self.robot_)
         self._data = self._model.createData()
@@ -91,8 +92,6 @@ class RigidBodyDynamics:
                 offset: np.ndarray | None = None) -> np.ndarray:
         """``Y(q, q̇, q̈) π`` for (N, n) states, without building Y: (N, n) N·m; ``coulomb``,
         ``offset`` replace the Coulomb law's signals at q̇ (:func:`~robodyn.signals.friction.coulomb_law`) where given."""
-        from pinocchio import computeJointTorqueRegressor as regress
-
         model, data, w = self._model, self._data, self._w_rigid
         out = np.empty(q.shape)
         for k in range(len(q)):
@@ -106,8 +105,6 @@ class RigidBodyDynamics:
 
     def inertia(self, q: Any) -> np.ndarray:
         """Identified M(q), (N, n, n) for q (N, n) or (n, n) for q (n,), kg·m² (armature included)."""
-        from pinocchio import computeJointTorqueRegressor as regress
-
         states, single = self._as_states(q)
         N, n = states.shape
         model, data, w, zero, unit = self._model, self._data, self._w_rigid, np.zeros(n), np.eye(n)

@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 from scipy.linalg.lapack import dgesv
 
+from ..checks import is_int
 from ..errors import SettingsError, SimulationError, check_fitted
 from ..simulation import simulate
 
@@ -53,7 +54,7 @@ class ModelPlant:
         check_fitted(model)
         n = getattr(model, "n_", None)
         n = getattr(model, "n", None) if n is None else n
-        if not (isinstance(n, (int, np.integer)) and n >= 1) or not callable(getattr(model, "inertia", None)) \
+        if not (is_int(n) and n >= 1) or not callable(getattr(model, "inertia", None)) \
                 or not callable(getattr(model, "bias", None)):
             raise SettingsError(f"ModelPlant needs a fitted model with inertia(q), bias(q, qd) and n_, "
                                 f"got {type(model).__name__}; fix: fit the model or load it with rd.load_model")
@@ -201,7 +202,7 @@ def initial_velocity(q: np.ndarray, Tp: float) -> np.ndarray:
 def substeps_from_meta(meta: Any) -> int:
     """The RK4 substeps a dataset was simulated with (``meta["substeps"]``), else 10."""
     value = meta.get("substeps") if isinstance(meta, dict) else None
-    if isinstance(value, (int, np.integer)) and not isinstance(value, bool) and 1 <= value <= MAX_SUBSTEPS:
+    if is_int(value) and 1 <= value <= MAX_SUBSTEPS:
         return int(value)
     return DEFAULT_SUBSTEPS
 

@@ -29,8 +29,10 @@ import math
 from typing import Any
 
 import numpy as np
+import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
+from ..checks import check_array
 from .base import Robot, RobotError, coulomb_viscous_friction
 
 __all__ = ["Planar2", "planar2"]
@@ -94,9 +96,8 @@ class Planar2(Robot):
     @staticmethod
     def _pair(value: ArrayLike, what: str) -> NDArray[np.float64]:
         v = np.broadcast_to(np.asarray(value, dtype=np.float64), (2,)).copy()
-        if not np.all(np.isfinite(v)) or np.any(v < 0):
-            raise RobotError(f"planar2: {what} friction must be finite and ≥ 0, got {v}")
-        return v
+        return check_array(v, f"planar2: {what} friction must be finite and ≥ 0, got {v}", nonnegative=True,
+                           error=RobotError)
 
     @property
     def gravity_vector(self) -> NDArray[np.float64]:
@@ -130,8 +131,6 @@ class Planar2(Robot):
             Two revolute joints ``"joint1"``, ``"joint2"`` and body frames ``"link1"``,
             ``"link2"``; ``pin.rnea`` on it equals ``M qdd + C qd + G`` of this arm.
         """
-        import pinocchio as pin  # the closed form itself does not need Pinocchio
-
         model = pin.Model()
         model.name = self.name
         model.gravity = pin.Motion(np.array([0.0, 0.0, -self.g]), np.zeros(3))

@@ -67,9 +67,11 @@ from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
+from numpy.polynomial import polynomial
 
 from ..data import Dataset
-from ..errors import SettingsError, check_choice
+from ..checks import check_choice, in_range, is_int, is_real
+from ..errors import SettingsError
 from ..io.meta import get
 from .discretisation import check_discretisation, torque_input, velocity
 
@@ -116,7 +118,7 @@ def _savgol_f3db(window: int, order: int, Tp: float) -> float:
     The first frequency at which ``|H₂(f)| / (2πf)²`` (the γ it gives over the true q̈ of a
     sinusoid) drops below 1/√2; a γ filter, not the smoother, is what the window must fit.
     """
-    from scipy import signal
+    from scipy import signal  # deferred: scipy.signal, slow to import (1.2 s)
 
     h = signal.savgol_coeffs(window, order, deriv=2, delta=Tp)
     size = 1 << max(13, (16 * window).bit_length())  # ≥ 16 frequencies per main-lobe width
@@ -191,18 +193,18 @@ class FilterSettings:
                        "keep the window (samples) or the cut-off (Hz)")
         if self.cutoff_hz is not None:
             c = self.cutoff_hz
-            if isinstance(c, bool) or not isinstance(c, (int, float)) or not math.isfinite(c) or c <= 0:
+            if not (is_real(c) and in_range(c, 0, low_open=True, finite=True)):
                 raise _bad(f"cutoff_hz = {c!r} is not a positive frequency", "give it in Hz, e.g. 10")
             object.__setattr__(self, "cutoff_hz", float(c))
         if self.order is not None:
             lo, hi = _ORDER_RANGE[self.kind]
-            if isinstance(self.order, bool) or not isinstance(self.order, int) or not lo <= self.order <= hi:
+            if not (is_int(self.order, numpy=False) and lo <= self.order <= hi):
                 what = "filter order" if self.kind == "butterworth" else "polynomial degree"
                 raise _bad(f"order = {self.order!r} is not a {what} {lo} … {hi}", f"give an integer "
                            f"in that range (default {DEFAULT_ORDER[self.kind]})")
         if self.window is not None:
             w, degree = self.window, self.order or DEFAULT_ORDER["savgol"]
-            if isinstance(w, bool) or not isinstance(w, int) or w % 2 == 0 or not degree + 2 <= w <= MAX_WINDOW:
+            if not is_int(w, numpy=False) or w % 2 == 0 or not degree + 2 <= w <= MAX_WINDOW:
                 raise _bad(f"window = {w!r} is not an odd number of samples from {degree + 2} to "
                            f"{MAX_WINDOW}", "give an odd window longer than the degree + 1, e.g. 17")
 
@@ -309,7 +311,7 @@ def check_filter(value: Any) -> FilterSettings:
 
 def smooth(x: np.ndarray, Tp: float, settings: FilterSettings, deriv: int = 0) -> np.ndarray:
     """`x` (N, m) filtered along time (deriv 1, 2: Savitzky–Golay derivatives, /s, /s²)."""
-    from scipy import signal
+    from scipy import signal  # deferred: scipy.signal, slow to import (1.2 s)
 
     s = settings.resolve(Tp, len(x))
     if s.kind == "none":
@@ -325,8 +327,6 @@ def smooth(x: np.ndarray, Tp: float, settings: FilterSettings, deriv: int = 0) -
 
 def _extend(x: np.ndarray, fit: int, pad: int) -> np.ndarray:
     """`x` (N, m) with `pad` samples added at each end by a cubic fitted to `fit` end samples."""
-    from numpy.polynomial import polynomial
-
     n = len(x)
     fit = max(2, min(n, fit))
     degree = min(EDGE_DEGREE, fit - 1)
