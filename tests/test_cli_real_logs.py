@@ -241,9 +241,9 @@ def test_a_measured_log_gets_the_real_log_recipe_and_a_dataset_keeps_the_plain_d
     assert "is a measured log: the real-log recipe sets --filter butterworth" in err and "--no-offset" in err
     model = rd.load_model(tmp_path / "log.npz")
     assert model.filter.kind == defaults.LOG_RECIPE["filter"]
-    assert (model.coulomb_column, model.weighting, model.offset, model.effort_delay, model.acceleration) == (
-        defaults.LOG_RECIPE["coulomb_column"], defaults.LOG_RECIPE["weighting"], defaults.LOG_RECIPE["offset"],
-        defaults.LOG_RECIPE["effort_delay"], defaults.LOG_RECIPE["acceleration"])
+    assert (model.coulomb_column, model.weighting, model.offset, model.effort_delay, model.acceleration,
+            model.velocity) == tuple(defaults.LOG_RECIPE[k] for k in ("coulomb_column", "weighting", "offset",
+                                                                     "effort_delay", "acceleration", "velocity"))
     assert model.acceleration_ == "position"  # the log has no velocity column: no choice to make
     # an option given wins over the recipe, and the note names only what the recipe set
     code, _, err = run(capsys, "train", "--model", "rigid-body", "--robot", "planar2", "--data",
@@ -264,8 +264,8 @@ def test_a_measured_log_gets_the_real_log_recipe_and_a_dataset_keeps_the_plain_d
     plain = rd.load_model(tmp_path / "sim_model.npz")
     assert "real-log recipe" not in err
     assert (plain.filter.kind, plain.coulomb_column, plain.weighting, plain.offset, plain.effort_delay,
-            plain.acceleration) == ("none", defaults.RIGID_BODY_COULOMB_COLUMN, defaults.RIGID_BODY_WEIGHTING, False,
-                                    "none", "position")
+            plain.acceleration, plain.velocity) == ("none", defaults.RIGID_BODY_COULOMB_COLUMN,
+                                                    defaults.RIGID_BODY_WEIGHTING, False, "none", "position", "measured")
 
 
 def test_a_log_whose_effort_lags_the_motion_gets_its_delay_found_printed_and_in_predict_torque(tmp_path, capsys):

@@ -158,3 +158,52 @@ def test_auto_takes_the_acceleration_from_whichever_source_predicts_the_datas_la
     np.testing.assert_allclose(again.predict_torque(train), auto.predict_torque(train), rtol=1e-12, atol=1e-12)
     with pytest.raises(SettingsError, match="acceleration must be one of"):
         RigidBody(acceleration="sometimes", **settings).fit(train)
+
+
+def _lagging(data: Dataset, lag: int) -> Dataset:
+    """``data`` with a velocity sensor that reports each velocity ``lag`` samples late."""
+    late = np.vstack([np.repeat(data.qd[:1], lag, axis=0), data.qd[:-lag]])
+    return Dataset(data.t, data.q, data.tau, data.meta, late)
+
+
+def test_a_velocity_that_is_the_positions_derivative_agrees_and_a_late_one_does_not():
+    from robodyn.signals.velocity import MAX_DISAGREEMENT, velocity_agrees, velocity_disagreement
+
+    data, _ = _encoder_log(0)
+    share, lag = velocity_disagreement([data])
+    assert np.all(share < 0.2 * MAX_DISAGREEMENT) and np.all(lag == 0) and velocity_agrees(share)
+    # 150 ms late at 0.6-0.9 Hz: off by 2 sin(π f d) ≈ 0.56-0.81 of the velocity, and the lag is named
+    share, lag = velocity_disagreement([_lagging(data, 150)])
+    assert np.all(share > 0.5) and not velocity_agrees(share)
+    np.testing.assert_allclose(lag, 0.150, atol=2e-3)
+    # a joint that never moves is not compared (nothing contradicts its velocity)
+    still = Dataset(data.t, np.column_stack([data.q[:, 0], np.zeros(data.N)]), data.tau, {},
+                    np.column_stack([data.qd[:, 0], np.zeros(data.N)]))
+    share, _ = velocity_disagreement([still])
+    assert np.isfinite(share[0]) and np.isnan(share[1]) and velocity_agrees(share)
+
+
+def test_auto_uses_a_measured_velocity_only_where_it_is_the_positions_derivative(tmp_path):
+    from robodyn.signals.filtering import FilterSettings
+
+    data, _ = _encoder_log(0)
+    settings = dict(robot=rd.robots.planar2(**PLANAR_PARAMS), discretisation="zoh", viscous=False, coulomb=False,
+                    filter=FilterSettings("butterworth"))
+    good = RigidBody(velocity="auto", **settings).fit(data)
+    assert good.velocity_ == "measured" and max(good.velocity_check_["disagreement"]) < 0.01
+    np.testing.assert_array_equal(good.base_parameters_, RigidBody(**settings).fit(data).base_parameters_)
+    late = _lagging(data, 150)
+    model = RigidBody(velocity="auto", **settings).fit(late)
+    assert model.velocity_ == "positions"
+    without = Dataset(late.t, late.q, late.tau, late.meta)
+    plain = RigidBody(**settings).fit(without)  # the fit that never saw the velocity
+    np.testing.assert_array_equal(model.base_parameters_, plain.base_parameters_)
+    np.testing.assert_array_equal(model.predict_torque(late), plain.predict_torque(without))
+    used = RigidBody(velocity="measured", **settings).fit(late)  # the late velocity, used: worse
+    exact = late.tau[1:-1]
+    errors = [np.linalg.norm(m.predict_torque(late) - exact) for m in (model, used)]
+    assert errors[0] < 0.5 * errors[1], errors
+    model.save(tmp_path / "m.npz")
+    assert rd.load_model(tmp_path / "m.npz").velocity_ == "positions"
+    with pytest.raises(SettingsError, match="velocity must be one of"):
+        RigidBody(velocity="sensor", **settings).fit(data)

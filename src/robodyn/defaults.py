@@ -63,7 +63,7 @@ RIGID_BODY_PRIOR_WEIGHT = None
 RIGID_BODY_EFFORT_GAIN = True
 
 #: The real-log recipe: the rigid-body model's settings (and the hybrid model's rigid part's, but
-#: the offset, the delay and the choice of γ) when the training data are a measured log (a
+#: the offset, the delay, the choice of γ and the velocity check) when the training data are a measured log (a
 #: file read through ``--columns``, a Parquet file, a ROS 2 bag) and the option is not given. Measured q and τ carry noise that the
 #: second difference amplifies by 4/Tp² (a 7-joint arm's log at 1 kHz: held-out torque error
 #: 23–108 % per joint with none of the recipe, 2.0–15 % with it); joints stand still for
@@ -72,10 +72,11 @@ RIGID_BODY_EFFORT_GAIN = True
 #: carry a constant bias per joint (the offset); the noise differs between joints (weighted
 #: least squares); a torque sensor's filter delays the effort (the Panda's joint 7: 32 ms, held-out
 #: error 20.9 -> 15.1 %); whether γ is better from the positions or the measured velocity
-#: differs between logs (chosen on the data's last 20 %). robodyn's own datasets (simulations,
+#: differs between logs (chosen on the data's last 20 %); a logged velocity may lag the positions
+#: (the TIAGo's by 140–190 ms: used only where it is their derivative within 5 %). robodyn's own datasets (simulations,
 #: exact to the integration error) keep the plain settings above. Measured in docs/real_robots.md.
 LOG_RECIPE = {"filter": "butterworth", "coulomb_column": "smooth", "weighting": "wls", "offset": True,
-              "effort_delay": "auto", "acceleration": "auto"}
+              "effort_delay": "auto", "acceleration": "auto", "velocity": "auto"}
 
 
 def discretisation_default(kind: str) -> str:

@@ -34,7 +34,7 @@ from ..io.atomic import atomic_write
 from ..reproduction.report_plots import plot_torque
 from .data import log_samples
 
-__all__ = ["MIN_CORRELATION", "SCALE_FACTOR", "SLOW_SHARE", "acceleration_line", "at_stamps", "effort_delay_line",
+__all__ = ["MIN_CORRELATION", "SCALE_FACTOR", "SLOW_SHARE", "acceleration_line", "at_stamps", "effort_delay_line", "velocity_line",
            "effort_scale_warnings",
            "predict_torque_command", "torque_predictions", "training_error_lines", "write_torque_predictions"]
 
@@ -75,6 +75,18 @@ def training_error_lines(model: Any, data: Any, validation: Any = None) -> list[
             lines.append(f"{which} torque error, filtered ({result['filter']}, % of the filtered torque): "
                          + _row(names, result["filtered_torque_rel_rms_pct"], recorded))
     return lines
+
+
+def velocity_line(model: Any) -> str | None:
+    """The note that a log's measured velocity was not used (``velocity="auto"``), with why; None otherwise."""
+    check = getattr(model, "velocity_check_", None)
+    if not check or getattr(model, "velocity_", "measured") != "positions":
+        return None
+    share = [100 * x for x in check["disagreement"] if x is not None]
+    lags = [1e3 * x for x in check["lag_s"]]
+    return (f"velocity from the positions (auto): the log's velocity differs from the positions' derivative by "
+            f"{min(share):.3g}-{max(share):.3g} % (more than 5 %) and lags them by {min(lags):.3g}-{max(lags):.3g} ms; "
+            "--velocity measured uses it anyway")
 
 
 def acceleration_line(model: Any) -> str | None:

@@ -2,7 +2,7 @@
 
 ``robodyn train --model rigid-body --robot URDF --data LOG --columns MAP`` with nothing else
 fits a measured log with :data:`robodyn.defaults.LOG_RECIPE` (filter, Coulomb column,
-weighting, offset, effort delay, source of γ); every option given on the command line wins over the recipe, and a note
+weighting, offset, effort delay, source of γ, velocity check); every option given on the command line wins over the recipe, and a note
 names what the recipe chose, with the option that changes each. robodyn's own dataset files
 (``.npz``, or a CSV in robodyn's layout) are not logs: their defaults stay the estimator's own.
 """
@@ -20,7 +20,7 @@ __all__ = ["apply_log_recipe", "log_recipe", "recipe_note"]
 _UNDO = {"filter": ("filter", "--filter none"), "coulomb_column": ("coulomb_column", "--coulomb-column sign"),
          "weighting": ("weighting", "--weighting ols"), "offset": ("offset", "--no-offset"),
          "effort_delay": ("effort_delay", "--effort-delay none"),
-         "acceleration": ("acceleration", "--acceleration position")}
+         "acceleration": ("acceleration", "--acceleration position"), "velocity": ("velocity", "--velocity measured")}
 
 
 def log_recipe(args, is_log: bool) -> tuple[dict, str | None]:
@@ -47,7 +47,7 @@ def log_recipe(args, is_log: bool) -> tuple[dict, str | None]:
         attribute, _ = _UNDO[name]
         if getattr(args, attribute, None) is not None:
             continue
-        if name in ("offset", "effort_delay", "acceleration") and args.model != "rigid-body":
+        if name in ("offset", "effort_delay", "acceleration", "velocity") and args.model != "rigid-body":
             continue  # the hybrid model's residual network takes what an offset would; its γ reads efforts undelayed
         if name == "coulomb_column" and getattr(args, "no_friction", False):
             continue  # no friction columns to shape

@@ -109,6 +109,11 @@ def _add_rigid_body_options(train: argparse.ArgumentParser) -> None:
                             "velocity (a qd column) where the log has one, differenced once instead of q twice, "
                             "or auto (rigid-body: whichever of the two predicts the last 20 %% of each episode "
                             "better, fitted on the rest; the default for a measured log)")
+    train.add_argument("--velocity", choices=["measured", "positions", "auto"], default=None,
+                       help="rigid-body: q-dot from the log's velocity column where it has one (measured; the "
+                            "default for robodyn's own datasets), from the positions' derivative (positions), or "
+                            "auto: the measured one only where it is the positions' derivative within 5 %% (a "
+                            "velocity that lags the positions does not fit the model; the default for a measured log)")
     train.add_argument("--filter", default=None, metavar="FILTER",
                        help="rigid-body, hybrid, pd-niim, pd-iim, lagrangian: zero-phase low-pass filter of q and tau "
                             "before the differences: none, butterworth[:CUTOFF_HZ], savgol[:CUTOFF_HZ] (default cut-off "
@@ -127,6 +132,7 @@ _KIND_OPTIONS = {
     "coulomb": ("rigid-body", "hybrid"), "residual_inputs": ("hybrid",),
     "consistent": ("rigid-body",), "prior_weight": ("rigid-body",), "offset": ("rigid-body",),
     "effort_scale": ("rigid-body",), "effort_gain": ("rigid-body",), "effort_delay": ("rigid-body",),
+    "velocity": ("rigid-body",),
 }
 
 
@@ -165,7 +171,7 @@ def _make_model(args):
         # data are scored (train prints the torque error on them), a least-squares fit has no early stopping
         given = {name: getattr(args, name) for name in ("weighting", "discretisation", "coulomb_column",
                                                         "consistent", "prior_weight", "offset", "effort_scale",
-                                                        "effort_gain", "acceleration", "effort_delay")
+                                                        "effort_gain", "acceleration", "effort_delay", "velocity")
                  if getattr(args, name) is not None}
 
         given, extra = apply_log_recipe(args, given, extra)  # a measured log: the real-log recipe
@@ -200,7 +206,7 @@ def cmd_train(args) -> None:
     model._validate_params()
     copies = urdf_outside(model.stored_params(), args.out)  # refused before the work, not after
     from .output import (acceleration_line, effort_delay_line, effort_scale_warnings,  # deferred: numpy, kept out of the CLI's start
-                         training_error_lines)
+                         training_error_lines, velocity_line)
 
     data, validation = load_training_data(args)
     if args.model in ("rigid-body", "hybrid"):  # --robot must be the robot the data record (n, joint names)
@@ -214,7 +220,7 @@ def cmd_train(args) -> None:
     advice = _training_warnings(model, data if validation is None else validation,
                                 "validation" if validation is not None else "training")
     advice += effort_scale_warnings(getattr(model, "robot_", None), data, model)
-    errors = training_error_lines(model, data, validation) + [x for x in (acceleration_line(model),
+    errors = training_error_lines(model, data, validation) + [x for x in (velocity_line(model), acceleration_line(model),
                                                                           effort_delay_line(model)) if x]
     save_with_urdf(model, args.out, copies)
     for source, target, _ in copies:

@@ -60,7 +60,8 @@ from .rigid_body_consistent import (base_map, check_settings, consistent_paramet
                                     given_scale, scaled_columns, scaled_efforts)
 from .rigid_body_dynamics import RigidBodyDynamics
 from .rigid_body_delay import advanced_dataset, candidate_lags, check_effort_delay, delayed
-from .rigid_body_fit import check_acceleration_choice, check_episodes, choose_acceleration, chunk_items, factor_and_solve
+from .rigid_body_fit import (check_acceleration_choice, check_episodes, check_velocity_choice, choose_acceleration,
+                             choose_velocity, chunk_items, factor_and_solve, without_velocity)
 from .rigid_body_signals import chunk_signals, episode_columns, predict_gamma_columns
 
 __all__ = ["RigidBody", "RankDeficientWarning"]
@@ -111,6 +112,9 @@ class RigidBody(RigidBodyDynamics, FilterParam, IdentifiedModel):
         γ(k) from the (filtered) q (default), from the measured velocity where the data have
         one (:func:`robodyn.signals.filtering.filtered_signals`), or whichever of the two
         predicts the last 20 % of the data better (:func:`.rigid_body_fit.choose_acceleration`).
+    velocity : {"measured", "positions", "auto"}
+        q̇ from the data's measured velocity where they have one (default), from the positions
+        only, or the measured one where it is the positions' derivative (:mod:`robodyn.signals.velocity`).
     effort_delay : "none", "auto" or tuple of float
         How many seconds each joint's recorded effort lags the motion (:mod:`.rigid_body_delay`):
         none (default), identified per joint in the fit ("auto", whole samples up to 80 ms), or
@@ -155,8 +159,9 @@ class RigidBody(RigidBodyDynamics, FilterParam, IdentifiedModel):
         ``inertia``, ``bias``, ``friction`` are N·m, ``predict_torque``, ``torque_input`` the log's units.
     fitted_joints_ : ndarray of int
         The joints whose torque equations were fitted (those with a recorded effort).
-    acceleration_, acceleration_scores_ : str, dict
-        The source of γ used ("position" or "velocity") and, for "auto", each one's score.
+    velocity_, velocity_check_, acceleration_, acceleration_scores_ : str, dict or None, str, dict
+        The velocity ("measured" or "positions") and the source of γ used, and for "auto" what
+        chose them (the velocity's ``disagreement`` and ``lag_s`` per joint; each source's score).
     effort_delay_ : ndarray (n,)
         Each joint's effort delay, s (whole samples; 0 without ``effort_delay``).
     """
@@ -174,7 +179,8 @@ class RigidBody(RigidBodyDynamics, FilterParam, IdentifiedModel):
                  progress: bool | None = None, n_jobs: int | None = None, consistent: bool | None = defaults.RIGID_BODY_CONSISTENT,
                  prior_weight: float | None = defaults.RIGID_BODY_PRIOR_WEIGHT, offset: bool = False,
                  effort_scale: tuple[float, ...] | None = None, effort_gain: bool = defaults.RIGID_BODY_EFFORT_GAIN,
-                 acceleration: str = "position", effort_delay: str | tuple[float, ...] = "none"):
+                 acceleration: str = "position", effort_delay: str | tuple[float, ...] = "none",
+                 velocity: str = "measured"):
         self.robot = robot  # settings stored as given (scikit-learn's rule); checked and used at fit
         self.armature, self.viscous, self.coulomb, self.coulomb_offset = armature, viscous, coulomb, coulomb_offset
         self.weighting, self.discretisation, self.min_speed = weighting, discretisation, min_speed
@@ -182,7 +188,7 @@ class RigidBody(RigidBodyDynamics, FilterParam, IdentifiedModel):
         self.rcond, self.chunk_size, self.progress, self.n_jobs = rcond, chunk_size, progress, n_jobs
         self.consistent, self.prior_weight = consistent, prior_weight
         self.offset, self.effort_gain, self.acceleration = offset, effort_gain, acceleration
-        self.effort_scale, self.effort_delay = effort_scale, effort_delay
+        self.effort_scale, self.effort_delay, self.velocity = effort_scale, effort_delay, velocity
 
     # -- settings and the regressor ------------------------------------------------------------
     def _validate_params(self) -> None:
@@ -202,7 +208,7 @@ class RigidBody(RigidBodyDynamics, FilterParam, IdentifiedModel):
         disc.check_discretisation(self.discretisation)
         self._check_filter()
         check_coulomb_column(self.coulomb_column), check_acceleration_choice(self.acceleration)
-        check_effort_delay(self.effort_delay)
+        check_effort_delay(self.effort_delay), check_velocity_choice(self.velocity)
         speed = self.min_speed
         check_real(speed, f"<settings>: min_speed must be a number >= 0 (rad/s), got {speed!r}", low=0)
         if self.rcond is not None and not (finite_positive(self.rcond) and self.rcond < 1):
@@ -272,6 +278,7 @@ class RigidBody(RigidBodyDynamics, FilterParam, IdentifiedModel):
         robot = self._make_robot(SettingsError, "<settings>")
         Tp, n = episodes[0].Tp, robot.n
         check_episodes(episodes, robot)
+        self.velocity_, self.velocity_check_, episodes = choose_velocity(self, episodes)
         self.filter.resolve(Tp, min(e.N for e in episodes))  # a cut-off above Nyquist: SettingsError now
         started = time.perf_counter()
         self.acceleration_, self.acceleration_scores_ = (choose_acceleration(self, episodes) if self.acceleration == "auto"
@@ -321,11 +328,11 @@ class RigidBody(RigidBodyDynamics, FilterParam, IdentifiedModel):
 
     # -- the identified model on data ----------------------------------------------------------
     def _per_episode(self, dataset: Dataset, one, newton: bool = True) -> np.ndarray:
-        """``one(episode, Tp)`` (rows k = 1 … N_e−2) per episode, stacked; if ``newton``, efforts
-        ÷ ``effort_gain_`` and advanced by the effort delay (the torque at the motion's time)."""
+        """``one(episode, Tp)`` per episode (rows k = 1 … N_e−2), stacked; ``newton``: efforts ÷ gain, advanced by the delay."""
         self._check_fitted()
         self.check_compatible(dataset)
         dataset = scaled_efforts(dataset, 1.0 / self.effort_gain_) if newton else dataset
+        dataset = without_velocity(dataset) if self.velocity_ == "positions" else dataset
         episodes, Tp = as_episodes(dataset), dataset.Tp
         lags = np.rint(self.effort_delay_ / self.Tp_).astype(int) if newton else np.zeros(0, dtype=int)
         if len(episodes) == 1:

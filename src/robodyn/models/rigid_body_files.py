@@ -49,7 +49,7 @@ def to_state(self: Any) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
                           "n_samples": self.n_samples_, "episodes": self.n_episodes_, "fit_time_s": self.fit_time_,
                           "training_data": self.training_data_meta_},
              "consistent": self.consistent_, "fitted_joints": self.fitted_joints_.tolist(),
-             "acceleration": self.acceleration_}
+             "acceleration": self.acceleration_, "velocity": self.velocity_, "velocity_check": self.velocity_check_}
     return arrays, state
 
 
@@ -118,6 +118,11 @@ def from_state(cls: Any, params: dict[str, Any], arrays: dict[str, np.ndarray], 
     if used not in ("position", "velocity"):
         raise fail(f"its acceleration {str(used)[:40]!r} is not 'position' or 'velocity'")
     model.acceleration_, model.acceleration_scores_ = used, {}
+    velocity = state.get("velocity", "measured")  # older files: the measured velocity, where given
+    if velocity not in ("measured", "positions"):
+        raise fail(f"its velocity {str(velocity)[:40]!r} is not 'measured' or 'positions'")
+    check = state.get("velocity_check")
+    model.velocity_, model.velocity_check_ = velocity, check if isinstance(check, dict) else None
     delay = arrays.get("effort_delay")  # older files, and models without a delay: none
     if delay is not None and not (np.shape(delay) == (n,) and np.all(np.isfinite(delay)) and np.all(delay >= 0)):
         raise fail("array 'effort_delay' is not n finite delays >= 0 (s)")

@@ -18,6 +18,7 @@ comes from.
 
 from __future__ import annotations
 
+import dataclasses
 import warnings
 from typing import Any
 
@@ -25,14 +26,15 @@ import numpy as np
 
 from ..errors import DataError, RobodynError, check_choice
 from ..signals.filtering import ACCELERATIONS
+from ..signals.velocity import velocity_agrees, velocity_disagreement
 from ..parallel import parallel_map, single_threaded_blas
 from ..progress import progress_bar
 from .base import TP_RTOL
 from .qr_solve import joint_rss, merge_factors, solve_factors
 from .rigid_body_delay import choose_lags, lagged_efforts, select_lags
 
-__all__ = ["ACCELERATION_CHOICES", "MIN_TAIL", "VALIDATION_FRACTION", "check_acceleration_choice", "check_episodes",
-           "choose_acceleration", "chunk_factor", "chunk_items", "delay_factors", "factor_and_solve",
+__all__ = ["ACCELERATION_CHOICES", "MIN_TAIL", "VALIDATION_FRACTION", "VELOCITY_CHOICES", "check_acceleration_choice",
+           "check_episodes", "check_velocity_choice", "choose_acceleration", "choose_velocity", "without_velocity", "chunk_factor", "chunk_items", "delay_factors", "factor_and_solve",
            "weighted_solve"]
 
 #: The part of each episode, at its end, that chooses the consistent solve's prior weight
@@ -42,6 +44,38 @@ VALIDATION_FRACTION = 0.2
 ACCELERATION_CHOICES = ACCELERATIONS + ("auto",)
 #: The fewest samples of an episode's tail that :func:`choose_acceleration` scores.
 MIN_TAIL = 50
+#: ``velocity`` of a rigid-body model (:func:`choose_velocity`).
+VELOCITY_CHOICES = ("measured", "positions", "auto")
+
+
+def check_velocity_choice(value: object) -> str:
+    """``value`` if it is one of :data:`VELOCITY_CHOICES`; else a one-line SettingsError."""
+    return check_choice(value, VELOCITY_CHOICES, "velocity",
+                        "'measured' (the data's velocity where given), 'positions' (their derivative) or 'auto' "
+                        "(the measured one where it is the positions' derivative)")
+
+
+def without_velocity(dataset: Any) -> Any:
+    """``dataset`` without its measured velocity (the same one if it has none)."""
+    return dataset if dataset.qd is None else dataclasses.replace(dataset, qd=None)
+
+
+def choose_velocity(model: Any, episodes: list[Any]) -> tuple[str, dict[str, list] | None, list[Any]]:
+    """The velocity a fit uses ("measured" or "positions"), the comparison behind an "auto"
+    choice (None otherwise) and the episodes as the fit takes them (without ``qd`` for "positions").
+
+    "auto" compares the measured velocity with the positions' derivative
+    (:func:`robodyn.signals.velocity.velocity_disagreement`, through the model's filter) and
+    keeps it where it agrees (:func:`~robodyn.signals.velocity.velocity_agrees`)."""
+    if model.velocity == "positions":
+        return "positions", None, [without_velocity(e) for e in episodes]
+    if model.velocity == "measured" or all(e.qd is None for e in episodes):
+        return "measured", None, episodes
+    share, lag = velocity_disagreement(episodes, model.filter)
+    check = {"disagreement": [None if not np.isfinite(x) else float(x) for x in share], "lag_s": lag.tolist()}
+    if velocity_agrees(share):
+        return "measured", check, episodes
+    return "positions", check, [without_velocity(e) for e in episodes]
 
 
 def check_acceleration_choice(value: object) -> str:
