@@ -516,22 +516,21 @@ def scaling(network, args) -> None:
 
 
 def reproduce_time() -> None:
-    """Wall time of ``robodyn reproduce --seeds 1`` end to end, as a user runs it."""
-    import subprocess
-    import tempfile
+    """Wall time of ``robodyn reproduce --seeds 1 --no-beyond`` end to end, as a user runs it
+    (the paper part only: with the second part the command runs for the better part of an
+    hour). ``bench_reproduce.py`` sets it beside the yardstick of issue 20."""
+    from bench_reproduce import reproduce_seconds
 
-    print("== End to end: robodyn reproduce --seeds 1 (a new process: imports, 2 simulations, "
-          "2 fits, evaluation, figures, files)")
-    with tempfile.TemporaryDirectory() as tmp:
-        command = [sys.executable, "-m", "robodyn", "reproduce", "--seeds", "1", "--out",
-                   str(Path(tmp) / "out")]
-        started = time.perf_counter()
-        done = subprocess.run(command, capture_output=True, text=True)
-        seconds = time.perf_counter() - started
-    if done.returncode != 0:
-        print(f"failed with exit status {done.returncode}: {done.stderr.strip()[-500:]}")
+    print("== End to end: robodyn reproduce --seeds 1 --no-beyond (a new process: imports, "
+          "2 simulations, 2 fits, evaluation, figures, files)")
+    try:
+        seconds, timing = reproduce_seconds()
+    except SystemExit as failure:
+        print(failure)
     else:
-        print(f"wall time {seconds:.1f} s (target: 10 s or less)")
+        stages = ", ".join(f"{key} {value:.1f} s" for key, value in timing.items())
+        print(f"wall time {seconds:.1f} s ({stages}; target: 3 s on a quiet machine, "
+              f"a quarter of a 1000-epoch naive NIIM fit: benchmarks/bench_reproduce.py)")
     print()
 
 

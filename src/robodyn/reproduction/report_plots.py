@@ -48,23 +48,45 @@ def save(fig, path) -> None:
         fig.savefig(tmp, dpi=110, format="png")
 
 
+def align_ylabels(fig, axes) -> None:
+    """Line up the y labels of ``axes`` (one column) left of the widest tick labels among
+    them, as ``fig.align_ylabels`` does, in one pass: matplotlib's own alignment measures
+    every sibling's tick labels again for each label while drawing (the panels' labels are
+    then n² measurements, about a quarter of a figure's time). Call after the limits and
+    the margins are final."""
+    renderer = fig.canvas.get_renderer()
+    left = min(ax.get_window_extent(renderer).x0 for ax in axes)
+    for ax in axes:
+        for label in ax.get_yticklabels(which="both"):
+            if label.get_visible() and label.get_text():
+                left = min(left, label.get_window_extent(renderer).x0)
+    for ax in axes:
+        # in the axes' own coordinates, which do not depend on the dpi the file is written at
+        x = left - ax.yaxis.labelpad * fig.dpi / 72
+        ax.yaxis.set_label_coords(ax.transAxes.inverted().transform((x, 0.0))[0], 0.5)
+
+
 def finish(plt, fig, axes, column_titles: tuple[str, ...], title: str, path, *, legends: bool = False) -> None:
     """Column titles (with each column's legend above its top panel when ``legends``), time
-    labels, the figure title, margins; write the PNG and close."""
+    labels, the figure title, margins; write the PNG and close.
+
+    Each panel is drawn once, when the file is written: the titles are placed (``y=1``, where
+    matplotlib's automatic placement puts them over panels with their ticks below, without
+    measuring each panel's axes again) and the labels aligned before it."""
     for column, text in enumerate(column_titles):
         top = axes[0, column]
         handles, labels = top.get_legend_handles_labels()
         if legends and handles:
             top.legend(handles, labels, loc="lower center", bbox_to_anchor=(0.5, 1.0), ncol=min(len(handles), 3),
                        fontsize=7, frameon=False)
-            top.set_title(text, pad=12 + 11 * ((len(handles) + 2) // 3))
+            top.set_title(text, pad=12 + 11 * ((len(handles) + 2) // 3), y=1.0)
         else:
-            top.set_title(text)
+            top.set_title(text, y=1.0)
         axes[-1, column].set_xlabel("t (s)")
     if title:
         fig.suptitle(title)
     layout(fig, top_in=1.3 if legends else 0.75)
-    fig.align_ylabels(axes[:, 0])
+    align_ylabels(fig, axes[:, 0])
     save(fig, path)
     plt.close(fig)
 
