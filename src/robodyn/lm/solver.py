@@ -221,6 +221,75 @@ def _check_inputs(problem, w0, settings, validation, callback) -> FloatArray:
     return w
 
 
+class _Run:
+    """One solve's state (every array row by row per problem) and its epoch's steps, in the
+    order :func:`levenberg_marquardt` lists them."""
+
+    def __init__(self, calls: _Calls, settings: LMSettings, w: FloatArray):
+        self.calls, self.s, self.w = calls, settings, w
+        B = w.shape[0]
+        # the solver's own copies, updated row by row: never written into the problem's arrays,
+        # which may be read-only or buffers it reuses
+        self.JtJ, self.Jte, self.loss = (np.array(a, dtype=np.float64) for a in calls.normal_equations(w))
+        bad = ~(np.isfinite(self.loss) & np.isfinite(self.Jte).all(1) & np.isfinite(self.JtJ).all((1, 2)))
+        if bad.any():
+            raise SettingsError(f"the loss or normal equations at w0 are not finite for problems "
+                                f"{np.flatnonzero(bad).tolist()}; check w0, the targets and the model")
+        self.mu = np.full(B, float(settings.mu))
+        self.active = np.ones(B, dtype=bool)
+        self.n_epochs = np.zeros(B, dtype=np.int64)
+        self.reasons: list[StopReason | None] = [None] * B
+        self.loss_history = [self.loss.copy()]  # one row per epoch: memory grows with epochs run, not the limit
+        self.book: _Validation | None = None
+        self.val_history: list[FloatArray] | None = None
+        if calls.validation is not None:
+            vloss = calls.validation_loss(w)
+            self.book = _Validation(vloss, w, self.loss)
+            self.val_history = [vloss.copy()]
+
+    def begin_epoch(self, epoch: int, callback) -> bool:
+        """The stop tests and the callback of epoch ``epoch``; whether any problem goes on."""
+        interrupt.check()
+        for reason, holds in _stop_tests(self.s, epoch, self.loss, self.mu, self.Jte, self.book):
+            stopping = self.active & holds
+            for b in np.flatnonzero(stopping):
+                self.reasons[b] = reason
+            self.active &= ~stopping
+        if callback is not None:
+            callback(epoch, self.loss.copy(), self.active.copy())
+        return bool(self.active.any())
+
+    def step(self) -> None:
+        """The damping search, new normal equations where a step was accepted (only there:
+        a rejected trial changes neither J nor JᵀJ, so the retries reuse them), the histories
+        and the validation bookkeeping."""
+        accepted = _damping_search(self.calls, self.s, self.w, self.loss, self.mu, self.JtJ, self.Jte, self.active)
+        if accepted.any():
+            moved = np.flatnonzero(accepted)  # only the problems whose w moved take new values
+            self.JtJ[moved], self.Jte[moved], self.loss[moved] = self.calls.normal_equations(self.w, moved)
+        self.n_epochs[self.active] += 1
+        self.loss_history.append(np.where(self.active, self.loss, np.nan))
+        if self.book is not None:
+            vloss = self.calls.validation_loss(self.w)
+            self.val_history.append(np.where(self.active, vloss, np.nan))  # type: ignore[union-attr]
+            self.book.update(vloss, self.w, self.loss, self.active)
+
+    def result(self) -> LMResult:
+        if self.book is not None:
+            w_out, loss_out = self.book.best_w, self.book.best_loss
+        else:
+            w_out, loss_out = self.w, self.loss.copy()
+        return LMResult(
+            w=w_out,
+            loss=loss_out,
+            n_epochs=self.n_epochs,
+            stop_reason=tuple(self.reasons),  # type: ignore[arg-type]
+            loss_history=np.stack(self.loss_history, axis=1),
+            val_history=None if self.val_history is None else np.stack(self.val_history, axis=1),
+            mu=self.mu,
+        )
+
+
 def levenberg_marquardt(
     problem: LeastSquaresProblem,
     w0: FloatArray,
@@ -294,61 +363,9 @@ def levenberg_marquardt(
         SIGINT/SIGTERM handlers, :mod:`robodyn.interrupt`).
     """
     w = _check_inputs(problem, w0, settings, validation, callback)
-    B, P = w.shape
-    s = settings
-    calls = _Calls(problem, B, P, validation)
-
-    # the solver's own copies, updated row by row: never written into the problem's arrays,
-    # which may be read-only or buffers it reuses
-    JtJ, Jte, loss = (np.array(a, dtype=np.float64) for a in calls.normal_equations(w))
-    bad = ~(np.isfinite(loss) & np.isfinite(Jte).all(1) & np.isfinite(JtJ).all((1, 2)))
-    if bad.any():
-        raise SettingsError(f"the loss or normal equations at w0 are not finite for problems "
-                            f"{np.flatnonzero(bad).tolist()}; check w0, the targets and the model")
-
-    mu = np.full(B, float(s.mu))
-    active = np.ones(B, dtype=bool)
-    n_epochs = np.zeros(B, dtype=np.int64)
-    reasons: list[StopReason | None] = [None] * B
-    loss_history = [loss.copy()]  # one row per epoch: memory grows with epochs run, not the limit
-    book = val_history = None
-    if validation is not None:
-        vloss = calls.validation_loss(w)
-        book = _Validation(vloss, w, loss)
-        val_history = [vloss.copy()]
-
-    for epoch in range(s.epochs + 1):
-        interrupt.check()
-        for reason, holds in _stop_tests(s, epoch, loss, mu, Jte, book):
-            stopping = active & holds
-            for b in np.flatnonzero(stopping):
-                reasons[b] = reason
-            active &= ~stopping
-        if callback is not None:
-            callback(epoch, loss.copy(), active.copy())
-        if not active.any():
+    run = _Run(_Calls(problem, *w.shape, validation), settings, w)
+    for epoch in range(settings.epochs + 1):
+        if not run.begin_epoch(epoch, callback):
             break
-        accepted = _damping_search(calls, s, w, loss, mu, JtJ, Jte, active)
-        if accepted.any():
-            moved = np.flatnonzero(accepted)  # only the problems whose w moved take new values
-            JtJ[moved], Jte[moved], loss[moved] = calls.normal_equations(w, moved)
-        n_epochs[active] += 1
-        loss_history.append(np.where(active, loss, np.nan))
-        if book is not None:
-            vloss = calls.validation_loss(w)
-            val_history.append(np.where(active, vloss, np.nan))
-            book.update(vloss, w, loss, active)
-
-    if book is not None:
-        w_out, loss_out = book.best_w, book.best_loss
-    else:
-        w_out, loss_out = w, loss.copy()
-    return LMResult(
-        w=w_out,
-        loss=loss_out,
-        n_epochs=n_epochs,
-        stop_reason=tuple(reasons),  # type: ignore[arg-type]
-        loss_history=np.stack(loss_history, axis=1),
-        val_history=None if val_history is None else np.stack(val_history, axis=1),
-        mu=mu,
-    )
+        run.step()
+    return run.result()
