@@ -31,12 +31,14 @@ from typing import Any, ClassVar
 import numpy as np
 
 from .. import interrupt
-from ..data import Dataset
-from ..errors import ModelFileError, SettingsError
-from ..lm import LMSettings
+from ..data import Dataset, join_episodes
 from ..defaults import PAPER_DISCRETISATION, PAPER_EPOCHS, PAPER_HIDDEN, SEED
-from .base import IdentifiedModel, check_dataset, check_lm_params, finite_positive, is_int, lm_settings_of
+from ..errors import SettingsError
+from ..lm import LMSettings
+from .base import IdentifiedModel, check_dataset, check_lm_params, is_int, lm_settings_of
+from .episodes import as_episodes
 from .network import ACTIVATIONS, StructuredNetwork
+from .paper_network_files import StructuredFiles
 from .problem import DISCRETISATIONS, build_problem, discrete_signals
 from .training import JointProgress, train_problems
 
@@ -54,20 +56,16 @@ class SingularInertiaWarning(RuntimeWarning):
     """An identified inertia matrix was (numerically) singular at some samples."""
 
 
-
-
 def _one_dataset(data, what: str = "dataset") -> Dataset:
     """A Dataset, or a list of them joined with their boundaries kept."""
     if isinstance(data, (list, tuple)):
-        from ..data import join_episodes
-        from .episodes import as_episodes
-
         return join_episodes(as_episodes(data, what))
     return check_dataset(data, what)
 
 
-class StructuredModel(IdentifiedModel):
-    """Common machinery of NIIM and IIM. Use :class:`NIIM` or :class:`IIM`.
+class StructuredModel(StructuredFiles, IdentifiedModel):
+    """Common machinery of NIIM and IIM. Use :class:`NIIM` or :class:`IIM`; files in and out:
+    :class:`~.paper_network_files.StructuredFiles`.
 
     Parameters
     ----------
@@ -297,59 +295,6 @@ class StructuredModel(IdentifiedModel):
     def true_target(self, dataset: Dataset) -> np.ndarray:
         """The measured counterpart of :meth:`predict_target`, (N−2, n)."""
         return self._roles(self._signals(check_dataset(dataset)))[1]
-
-    # -- files ------------------------------------------------------------------------------------
-    def to_state(self) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
-        arrays = {"weights": self.weights_, "weights_scaled": self.weights_scaled_}
-        state = {
-            "architecture": {"hidden": [int(h) for h in self.hidden], "activation": self.activation,
-                             "n_params": self.network_.n_params},
-            "scaling": self.scaling_,
-            "training": {
-                "loss_scaled": self.loss_.tolist(),
-                "n_epochs": self.n_iter_.tolist(),
-                "stop_reason": list(self.stop_reason_),
-                "fit_time_s": self.fit_time_,
-                "training_data": self.training_data_meta_,
-            },
-        }
-        return arrays, state
-
-    @classmethod
-    def from_state(cls, params, arrays, state, *, n, Tp, source):
-        from ..io.meta import get
-
-        model = cls(**params)
-        network = StructuredNetwork(n, n, n, 2 * n, tuple(model.hidden), model.activation)
-        weights = arrays.get("weights")
-        if weights is None:
-            raise ModelFileError(f"{source}: array 'weights' is missing; fix: pass a model file written by robodyn")
-        if weights.shape != (n, network.n_params):
-            raise ModelFileError(f"{source}: 'weights' has shape {weights.shape}, expected ({n}, {network.n_params}) "
-                                 f"for hidden={tuple(model.hidden)}; fix: the file is damaged, retrain the model")
-        scaled = arrays.get("weights_scaled", weights)
-        if scaled.shape != weights.shape:
-            raise ModelFileError(f"{source}: 'weights_scaled' has shape {scaled.shape}, expected {weights.shape}; "
-                                 "fix: the file is damaged, retrain the model")
-        training = get(state, "training", dict, default={}, source=source, error=ModelFileError)
-        model.network_ = network
-        model.weights_ = weights
-        model.weights_scaled_ = scaled
-        model.scaling_ = get(state, "scaling", dict, default={}, source=source, error=ModelFileError)
-        model.n_ = n
-        model.Tp_ = Tp
-        epochs = get(training, "n_epochs", list, default=[0] * n, source=source, error=ModelFileError)
-        model.n_iter_ = np.asarray([e if isinstance(e, int) and not isinstance(e, bool) else 0 for e in epochs[:n]])
-        reasons = get(training, "stop_reason", list, default=["unknown"] * n, source=source, error=ModelFileError)
-        model.stop_reason_ = tuple(str(r)[:20] for r in reasons[:n])
-        losses = get(training, "loss_scaled", list, default=[None] * n, source=source, error=ModelFileError)
-        model.loss_ = np.asarray([v if finite_positive(v) or v == 0 else np.nan for v in losses[:n]], dtype=float)
-        model.loss_history_ = None
-        fit_time = training.get("fit_time_s")
-        model.fit_time_ = float(fit_time) if finite_positive(fit_time) else float("nan")
-        data_meta = training.get("training_data", {})
-        model.training_data_meta_ = data_meta if isinstance(data_meta, dict) else {}
-        return model
 
 
 class NIIM(StructuredModel):
