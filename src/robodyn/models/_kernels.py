@@ -24,7 +24,7 @@ _compiled = None  # the kernel, once compiled; False if numba could not be impor
 
 def _compile():
     try:
-        import numba
+        import numba  # deferred: numba (optional), compiled only when a fit starts
     except ImportError:
         return False
 

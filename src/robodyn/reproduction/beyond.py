@@ -33,10 +33,16 @@ from typing import Any
 
 import numpy as np
 
+from .. import protocols
 from ..control import controller_from_name
 from ..errors import SettingsError
 from ..evaluation import evaluate, naive_prediction, oracle_prediction, quality_indexes
+from ..lm import LMSettings
+from ..models import IIM, NIIM, model_class
+from ..models.rigid_body import RigidBody
+from ..paper import TP, test_trajectory, train_trajectory
 from ..parallel import parallel_map
+from ..simulation import simulate
 
 __all__ = ["BeyondSettings", "run_beyond"]
 
@@ -125,8 +131,8 @@ class BeyondSettings:
 
 
 def _excitations(robot, settings: BeyondSettings, n_jobs) -> tuple[dict, dict]:
-    from ..identification import optimise_excitation, paper_box, structural_base, trajectory_condition_number
-    from ..paper import TP, train_trajectory
+    from ..identification import (  # deferred: it imports scipy.optimize and pinocchio; the second part only
+        optimise_excitation, paper_box, structural_base, trajectory_condition_number)
 
     limits = paper_box()
 
@@ -157,9 +163,6 @@ def _excitations(robot, settings: BeyondSettings, n_jobs) -> tuple[dict, dict]:
 
 
 def _simulations(robot, trajectories: dict, settings: BeyondSettings, n_jobs) -> dict:
-    from ..paper import TP, test_trajectory
-    from ..simulation import simulate
-
     controllers = settings.controllers
     cases = [(ctrl, "train", trajectories["train"], settings.train_periods * settings.period)
              for ctrl in controllers]
@@ -168,7 +171,7 @@ def _simulations(robot, trajectories: dict, settings: BeyondSettings, n_jobs) ->
               for ctrl in controllers]
 
     if set(settings.kinds) & set(EPISODE_KINDS):
-        from ..identification import episode_excitations, paper_box
+        from ..identification import episode_excitations, paper_box  # deferred: scipy.optimize, pinocchio
 
         count = settings.episodes + settings.val_episodes
         episodes = episode_excitations(paper_box(), count, settings.episode_period, seed=settings.episode_seed)
@@ -191,10 +194,6 @@ def _simulations(robot, trajectories: dict, settings: BeyondSettings, n_jobs) ->
 
 
 def _make(kind: str, discretisation: str, seed: int, settings: BeyondSettings, robot):
-    from ..lm import LMSettings
-    from ..models import IIM, NIIM, model_class
-    from ..models.rigid_body import RigidBody
-
     if kind == "RigidBody":
         return RigidBody(robot=robot, discretisation=discretisation)
     if kind in EPISODE_KINDS:
@@ -247,8 +246,6 @@ def worst_over_time(t, error_deg, points: int = 200) -> dict:
 
 def _multi_step_floors(robot, dataset) -> dict:
     """The multi-step protocols with the true robot (the floors; the same for every model)."""
-    from .. import protocols
-
     reference, _ = protocols.reference_from_meta(dataset.meta, n=dataset.n)
     controller, _ = protocols.controller_from_meta(dataset.meta, robot)
     loop = protocols.closed_loop_floor(robot, dataset, reference, controller)
@@ -257,6 +254,32 @@ def _multi_step_floors(robot, dataset) -> dict:
     return {"closed_loop_true_deg": loop["max_deviation_deg"],
             "computed_torque_true_deg": control["true_model"]["max_error_deg"],
             "pd_only_deg": control["pd_only"]["max_error_deg"]}
+
+
+def _floors(robot, data: dict, settings: BeyondSettings) -> dict:
+    """Per controller and test record: the naive floor's Qav, the oracle's of each
+    discretisation and the multi-step protocols with the true robot."""
+    floors: dict = {}
+    for ctrl in settings.controllers:
+        for test in TESTS:
+            dataset = data[ctrl][test]
+            q_true = dataset.q[2:]
+            entry = {"naive": quality_indexes(naive_prediction(dataset), q_true)["Qav_deg"],
+                     **_multi_step_floors(robot, dataset)}
+            for d in DISCRETISATIONS:
+                entry[f"oracle_{d}"] = quality_indexes(oracle_prediction(dataset, robot, d), q_true)["Qav_deg"]
+            floors.setdefault(ctrl, {})[test] = entry
+    return floors
+
+
+def _tasks(settings: BeyondSettings) -> list[tuple]:
+    """The fits, (controller, discretisation, kind, seed) each."""
+    tasks = [(ctrl, d, kind, seed) for ctrl in settings.controllers for d in settings.discretisations
+             for kind in settings.kinds if kind not in EPISODE_KINDS
+             for seed in (range(settings.seeds) if kind != "RigidBody" else [0])]
+    # the physically structured kinds first: they take longest, so the pool ends together
+    return [(settings.controllers[0], "zoh", kind, seed) for kind in settings.kinds if kind in EPISODE_KINDS
+            for seed in range(settings.seeds if kind == "Lagrangian" else settings.pd_seeds)] + tasks
 
 
 def run_beyond(robot, settings: BeyondSettings, *, n_jobs=None, progress=None, stage=None) -> dict:
@@ -284,24 +307,8 @@ def run_beyond(robot, settings: BeyondSettings, *, n_jobs=None, progress=None, s
     simulated = time.perf_counter()
     stage("floors (the true robot, every protocol)")
 
-    floors: dict = {}
-    for ctrl in settings.controllers:
-        for test in TESTS:
-            dataset = data[ctrl][test]
-            q_true = dataset.q[2:]
-            entry = {"naive": quality_indexes(naive_prediction(dataset), q_true)["Qav_deg"],
-                     **_multi_step_floors(robot, dataset)}
-            for d in DISCRETISATIONS:
-                entry[f"oracle_{d}"] = quality_indexes(oracle_prediction(dataset, robot, d), q_true)["Qav_deg"]
-            floors.setdefault(ctrl, {})[test] = entry
-
-    tasks = [(ctrl, d, kind, seed) for ctrl in settings.controllers for d in settings.discretisations
-             for kind in settings.kinds if kind not in EPISODE_KINDS
-             for seed in (range(settings.seeds) if kind != "RigidBody" else [0])]
-    # the physically structured kinds first: they take longest, so the pool ends together
-    tasks = [(settings.controllers[0], "zoh", kind, seed) for kind in settings.kinds if kind in EPISODE_KINDS
-             for seed in range(settings.seeds if kind == "Lagrangian" else settings.pd_seeds)] + tasks
-
+    floors = _floors(robot, data, settings)
+    tasks = _tasks(settings)
     stage("fit and evaluate", f"fit and evaluate {len(tasks)} models")
     if progress:
         progress(0, len(tasks))

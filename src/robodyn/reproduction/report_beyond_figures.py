@@ -6,6 +6,8 @@ Units: skill dimensionless (Qav / naive Qav), deviations in degrees.
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 
 from .report_plots import ERROR_CEILING_DEG, error_floor, mark_floor, pyplot, save
@@ -98,8 +100,6 @@ def _loop_panel(ax, beyond: dict, ctrl: str, test: str) -> None:
 
 def plot_beyond(beyond: dict, entries: list[dict], folder) -> None:
     """Draw the figures of :func:`beyond_figures` (``entries``) into ``folder``."""
-    from pathlib import Path
-
     plt = pyplot()
     ctrl = next(iter(beyond["models"]))
     tests = list(beyond["floors"][ctrl])

@@ -28,10 +28,11 @@ MODEL_STYLE = {"lw": 0.7, "alpha": 1.0}
 
 
 def pyplot():
-    import matplotlib
+    """matplotlib's pyplot on the Agg backend (files only, no display), imported on first use."""
+    import matplotlib  # deferred: matplotlib, only when a figure is drawn
 
     matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
+    import matplotlib.pyplot as plt  # deferred: matplotlib, only when a figure is drawn
 
     return plt
 

@@ -183,10 +183,40 @@ def _run(settings: ReproductionSettings, out: Path, progress: bool | None, n_job
     log.start(_PAPER_STAGES[0][0])
     robot = robots.get(settings.robot)
     trajectories = {"train": train_trajectory(), "test": test_trajectory()}
-
     # every figure is described before it is drawn: report.md lists exactly these
     figures = [dataset_figure(split, settings.controller, TP, DURATION) for split in SPLITS]
+    data = _simulate(robot, trajectories, settings, figures, out, n_jobs)
+    simulated = time.perf_counter()
+    floors, lagged_reference, floor_predictions = _floors(robot, trajectories, data)
+    ours, fitted = _fit(settings, robot, data, log, bars, n_jobs)
+    trained = time.perf_counter()
+    # the figures of the networks show each kind's median seed on that split
+    figures += [predictions_figure(split, {kind: ours[kind][split]["seeds"] for kind in ours}) for split in SPLITS]
+    results = _results(settings, robot, trajectories, ours, floors, lagged_reference, figures,
+                       {"simulate": simulated - started, "train_and_evaluate": trained - simulated})
+    table = table2_text(results)
+    log.start(_PAPER_STAGES[2][0])
+    _plot_predictions(figures, fitted, data, floor_predictions, out, n_jobs)
+    beyond_text = ""
+    if settings.beyond is not None:
+        results["beyond"] = _run_beyond(robot, settings.beyond, n_jobs, log, bars)
+        beyond_text = beyond_markdown(results["beyond"])
+        entries = beyond_figures(results["beyond"])
+        figures += entries
+        plot_beyond(results["beyond"], entries, out)
+    log.start(_LAST_STAGE[0][0])
+    _check_figures(figures, out)
+    report = report_markdown(results, table, more=beyond_text)
+    text = dumps_json(results, indent=2)
+    atomic_write(out / "results.json", lambda f: f.write(text), text=True)
+    atomic_write(out / "report.md", lambda f: f.write(report), text=True)
+    log.finish()
+    return {"results": results, "table": table}
 
+
+def _simulate(robot, trajectories: dict, settings: ReproductionSettings, figures: list[dict], out: Path,
+              n_jobs: int | None) -> dict:
+    """The paper's train and test records (saved, and their figures drawn, as they come)."""
     def simulate_split(split: str):
         trajectory = trajectories[split]
         controller = controller_from_name(settings.controller, robot)
@@ -199,10 +229,13 @@ def _run(settings: ReproductionSettings, out: Path, progress: bool | None, n_job
         return dataset
 
     # the two simulations are independent: one process each where there are two cores
-    data = dict(zip(SPLITS, parallel_map(simulate_split, SPLITS, n_jobs=n_jobs)))
-    simulated = time.perf_counter()
+    return dict(zip(SPLITS, parallel_map(simulate_split, SPLITS, n_jobs=n_jobs)))
 
-    floors = {"naive": {}, "oracle": {}, "lagged": {}}
+
+def _floors(robot, trajectories: dict, data: dict) -> tuple[dict, dict, dict]:
+    """The naive, oracle and lagged floors of each split, the lag of the reference itself,
+    and the floors' predictions (for the figures)."""
+    floors: dict = {"naive": {}, "oracle": {}, "lagged": {}}
     lagged_reference = {}
     floor_predictions: dict = {}
     for split, dataset in data.items():
@@ -215,7 +248,13 @@ def _run(settings: ReproductionSettings, out: Path, progress: bool | None, n_job
         # the same misalignment on the reference trajectory itself (no tracking error)
         q_ref = trajectories[split].evaluate(dataset.t)[0]
         lagged_reference[split] = quality_indexes(q_ref[:-2], q_ref[2:])
+    return floors, lagged_reference, floor_predictions
 
+
+def _fit(settings: ReproductionSettings, robot, data: dict, log: StageLog, bars: bool,
+         n_jobs: int | None) -> tuple[dict, dict]:
+    """Train NIIM and IIM over the seeds and score them: the medians and runs per kind and
+    split, and the fitted models by (kind, seed)."""
     def fit_and_score(task: tuple) -> tuple:
         cls, seed = task
         # one process a fit: the fits themselves run side by side (here, or on a cluster's
@@ -258,13 +297,15 @@ def _run(settings: ReproductionSettings, out: Path, progress: bool | None, n_job
             ours.setdefault(cls.kind, {s: [] for s in SPLITS})[split].append(runs[split])
     ours = {kind: {split: _median_and_runs(per_split[split]) for split in SPLITS}
             for kind, per_split in ours.items()}
-    trained = time.perf_counter()
+    return ours, fitted
 
+
+def _results(settings: ReproductionSettings, robot, trajectories: dict, ours: dict, floors: dict,
+             lagged_reference: dict, figures: list[dict], timing: dict) -> dict:
+    """The content of ``results.json`` for the paper part."""
     lag_check = {"reference": _lag_check(lagged_reference), "measured": _lag_check(floors["lagged"]),
                  "lagged_reference": lagged_reference}
-    # the figures of the networks show each kind's median seed on that split
-    figures += [predictions_figure(split, {kind: ours[kind][split]["seeds"] for kind in ours}) for split in SPLITS]
-    results = {
+    return {
         "paper": TABLE2,
         "robodyn": ours,
         "floors": floors,
@@ -281,12 +322,15 @@ def _run(settings: ReproductionSettings, out: Path, progress: bool | None, n_job
             "python": platform.python_version(),
             "numpy": np.__version__,
         },
-        "timing_s": {"simulate": simulated - started, "train_and_evaluate": trained - simulated},
+        "timing_s": timing,
         "figures": figures,
         "environment": environment(),
     }
-    table = table2_text(results)
 
+
+def _plot_predictions(figures: list[dict], fitted: dict, data: dict, floor_predictions: dict, out: Path,
+                      n_jobs: int | None) -> None:
+    """The networks' figures (each kind's median seed beside the floors), one per split."""
     def plot_split(split: str) -> None:
         entry = figures[len(SPLITS) + SPLITS.index(split)]
         predictions = {entry["labels"][kind]: fitted[kind, seed].predict(data[split])
@@ -294,23 +338,7 @@ def _run(settings: ReproductionSettings, out: Path, progress: bool | None, n_job
         predictions.update(floor_predictions[split])
         plot_predictions(data[split], predictions, out / entry["file"], title=entry["title"])
 
-    log.start(_PAPER_STAGES[2][0])
     parallel_map(plot_split, SPLITS, n_jobs=n_jobs)
-    beyond_text = ""
-    if settings.beyond is not None:
-        results["beyond"] = _run_beyond(robot, settings.beyond, n_jobs, log, bars)
-        beyond_text = beyond_markdown(results["beyond"])
-        entries = beyond_figures(results["beyond"])
-        figures += entries
-        plot_beyond(results["beyond"], entries, out)
-    log.start(_LAST_STAGE[0][0])
-    _check_figures(figures, out)
-    report = report_markdown(results, table, more=beyond_text)
-    text = dumps_json(results, indent=2)
-    atomic_write(out / "results.json", lambda f: f.write(text), text=True)
-    atomic_write(out / "report.md", lambda f: f.write(report), text=True)
-    log.finish()
-    return {"results": results, "table": table}
 
 
 def _run_beyond(robot, settings: BeyondSettings, n_jobs: int | None, log: StageLog, bars: bool) -> dict:
