@@ -163,17 +163,27 @@ def reproduce(settings: ReproductionSettings, out_dir, *, progress: bool | None 
 
 #: Each stage's share of a default run's time on 2 cores (the estimate of what is left:
 #: :mod:`robodyn.reproduction.stages`); issue 21 measured the paper part at 2 min 16 s of 64 min.
-_PAPER_STAGES = (("paper: simulate train and test, score the floors", 0.4),
-                 ("paper: train NIIM and IIM", 2.6), ("paper: figures", 0.5))
+#: The paper's stages other than the training as measured for issue 20 (``--seeds 1
+#: --no-beyond``: 3 s, 9 s of training, 1 s of figures, 0.5 s of writing), in the same units.
+_PAPER_STAGES = (("paper: simulate train and test, score the floors", 0.2),
+                 ("paper: train NIIM and IIM", 2.6), ("paper: figures", 0.1))
 _BEYOND_STAGES = (("second part: optimise two excitations", 3.0), ("second part: simulate", 1.5),
                   ("second part: floors (the true robot, every protocol)", 0.5), ("second part: fit and evaluate", 91.0))
-_LAST_STAGE = (("write results.json, report.md and figures", 0.5),)
+_LAST_STAGE = (("write results.json, report.md and figures", 0.05),)
+#: The seeds of a default run, whose training the share above is
+_DEFAULT_SEEDS = ReproductionSettings().seeds
 
 
 def _stage_log(settings: ReproductionSettings, progress: bool | None) -> tuple[StageLog, bool]:
-    """The stage lines and whether the bars show (see :func:`reproduce`'s ``progress``)."""
+    """The stage lines and whether the bars show (see :func:`reproduce`'s ``progress``).
+
+    The training's share grows with the fits: the shares above are a default run's (5 seeds),
+    and with ``--seeds 1`` the estimate of what is left after the simulations was 2-3 times
+    the time the run then took."""
     bars = progress if progress is not None else sys.stderr.isatty()
-    stages = _PAPER_STAGES + (_BEYOND_STAGES if settings.beyond is not None else ()) + _LAST_STAGE
+    (simulate_key, simulate_share), (train_key, train_share), figures = _PAPER_STAGES
+    paper = ((simulate_key, simulate_share), (train_key, train_share * settings.seeds / _DEFAULT_SEEDS), figures)
+    stages = paper + (_BEYOND_STAGES if settings.beyond is not None else ()) + _LAST_STAGE
     return StageLog(stages, prefix="robodyn reproduce", enabled=progress is None and not bars), bars
 
 
