@@ -100,3 +100,28 @@ def test_fig2_legends_cover_no_data(planar, tmp_path):
             inside = ((points[:, 0] > box.x0) & (points[:, 0] < box.x1) & (points[:, 1] > box.y0)
                       & (points[:, 1] < box.y1))
             assert not inside.any(), (ax.get_ylabel(), line.get_label())
+
+
+def test_the_left_column_labels_line_up_clear_of_every_tick_label(planar, tmp_path):
+    # report_plots.align_ylabels does in one pass what fig.align_ylabels did while drawing
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    from robodyn.reproduction.report import plot_dataset
+
+    robot, data, model = planar
+    predictions = {"model": model.predict(data), "naive floor": naive_prediction(data),
+                   "oracle floor": oracle_prediction(data, robot)}
+    trajectory = CosineTrajectory(q_min=(-1.0, -1.5), q_max=(1.0, 1.5), omega=(1.3, 2.1), phi=(0.0, 0.5))
+    for fig in (plot_predictions(data, predictions, tmp_path / "pred.png"),
+                plot_dataset(data, trajectory, tmp_path / "fig2.png")):
+        canvas = FigureCanvasAgg(fig)  # the figure comes back closed: a canvas to measure it on
+        canvas.draw()
+        renderer = canvas.get_renderer()
+        column = np.array(fig.axes).reshape(data.n, -1)[:, 0]
+        labels = [ax.yaxis.label.get_window_extent(renderer) for ax in column]
+        assert max(box.x1 for box in labels) - min(box.x1 for box in labels) < 1.0  # one line, to the pixel
+        ticks = [t.get_window_extent(renderer) for ax in column for t in ax.get_yticklabels(which="both")
+                 if t.get_visible() and t.get_text()]
+        assert max(box.x1 for box in labels) <= min(box.x0 for box in ticks) + 1.0  # clear of them, to the pixel
+        for ax in column:  # the titles sit where matplotlib's own placement put them
+            assert ax.title.get_position()[1] == 1.0
