@@ -27,6 +27,19 @@ class FakeClock:
         return self.now
 
 
+def test_the_training_share_of_the_estimate_follows_the_seeds():
+    # issue 20: with --seeds 1 the estimate after the simulations was 2-3 times the time left
+    def shares(seeds):
+        log, _ = reproduce_module._stage_log(ReproductionSettings(seeds=seeds, beyond=None), False)
+        return dict(zip(log.keys, log.shares))
+
+    one, five = shares(1), shares(5)
+    train, figures = "paper: train NIIM and IIM", "paper: figures"
+    # the shares are normalised: compare the training's with a stage that does not grow
+    assert five[train] / five[figures] == pytest.approx(5 * one[train] / one[figures])
+    assert one[train] < 0.7 < five[train]
+
+
 def test_stage_lines_carry_elapsed_time_and_the_share_left():
     clock, stream = FakeClock(), io.StringIO()
     log = StageLog([("simulate", 1.0), ("fits", 3.0)], prefix="robodyn x", stream=stream, clock=clock)
