@@ -16,7 +16,8 @@ seed 0):
    ``np.linalg.solve``, the same trainlm damping schedule;
 
 then the machine's dense matmul rate, the rate at which robodyn forms JᵀJ, and how an
-epoch scales with the number of samples (time and peak memory).
+epoch scales with the number of samples (time and peak memory): those parts are in
+``bench_lm_rates.py``, and what the benchmarks share in ``bench_helpers.py``.
 
 Machines are shared and noisy: compare the ratios printed in one run, never absolute times
 across runs. Nothing here asserts on time.
@@ -26,91 +27,27 @@ from __future__ import annotations
 
 import argparse
 import os
-import platform
 import statistics
 import sys
 import time
-import tracemalloc
 from pathlib import Path
 
 import numpy as np
-import scipy
-from scipy.linalg import blas
 from scipy.optimize import least_squares
-from threadpoolctl import threadpool_info, threadpool_limits
+from threadpoolctl import threadpool_limits
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import robodyn as rd  # noqa: E402
+from bench_helpers import (EPS, PAPER_EPOCHS, blas_threads, n_workers, print_environment, timed,  # noqa: E402
+                           with_environment)
+from bench_lm_rates import jtj_rate, matmul_rates, scaling  # noqa: E402
 from naive_lm import joint_functions, naive_lm, niim_problem  # noqa: E402
 from robodyn.lm import LMSettings, levenberg_marquardt  # noqa: E402
 from robodyn.models._kernels import one_layer_jacobian  # noqa: E402
 from robodyn.models.network import StructuredNetwork  # noqa: E402
-from robodyn.models.problem import NetworkProblem  # noqa: E402
 from robodyn.models.training import train_problems  # noqa: E402
-from robodyn.parallel import cli_n_jobs, effective_n_jobs, parallel_map, single_threaded_blas, split_rows  # noqa: E402
-
-
-def n_workers() -> int:
-    """Worker processes robodyn's CLI uses here (ROBODYN_WORKERS or all cores)."""
-    return effective_n_jobs(cli_n_jobs())
-
-EPS = float(np.finfo(np.float64).eps)
-PAPER_EPOCHS = 1000
-
-
-# ----------------------------------------------------------------------------- helpers
-
-
-def median_time(function, repeats: int) -> tuple[float, object]:
-    """Median wall time (s) of ``repeats`` calls and the last call's return value."""
-    times, value = [], None
-    for _ in range(repeats):
-        started = time.perf_counter()
-        value = function()
-        times.append(time.perf_counter() - started)
-    return statistics.median(times), value
-
-
-def cpu_model() -> str:
-    try:
-        with open("/proc/cpuinfo") as f:
-            for line in f:
-                if line.startswith("model name"):
-                    return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or "unknown"
-
-
-def print_environment() -> None:
-    print("== Environment")
-    try:
-        usable = len(os.sched_getaffinity(0))
-    except AttributeError:
-        usable = os.cpu_count()
-    print(f"CPU            {cpu_model()}")
-    print(f"cores          {os.cpu_count()} logical, {usable} usable by this process")
-    print(f"load average   {' '.join(f'{v:.2f}' for v in os.getloadavg())} (1, 5, 15 min)")
-    print(f"python         {platform.python_version()}  numpy {np.__version__}  "
-          f"scipy {scipy.__version__}  robodyn {rd.__version__}")
-    print(f"ROBODYN_WORKERS={os.environ.get('ROBODYN_WORKERS', '(unset)')} -> "
-          f"{n_workers()} worker processes")
-    if one_layer_jacobian() is None:
-        print("compiled J     off (numba not installed, or ROBODYN_NUMBA=0): NumPy kernels only")
-    else:
-        import numba
-        print(f"compiled J     numba {numba.__version__} (robodyn.models._kernels; ROBODYN_NUMBA=0 turns it off)")
-    for lib in threadpool_info():
-        print(f"threadpool     {lib['user_api']:6s} {lib['internal_api']:8s} "
-              f"{lib.get('version') or '':14s} threads={lib['num_threads']:<3d} "
-              f"{lib.get('architecture') or '':10s} {Path(lib['filepath']).name}")
-    print()
-
-
-def blas_threads() -> int:
-    return max((lib["num_threads"] for lib in threadpool_info() if lib["user_api"] == "blas"),
-               default=1)
+from robodyn.parallel import single_threaded_blas  # noqa: E402
 
 
 # ----------------------------------------------------------------------------- the problem
@@ -208,83 +145,63 @@ def run_naive(functions, w0, epochs: int):
     return out
 
 
-def compare_methods(args) -> tuple:
-    E = args.epochs
-    repeats = 1 if args.quick else 3  # MINPACK (slow; its ratio is large)
-    close_repeats = 1 if args.quick else 5  # robodyn and the straightforward LM, in turns
+def paper_problem():
+    """The paper's NIIM problem (network, NetworkProblem, w0, per-joint functions, inputs),
+    its analytic Jacobian checked against central differences first."""
     robot = rd.robots.puma560()
     train = rd.simulate(robot, rd.paper.train_trajectory(), rd.SlidingMode(robot), progress=False)
     chunk = rd.NIIM().chunk_size
     network, problem, (x, z, u, target) = niim_problem(train, chunk_size=chunk)
-    B, P, N = network.n_out, network.n_params, problem.n_samples
     w0 = network.initial_weights(np.random.default_rng(0))
-    functions = [joint_functions(network, b, x, z, u, target) for b in range(B)]
+    functions = [joint_functions(network, b, x, z, u, target) for b in range(network.n_out)]
+    return network, problem, w0, functions, (x, z, u, target)
 
-    print(f"== LM on the paper's NIIM: B={B} joints, P={P} weights/joint, N={N} patterns, "
-          f"{E} epochs, Nguyen-Widrow seed 0, chunk_size={chunk}")
-    fd_error = check_jacobian(network, x, z, u, target, w0)
-    print(f"analytic Jacobian vs central differences (all joints, all {P} weights): "
-          f"max |J - J_fd| / max |J| = {fd_error:.1e}")
-    if fd_error > 1e-6:
-        raise SystemExit("the analytic Jacobian disagrees with finite differences: not timing it")
 
-    def epochs_label(result) -> str:
-        lo, hi = int(result.n_epochs.min()), int(result.n_epochs.max())
-        return f"{hi}" if lo == hi else f"{lo}-{hi}"
+def epochs_label(result) -> str:
+    lo, hi = int(result.n_epochs.min()), int(result.n_epochs.max())
+    return f"{hi}" if lo == hi else f"{lo}-{hi}"
 
-    def with_environment(function, **variables):
-        # robodyn.parallel reads ROBODYN_WORKERS, and robodyn.models._kernels ROBODYN_NUMBA,
-        # on every call
-        saved = {name: os.environ.get(name) for name in variables}
-        os.environ.update(variables)
-        try:
-            return function()
-        finally:
-            for name, value in saved.items():
-                if value is None:
-                    del os.environ[name]
-                else:
-                    os.environ[name] = value
 
-    def timed(function):
-        started = time.perf_counter()
-        value = function()
-        return time.perf_counter() - started, value
+def naive_per_epoch(runs) -> float:
+    return sum(seconds / max(result.n_epochs, 1) for seconds, result in runs)
 
-    def naive_per_epoch(runs) -> float:
-        return sum(seconds / max(result.n_epochs, 1) for seconds, result in runs)
 
-    # The straightforward LM builds J with NumPy (ROBODYN_NUMBA=0) as the issue defines it;
-    # a third run gives it robodyn's compiled Jacobian kernel too, where numba is installed.
-    naive_labels = [(f"naive NumPy LM, per joint, BLAS {blas_threads()} threads", None, "0"),
-                    ("naive NumPy LM, per joint, BLAS 1 thread", 1, "0")]
-    compiled = one_layer_jacobian() is not None
-    if compiled:
-        naive_labels.append((f"naive LM + compiled J, per joint, BLAS {blas_threads()} thr.", None, "1"))
-    # The methods that are compared closely take turns within each repeat, so that a change
-    # of load on the machine falls on all of them alike; the ratios are per repeat.
+def naive_variants() -> list[tuple[str, int | None, str]]:
+    """(label, BLAS threads, ROBODYN_NUMBA) of the straightforward LM's rows. It builds J with
+    NumPy (ROBODYN_NUMBA=0) as the issue defines it; a third row gives it robodyn's compiled
+    Jacobian kernel too, where numba is installed."""
+    labels = [(f"naive NumPy LM, per joint, BLAS {blas_threads()} threads", None, "0"),
+              ("naive NumPy LM, per joint, BLAS 1 thread", 1, "0")]
+    if one_layer_jacobian() is not None:
+        labels.append((f"naive LM + compiled J, per joint, BLAS {blas_threads()} thr.", None, "1"))
+    return labels
+
+
+def take_turns(problem, w0, functions, E: int, repeats: int, naive_labels) -> dict[str, list]:
+    """The methods compared closely, taking turns within each repeat, so that a change of load
+    on the machine falls on all of them alike; (seconds, result) per repeat and method."""
     run_robodyn(problem, w0, 2)  # warm-up: BLAS buffers, first-call costs
-    samples: dict[str, list] = {"rd": [], "rd1": [], "rd_np": [],
-                                **{label: [] for label, _, _ in naive_labels}}
-    for _ in range(close_repeats):
+    samples: dict[str, list] = {"rd": [], "rd1": [], "rd_np": [], **{label: [] for label, _, _ in naive_labels}}
+    for _ in range(repeats):
         samples["rd"].append(timed(lambda: run_robodyn(problem, w0, E)))
         if n_workers() > 1:
             samples["rd1"].append(with_environment(lambda: timed(lambda: run_robodyn(problem, w0, E)),
                                                    ROBODYN_WORKERS="1"))
-        if compiled:
+        if one_layer_jacobian() is not None:
             samples["rd_np"].append(with_environment(lambda: timed(lambda: run_robodyn(problem, w0, E)),
                                                      ROBODYN_NUMBA="0"))
         for label, limit, numba_flag in naive_labels:
             with threadpool_limits(limits=limit, user_api="blas"):
                 samples[label].append(with_environment(lambda: run_naive(functions, w0, E),
                                                        ROBODYN_NUMBA=numba_flag))
-    res_rd = samples["rd"][-1][1]
-    epochs_rd = int(res_rd.n_epochs.max())
-    per_epoch = [seconds / max(epochs_rd, 1) for seconds, _ in samples["rd"]]
-    per_epoch_rd = statistics.median(per_epoch)
-    t_rd = per_epoch_rd * max(epochs_rd, 1)
+    return samples
 
-    rows = [(f"robodyn LM (batched), {n_workers()} workers", per_epoch_rd, res_rd.loss,
+
+def robodyn_rows(samples) -> tuple[list, list[float]]:
+    """The rows of robodyn's runs and its time per epoch, repeat by repeat."""
+    res_rd = samples["rd"][-1][1]
+    per_epoch = [seconds / max(int(res_rd.n_epochs.max()), 1) for seconds, _ in samples["rd"]]
+    rows = [(f"robodyn LM (batched), {n_workers()} workers", statistics.median(per_epoch), res_rd.loss,
              epochs_label(res_rd))]
     for key, label in (("rd1", "robodyn LM (batched), 1 worker"),
                        ("rd_np", f"robodyn LM, {n_workers()} workers, NumPy J only")):
@@ -293,51 +210,55 @@ def compare_methods(args) -> tuple:
             rows.append((label, statistics.median(t / max(int(res_other.n_epochs.max()), 1)
                                                   for t, _ in samples[key]),
                          res_other.loss, epochs_label(res_other)))
+    return rows, per_epoch
 
-    # MINPACK: its own trust-region LM, so its losses differ; time per Jacobian evaluation.
+
+def minpack_row(functions, w0, E: int, repeats: int, N: int) -> tuple:
+    """MINPACK: its own trust-region LM, so its losses differ; time per Jacobian evaluation."""
     budgets = minpack_budgets(functions, w0, E)
-    minpack_runs = [run_minpack(functions, w0, budgets) for _ in range(repeats)]
-    per_joint = [statistics.median(run[b][0] / max(run[b][1].njev, 1) for run in minpack_runs)
-                 for b in range(B)]
-    last = minpack_runs[-1]
+    runs = [run_minpack(functions, w0, budgets) for _ in range(repeats)]
+    per_joint = [statistics.median(run[b][0] / max(run[b][1].njev, 1) for run in runs)
+                 for b in range(len(functions))]
+    last = runs[-1]
     njev = [r.njev for _, r in last]
     nfev = [r.nfev for _, r in last]
-    rows.append(("scipy least_squares lm (MINPACK), per joint", sum(per_joint),
-                 np.array([2 * r.cost / N for _, r in last]),
-                 f"njev {min(njev)}-{max(njev)}, nfev {min(nfev)}-{max(nfev)}"))
+    return ("scipy least_squares lm (MINPACK), per joint", sum(per_joint),
+            np.array([2 * r.cost / N for _, r in last]), f"njev {min(njev)}-{max(njev)}, nfev {min(nfev)}-{max(nfev)}")
 
-    naive_rows, ratios = [], []
-    for label, _, _ in naive_labels:
-        runs = samples[label]
-        results = [r for _, r in runs[-1]]
-        rows.append((label, statistics.median(naive_per_epoch(run) for run in runs),
-                     np.array([r.loss for r in results]), f"{min(r.n_epochs for r in results)}"))
-        naive_rows.append(results)
-        ratios.append((label, [naive_per_epoch(run) / rd for run, rd in zip(runs, per_epoch)]))
 
-    print(f"time per epoch = one epoch of all {B} joints (per-joint methods: sum over joints of "
-          f"time / epochs, MINPACK: time / njev); median of {close_repeats} repeats taken in turns "
-          f"(MINPACK: of {repeats})")
+def print_table(rows, per_epoch_rd: float, header_note: str) -> None:
+    print(header_note)
     header = f"{'method':46s} {'ms/epoch':>9s} {'x robodyn':>9s} {'loss mean':>10s} {'loss max':>10s}  epochs"
     print(header)
     print("-" * len(header))
     for label, seconds, loss, epochs in rows:
         print(f"{label:46s} {1e3 * seconds:9.2f} {seconds / per_epoch_rd:9.2f} "
               f"{np.mean(loss):10.4g} {np.max(loss):10.4g}  {epochs}")
-    for label, values in ratios:
+
+
+def print_ratios(samples, naive_labels, per_epoch: list[float], E: int) -> None:
+    """robodyn against each straightforward row, repeat by repeat, and how far they differ."""
+    for label, _, _ in naive_labels:
+        values = [naive_per_epoch(run) / rd for run, rd in zip(samples[label], per_epoch)]
         print(f"robodyn ({n_workers()} workers) vs {label}, repeat by repeat: "
               + " ".join(f"{v:.2f}x" for v in values) + f"; median {statistics.median(values):.2f}x")
+    epochs_rd = int(samples["rd"][-1][1].n_epochs.max())
     if samples["rd_np"]:
         values = [naive_per_epoch(run) / (t / max(epochs_rd, 1))
                   for run, (t, _) in zip(samples[naive_labels[0][0]], samples["rd_np"])]
         print(f"robodyn with NumPy J only vs {naive_labels[0][0]}, repeat by repeat: "
               + " ".join(f"{v:.2f}x" for v in values) + f"; median {statistics.median(values):.2f}x")
-    naive = naive_rows[0]
-    w_diff = max(np.max(np.abs(res_rd.w[b] - naive[b].w)) / np.max(np.abs(naive[b].w))
-                 for b in range(B))
+    res_rd, naive = samples["rd"][-1][1], [r for _, r in samples[naive_labels[0][0]][-1]]
+    B = len(naive)
+    w_diff = max(np.max(np.abs(res_rd.w[b] - naive[b].w)) / np.max(np.abs(naive[b].w)) for b in range(B))
     l_diff = max(abs(res_rd.loss[b] - naive[b].loss) / naive[b].loss for b in range(B))
     print(f"robodyn vs naive after {E} epochs: weights differ by {w_diff:.1e} relative "
           f"(max-norm), losses by {l_diff:.1e} relative")
+
+
+def where_time_goes(problem, w0, E: int, t_rd: float, epochs_rd: int) -> int:
+    """robodyn at the paper's epochs, and one instrumented run in one process; returns the
+    normal equations' calls."""
     instrumented = TimedProblem(problem)
     started = time.perf_counter()
     with single_threaded_blas():  # in this process, so that the timers see every call
@@ -354,162 +275,40 @@ def compare_methods(args) -> tuple:
           f"{instrumented.n_loss} x loss (damping trials) = {1e3 * instrumented.t_loss:.0f} ms, the rest "
           f"(Cholesky solves, LM bookkeeping) = {1e3 * t_rest:.0f} ms")
     print()
-    return network, problem, w0, dict(per_epoch=per_epoch_rd, n_ne=instrumented.n_normal_equations,
-                                      inputs=(x, z, u))
+    return instrumented.n_normal_equations
 
 
-# ----------------------------------------------------------------------------- rates
-
-
-def matmul_rates(repeats: int) -> dict[str, float]:
-    print("== Dense matmul rate, 1000x1000 float64, 2*n^3 flops")
-    rng = np.random.default_rng(0)
-    A, Bm = rng.standard_normal((1000, 1000)), rng.standard_normal((1000, 1000))
-    flops = 2 * 1000**3
-    rates = {}
-    for label, limit in (("1 thread", 1), (f"all threads ({blas_threads()})", None)):
-        with threadpool_limits(limits=limit, user_api="blas"):
-            A @ Bm  # warm-up
-            t_np, _ = median_time(lambda: A @ Bm, repeats)
-            blas.dgemm(1.0, A, Bm)
-            t_sp, _ = median_time(lambda: blas.dgemm(1.0, A, Bm), repeats)
-        rates[label] = flops / t_np
-        print(f"{label:18s} numpy A @ B {flops / t_np / 1e9:7.1f} GFLOP/s   "
-              f"scipy dgemm {flops / t_sp / 1e9:7.1f} GFLOP/s")
-    print()
-    return rates
-
-
-def damped_step_time(problem, w0, repeats: int):
-    """Time of one damping trial's solves, if robodyn.lm still has ``_damped_steps``."""
-    try:
-        from robodyn.lm import _damped_steps
-
-        JtJ, Jte, _ = problem.normal_equations(w0)
-        mu = np.full(problem.n_problems, 1e-3)
-        _damped_steps(JtJ, Jte, mu)
-        return median_time(lambda: _damped_steps(JtJ, Jte, mu), repeats)[0]
-    except Exception:  # a private helper: its name or signature may change
-        return None
-
-
-def jtj_rate(network, problem, inputs, w0, rates, repeats: int) -> None:
+def compare_methods(args) -> tuple:
+    E = args.epochs
+    repeats = 1 if args.quick else 3  # MINPACK (slow; its ratio is large)
+    close_repeats = 1 if args.quick else 5  # robodyn and the straightforward LM, in turns
+    network, problem, w0, functions, (x, z, u, target) = paper_problem()
     B, P, N = network.n_out, network.n_params, problem.n_samples
-    K = P + 1  # robodyn forms [J e]ᵀ[J e]: JᵀJ, Jᵀe and eᵀe in one product
-    flops = B * N * K * (K + 1)  # what a symmetric rank-k update computes: one triangle
-    flops_general = 2 * B * N * K * K  # the count of a general product of the same shape
-    print(f"== Rate of robodyn's JtJ (B={B}, N={N}, P={P}): [J e] (P+1 rows) by its transpose; "
-          f"NumPy hands A @ A.T to BLAS syrk, which computes one triangle, N*(P+1)*(P+2) flops "
-          f"per joint (a general product would do 2*N*(P+1)^2)")
-    with single_threaded_blas():
-        problem.normal_equations(w0)
-        t_ne, _ = median_time(lambda: problem.normal_equations(w0), repeats)
-        t_loss, _ = median_time(lambda: problem.loss(w0), repeats)
-        t_fj, (_, jac) = median_time(
-            lambda: network.forward_and_jacobian(w0, *inputs, spare_rows=1),
-            repeats)
-        jac_t = np.ascontiguousarray(jac.transpose(0, 2, 1))  # (B, P + 1, N), as robodyn holds it
-        out = np.empty((B, K, K))
-
-        def jtj_only(rows=slice(None)) -> None:
-            # What NetworkProblem.normal_equations does for JtJ at the time of writing:
-            # one stacked product of (b, P + 1, N) by its transpose, in this process.
-            a = jac_t[rows]
-            np.matmul(a, a.transpose(0, 2, 1), out=out[rows])
-
-        jtj_only()
-        t_jtj, _ = median_time(jtj_only, repeats)
-        t_solve = damped_step_time(problem, w0, repeats)
-
-        # As fit runs it: every process forms the JtJ of its own share of the joints at once.
-        shares = split_rows(B, n_workers())
-        loops = 50
-
-        def share_loop(rows) -> None:
-            for _ in range(loops):
-                jtj_only(rows)
-
-        parallel_map(share_loop, shares, n_jobs=n_workers())  # warm-up
-        t_all, _ = median_time(lambda: parallel_map(share_loop, shares, n_jobs=n_workers()), 3)
-    t_rest = max(t_ne - t_fj, 1e-12)
-    one, every = rates["1 thread"], max(rates.values())
-    rate_one, rate_all = flops / t_jtj, loops * flops / t_all
-    print(f"normal_equations (forward+Jacobian, JtJ, Jte, loss) {1e3 * t_ne:8.2f} ms")
-    print(f"  forward_and_jacobian alone                        {1e3 * t_fj:8.2f} ms")
-    print(f"  JtJ alone (one process, replica)                  {1e3 * t_jtj:8.2f} ms = "
-          f"{rate_one / 1e9:6.1f} GFLOP/s ({flops_general / t_jtj / 1e9:.1f} in general-product flops)")
-    print(f"  normal_equations - forward_and_jacobian          {1e3 * t_rest:8.2f} ms "
-          f"(JtJ + Jte + loss + overhead)")
-    print(f"  JtJ on {len(shares)} processes at once, each its share of the joints: "
-          f"{1e3 * t_all / loops:.2f} ms per JtJ of all joints = {rate_all / 1e9:.1f} GFLOP/s")
-    print(f"loss alone (one damping trial)                      {1e3 * t_loss:8.2f} ms")
-    if t_solve is not None:
-        print(f"damped step (robodyn.lm._damped_steps, {B} Cholesky)  {1e3 * t_solve:8.2f} ms")
-    print(f"JtJ at {100 * rate_one / one:.0f}% of the 1-thread matmul rate ({one / 1e9:.1f} GFLOP/s) "
-          f"in one process, and at {100 * rate_all / every:.0f}% of the all-threads rate "
-          f"({every / 1e9:.1f} GFLOP/s) on {len(shares)} processes (flops as computed)")
-    print(f"so of a normal_equations call, {100 * t_fj / t_ne:.0f}% is forward_and_jacobian and "
-          f"{100 * t_jtj / t_ne:.0f}% the JtJ kernel (timed separately; noisy machines may not add up)")
-    print()
-
-
-# ----------------------------------------------------------------------------- scaling
-
-
-def synthetic_problem(network, N: int, chunk: int, rng):
-    n = network.n_out
-    x = rng.uniform(-1, 1, (N, n))
-    z = np.hstack([x, rng.uniform(-1, 1, (N, n))])
-    u = rng.uniform(-1, 1, (N, n))
-    target = rng.uniform(-1, 1, (n, N))
-    return NetworkProblem(network, x, z, u, target, chunk), x.nbytes + z.nbytes + u.nbytes + target.nbytes
-
-
-def scaling(network, args) -> None:
-    chunk = rd.NIIM().chunk_size
-    sizes = [10**3, 10**4, 10**5] + ([] if args.quick else [10**6])
-    print(f"== Scaling with the number of samples N (synthetic inputs, 6 joints, P={network.n_params}, "
-          f"chunk_size={chunk})")
-    print("epoch = LM time between the first and last epoch callbacks / epochs "
-          "(excludes the normal equations at w0); NE+loss = one normal_equations + one loss;")
-    print("peak = tracemalloc peak above the inputs during one normal_equations + one loss")
-    header = (f"{'N':>9s} {'epochs':>6s} {'ms/epoch':>10s} {'us/sample':>10s} "
-              f"{'NE+loss ms':>11s} {'us/sample':>10s} {'peak MB':>8s} {'inputs MB':>9s}")
-    print(header)
-    print("-" * len(header))
-    rng = np.random.default_rng(0)
-    w0 = network.initial_weights(np.random.default_rng(0))
-    for N in sizes:
-        problem, input_bytes = synthetic_problem(network, N, chunk, rng)
-        epochs = 2 if N <= 10**5 else 1
-        repeats = 1 if N >= 10**5 or args.quick else 3
-
-        def lm_epoch_time() -> float:
-            stamps = []
-            with single_threaded_blas():
-                result = levenberg_marquardt(problem, w0, LMSettings(epochs=epochs, min_grad=0),
-                                             callback=lambda *a: stamps.append(time.perf_counter()))
-            return (stamps[-1] - stamps[0]) / max(int(result.n_epochs.max()), 1)
-
-        epoch_times = [lm_epoch_time() for _ in range(repeats)]
-        t_epoch = statistics.median(epoch_times)
-
-        def ne_and_loss() -> None:
-            with single_threaded_blas():
-                problem.normal_equations(w0)
-                problem.loss(w0)
-
-        t_ne, _ = median_time(ne_and_loss, repeats)
-        tracemalloc.start()
-        base, _ = tracemalloc.get_traced_memory()
-        ne_and_loss()
-        _, peak = tracemalloc.get_traced_memory()
-        tracemalloc.stop()
-        print(f"{N:9d} {epochs:6d} {1e3 * t_epoch:10.1f} {1e6 * t_epoch / N:10.3f} "
-              f"{1e3 * t_ne:11.1f} {1e6 * t_ne / N:10.3f} {(peak - base) / 2**20:8.1f} "
-              f"{input_bytes / 2**20:9.1f}")
-        del problem
-    print()
+    print(f"== LM on the paper's NIIM: B={B} joints, P={P} weights/joint, N={N} patterns, "
+          f"{E} epochs, Nguyen-Widrow seed 0, chunk_size={problem.chunk_size}")
+    fd_error = check_jacobian(network, x, z, u, target, w0)
+    print(f"analytic Jacobian vs central differences (all joints, all {P} weights): "
+          f"max |J - J_fd| / max |J| = {fd_error:.1e}")
+    if fd_error > 1e-6:
+        raise SystemExit("the analytic Jacobian disagrees with finite differences: not timing it")
+    naive_labels = naive_variants()
+    samples = take_turns(problem, w0, functions, E, close_repeats, naive_labels)
+    rows, per_epoch = robodyn_rows(samples)
+    rows.append(minpack_row(functions, w0, E, repeats, N))
+    for label, _, _ in naive_labels:
+        runs = samples[label]
+        results = [r for _, r in runs[-1]]
+        rows.append((label, statistics.median(naive_per_epoch(run) for run in runs),
+                     np.array([r.loss for r in results]), f"{min(r.n_epochs for r in results)}"))
+    per_epoch_rd = statistics.median(per_epoch)
+    print_table(rows, per_epoch_rd,
+                f"time per epoch = one epoch of all {B} joints (per-joint methods: sum over joints of "
+                f"time / epochs, MINPACK: time / njev); median of {close_repeats} repeats taken in turns "
+                f"(MINPACK: of {repeats})")
+    print_ratios(samples, naive_labels, per_epoch, E)
+    epochs_rd = int(samples["rd"][-1][1].n_epochs.max())
+    n_ne = where_time_goes(problem, w0, E, per_epoch_rd * max(epochs_rd, 1), epochs_rd)
+    return network, problem, w0, dict(per_epoch=per_epoch_rd, n_ne=n_ne, inputs=(x, z, u))
 
 
 # ----------------------------------------------------------------------------- main
