@@ -12,18 +12,10 @@ ROOT = Path(__file__).resolve().parents[1] / "src" / "robodyn"
 MAX_LINES = 400
 #: the longest function allowed, lines from its ``def`` to its last line (docstring included)
 MAX_FUNCTION_LINES = 80
-#: Modules and functions over the limits that another change owns (the solver, the paper's
-#: networks, the rigid-body model, the signal pipeline, the reproduction), at their size
-#: today: they may shrink (then leave this list), never grow.
-OVERSIZE_MODULES = {
-    "robodyn.models.paper_networks": 455,
-    "robodyn.signals.filtering": 428,
-}
-OVERSIZE_FUNCTIONS = {
-    "robodyn.lm.solver:levenberg_marquardt": 131,
-    "robodyn.reproduction.beyond:run_beyond": 82,
-    "robodyn.reproduction.reproduce:_run": 134,
-}
+#: Modules and functions allowed over the limits, at their size when they were let in: they
+#: may shrink (then leave this list), never grow. None today.
+OVERSIZE_MODULES: dict[str, int] = {}
+OVERSIZE_FUNCTIONS: dict[str, int] = {}
 
 
 def _modules() -> dict[str, Path]:
@@ -158,15 +150,8 @@ def test_the_signal_pipeline_is_below_every_model_and_protocol():
     assert not {name: targets for name, targets in up.items() if targets}
 
 
-#: Function-level imports without a ``# deferred:`` comment, in the modules another change
-#: owns (the benchmarks' and the solver's work); the count may fall, never rise.
-UNSAID_DEFERRALS = {
-    "robodyn.models._kernels": 1,
-    "robodyn.models.paper_networks": 3,
-    "robodyn.reproduction.beyond": 9,
-    "robodyn.reproduction.report_beyond_figures": 1,
-    "robodyn.reproduction.report_plots": 2,
-}
+#: Function-level imports allowed without a ``# deferred:`` comment, per module; none today.
+UNSAID_DEFERRALS: dict[str, int] = {}
 
 
 def _function_level_imports(path: Path) -> list[tuple[int, str]]:
