@@ -196,17 +196,21 @@ def test_predict_torque_keeps_each_episodes_own_clock_and_edges(tmp_path, capsys
     np.testing.assert_allclose(table[1:199, 1:], tau[1:199], rtol=0.05, atol=0.05 * np.abs(tau).max())
 
 
-def _jittery_planar_log(path: Path, seconds: float = 3.0, seed: int = 0) -> None:
-    """A planar2 log at about 1 kHz with jittery stamps (±0.2 ms), its torque exact."""
-    robot = rd.robots.planar2()
-    rng = np.random.default_rng(seed)
-    t = np.arange(int(seconds * 1000)) * 1e-3 + rng.uniform(-2e-4, 2e-4, int(seconds * 1000))
-    t[0] = 0.0
+def _planar_motion(t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """q (N, 2) rad of two sines at 0.7 and 1.1 Hz at the times ``t``, and planar2's exact torque (N, 2)."""
     w = 2 * np.pi * np.array([0.7, 1.1])
     q = np.column_stack([0.8 * np.sin(w[0] * t), 0.6 * np.cos(w[1] * t)])
     qd = np.column_stack([0.8 * w[0] * np.cos(w[0] * t), -0.6 * w[1] * np.sin(w[1] * t)])
     qdd = np.column_stack([-0.8 * w[0] ** 2 * np.sin(w[0] * t), -0.6 * w[1] ** 2 * np.cos(w[1] * t)])
-    tau = robot.inverse_dynamics(q, qd, qdd)
+    return q, rd.robots.planar2().inverse_dynamics(q, qd, qdd)
+
+
+def _jittery_planar_log(path: Path, seconds: float = 3.0, seed: int = 0) -> None:
+    """A planar2 log at about 1 kHz with jittery stamps (±0.2 ms), its torque exact."""
+    rng = np.random.default_rng(seed)
+    t = np.arange(int(seconds * 1000)) * 1e-3 + rng.uniform(-2e-4, 2e-4, int(seconds * 1000))
+    t[0] = 0.0
+    q, tau = _planar_motion(t)
     rows = np.column_stack([t, q, tau])
     np.savetxt(path, rows, delimiter=",", header="time,p1,p2,e1,e2", comments="", fmt="%.10g")
 
@@ -270,13 +274,8 @@ def test_a_measured_log_gets_the_real_log_recipe_and_a_dataset_keeps_the_plain_d
 
 def test_a_log_whose_effort_lags_the_motion_gets_its_delay_found_printed_and_in_predict_torque(tmp_path, capsys):
     # planar2 at 1 kHz, its torque exact, joint 2's effort recorded 20 ms late (a sensor's filter)
-    robot, lag = rd.robots.planar2(), 20
-    t = np.arange(4000) * 1e-3
-    w = 2 * np.pi * np.array([0.7, 1.1])
-    q = np.column_stack([0.8 * np.sin(w[0] * t), 0.6 * np.cos(w[1] * t)])
-    qd = np.column_stack([0.8 * w[0] * np.cos(w[0] * t), -0.6 * w[1] * np.sin(w[1] * t)])
-    qdd = np.column_stack([-0.8 * w[0] ** 2 * np.sin(w[0] * t), -0.6 * w[1] ** 2 * np.cos(w[1] * t)])
-    tau = robot.inverse_dynamics(q, qd, qdd)
+    lag, t = 20, np.arange(4000) * 1e-3
+    q, tau = _planar_motion(t)
     tau[lag:, 1], tau[:lag, 1] = tau[:-lag, 1].copy(), tau[0, 1]
     np.savetxt(tmp_path / "log.csv", np.column_stack([t, q, tau]), delimiter=",", header="time,p1,p2,e1,e2",
                comments="", fmt="%.12g")

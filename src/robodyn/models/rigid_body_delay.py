@@ -39,7 +39,7 @@ import numpy as np
 
 from ..errors import SettingsError
 
-__all__ = ["DELAY_CHOICES", "MAX_CANDIDATES", "MAX_DELAY", "MIN_GAIN", "advanced", "candidate_lags",
+__all__ = ["DELAY_CHOICES", "MAX_CANDIDATES", "MAX_DELAY", "MIN_GAIN", "advanced", "advanced_dataset", "candidate_lags",
            "check_effort_delay", "choose_lags", "delayed", "lag_rss", "lagged_efforts", "select_lags"]
 
 #: ``effort_delay`` as a name: no delay, or identified (a tuple of s per joint is the third form).
@@ -138,26 +138,27 @@ def choose_lags(R: np.ndarray, r: int, solve: Any, fitted: np.ndarray) -> np.nda
     return choice
 
 
-def delayed(tau: np.ndarray, lags: np.ndarray) -> np.ndarray:
-    """``tau`` (N, n) delayed by ``lags`` (n,) samples per joint: out(k) = tau(k − L), the first L rows tau(0)."""
+def _shifted(tau: np.ndarray, lags: np.ndarray, later: bool) -> np.ndarray:
+    """``tau`` (N, n) shifted by ``lags`` (n,) samples per joint, later or earlier, its ends held."""
     if not np.any(lags):
         return tau
     out = np.array(tau, dtype=float, copy=True)
     for j, L in enumerate(lags):
-        if L > 0:
+        if L > 0 and later:
             out[L:, j], out[:L, j] = tau[:-L, j], tau[0, j]
+        elif L > 0:
+            out[:-L, j], out[-L:, j] = tau[L:, j], tau[-1, j]
     return out
+
+
+def delayed(tau: np.ndarray, lags: np.ndarray) -> np.ndarray:
+    """``tau`` (N, n) delayed by ``lags`` (n,) samples per joint: out(k) = tau(k − L), the first L rows tau(0)."""
+    return _shifted(tau, lags, later=True)
 
 
 def advanced(tau: np.ndarray, lags: np.ndarray) -> np.ndarray:
     """``tau`` (N, n) advanced by ``lags`` (n,) samples per joint: out(k) = tau(k + L), the last L rows tau(N−1)."""
-    if not np.any(lags):
-        return tau
-    out = np.array(tau, dtype=float, copy=True)
-    for j, L in enumerate(lags):
-        if L > 0:
-            out[:-L, j], out[-L:, j] = tau[L:, j], tau[-1, j]
-    return out
+    return _shifted(tau, lags, later=False)
 
 
 def advanced_dataset(dataset: Any, lags: np.ndarray) -> Any:
