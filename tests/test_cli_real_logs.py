@@ -383,3 +383,24 @@ def test_the_acceleration_from_the_measured_velocity_is_an_option_of_the_rigid_b
                        "--acceleration", "velocity", "--out", folder / "n.npz")
     assert code == 2 and "--acceleration" in err and err.count("\n") == 1, err
     assert not (folder / "n.npz").exists()
+
+
+def test_asymmetric_coulomb_friction_is_an_option_of_the_command_line(tmp_path, capsys):
+    _jittery_planar_log(tmp_path / "log.csv")
+    base = ["train", "--robot", "planar2", "--data", tmp_path / "log.csv", "--columns", LOG_COLUMNS]
+    code, _, err = run(capsys, *base, "--model", "rigid-body", "--asymmetric-coulomb", "--no-offset",
+                       "--out", tmp_path / "a.npz")
+    assert code == 0, err
+    model = rd.load_model(tmp_path / "a.npz")
+    assert model.coulomb_offset is True and any(name.endswith(".coulomb_offset") for name in model.base_names_)
+    # with the recipe's offset the two are one base parameter: fc+ != fc- is offset + coulomb while moving
+    code, _, err = run(capsys, *base, "--model", "rigid-body", "--asymmetric-coulomb", "--out", tmp_path / "o.npz")
+    assert code == 0, err
+    assert any(".coulomb_offset + 1 " in name for name in rd.load_model(tmp_path / "o.npz").base_names_)
+    code, _, err = run(capsys, *base, "--model", "rigid-body", "--asymmetric-coulomb", "--no-friction",
+                       "--out", tmp_path / "b.npz")
+    assert code == 2 and "--asymmetric-coulomb shapes the Coulomb friction column" in err
+    code, _, err = run(capsys, "train", "--model", "niim", "--data", tmp_path / "log.csv", "--columns", LOG_COLUMNS,
+                       "--asymmetric-coulomb", "--out", tmp_path / "c.npz")
+    assert code == 2 and "--asymmetric-coulomb applies to rigid-body, hybrid" in err
+    assert not (tmp_path / "b.npz").exists() and not (tmp_path / "c.npz").exists()

@@ -103,6 +103,11 @@ def _add_rigid_body_options(train: argparse.ArgumentParser) -> None:
                             "tanh(qd/0.01 rad/s) (none for a joint at rest; default "
                             f"{defaults.LOG_RECIPE['coulomb_column']} for a measured log, "
                             f"{defaults.RIGID_BODY_COULOMB_COLUMN} for robodyn's own datasets)")
+    train.add_argument("--asymmetric-coulomb", dest="coulomb_offset", action="store_const", const=True, default=None,
+                       help="rigid-body, hybrid: Coulomb friction that differs with the direction (fc+ for qd > 0, "
+                            "fc- below): a column |c(qd)| beside the Coulomb column c(qd), per joint; with --offset "
+                            "(the default for a measured log) the offset already gives fc+ != fc- and the two "
+                            "columns are one base parameter")
     train.add_argument("--acceleration", choices=["position", "velocity", "auto"], default=None,
                        help="rigid-body, hybrid: the acceleration gamma(k) from the (filtered) positions, the "
                             "discrete model's own (the default for robodyn's own datasets), from the measured "
@@ -132,7 +137,7 @@ _KIND_OPTIONS = {
     "coulomb": ("rigid-body", "hybrid"), "residual_inputs": ("hybrid",),
     "consistent": ("rigid-body",), "prior_weight": ("rigid-body",), "offset": ("rigid-body",),
     "effort_scale": ("rigid-body",), "effort_gain": ("rigid-body",), "effort_delay": ("rigid-body",),
-    "velocity": ("rigid-body",),
+    "velocity": ("rigid-body",), "coulomb_offset": ("rigid-body", "hybrid"),
 }
 
 
@@ -143,7 +148,7 @@ def _make_model(args):
 
     for option, kinds in _KIND_OPTIONS.items():
         if getattr(args, option) is not None and args.model not in kinds:
-            flag = "--" + option.replace("_", "-")
+            flag = "--asymmetric-coulomb" if option == "coulomb_offset" else "--" + option.replace("_", "-")
             raise SettingsError(f"{flag} applies to {', '.join(kinds)}, not to {args.model}; fix: drop {flag}")
     cls = model_class("rigid-body" if args.model == "hybrid" else args.model)
     extra = {}
@@ -164,14 +169,16 @@ def _make_model(args):
         if not args.robot:
             raise SettingsError(f"a {args.model} model needs the robot's kinematics; fix: pass --robot "
                                 "(puma560, planar2 or the path of a URDF file)")
-        if args.no_friction and args.coulomb_column is not None:
-            raise SettingsError("--coulomb-column shapes the Coulomb friction column, and --no-friction removes it; "
-                                "fix: drop one of them")
+        for flag, value in (("--coulomb-column", args.coulomb_column), ("--asymmetric-coulomb", args.coulomb_offset)):
+            if args.no_friction and value is not None:
+                raise SettingsError(f"{flag} shapes the Coulomb friction column, and --no-friction removes it; "
+                                    "fix: drop one of them")
         # an option not given is left out: the kind's own default applies (robodyn.defaults); validation
         # data are scored (train prints the torque error on them), a least-squares fit has no early stopping
         given = {name: getattr(args, name) for name in ("weighting", "discretisation", "coulomb_column",
                                                         "consistent", "prior_weight", "offset", "effort_scale",
-                                                        "effort_gain", "acceleration", "effort_delay", "velocity")
+                                                        "effort_gain", "acceleration", "effort_delay", "velocity",
+                                                        "coulomb_offset")
                  if getattr(args, name) is not None}
 
         given, extra = apply_log_recipe(args, given, extra)  # a measured log: the real-log recipe
