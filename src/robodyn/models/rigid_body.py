@@ -273,6 +273,7 @@ class RigidBody(RigidBodyDynamics, FilterParam, IdentifiedModel):
             episode's, or exciting nothing.
         """
         from ..identification.regressor import pinocchio_model  # deferred: scipy.optimize (through robodyn.identification.regressor)
+
         episodes = as_episodes(dataset)
         self._validate_params()
         robot = self._make_robot(SettingsError, "<settings>")
@@ -294,8 +295,7 @@ class RigidBody(RigidBodyDynamics, FilterParam, IdentifiedModel):
         lags, choice = candidate_lags(self.effort_delay, Tp, n)  # more than one: a τ column per candidate lag
         items, held = chunk_items(self, episodes, Tp, hold, lags)
         fitted, given = np.isin(np.arange(n), effort_joints(episodes, n)), given_scale(self.effort_scale, n)
-        Rj, counts, parts, choice, ls = factor_and_solve(self, model, items, held, Tp, cols, fitted, given, lags,
-                                                         choice)
+        Rj, counts, parts, choice, ls = factor_and_solve(self, model, items, held, Tp, cols, fitted, given, lags, choice)
         pi, cov, rank, null, rss, s = ls["pi"], ls["cov"], ls["rank"], ls["null"], ls["rss"], ls["singular"]
         if rank < r and not use_consistent:  # (with the consistent solve the prior sets them)
             warnings.warn(f"the data excite only {rank} of the {r} base parameters of {robot.name}; the others "
