@@ -5,7 +5,7 @@ Units: lags in samples of the model's grid (Tp), delays in s; τ in the log's ef
 On a real log the effort is often not simultaneous with the positions beside it: a torque
 sensor's filter, a drive's current loop or a bus between them delay it. On the Panda log of
 ``docs/real_robots.md`` the rigid-body model's torque of joint 7 leads the recorded effort by
-about 32 ms; shifting it by that halves the joint's held-out error. The model of the log is
+about 32 ms (a fit with the delay: held-out error 20.9 → 15.1 %). The model of the log is
 
     effort_j(k) = g_j · τ_j(k − L_j),   L_j ≥ 0 whole samples,
 
