@@ -12,7 +12,8 @@ The steps :meth:`robodyn.models.rigid_body.RigidBody.fit` takes, in order:
 3. :func:`delay_factors`: the lags chosen (or given), and the usual ``[Y_b,j τ_j]`` factors.
 4. :func:`weighted_solve`: OLS, or two-step WLS, from the merged factors.
 
-Before them, with ``acceleration="auto"``, :func:`choose_acceleration` decides where γ(k)
+Before them, with ``velocity="auto"``, :func:`choose_velocity` decides whether a measured
+velocity is used, and with ``acceleration="auto"``, :func:`choose_acceleration` where γ(k)
 comes from.
 """
 
@@ -25,17 +26,17 @@ from typing import Any
 import numpy as np
 
 from ..errors import DataError, RobodynError, check_choice
-from ..signals.filtering import ACCELERATIONS
-from ..signals.velocity import velocity_agrees, velocity_disagreement
 from ..parallel import parallel_map, single_threaded_blas
 from ..progress import progress_bar
+from ..signals.filtering import ACCELERATIONS
+from ..signals.velocity import velocity_agrees, velocity_disagreement
 from .base import TP_RTOL
 from .qr_solve import joint_rss, merge_factors, solve_factors
 from .rigid_body_delay import choose_lags, lagged_efforts, select_lags
 
 __all__ = ["ACCELERATION_CHOICES", "MIN_TAIL", "VALIDATION_FRACTION", "VELOCITY_CHOICES", "check_acceleration_choice",
-           "check_episodes", "check_velocity_choice", "choose_acceleration", "choose_velocity", "without_velocity", "chunk_factor", "chunk_items", "delay_factors", "factor_and_solve",
-           "weighted_solve"]
+           "check_episodes", "check_velocity_choice", "choose_acceleration", "choose_velocity", "chunk_factor",
+           "chunk_items", "delay_factors", "factor_and_solve", "weighted_solve", "without_velocity"]
 
 #: The part of each episode, at its end, that chooses the consistent solve's prior weight
 #: (and, with ``acceleration="auto"``, the source of γ).
@@ -108,7 +109,9 @@ def choose_acceleration(model: Any, episodes: list[Any]) -> tuple[str, dict[str,
     fitted = np.asarray(episodes[0].effort_joints, dtype=int)
     scores: dict[str, float] = {}
     for source in ACCELERATIONS:
-        trial = type(model)(**{**model.get_params(deep=False), "acceleration": source, "progress": False})
+        # the velocity is decided (the episodes carry it or not): the trials use what they are given
+        trial = type(model)(**{**model.get_params(deep=False), "acceleration": source, "velocity": "measured",
+                               "progress": False})
         try:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
