@@ -20,6 +20,7 @@ where the median disagreement over the moving joints is at most :data:`MAX_DISAG
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 import numpy as np
@@ -27,12 +28,13 @@ import numpy as np
 from ..data import Dataset
 from .filtering import FilterSettings, default_cutoff, smooth
 
-__all__ = ["MAX_DISAGREEMENT", "MAX_LAG", "MIN_SPEED", "velocity_agrees", "velocity_disagreement"]
+__all__ = ["MAX_DISAGREEMENT", "MAX_LAG", "MAX_LAGS", "MIN_SPEED", "velocity_agrees", "velocity_disagreement"]
 
 #: A measured velocity is the positions' derivative where it differs from it by at most this share.
 MAX_DISAGREEMENT = 0.05
-#: The longest lag searched, s.
+#: The longest lag searched, s, in at most MAX_LAGS + 1 steps (1 ms apart at 1 kHz, 2 ms at 2 kHz…).
 MAX_LAG = 0.3
+MAX_LAGS = 300
 #: A joint whose positions' derivative has a smaller RMS (rad/s) does not move: not compared.
 MIN_SPEED = 1e-3
 
@@ -52,12 +54,15 @@ def velocity_disagreement(episodes: Sequence[Dataset],
     """
     with_velocity = [e for e in episodes if e.qd is not None]
     n, Tp = episodes[0].n, episodes[0].Tp
+    if not with_velocity:
+        return np.full(n, np.nan), np.zeros(n)
     if settings is None or settings.kind == "none":
         settings = FilterSettings("butterworth", cutoff_hz=default_cutoff(Tp))
     edge = max(1, int(round(1.0 / (settings.resolve(Tp, with_velocity[0].N).cutoff_hz or default_cutoff(Tp)) / Tp)))
     longest = int(round(MAX_LAG / Tp))
+    lags = np.arange(0, longest + 1, max(1, math.ceil(longest / MAX_LAGS)))
     diff2, ref2 = np.zeros(n), np.zeros(n)
-    lag_sse = np.zeros((longest + 1, n))
+    lag_sse = np.zeros((len(lags), n))
     for e in with_velocity:
         if e.N <= 2 * edge + longest + 2:
             continue
@@ -66,13 +71,13 @@ def velocity_disagreement(episodes: Sequence[Dataset],
         inside = slice(edge, e.N - edge - longest)
         diff2 += np.sum((v[inside] - dq[inside]) ** 2, axis=0)
         ref2 += np.sum(dq[inside] ** 2, axis=0)
-        for L in range(longest + 1):
-            lag_sse[L] += np.sum((v[edge + L:e.N - edge - longest + L] - dq[inside]) ** 2, axis=0)
+        for i, L in enumerate(lags):
+            lag_sse[i] += np.sum((v[edge + L:e.N - edge - longest + L] - dq[inside]) ** 2, axis=0)
     count = max(1, sum(max(0, e.N - 2 * edge - longest) for e in with_velocity))
     moving = np.sqrt(ref2 / count) >= MIN_SPEED
     with np.errstate(invalid="ignore", divide="ignore"):
         share = np.where(moving, np.sqrt(diff2 / np.where(ref2 > 0, ref2, 1.0)), np.nan)
-    return share, np.argmin(lag_sse, axis=0) * Tp
+    return share, lags[np.argmin(lag_sse, axis=0)] * Tp
 
 
 def velocity_agrees(share: np.ndarray) -> bool:
