@@ -90,6 +90,10 @@ def test_a_delayed_effort_is_found_and_fitted_as_exactly_as_the_undelayed_one(ar
     ignored = RigidBody(robot=arm, **PLAIN).fit(log)
     miss = np.linalg.norm(ignored.predict_torque(log) - tau, axis=0) / np.linalg.norm(tau, axis=0)
     assert miss[1] > 1e-3
+    # chunks of 137 rows (the lag columns formed in each, on the τ that runs on past its end): the same
+    chunked = RigidBody(robot=arm, effort_delay="auto", chunk_size=137, **PLAIN).fit(log)
+    np.testing.assert_array_equal(chunked.effort_delay_, found.effort_delay_)
+    np.testing.assert_allclose(chunked.base_parameters_, found.base_parameters_, rtol=1e-9, atol=1e-12 * scale)
     # given, the same delays give the same model; the one-step prediction reads the efforts advanced
     given = RigidBody(robot=arm, effort_delay=(0.0, LAG * data.Tp), **PLAIN).fit(log)
     np.testing.assert_allclose(given.base_parameters_, found.base_parameters_, atol=1e-10 * scale)

@@ -146,8 +146,9 @@ def chunk_items(model: Any, episodes: list[Any], Tp: float, hold: bool,
 
     A chunk is ``(q, τ)`` of samples k−1 … k+1 (no filter, no measured q̇: its signals are
     formed in it), or the slice of the episode's signals ``(q, q̇, γ, τ_in, coulomb, offset)``;
-    with more than one lag, τ_in is (c, n, nL) and a seventh entry marks the rows whose every
-    lag lies inside the episode.
+    with more than one lag, τ_in runs on by the longest lag (the chunk's lag columns are formed
+    in it, :func:`chunk_factor`: memory stays a chunk's) and a seventh entry marks the rows
+    whose every lag lies inside the episode.
     """
     step, search = int(model.chunk_size), len(lags) > 1
     items: list[tuple[np.ndarray, ...]] = []
@@ -156,14 +157,16 @@ def chunk_items(model: Any, episodes: list[Any], Tp: float, hold: bool,
         rows = episode.N - 2
         cut = rows - int(round(VALIDATION_FRACTION * rows)) if hold else rows
         signals = None if model._raw() and episode.qd is None and not search else model._episode(episode, Tp)
-        if search:  # τ_in(k + L) per lag, and the rows inside the episode for every lag
-            tau_lags, inside = lagged_efforts(signals[3], lags)
-            signals = signals[:3] + (tau_lags,) + signals[4:6] + (inside,)
+        longest = int(lags[-1])
         for lo, hi in ((0, cut), (cut, rows)):
             for a in range(lo, hi, step):
                 b = min(a + step, hi)
                 if signals is None:  # the samples k−1 … k+1 of each chunk; the signals are formed in it
                     items.append((episode.q[a:b + 2], episode.tau[a:b + 2]))
+                elif search:  # τ_in on to k + L_max, and the rows whose every lag is inside the episode
+                    items.append(tuple(None if x is None else x[a:b] for x in signals[:3]) + (signals[3][a:b + longest],)
+                                 + tuple(None if x is None else x[a:b] for x in signals[4:6])
+                                 + (np.arange(a, b) + longest < rows,))
                 else:
                     items.append(tuple(None if x is None else x[a:b] for x in signals))
                 held.append(lo > 0)
@@ -171,7 +174,7 @@ def chunk_items(model: Any, episodes: list[Any], Tp: float, hold: bool,
 
 
 def chunk_factor(model: Any, pin_model: Any, item: tuple[np.ndarray, ...], Tp: float, cols: list[int],
-                 fitted: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+                 fitted: np.ndarray, lags: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Per joint the R factor of one chunk's ``[Y_b,j  τ_j …]`` (n, r+w, r+w), w τ columns (one,
     or one per lag), and the rows each joint kept (n,): not below ``min_speed``, a fitted
     joint, every lag inside the episode."""
@@ -179,7 +182,8 @@ def chunk_factor(model: Any, pin_model: Any, item: tuple[np.ndarray, ...], Tp: f
     qk, qd, gamma, tau_in, coulomb, offset = (model._chunk(*item, Tp) if len(item) == 2 else item)[:6]
     Y = model._regress(pin_model, pin_model.createData(), np.ascontiguousarray(qk), qd, gamma, coulomb, offset)
     used = (np.abs(qd) >= model.min_speed) & fitted  # (c, n): the rows each joint's equations keep
-    if len(item) == 7:  # with candidate lags: the rows whose every lag is inside the episode
+    if len(item) == 7:  # with candidate lags: τ_in(k + L) per lag, the rows whose every lag is inside the episode
+        tau_in = lagged_efforts(tau_in, lags)[0][:len(qk)]
         used &= item[6][:, None]
     width = tau_in.shape[2] if tau_in.ndim == 3 else 1
     A = np.zeros((n, max(len(qk), r + width), r + width))
@@ -224,7 +228,7 @@ def factor_and_solve(model: Any, pin_model: Any, items: list, held: list[bool], 
     quiet = None if model.progress is None else not model.progress
     with single_threaded_blas(), progress_bar(total=len(items), desc=model.kind, unit="chunk",
                                               leave=False, disable=quiet) as bar:
-        factors = parallel_map(lambda item: chunk_factor(model, pin_model, item, Tp, cols, fitted), items,
+        factors = parallel_map(lambda item: chunk_factor(model, pin_model, item, Tp, cols, fitted, lags), items,
                                n_jobs=model.n_jobs, poll=lambda k: bar.update(k - bar.n))
         train = merge_factors([f for f, h in zip(factors, held) if not h])
         held_out = merge_factors([f for f, h in zip(factors, held) if h])
