@@ -45,9 +45,7 @@ import numpy as np
 from ..checks import check_int, check_real, finite_positive
 from ..data import Dataset
 from ..errors import DataError, SettingsError
-from ..lm import LMSettings, levenberg_marquardt
-from ..parallel import single_threaded_blas
-from ..progress import progress_bar
+from ..lm import LMSettings
 from ..robots.base import Robot
 from ..signals import discretisation as disc
 from ..signals.filtering import filtered_signals
@@ -59,6 +57,7 @@ from .physical_networks import DEFAULT_EPOCHS, DEFAULT_MAX_FAIL, MAX_PARAMS, che
 from .residual import (INPUTS, JointResidualProblem, ResidualProblem, features, input_scaling, joint_residual,
                        residual, scaled_inputs)
 from .rigid_body import RigidBody
+from .training import fit_with_progress
 
 __all__ = ["Hybrid", "effort_joints_of"]
 
@@ -294,13 +293,7 @@ class Hybrid(HybridFiles, IdentifiedModel):
         if held is not None:
             vloss = kind(net, held[0], held[1], self.bound_, self.target_scale_, 0.0, int(self.chunk_size)).loss
         started = time.perf_counter()
-        disable = None if self.progress is None else not self.progress
-        with single_threaded_blas(), progress_bar(total=settings.epochs, desc=self.kind, unit="epoch",
-                                                  leave=False, disable=disable) as bar:
-            def callback(epoch, loss, active):
-                if epoch > bar.n:
-                    bar.update(epoch - bar.n)
-            result = levenberg_marquardt(problem, w0, settings, validation=vloss, callback=callback)
+        result = fit_with_progress(problem, w0, settings, vloss, desc=self.kind, progress=self.progress)
         self.residual_fit_time_ = time.perf_counter() - started
         self.weights_ = result.w if joint else result.w[0]
         self.n_iter_ = int(result.n_epochs.max())

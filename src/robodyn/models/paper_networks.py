@@ -30,12 +30,12 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from .. import interrupt
 from ..data import Dataset, join_episodes
 from ..defaults import PAPER_DISCRETISATION, PAPER_EPOCHS, PAPER_HIDDEN, SEED
 from ..errors import SettingsError
 from ..lm import LMSettings
 from .base import IdentifiedModel, check_dataset, check_lm_params, is_int, lm_settings_of
+from .chunked_problem import by_chunks
 from .episodes import as_episodes
 from .network import ACTIVATIONS, StructuredNetwork
 from .paper_network_files import StructuredFiles
@@ -228,16 +228,8 @@ class StructuredModel(StructuredFiles, IdentifiedModel):
         return self._by_chunks(lambda sl: np.linalg.cond(self._matrix(states[sl])), len(states))
 
     def _by_chunks(self, compute, count: int) -> np.ndarray:
-        """``compute(slice)`` over consecutive slices of ``chunk_size`` samples, concatenated:
-        memory stays bounded for long recordings (the (N, n, n) matrices are never all held)."""
-        step = max(1, int(self.chunk_size))
-        if count <= step:
-            return compute(slice(0, count))
-        parts = []
-        for start in range(0, count, step):
-            interrupt.check()  # a long prediction stops between chunks on a stop request
-            parts.append(compute(slice(start, min(start + step, count))))
-        return np.concatenate(parts)
+        """``compute(slice)`` over chunks of ``chunk_size`` samples (:func:`.chunked_problem.by_chunks`)."""
+        return by_chunks(compute, count, self.chunk_size)
 
     # -- prediction --------------------------------------------------------------------------------
     def _signals(self, dataset: Dataset):

@@ -31,20 +31,19 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from .. import interrupt
 from ..checks import check_int, check_real, finite_positive, is_int
 from ..data import Dataset
 from ..defaults import STRUCTURED_EPOCHS, STRUCTURED_MAX_FAIL
 from ..errors import ModelFileError, SettingsError
 from ..io.meta import get
-from ..lm import LMSettings, levenberg_marquardt
-from ..parallel import single_threaded_blas
-from ..progress import progress_bar
+from ..lm import LMSettings
 from ..signals import discretisation as disc
 from .base import IdentifiedModel, check_dataset, check_lm_params, lm_settings_of
+from .chunked_problem import ChunkedProblem, by_chunks
 from .episodes import EpisodeSignals, as_episodes, episode_signals
 from .filter_param import FilterParam
 from .mlp import ACTIVATIONS, FEATURES
+from .training import fit_with_progress
 
 __all__ = ["CoupledProblem", "DEFAULT_EPOCHS", "DEFAULT_MAX_FAIL", "Layout", "NeuralModel", "MAX_TRAINING_BYTES"]
 
@@ -83,7 +82,7 @@ class Layout:
         return self.slices[name]
 
 
-class CoupledProblem:
+class CoupledProblem(ChunkedProblem):
     """All joints' residuals as one least-squares problem (B = 1) for robodyn's LM.
 
     ``loss`` is the mean squared scaled residual over K samples × n joints; JᵀJ and Jᵀe are
@@ -95,47 +94,22 @@ class CoupledProblem:
     ``msereg`` performance).
     """
 
-    n_problems = 1
-
     def __init__(self, model: "NeuralModel", signals: EpisodeSignals, chunk_size: int,
                  decay: float = 0.0, mask: np.ndarray | None = None):
         self.model = model
         self.signals = signals
         self.n_params = model.layout_.n_params
-        step = max(1, int(chunk_size))
-        self.parts = [slice(s, min(s + step, signals.K)) for s in range(0, signals.K, step)]
+        self.parts = self._chunk_rows(signals.K, chunk_size)
         self.count = signals.K * signals.n
         self.mask = np.ones(self.n_params, dtype=bool) if mask is None else mask
+        self.decayed = np.flatnonzero(self.mask)
         self.ridge = float(decay) * self.count / max(1, int(self.mask.sum()))  # per decayed weight
+
+    def residuals(self, w: np.ndarray, part: slice, jacobian: bool):
+        return self.model._residual(w, self.signals.rows(part), jacobian)
 
     def _penalty(self, w: np.ndarray) -> float:
         return self.ridge * float(np.sum(w[self.mask] ** 2)) if self.ridge else 0.0
-
-    def loss(self, w: np.ndarray) -> np.ndarray:
-        sse = 0.0
-        with np.errstate(all="ignore"):
-            for part in self.parts:
-                r, _ = self.model._residual(w[0], self.signals.rows(part), False)
-                sse += float(np.sum(r * r))
-        sse += self._penalty(w[0])
-        return np.array([sse / self.count if np.isfinite(sse) else np.inf])
-
-    def normal_equations(self, w: np.ndarray):
-        P = self.n_params
-        jtj, jte, sse = np.zeros((P, P)), np.zeros(P), 0.0
-        for part in self.parts:
-            r, J = self.model._residual(w[0], self.signals.rows(part), True)
-            J2 = J.reshape(-1, P)
-            jtj += J2.T @ J2  # BLAS syrk-like: the product of an array with its own transpose
-            jte += J2.T @ r.ravel()
-            sse += float(np.sum(r * r))
-            del J, J2
-        if self.ridge:
-            index = np.flatnonzero(self.mask)
-            jtj[index, index] += self.ridge
-            jte[index] += self.ridge * w[0, index]
-            sse += self._penalty(w[0])
-        return jtj[None], jte[None], np.array([sse / self.count])
 
 
 class NeuralModel(FilterParam, IdentifiedModel):
@@ -220,15 +194,7 @@ class NeuralModel(FilterParam, IdentifiedModel):
         problem = CoupledProblem(self, signals, self.chunk_size, float(self.weight_decay), mask)
         vloss = None if vsignals is None else CoupledProblem(self, vsignals, self.chunk_size).loss
         started = time.perf_counter()
-        disable = None if self.progress is None else not self.progress
-        # one BLAS thread: the matrices are small enough that threads buy little, and on a
-        # shared machine an oversubscribed BLAS was measured 10-1000x slower (P = 200-800)
-        with single_threaded_blas(), progress_bar(total=settings.epochs, desc=self.kind, unit="epoch",
-                                                  leave=False, disable=disable) as bar:
-            def callback(epoch, loss, active):
-                if epoch > bar.n:
-                    bar.update(epoch - bar.n)
-            result = levenberg_marquardt(problem, w0[None], settings, validation=vloss, callback=callback)
+        result = fit_with_progress(problem, w0[None], settings, vloss, desc=self.kind, progress=self.progress)
         self.weights_ = result.w[0]
         self.n_iter_ = int(result.n_epochs[0])
         self.stop_reason_ = str(result.stop_reason[0])
@@ -255,14 +221,7 @@ class NeuralModel(FilterParam, IdentifiedModel):
 
     # -- the continuous interface, by chunks -----------------------------------------------------
     def _by_chunks(self, compute, count: int) -> np.ndarray:
-        step = max(1, int(self.chunk_size))
-        if count <= step:
-            return compute(slice(0, count))
-        parts = []
-        for start in range(0, count, step):
-            interrupt.check()  # a long prediction stops between chunks on a stop request
-            parts.append(compute(slice(start, min(start + step, count))))
-        return np.concatenate(parts)
+        return by_chunks(compute, count, self.chunk_size)
 
     def _pair(self, q: Any, qd: Any) -> tuple[np.ndarray, np.ndarray, bool]:
         states, single = self._as_states(q)

@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .chunked_problem import ChunkedProblem
 from .mlp import MLP
 
 __all__ = ["INPUTS", "INPUT_CLIP", "JointResidualProblem", "ResidualProblem", "features", "input_scaling",
@@ -83,7 +84,7 @@ def residual(net: MLP, w: np.ndarray, x: np.ndarray, bound: np.ndarray) -> np.nd
     return bound * np.tanh(net.forward(w, x).y)
 
 
-class ResidualProblem:
+class ResidualProblem(ChunkedProblem):
     """The residual network's fit as one least-squares problem (B = 1) for robodyn's LM.
 
     Parameters
@@ -102,17 +103,14 @@ class ResidualProblem:
         Samples per chunk of the Jacobian (memory bound: chunk·m·P floats).
     """
 
-    n_problems = 1
-
     def __init__(self, net: MLP, x: np.ndarray, target: np.ndarray, bound: np.ndarray, sigma: np.ndarray,
                  decay: float = 0.0, chunk_size: int = 2000):
         self.net, self.x, self.target = net, x, target
         self.bound, self.sigma = bound, sigma
         self.n_params = net.n_params
-        K = len(x)
-        step = max(1, int(chunk_size))
-        self.parts = [slice(s, min(s + step, K)) for s in range(0, K, step)]
-        self.count = K * target.shape[1]
+        self.parts = self._chunk_rows(len(x), chunk_size)
+        self.count = len(x) * target.shape[1]
+        self.decayed = np.arange(self.n_params)
         self.ridge = float(decay) * self.count / self.n_params  # per weight, in sums of squares
 
     def residuals(self, w: np.ndarray, part: slice, jacobian: bool):
@@ -129,30 +127,6 @@ class ResidualProblem:
 
     def _penalty(self, w: np.ndarray) -> float:
         return self.ridge * float(w @ w)
-
-    def loss(self, w: np.ndarray) -> np.ndarray:
-        sse = 0.0
-        with np.errstate(all="ignore"):
-            for part in self.parts:
-                e, _ = self.residuals(w[0], part, False)
-                sse += float(np.sum(e * e))
-        sse += self._penalty(w[0])
-        return np.array([sse / self.count if np.isfinite(sse) else np.inf])
-
-    def normal_equations(self, w: np.ndarray):
-        P = self.n_params
-        jtj, jte, sse = np.zeros((P, P)), np.zeros(P), 0.0
-        for part in self.parts:
-            e, J = self.residuals(w[0], part, True)
-            J2 = J.reshape(-1, P)
-            jtj += J2.T @ J2
-            jte += J2.T @ e.ravel()
-            sse += float(np.sum(e * e))
-        if self.ridge:
-            jtj[np.arange(P), np.arange(P)] += self.ridge
-            jte += self.ridge * w[0]
-            sse += self._penalty(w[0])
-        return jtj[None], jte[None], np.array([sse / self.count])
 
 
 class JointResidualProblem:

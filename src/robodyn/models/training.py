@@ -14,7 +14,22 @@ from ..progress import progress_bar
 from ._kernels import one_layer_jacobian
 from .problem import NetworkProblem
 
-__all__ = ["JointProgress", "train_problems"]
+__all__ = ["JointProgress", "fit_with_progress", "train_problems"]
+
+
+def fit_with_progress(problem, w0: np.ndarray, settings: LMSettings, validation=None, *, desc: str,
+                      progress: bool | None = None) -> LMResult:
+    """Levenberg–Marquardt on ``problem`` in this process, BLAS on one thread, with a bar over
+    its epochs (``progress``: None, only on a terminal). One BLAS thread: the matrices are small
+    enough that threads buy little, and on a shared machine an oversubscribed BLAS was measured
+    10–1000× slower (P = 200–800)."""
+    disable = None if progress is None else not progress
+    with single_threaded_blas(), progress_bar(total=settings.epochs, desc=desc, unit="epoch",
+                                              leave=False, disable=disable) as bar:
+        def callback(epoch, loss, active):
+            if epoch > bar.n:
+                bar.update(epoch - bar.n)
+        return levenberg_marquardt(problem, w0, settings, validation=validation, callback=callback)
 
 
 def train_problems(problem: NetworkProblem, w0: np.ndarray, settings: LMSettings,
