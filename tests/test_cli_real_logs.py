@@ -246,8 +246,8 @@ def test_a_measured_log_gets_the_real_log_recipe_and_a_dataset_keeps_the_plain_d
     model = rd.load_model(tmp_path / "log.npz")
     assert model.filter.kind == defaults.LOG_RECIPE["filter"]
     assert (model.coulomb_column, model.weighting, model.offset, model.effort_delay, model.acceleration,
-            model.velocity) == tuple(defaults.LOG_RECIPE[k] for k in ("coulomb_column", "weighting", "offset",
-                                                                     "effort_delay", "acceleration", "velocity"))
+            model.velocity, model.stick_slip) == tuple(defaults.LOG_RECIPE[k] for k in (
+                "coulomb_column", "weighting", "offset", "effort_delay", "acceleration", "velocity", "stick_slip"))
     assert model.acceleration_ == "position"  # the log has no velocity column: no choice to make
     # an option given wins over the recipe, and the note names only what the recipe set
     code, _, err = run(capsys, "train", "--model", "rigid-body", "--robot", "planar2", "--data",
@@ -404,3 +404,17 @@ def test_asymmetric_coulomb_friction_is_an_option_of_the_command_line(tmp_path, 
                        "--asymmetric-coulomb", "--out", tmp_path / "c.npz")
     assert code == 2 and "--asymmetric-coulomb applies to rigid-body, hybrid" in err
     assert not (tmp_path / "b.npz").exists() and not (tmp_path / "c.npz").exists()
+
+
+def test_stick_slip_prediction_is_the_recipes_and_an_option_of_the_rigid_body_model(tmp_path, capsys):
+    _jittery_planar_log(tmp_path / "log.csv")
+    base = ["train", "--robot", "planar2", "--data", tmp_path / "log.csv", "--columns", LOG_COLUMNS]
+    code, _, err = run(capsys, *base, "--model", "rigid-body", "--out", tmp_path / "r.npz")
+    assert code == 0 and "--stick-slip" in err and "--no-stick-slip" in err, err  # named by the recipe's note
+    assert rd.load_model(tmp_path / "r.npz").stick_slip is True
+    code, _, err = run(capsys, *base, "--model", "rigid-body", "--no-stick-slip", "--out", tmp_path / "n.npz")
+    assert code == 0, err
+    assert rd.load_model(tmp_path / "n.npz").stick_slip is False
+    code, _, err = run(capsys, *base, "--model", "hybrid", "--stick-slip", "--epochs", "2", "--out", tmp_path / "h.npz")
+    assert code == 2 and "--stick-slip applies to rigid-body, not to hybrid" in err and err.count("\n") == 1, err
+    assert not (tmp_path / "h.npz").exists()

@@ -73,10 +73,11 @@ RIGID_BODY_EFFORT_GAIN = True
 #: least squares); a torque sensor's filter delays the effort (the Panda's joint 7: 32 ms, held-out
 #: error 20.9 -> 15.1 %); whether γ is better from the positions or the measured velocity
 #: differs between logs (chosen on the data's last 20 %); a logged velocity may lag the positions
-#: (the TIAGo's by 140–190 ms: used only where it is their derivative within 5 %). robodyn's own datasets (simulations,
+#: (the TIAGo's by 140–190 ms: used only where it is their derivative within 5 %); a joint at rest is held
+#: by its friction (stick–slip one-step prediction: the TIAGo's skill at rest 17–68 -> about 1). robodyn's own datasets (simulations,
 #: exact to the integration error) keep the plain settings above. Measured in docs/real_robots.md.
 LOG_RECIPE = {"filter": "butterworth", "coulomb_column": "smooth", "weighting": "wls", "offset": True,
-              "effort_delay": "auto", "acceleration": "auto", "velocity": "auto"}
+              "effort_delay": "auto", "acceleration": "auto", "velocity": "auto", "stick_slip": True}
 
 
 def discretisation_default(kind: str) -> str:

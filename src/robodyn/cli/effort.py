@@ -9,6 +9,8 @@ from __future__ import annotations
 import argparse
 import math
 
+from .values import add_switch
+
 __all__ = ["add_effort_options", "delays", "scales"]
 
 
@@ -40,13 +42,10 @@ def delays(text: str) -> str | tuple[float, ...]:
 
 def add_effort_options(train: argparse.ArgumentParser) -> None:
     """``--offset``, ``--effort-scale`` and ``--no-effort-gain`` of ``robodyn train``."""
-    offset = train.add_mutually_exclusive_group()
-    offset.add_argument("--offset", action="store_const", const=True, default=None,
-                        help="rigid-body: a constant torque offset per joint, at rest too (N.m: a sensor's bias, "
-                             "friction levels that differ with the direction beside the Coulomb column); the "
-                             "default for a measured log")
-    offset.add_argument("--no-offset", dest="offset", action="store_const", const=False,
-                        help="rigid-body: no torque offset (the default for robodyn's own datasets)")
+    add_switch(train, "offset",
+               "rigid-body: a constant torque offset per joint, at rest too (N.m: a sensor's bias, friction levels "
+               "that differ with the direction beside the Coulomb column); the default for a measured log",
+               "rigid-body: no torque offset (the default for robodyn's own datasets)")
     train.add_argument("--effort-scale", type=scales, default=None, metavar="S1,S2,...",
                        help="rigid-body: N.m per unit of each joint's recorded effort, negative where its sign is "
                             "flipped (one number, or one per joint): fixes the effort gain at 1/S; default: "

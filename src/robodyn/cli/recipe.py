@@ -2,7 +2,7 @@
 
 ``robodyn train --model rigid-body --robot URDF --data LOG --columns MAP`` with nothing else
 fits a measured log with :data:`robodyn.defaults.LOG_RECIPE` (filter, Coulomb column,
-weighting, offset, effort delay, source of γ, velocity check); every option given on the command line wins over the recipe, and a note
+weighting, offset, effort delay, source of γ, velocity check, stick–slip prediction); every option given on the command line wins over the recipe, and a note
 names what the recipe chose, with the option that changes each. robodyn's own dataset files
 (``.npz``, or a CSV in robodyn's layout) are not logs: their defaults stay the estimator's own.
 """
@@ -20,7 +20,8 @@ __all__ = ["apply_log_recipe", "log_recipe", "recipe_note"]
 _UNDO = {"filter": ("filter", "--filter none"), "coulomb_column": ("coulomb_column", "--coulomb-column sign"),
          "weighting": ("weighting", "--weighting ols"), "offset": ("offset", "--no-offset"),
          "effort_delay": ("effort_delay", "--effort-delay none"),
-         "acceleration": ("acceleration", "--acceleration position"), "velocity": ("velocity", "--velocity measured")}
+         "acceleration": ("acceleration", "--acceleration position"), "velocity": ("velocity", "--velocity measured"),
+         "stick_slip": ("stick_slip", "--no-stick-slip")}
 
 
 def log_recipe(args, is_log: bool) -> tuple[dict, str | None]:
@@ -47,7 +48,7 @@ def log_recipe(args, is_log: bool) -> tuple[dict, str | None]:
         attribute, _ = _UNDO[name]
         if getattr(args, attribute, None) is not None:
             continue
-        if name in ("offset", "effort_delay", "acceleration", "velocity") and args.model != "rigid-body":
+        if name in ("offset", "effort_delay", "acceleration", "velocity", "stick_slip") and args.model != "rigid-body":
             continue  # the hybrid model's residual network takes what an offset would; its γ reads efforts undelayed
         if name == "coulomb_column" and getattr(args, "no_friction", False):
             continue  # no friction columns to shape
@@ -63,8 +64,8 @@ def log_recipe(args, is_log: bool) -> tuple[dict, str | None]:
 def _described(name: str, value) -> str:
     if name == "filter":
         return f"--filter {value} (cut-off min(10 Hz, 0.4 x Nyquist))"
-    if name == "offset":
-        return "--offset"
+    if name in ("offset", "stick_slip"):
+        return "--" + name.replace("_", "-")
     return f"--{name.replace('_', '-')} {value}"
 
 

@@ -17,7 +17,7 @@ from .effort import add_effort_options
 from .hybrid import hybrid_from_args
 from .recipe import apply_log_recipe, recipe_note
 from .robot import add_robot_options
-from .values import MAX_EPOCHS, MAX_HIDDEN, integer, nonnegative_float
+from .values import MAX_EPOCHS, MAX_HIDDEN, add_switch, integer, nonnegative_float
 from .warning_lines import say
 
 __all__ = ["MODEL_CHOICES", "add_train_parser", "cmd_train"]
@@ -84,14 +84,11 @@ def _add_rigid_body_options(train: argparse.ArgumentParser) -> None:
                             f"(default {defaults.LOG_RECIPE['weighting']} for a measured log, "
                             f"{defaults.RIGID_BODY_WEIGHTING} for robodyn's own datasets)")
     train.add_argument("--no-friction", action="store_true", help="rigid-body: no viscous and Coulomb columns")
-    consistent = train.add_mutually_exclusive_group()
-    consistent.add_argument("--consistent", dest="consistent", action="store_const", const=True, default=None,
-                            help="rigid-body: physically consistent identification (every body's pseudo-inertia "
-                                 "positive definite, armature and friction >= 0, a prior toward the robot's own "
-                                 "parameters; M(q) positive definite); the default with a URDF --robot")
-    consistent.add_argument("--no-consistent", dest="consistent", action="store_const", const=False,
-                            help="rigid-body: plain least squares on the base parameters (the default for a "
-                                 "built-in robot)")
+    add_switch(train, "consistent",
+               "rigid-body: physically consistent identification (every body's pseudo-inertia positive definite, "
+               "armature and friction >= 0, a prior toward the robot's own parameters; M(q) positive definite); "
+               "the default with a URDF --robot",
+               "rigid-body: plain least squares on the base parameters (the default for a built-in robot)")
     train.add_argument("--prior-weight", type=nonnegative_float, default=None, metavar="RHO",
                        help="rigid-body, consistent: the prior's weight relative to the data's (default: chosen on "
                             "the last 20%% of each episode)")
@@ -119,6 +116,11 @@ def _add_rigid_body_options(train: argparse.ArgumentParser) -> None:
                             "default for robodyn's own datasets), from the positions' derivative (positions), or "
                             "auto: the measured one only where it is the positions' derivative within 5 %% (a "
                             "velocity that lags the positions does not fit the model; the default for a measured log)")
+    add_switch(train, "stick-slip",
+               "rigid-body: one-step predictions with the Coulomb friction implicit in the step, so that a joint "
+               "the identified friction can hold stays put (the default for a measured log); the fit is the same",
+               "rigid-body: one-step predictions with the Coulomb law at the present velocity (the default for "
+               "robodyn's own datasets)")
     train.add_argument("--filter", default=None, metavar="FILTER",
                        help="rigid-body, hybrid, pd-niim, pd-iim, lagrangian: zero-phase low-pass filter of q and tau "
                             "before the differences: none, butterworth[:CUTOFF_HZ], savgol[:CUTOFF_HZ] (default cut-off "
@@ -137,7 +139,7 @@ _KIND_OPTIONS = {
     "coulomb": ("rigid-body", "hybrid"), "residual_inputs": ("hybrid",),
     "consistent": ("rigid-body",), "prior_weight": ("rigid-body",), "offset": ("rigid-body",),
     "effort_scale": ("rigid-body",), "effort_gain": ("rigid-body",), "effort_delay": ("rigid-body",),
-    "velocity": ("rigid-body",), "coulomb_offset": ("rigid-body", "hybrid"),
+    "velocity": ("rigid-body",), "coulomb_offset": ("rigid-body", "hybrid"), "stick_slip": ("rigid-body",),
 }
 
 
@@ -178,7 +180,7 @@ def _make_model(args):
         given = {name: getattr(args, name) for name in ("weighting", "discretisation", "coulomb_column",
                                                         "consistent", "prior_weight", "offset", "effort_scale",
                                                         "effort_gain", "acceleration", "effort_delay", "velocity",
-                                                        "coulomb_offset")
+                                                        "coulomb_offset", "stick_slip")
                  if getattr(args, name) is not None}
 
         given, extra = apply_log_recipe(args, given, extra)  # a measured log: the real-log recipe

@@ -6,7 +6,7 @@ from __future__ import annotations
 import argparse
 import math
 
-__all__ = ["integer", "number", "nonnegative_float", "positive_float", "MAX_EPOCHS", "MAX_SEEDS", "MAX_HIDDEN"]
+__all__ = ["add_switch", "integer", "number", "nonnegative_float", "positive_float", "MAX_EPOCHS", "MAX_SEEDS", "MAX_HIDDEN"]
 
 #: Upper bounds of options that size the work (each refused above with a message naming it)
 MAX_EPOCHS = 10**7
@@ -49,3 +49,12 @@ def number(*, positive: bool):
 
 nonnegative_float = number(positive=False)
 positive_float = number(positive=True)
+
+
+def add_switch(parser, name: str, on_help: str, off_help: str) -> None:
+    """``--NAME`` and ``--no-NAME``, one excluding the other, into ``dest`` NAME (dashes as
+    underscores): True, False, or None when neither is given (the kind's or the recipe's default)."""
+    dest = name.replace("-", "_")
+    group = parser.add_mutually_exclusive_group()
+    group.add_argument(f"--{name}", dest=dest, action="store_const", const=True, default=None, help=on_help)
+    group.add_argument(f"--no-{name}", dest=dest, action="store_const", const=False, help=off_help)

@@ -160,9 +160,11 @@ class Hybrid(HybridFiles, IdentifiedModel):
             raise SettingsError(f"<settings>: rigid_body must be a RigidBody, got {type(self.rigid_body).__name__}; "
                                 "fix: rigid_body=rd.RigidBody(robot=...)")
         (rb := self.rigid_body_estimator())._validate_params()
-        if not (isinstance(rb.effort_delay, str) and rb.effort_delay == "none") or "auto" in (rb.acceleration, rb.velocity):
-            raise SettingsError("<settings>: a hybrid's rigid-body part takes effort_delay='none' and no 'auto' acceleration "
-                                "or velocity (its γ reads the data as recorded); fix: those, or a rigid-body model")
+        if not (isinstance(rb.effort_delay, str) and rb.effort_delay == "none") or "auto" in (rb.acceleration, rb.velocity) \
+                or getattr(rb, "stick_slip", False) is not False:
+            raise SettingsError("<settings>: a hybrid's rigid-body part takes effort_delay='none', no 'auto' acceleration "
+                                "or velocity and no stick_slip (its γ reads the data as recorded, its friction is the "
+                                "network's); fix: those, or a rigid-body model")
         if self.inputs not in INPUTS:
             raise SettingsError(f"inputs must be one of {list(INPUTS)}, got {self.inputs!r}; fix: 'joint' (each "
                                 "joint's own qd), 'velocity' (all qd) or 'state' (sin q, cos q, qd)")

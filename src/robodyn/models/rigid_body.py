@@ -9,10 +9,8 @@ parameters in the units of their regressor columns (kg, kg·m, kg·m², N·m·s/
 k = 1 … N−2 of each episode, by least squares on the signals of
 :mod:`robodyn.signals.discretisation`, or of :mod:`robodyn.signals.filtering` with ``filter=``.
 
-Episodes (a list, or a Dataset joining several): signals and filter stay within each, no
-chunk straddles a seam; ``predict*`` and ``torque_input`` are per episode, stacked.
-Friction on sampled data: ``coulomb_column="window"`` (:mod:`robodyn.signals.friction`);
-what it, a filter and WLS buy on a PUMA log with friction: ``docs/noise.md``, section 3.
+Episodes: signals and filter stay within each; ``predict*`` and ``torque_input`` are per
+episode, stacked. Friction on sampled data: :mod:`robodyn.signals.friction`, ``docs/noise.md``.
 
 The base columns are the robot's *structural* base (pivoted QR at seeded random states),
 not the data's: fits on different data then have parameters that mean the same thing, and
@@ -20,17 +18,10 @@ what the data fail to excite is *reported* (``rank_ < n_base_``, a
 :class:`RankDeficientWarning`, infinite ``base_std_``; those directions get the
 minimum-norm solution in column-scaled coordinates) instead of silently dropped.
 
-Memory is bounded: ``chunk_size`` samples of the regressor at a time, each chunk reduced per
-joint to the (r+1)-square R factor of ``[Y_b,j  τ_j]`` and merged by QR. These give the
-solution, each joint's residual ``‖R_j [π; −1]‖`` exactly (no normal equations), the
-condition number and the covariance: ``σ² (YᵀY)⁻¹`` for OLS, ``(Σ_j Y_jᵀY_j / σ_j²)⁻¹`` for
-the usual two-step WLS (σ_j² from the OLS residuals of joint j). Both assume uncorrelated
-residuals: with ``"zoh"``, white torque noise is averaged over two samples and the
-deviations come out low by up to √2.
+Memory is bounded, and the fit never forms normal equations: :mod:`.rigid_body_fit`.
 
 The regressor and the continuous interface (``inertia``, ``bias``, ``friction``) are
-:mod:`.rigid_body_dynamics`'s; the fit's least squares :mod:`.rigid_body_fit`'s; the effort's
-delay :mod:`.rigid_body_delay`'s.
+:mod:`.rigid_body_dynamics`'s; the effort's delay :mod:`.rigid_body_delay`'s.
 """
 
 from __future__ import annotations
@@ -63,6 +54,7 @@ from .rigid_body_delay import advanced_dataset, candidate_lags, check_effort_del
 from .rigid_body_fit import (check_acceleration_choice, check_episodes, check_velocity_choice, choose_acceleration,
                              choose_velocity, chunk_items, factor_and_solve, without_velocity)
 from .rigid_body_signals import chunk_signals, episode_columns, predict_gamma_columns
+from .stick_slip import stick_slip_gamma
 
 __all__ = ["RigidBody", "RankDeficientWarning"]
 
@@ -115,6 +107,9 @@ class RigidBody(RigidBodyDynamics, FilterParam, IdentifiedModel):
     velocity : {"measured", "positions", "auto"}
         q̇ from the data's measured velocity where they have one (default), from the positions
         only, or the measured one where it is the positions' derivative (:mod:`robodyn.signals.velocity`).
+    stick_slip : bool
+        One-step predictions with the Coulomb friction implicit in the step: a joint the
+        identified friction can hold stays put (:mod:`.stick_slip`). Default off: the law at q̇(k).
     effort_delay : "none", "auto" or tuple of float
         How many seconds each joint's recorded effort lags the motion (:mod:`.rigid_body_delay`):
         none (default), identified per joint in the fit ("auto", whole samples up to 80 ms), or
@@ -180,7 +175,7 @@ class RigidBody(RigidBodyDynamics, FilterParam, IdentifiedModel):
                  prior_weight: float | None = defaults.RIGID_BODY_PRIOR_WEIGHT, offset: bool = False,
                  effort_scale: tuple[float, ...] | None = None, effort_gain: bool = defaults.RIGID_BODY_EFFORT_GAIN,
                  acceleration: str = "position", effort_delay: str | tuple[float, ...] = "none",
-                 velocity: str = "measured"):
+                 velocity: str = "measured", stick_slip: bool = False):
         self.robot = robot  # settings stored as given (scikit-learn's rule); checked and used at fit
         self.armature, self.viscous, self.coulomb, self.coulomb_offset = armature, viscous, coulomb, coulomb_offset
         self.weighting, self.discretisation, self.min_speed = weighting, discretisation, min_speed
@@ -189,6 +184,7 @@ class RigidBody(RigidBodyDynamics, FilterParam, IdentifiedModel):
         self.consistent, self.prior_weight = consistent, prior_weight
         self.offset, self.effort_gain, self.acceleration = offset, effort_gain, acceleration
         self.effort_scale, self.effort_delay, self.velocity = effort_scale, effort_delay, velocity
+        self.stick_slip = stick_slip
 
     # -- settings and the regressor ------------------------------------------------------------
     def _validate_params(self) -> None:
@@ -199,7 +195,7 @@ class RigidBody(RigidBodyDynamics, FilterParam, IdentifiedModel):
         if not (isinstance(robot, (str, Robot)) or (isinstance(robot, dict) and isinstance(robot.get("name"), str))):
             raise SettingsError(f"<settings>: robot is a {type(robot).__name__}, not a name or a "
                                 f"description; {_ROBOT_FIX}")
-        for name in ("armature", "viscous", "coulomb", "coulomb_offset", "offset"):
+        for name in ("armature", "viscous", "coulomb", "coulomb_offset", "offset", "stick_slip"):
             if not isinstance(getattr(self, name), (bool, np.bool_)):
                 raise SettingsError(f"<settings>: {name} must be True or False, got {getattr(self, name)!r}")
         if self.weighting not in ("ols", "wls"):
@@ -342,14 +338,18 @@ class RigidBody(RigidBodyDynamics, FilterParam, IdentifiedModel):
     def predict(self, dataset: Dataset) -> np.ndarray:
         """One-step predictions ``q(k+1) = Tp² γ + 2q(k) − q(k−1)`` (measured q), k = 1 … N−2
         of each episode, (Σ N_e−2, n) rad; γ of the identified model from the (filtered)
-        signals, by :func:`robodyn.signals.discretisation.predict_gamma` where the Coulomb column is
-        sign(q̇) of the unfiltered velocity, else by
-        :func:`~robodyn.models.rigid_body_signals.predict_gamma_columns`."""
+        signals, by :func:`.stick_slip.stick_slip_gamma` with ``stick_slip``, else
+        :func:`robodyn.signals.discretisation.predict_gamma` where the Coulomb column is sign(q̇)
+        of the unfiltered velocity, else :func:`.rigid_body_signals.predict_gamma_columns`."""
         return self._per_episode(dataset, self._predict_episode)
 
     def _predict_episode(self, episode: Dataset, Tp: float) -> np.ndarray:
         q, step, d = episode.q, int(self.chunk_size), self.discretisation
-        if self._raw() and self.coulomb_column == "sign" and episode.qd is None:
+        if self.stick_slip:
+            q_k, qd, gamma_measured, tau_in = self._episode(episode, Tp)[:4]
+            velocity = qd if d == "paper" else qd - 0.5 * Tp * gamma_measured  # as below
+            gamma = stick_slip_gamma(self, np.ascontiguousarray(q_k), velocity, (q[1:-1] - q[:-2]) / Tp, tau_in, Tp)
+        elif self._raw() and self.coulomb_column == "sign" and episode.qd is None:
             tau_in = disc.torque_input(episode.tau, d)
             gamma = np.empty_like(tau_in)
             for a in range(0, len(tau_in), step):

@@ -128,6 +128,23 @@ class RigidBodyDynamics:
         H = self._torque(states, velocities, np.zeros_like(states))
         return H[0] if single else H
 
+    def bias_without_coulomb(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+        """:meth:`bias` without the Coulomb (and Coulomb offset) torque, (N, n) N·m for q, q̇
+        (N, n): what :mod:`.stick_slip` adds its implicit Coulomb torque to."""
+        self._check_fitted()
+        zeros = np.zeros_like(q)
+        return self._torque(q, qd, zeros, coulomb=zeros, offset=zeros)
+
+    def coulomb_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """The identified Coulomb torque against positive and against negative motion, (n,)
+        each, N·m: ``coulomb + offset`` and ``coulomb − offset`` (the offset column's
+        coefficient, 0 without it), at least 0; zeros without a Coulomb column."""
+        self._check_fitted()
+        n = self.n_
+        coulomb = self._w_drive.get("coulomb", np.zeros(n))
+        offset = self._w_drive.get("coulomb_offset", np.zeros(n))
+        return np.maximum(coulomb + offset, 0.0), np.maximum(coulomb - offset, 0.0)
+
     def friction(self, qd: Any) -> np.ndarray:
         """The identified friction, the part of :meth:`bias` it adds, N·m, with a robot's sign
         (:mod:`robodyn.dynamics`; it opposes the motion): viscous·q̇ + coulomb·c(q̇)

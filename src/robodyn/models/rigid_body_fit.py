@@ -15,6 +15,14 @@ The steps :meth:`robodyn.models.rigid_body.RigidBody.fit` takes, in order:
 Before them, with ``velocity="auto"``, :func:`choose_velocity` decides whether a measured
 velocity is used, and with ``acceleration="auto"``, :func:`choose_acceleration` where γ(k)
 comes from.
+
+Memory is bounded: ``chunk_size`` samples of the regressor at a time, each chunk reduced per
+joint to the (r+1)-square R factor of ``[Y_b,j  τ_j]`` and merged by QR. These give the
+solution, each joint's residual ``‖R_j [π; −1]‖`` exactly (no normal equations), the
+condition number and the covariance: ``σ² (YᵀY)⁻¹`` for OLS, ``(Σ_j Y_jᵀY_j / σ_j²)⁻¹`` for
+the usual two-step WLS (σ_j² from the OLS residuals of joint j). Both assume uncorrelated
+residuals: with ``"zoh"``, white torque noise is averaged over two samples and the
+deviations come out low by up to √2.
 """
 
 from __future__ import annotations

@@ -20,7 +20,9 @@ above with H_NN for h; IIM (γ = M̄_NN τ + P_NN) by eliminating the unknown τ
 U: τ_U = M̄_UU⁻¹ (γ_U − P_U − M̄_UE τ_E), then γ_E = M̄_EE τ_E + M̄_EU τ_U + P_E.
 
 The model's own signal refinements (a filter, windowed Coulomb columns, a measured q̇) are
-not applied here: the rows E are predicted from the raw differences.
+not applied here: the rows E are predicted from the raw differences. A rigid-body model with
+``stick_slip`` takes its Coulomb friction implicit in the step on the rows E
+(:mod:`robodyn.models.stick_slip`).
 """
 
 from __future__ import annotations
@@ -30,6 +32,7 @@ from typing import Any
 import numpy as np
 
 from ..data import Dataset
+from ..models.stick_slip import stick_slip_gamma
 from ..signals.discretisation import ZOH_ITERATIONS, check_discretisation, torque_input
 
 __all__ = ["one_step_prediction", "partial_gamma", "partial_prediction"]
@@ -107,6 +110,9 @@ def partial_gamma(model: Any, episode: Dataset, discretisation: str | None = Non
         if model.target_name == "tau":  # NIIM: τ = M_NN γ + H_NN
             return _solve_rows(F, tau_in - g, gamma_u, E, U)
         return _inverse_form(F, g, tau_in, gamma_u, E, U)  # IIM: γ = M̄_NN τ + P_NN
+    if getattr(model, "stick_slip", False) is True:  # a rigid-body model's Coulomb friction implicit in the step
+        backward = (q_k - q_prev) / Tp
+        return stick_slip_gamma(model, q_k, backward, backward, tau_in, Tp, rows=E, gamma_given=gamma_u)
     return _continuous(model.inertia, model.bias, q_k, (q_k - q_prev) / Tp, tau_in, gamma_u, Tp, d, E, U)
 
 
