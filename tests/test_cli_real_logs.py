@@ -418,3 +418,25 @@ def test_stick_slip_prediction_is_the_recipes_and_an_option_of_the_rigid_body_mo
     code, _, err = run(capsys, *base, "--model", "hybrid", "--stick-slip", "--epochs", "2", "--out", tmp_path / "h.npz")
     assert code == 2 and "--stick-slip applies to rigid-body, not to hybrid" in err and err.count("\n") == 1, err
     assert not (tmp_path / "h.npz").exists()
+
+
+def test_effort_joints_by_name_where_the_columns_are_numbered(tiago, capsys):
+    # the same log with its columns numbered (q1.., qd1.., tau1..): --effort-joints still takes the
+    # names of the URDF joints --joints lists, and predict takes them from the model
+    folder, urdf = tiago
+    rows = TIAGO.read_text().splitlines()
+    header = rows[0].split(",")
+    names = JOINTS.split(",")
+    renamed = {f"{j}_{kind}": f"{short}{i + 1}" for i, j in enumerate(names)
+               for kind, short in (("position", "q"), ("velocity", "qd"), ("effort", "tau"))}
+    (folder / "numbered.csv").write_text("\n".join([",".join(renamed.get(h, h) for h in header), *rows[1:]]) + "\n")
+    base = ["--data", folder / "numbered.csv", "--columns", "t=t,q=q{i},qd=qd{i},tau=tau{i}", "--effort-joints", EFFORTS]
+    code, _, err = run(capsys, "train", "--model", "rigid-body", "--robot", urdf, "--joints", JOINTS, *base,
+                       "--no-consistent", "--out", folder / "m.npz")
+    assert code == 0, err
+    assert rd.load_model(folder / "m.npz").fitted_joints_.tolist() == [0, 1, 2, 3, 4]
+    code, _, err = run(capsys, "predict", "--torque", "--model", folder / "m.npz", *base, "--out", folder / "p.csv")
+    assert code == 0, err
+    code, _, err = run(capsys, "train", "--model", "rigid-body", "--robot", urdf, "--joints", JOINTS, *base[:-1],
+                       "torso_lift_joint,elbow", "--out", folder / "x.npz")
+    assert code == 2 and "effort joint 'elbow' is not one of the log's joints" in err and not (folder / "x.npz").exists()

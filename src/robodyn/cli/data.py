@@ -37,6 +37,7 @@ from pathlib import Path
 
 from ..errors import DataError, SettingsError
 from .warning_lines import say
+from .values import positive_float
 
 __all__ = ["add_log_options", "add_split_options", "is_bag", "is_log", "load_data", "load_model_and_data",
            "load_training_data", "log_samples"]
@@ -71,6 +72,9 @@ def add_log_options(parser) -> None:
                              "to a nice one (1 ms, 10 ms, ...) within the jitter, and for evaluate/predict the model's "
                              "own Tp; positions by cubic spline, torques held. Default: a log whose stamps are not "
                              "uniform is resampled ('auto' to train, the model's Tp to evaluate or predict)")
+    parser.add_argument("--sample-period", type=positive_float, metavar="S",
+                        help="a CSV or Parquet log without a time column (--columns without t=): the time between "
+                             "its rows, s (row k is at k x S)")
     parser.add_argument("--max-gap", type=float, metavar="S",
                         help="longest time step of a log bridged, s (default 3.5 median steps); longer "
                              "gaps split it into episodes")
@@ -105,7 +109,8 @@ def is_bag(path: str) -> bool:
 def is_log(path: str, args) -> bool:
     """Whether ``path`` is a measured log for the log readers (options, suffix or content)."""
     p = Path(path)
-    asked = any(getattr(args, name, None) is not None for name in ("columns", "topic", "resample", "max_gap"))
+    asked = any(getattr(args, name, None) is not None
+                for name in ("columns", "topic", "resample", "max_gap", "sample_period"))
     if asked or p.suffix.lower() in _LOG_ONLY:
         return True
     from ..logs.bag_kind import bag_kind  # deferred: numpy, kept out of the CLI's start
@@ -185,8 +190,20 @@ def load_data(path: str, args, *, model=None, window: str | None = None):
 
 def _read_options(path: str, args, model) -> dict:
     """The log readers' options that ``args`` sets (mapping, topic, joints, degrees, efforts)."""
-    return dict(mapping=args.columns, topic=args.topic, joints=_log_joints(path, args, model), degrees=args.degrees,
-                effort_joints=getattr(args, "effort_joints", None))
+    joints = _log_joints(path, args, model)
+    return dict(mapping=args.columns, topic=args.topic, joints=joints, degrees=args.degrees,
+                effort_joints=_effort_joints(args, joints, model), sample_period=getattr(args, "sample_period", None))
+
+
+def _effort_joints(args, log_joints: list[str] | None, model) -> list[str] | None:
+    """``--effort-joints``; where the log's columns are numbered (``{i}``, not named by the joints),
+    the names of the joints they hold in order (``--joints``, else the model's) are read as their numbers."""
+    effort, joints = getattr(args, "effort_joints", None), getattr(args, "joints", None)
+    if joints is None and model is not None:
+        joints = list(getattr(getattr(model, "robot_", None), "joint_names", None) or []) or None
+    if effort is None or joints is None or log_joints is not None:
+        return effort
+    return [str(joints.index(name) + 1) if name in joints else name for name in effort]
 
 
 def log_samples(path: str, args, model=None):

@@ -193,10 +193,12 @@ def read_csv_log(path: str | os.PathLike[str], mapping: ColumnMapping, *, joints
 def _raw_log(table: np.ndarray, cols: ResolvedColumns, mapping: ColumnMapping, source: str) -> RawLog:
     """The RawLog of the mapped columns read (t, q, τ of the effort joints, q̇), in SI."""
     n, m = cols.n, len(cols.tau)
-    t_file = table[:, 0]
-    check_finite(t_file, [cols.names["t"][0]], source, row="data row", offset=1)
-    t = (t_file - t_file[0]) * cols.factors["t"]
-    values = table[:, 1:]
+    if cols.t is None:  # no time column: the row numbers, which the reader scales by the rows' period
+        t_file, values = np.arange(len(table), dtype=np.float64), table
+    else:
+        t_file, values = table[:, 0], table[:, 1:]
+        check_finite(t_file, [cols.names["t"][0]], source, row="data row", offset=1)
+    t = (t_file - t_file[0]) * (1.0 if cols.t is None else cols.factors["t"])
     shown = [*cols.names["q"], *cols.names["tau"], *cols.names.get("qd", ())]
     check_finite(values, shown, source, row="data row", t=t, offset=1)
     q = values[:, :n]
@@ -209,7 +211,7 @@ def _raw_log(table: np.ndarray, cols: ResolvedColumns, mapping: ColumnMapping, s
     for block, role in ((q, "q"), (tau, "tau"), (qd, "qd")):
         if block is not None and cols.factors[role] != 1.0:
             block *= cols.factors[role]
-    return RawLog(t=t, q=q, tau=tau, t0=float(t_file[0]) * cols.factors["t"],
+    return RawLog(t=t, q=q, tau=tau, t0=0.0 if cols.t is None else float(t_file[0]) * cols.factors["t"],
                   columns={role: list(names_) for role, names_ in cols.names.items()},
                   meta={"format": "csv", "mapping": mapping.describe(),
                         **({"joints": list(cols.joints)} if cols.joints is not None else {})},

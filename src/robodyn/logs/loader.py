@@ -27,10 +27,10 @@ from typing import Any
 import numpy as np
 
 from .._version import __version__
-from ..checks import check_int
+from ..checks import check_int, check_real
 from ..data import UNIFORM_ATOL, UNIFORM_RTOL, Dataset
 from ..errors import DataError, SettingsError
-from ..io.meta import clean_source
+from ..io.meta import clean_source, quote
 from .bag_kind import bag_kind
 from .csv_log import read_csv_log
 from .mapping import ColumnMapping, as_mapping
@@ -56,13 +56,27 @@ class LogWarning(UserWarning):
 
 def read_log(path: str | os.PathLike[str], *, mapping: Any = None, topic: str | None = None,
              joints: Sequence[str] | None = None, degrees: bool = False,
-             effort_joints: Sequence[str | int] | None = None) -> RawLog:
+             effort_joints: Sequence[str | int] | None = None, sample_period: float | None = None) -> RawLog:
     """Read a log as recorded (no resampling), dispatching on its type.
 
     Parameters are those of :func:`load_log`. Returns a :class:`~robodyn.logs.table.RawLog`.
     """
     p = Path(path)
     source = clean_source(path)
+    if sample_period is not None:
+        check_real(sample_period, f"{source}: sample_period = {sample_period!r} is not a positive number of "
+                   "seconds; fix: give the time between the log's rows, e.g. 0.004", low=0, low_open=True, numpy=True)
+    raw = _read(p, source, mapping, topic, joints, degrees, effort_joints, sample_period is not None)
+    if sample_period is None:
+        return raw
+    raw.t[:] *= float(sample_period)  # row numbers: the rows' stamps on a uniform clock
+    raw.meta["sample_period"] = float(sample_period)  # the log's time is the rows' count times it
+    return raw
+
+
+def _read(p: Path, source: str, mapping: Any, topic: str | None, joints: Sequence[str] | None, degrees: bool,
+          effort_joints: Sequence[str | int] | None, periodic: bool) -> RawLog:
+    """The log as recorded, by its type (see :func:`read_log`); ``periodic``: a rows' period is given."""
     kind = bag_kind(p)
     if kind == "ros1":
         raise SettingsError(f"{source}: ROS 1 bags are not read; fix: convert it to ROS 2 "
@@ -72,6 +86,9 @@ def read_log(path: str | os.PathLike[str], *, mapping: Any = None, topic: str | 
             raise SettingsError(f"{source}: a column mapping applies to CSV and Parquet logs, not to "
                                 "bags; fix: choose the joints by name (joints=, --joints)")
 
+        if periodic:
+            raise SettingsError(f"{source}: a bag's messages carry their own stamps; fix: drop sample_period "
+                                "(--sample-period)")
         raw = read_rosbag_log(p, topic=topic, joints=list(joints) if joints is not None else None)
         if degrees:
             raw.q[:] *= math.pi / 180.0
@@ -89,6 +106,12 @@ def read_log(path: str | os.PathLike[str], *, mapping: Any = None, topic: str | 
             raise SettingsError(f"{source}: degrees=True but the mapping says q is in "
                                 f"{cols.units['q']}; fix: keep one of the two")
         cols = cols.with_q_unit("deg")
+    if (cols.t is None) != periodic:
+        raise SettingsError(f"{source}: the mapping names the time column {quote(cols.t)} and sample_period "
+                            "gives the rows' period too; fix: drop one of them" if periodic else
+                            f"{source}: the mapping names no time column (t=); fix: add t=COLUMN to the "
+                            "mapping (--columns), or give the time between rows, sample_period=S "
+                            "(--sample-period S)")
     suffix = p.suffix.lower()
     if suffix == ".csv":
         return read_csv_log(p, cols, joints=joints, effort_joints=effort_joints)
@@ -172,14 +195,13 @@ def load_log(path: str | os.PathLike[str], *, mapping: ColumnMapping | Mapping[s
              topic: str | None = None, joints: Sequence[str] | None = None, resample: float | str | None = None,
              degrees: bool = False, max_gap: float | None = None, method: str = "cubic",
              min_samples: int = MIN_EPISODE_SAMPLES, limits: tuple[Any, Any] | None = None,
-             effort_joints: Sequence[str | int] | None = None) -> list[Dataset]:
+             effort_joints: Sequence[str | int] | None = None, sample_period: float | None = None) -> list[Dataset]:
     """Load a robot's log as uniform, validated episodes.
 
     Parameters
     ----------
     path : str or os.PathLike
-        ``.csv``, ``.parquet`` (needs pyarrow), a rosbag2 directory or a ``.db3`` / ``.mcap``
-        file (needs rosbags).
+        ``.csv``, ``.parquet`` (needs pyarrow), a rosbag2 directory or a ``.db3`` / ``.mcap`` file (needs rosbags).
     mapping : ColumnMapping, dict, str or path, optional
         CSV and Parquet: which columns are t, q, τ (and the measured velocity q̇) and their
         units (:mod:`robodyn.logs.mapping`: text ``t=time,q=joint{i}_pos:deg,tau=joint{i}_effort``
@@ -195,8 +217,7 @@ def load_log(path: str | os.PathLike[str], *, mapping: ColumnMapping | Mapping[s
         significant digits (:mod:`robodyn.logs.grids`), so that every log of one logger
         gets the same grid. Rows that repeat the row before on every joint (a logger
         that read one state twice, :mod:`robodyn.logs.repeats`) are dropped first.
-        Default: none, and a log that is not uniform (within 10⁻⁶·Tp) is refused, naming
-        this option.
+        Default: none, and a log that is not uniform (within 10⁻⁶·Tp) is refused, naming it.
     degrees : bool
         q is in degrees in the log (CSV/Parquet: same as ``q=...:deg``).
     max_gap : float, optional
@@ -212,6 +233,8 @@ def load_log(path: str | os.PathLike[str], *, mapping: ColumnMapping | Mapping[s
         The joints whose effort is recorded (names, or 1-based numbers): τ is read for
         those only, the others' τ is 0.0, and ``meta["effort_joints"]`` lists them
         (0-based, sorted). Default: every joint.
+    sample_period : float, optional
+        A CSV or Parquet log without a time column (no ``t`` mapped): row k is at k·sample_period, s.
 
     Returns
     -------
@@ -238,7 +261,7 @@ def load_log(path: str | os.PathLike[str], *, mapping: ColumnMapping | Mapping[s
     check_int(min_samples, f"{source}: min_samples = {min_samples!r} must be an integer >= 3; fix: "
               f"give e.g. {MIN_EPISODE_SAMPLES}", low=3, numpy=False)
     raw = read_log(path, mapping=mapping, topic=topic, joints=joints, degrees=degrees,
-                   effort_joints=effort_joints)
+                   effort_joints=effort_joints, sample_period=sample_period)
     found = _plausibility(raw, degrees, limits, source)
     notes = [f"{source}: {note}" for note in raw.notes]
     episodes, info, more = _episodes(raw, resample, max_gap, method, min_samples, source)

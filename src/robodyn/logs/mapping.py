@@ -13,7 +13,9 @@ A log from your own robot names its columns as its logger likes (``time``,
     t=t,q={name}_position,qd={name}_velocity,tau={name}_effort
 
 Entries are separated by ``,``; each is ``role=columns[:unit]`` with role ``t``, ``q``,
-``tau`` or the optional ``qd`` (the measured velocity), or ``n=<joints>``. Columns are
+``tau`` or the optional ``qd`` (the measured velocity), or ``n=<joints>``. A log without a
+time column leaves ``t`` out and gives the rows' period instead (``sample_period=`` of
+:func:`robodyn.logs.load_log`, ``--sample-period``). Columns are
 either one pattern holding ``{i}`` (joints numbered 1, 2, …, n), ``{i0}`` (numbered 0, 1,
 …, n−1) or ``{name}`` (the joints' names: those given with ``joints=`` / ``--joints``,
 in that order, or else every column the q pattern matches, in the header's order), or an
@@ -60,7 +62,7 @@ from .resolve import MAX_JOINTS, NAME, ResolvedColumns, placeholder as _placehol
 __all__ = ["ColumnMapping", "ResolvedColumns", "DEFAULT_MAPPING", "UNITS", "ROLES",
            "as_mapping", "shown_names", "MAX_MAPPING_BYTES"]
 
-#: The roles a column must have.
+#: The roles of a mapping (t may be left out where the rows' period is given instead).
 ROLES = ("t", "q", "tau")
 #: The roles a column may have (the measured velocity is optional).
 OPTIONAL_ROLES = ("qd",)
@@ -83,8 +85,9 @@ class ColumnMapping:
 
     Parameters
     ----------
-    t : str
-        Name of the time column.
+    t : str or None
+        Name of the time column; None: the log has none (its rows' period is given to the
+        reader instead).
     q, tau : str or sequence of str
         A pattern with ``{i}`` (joints 1 … n), ``{i0}`` (0 … n−1) or ``{name}`` (the joints'
         names), or the column names in joint order (a single name without a placeholder is
@@ -102,7 +105,7 @@ class ColumnMapping:
         Unknown role or unit, empty names, n outside 1 … 64, more than one placeholder.
     """
 
-    t: str = "t"
+    t: str | None = "t"
     q: str | tuple[str, ...] = "q{i}"
     tau: str | tuple[str, ...] = "tau{i}"
     units: Mapping[str, str] = field(default_factory=dict)
@@ -110,10 +113,11 @@ class ColumnMapping:
     qd: str | tuple[str, ...] | None = None
 
     def __post_init__(self) -> None:
-        if not isinstance(self.t, str) or not self.t.strip():
-            raise SettingsError(f"mapping: t must be one column name, got {quote(self.t)}; "
-                                f"fix: e.g. {_EXAMPLE}")
-        object.__setattr__(self, "t", self.t.strip())
+        if self.t is not None:
+            if not isinstance(self.t, str) or not self.t.strip():
+                raise SettingsError(f"mapping: t must be one column name, got {quote(self.t)}; "
+                                    f"fix: e.g. {_EXAMPLE}")
+            object.__setattr__(self, "t", self.t.strip())
         for role in ("q", "tau", "qd"):
             value = getattr(self, role)
             if role == "qd" and value is None:
@@ -148,6 +152,9 @@ class ColumnMapping:
             if unit not in UNITS[role]:
                 raise SettingsError(f"mapping: unknown unit {quote(unit)} for {role}; fix: use one "
                                     f"of {', '.join(UNITS[role])}")
+        if self.t is None and "t" in units:
+            raise SettingsError("mapping: a unit for t but no t column; fix: name the time column, or drop "
+                                "its unit (a log without time takes the rows' period instead)")
         object.__setattr__(self, "units", units)
         if self.n is not None:
             check_int(self.n, f"mapping: n = {quote(self.n)} is not a number of joints 1 … "
@@ -188,12 +195,12 @@ class ColumnMapping:
             if not all(names):
                 raise bad(f"{key} has an empty column name")
             fields[key] = names[0] if len(names) == 1 else tuple(names)
-        for role in ROLES:
+        for role in ("q", "tau"):
             if role not in fields:
                 raise bad(f"no {role}= entry")
-        if isinstance(fields["t"], tuple):
+        if isinstance(fields.get("t"), tuple):
             raise bad("t must name one column")
-        return cls(units=units, **fields)
+        return cls(units=units, **{"t": None, **fields})
 
     @classmethod
     def from_dict(cls, doc: Mapping[str, Any], *, source: str = "<mapping>") -> ColumnMapping:
@@ -203,7 +210,7 @@ class ColumnMapping:
         if unknown:
             raise SettingsError(f"{clean_source(source)}: unknown key {quote(unknown[0])}; fix: use "
                                 "only the keys t, q, tau, qd, units and n")
-        missing = [k for k in ROLES if k not in doc]
+        missing = [k for k in ("q", "tau") if k not in doc]
         if missing:
             raise SettingsError(f"{clean_source(source)}: no {quote(missing[0])} key; fix: name the "
                                 "columns of t, q and tau")
@@ -212,7 +219,7 @@ class ColumnMapping:
             raise SettingsError(f"{clean_source(source)}: 'units' must be an object of unit names "
                                 "like {\"q\": \"deg\"}; fix: write it so")
         try:
-            return cls(t=doc["t"], q=doc["q"], tau=doc["tau"], units=units, n=doc.get("n"), qd=doc.get("qd"))
+            return cls(t=doc.get("t"), q=doc["q"], tau=doc["tau"], units=units, n=doc.get("n"), qd=doc.get("qd"))
         except SettingsError as exc:
             raise SettingsError(str(exc).replace("mapping:", f"{clean_source(source)}:", 1)) from None
 
@@ -260,9 +267,9 @@ class ColumnMapping:
     def describe(self) -> dict[str, Any]:
         """JSON-ready form (the file form), as recorded in a dataset's meta."""
         roles = ROLES + (("qd",) if self.qd is not None else ())
-        out: dict[str, Any] = {role: getattr(self, role) if isinstance(getattr(self, role), str)
+        out: dict[str, Any] = {role: getattr(self, role) if isinstance(getattr(self, role), (str, type(None)))
                                else list(getattr(self, role)) for role in roles}
-        out["units"] = {role: self.unit(role) for role in roles}
+        out["units"] = {role: self.unit(role) for role in roles if getattr(self, role) is not None}
         if self.n is not None:
             out["n"] = self.n
         return out

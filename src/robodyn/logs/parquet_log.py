@@ -145,6 +145,8 @@ def _time(pf: Any, schema: Any, mapping: ColumnMapping, cols: Any, rows: int,
           source: str) -> tuple[np.ndarray, float, dict[str, str], list[str]]:
     """t (N,) s from the first sample, the first sample's time (s), the units recorded and
     the notes (a timestamp column's own unit wins over the mapping's)."""
+    if cols.t is None:  # no time column: the row numbers, which the reader scales by the rows' period
+        return np.arange(rows, dtype=np.float64), 0.0, mapping.describe()["units"], []
     t_name = schema.names[cols.t]
     t_raw, t_factor = _numbers(_column(pf, t_name, source), t_name, source, time=True)
     if len(t_raw) != rows:

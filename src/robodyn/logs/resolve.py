@@ -47,14 +47,14 @@ def shown_names(names: Sequence[str], limit: int = SHOWN_NAMES) -> str:
 class ResolvedColumns:
     """A mapping applied to one table: the column indices and names of t, q, τ (and q̇).
 
-    ``t`` is one index; ``q`` n indices in joint order; ``tau`` one index per joint with an
+    ``t`` is one index (None where the mapping names no time column); ``q`` n indices in joint order; ``tau`` one index per joint with an
     effort (``effort`` lists those joints, 0-based: all n unless the mapping was resolved
     with ``effort_joints``); ``qd`` n indices or None; ``names`` maps each role to the
     header names used (for messages and meta); ``factors`` each role to its unit factor to
     SI; ``joints`` the joints' names where known (``{name}`` or ``joints=``).
     """
 
-    t: int
+    t: int | None
     q: tuple[int, ...]
     tau: tuple[int, ...]
     names: dict[str, tuple[str, ...]]
@@ -75,8 +75,8 @@ class ResolvedColumns:
 
     @property
     def indices(self) -> tuple[int, ...]:
-        """Every mapped column: t first, then q, then τ, then q̇ (if mapped)."""
-        return (self.t, *self.q, *self.tau, *(self.qd or ()))
+        """Every mapped column: t first (if mapped), then q, then τ, then q̇ (if mapped)."""
+        return (*(() if self.t is None else (self.t,)), *self.q, *self.tau, *(self.qd or ()))
 
 
 def placeholder(pattern: str) -> tuple[str, int] | None:
@@ -117,7 +117,7 @@ def resolve_columns(mapping: Any, names: Sequence[str], *, source: str, factors:
     it is robodyn's own header (for the advice)."""
     src = clean_source(source)
     header = _Header(mapping, names, src, default, joints)
-    t = header.index(mapping.t, "t")
+    t = None if mapping.t is None else header.index(mapping.t, "t")
     q_names = header.columns("q")
     n = len(q_names)
     if joints is not None and len(joints) != n:
@@ -139,8 +139,8 @@ def resolve_columns(mapping: Any, names: Sequence[str], *, source: str, factors:
     q = tuple(header.index(name, "q") for name in q_names)
     tau = tuple(header.index(name, "tau") for name in tau_names)
     qd = None if qd_names is None else tuple(header.index(name, "qd") for name in qd_names)
-    _check_roles(names, (("t", (t,)), ("q", q), ("tau", tau), ("qd", qd or ())), src)
-    shown = {"t": (mapping.t,), "q": tuple(q_names), "tau": tuple(tau_names)}
+    _check_roles(names, (("t", () if t is None else (t,)), ("q", q), ("tau", tau), ("qd", qd or ())), src)
+    shown = {"t": () if t is None else (mapping.t,), "q": tuple(q_names), "tau": tuple(tau_names)}
     if qd_names is not None:
         shown["qd"] = tuple(qd_names)
     return ResolvedColumns(t=t, q=q, tau=tau, names=shown, qd=qd, effort=effort,
