@@ -147,8 +147,9 @@ def robodyn_row(args, train: str, held: str, folder: str, extra: list[str], colu
         at = extra.index("--model")
         kind, extra = extra[at + 1], extra[:at] + extra[at + 2:]
     started = time.perf_counter()
+    armature = ["--armature", args.armature] if args.armature else []
     done = subprocess.run([sys.executable, "-m", "robodyn", "train", "--model", kind, "--robot", args.urdf,
-                           *joints, "--data", train, *common, *extra, "--out", model_path],
+                           *joints, *armature, "--data", train, *common, *extra, "--out", model_path],
                           capture_output=True, text=True)
     wall = time.perf_counter() - started
     if done.returncode:
@@ -179,6 +180,9 @@ def main() -> None:
     parser.add_argument("--columns", required=True)
     parser.add_argument("--joints", help="the URDF joints the log records (names, commas)")
     parser.add_argument("--effort-joints", help="the joints whose effort is recorded (names, commas)")
+    parser.add_argument("--armature", metavar="KG_M2",
+                        help="motor inertia per joint (commas), for a URDF whose last link carries no inertia: "
+                             "given to robodyn train (--armature) and to the robot of the peer")
     parser.add_argument("--train-fraction", type=float, default=0.75)
     parser.add_argument("--variant", action="append", default=[], metavar="NAME=OPTIONS",
                         help="a row with these train options beside the defaults (repeatable)")
@@ -186,7 +190,9 @@ def main() -> None:
     args = parser.parse_args()
     import robodyn as rd
 
-    robot = rd.robots.from_urdf(args.urdf, joints=args.joints.split(",") if args.joints else None)
+    armature = [float(v) for v in args.armature.split(",")] if args.armature else None
+    robot = rd.robots.from_urdf(args.urdf, joints=args.joints.split(",") if args.joints else None,
+                                motor_inertia=armature)
     names = args.joints.split(",") if args.joints else list(robot.joint_names)
     columns = columns_of(args.log, args.columns, names)
     effort = ([names.index(j) for j in args.effort_joints.split(",")] if args.effort_joints
