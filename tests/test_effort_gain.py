@@ -177,6 +177,10 @@ def test_a_gain_the_urdfs_torque_says_little_about_is_held_at_one_unless_plainly
     # N·m (0.02), so the log is in other units and every fitted joint's gain is identified
     rule = (MIN_SHARE, PLAUSIBLE_GAIN)
     assert identifiable(start, shares, weights, *rule).tolist() == [True, True, True, True, True, False]
+    # a well-explained joint whose regression looks like N·m (1.3) is in the log's units too: freed
+    # (held at 1 it was fitted as N·m; efforts as currents lost up to 20 points on the Panda's log)
+    both = np.array([0.8, 0.8, 0.1, 0.1, 0.1, 0.9])
+    assert identifiable(start, both, weights, *rule).tolist() == [True, True, True, True, True, False]
     # where every well-explained joint looks like N·m, the light joints stay at 1 even where their
     # unreliable regression says otherwise (their gain would trade against their drive terms)
     looks_nm = np.array([1.1, 1.3, 0.1, -1.0, 2.0, 5.0])

@@ -80,7 +80,8 @@ def identifiable(start: np.ndarray, shares: np.ndarray | None, weights: np.ndarr
     torque carries at least ``min_share`` of the effort's RMS, or the starting gain says the
     effort is plainly not N·m: negative, or its inverse (N·m per effort unit) outside
     ``plausible`` (the URDF check's range,
-    :data:`~robodyn.models.rigid_body_consistent.PLAUSIBLE_GAIN`)."""
+    :data:`~robodyn.models.rigid_body_consistent.PLAUSIBLE_GAIN`). With the shares, one
+    well-explained joint that is plainly not N·m frees every fitted joint; else none is."""
     fitted = np.asarray(weights) > 0
     low, high = 1.0 / plausible[1], 1.0 / plausible[0]  # effort per N·m
     plain = (start < low) | (start > high)
@@ -93,10 +94,9 @@ def identifiable(start: np.ndarray, shares: np.ndarray | None, weights: np.ndarr
     # free gain there trades against their drive terms (measured: the PUMA friction log's
     # wrist and the own-robot example's lost their targets), so they stay at 1
     confident = fitted & (np.asarray(shares) >= min_share)
-    free = confident & plain
-    if free.any():
-        free = free | (fitted & ~confident)
-    return free
+    if (confident & plain).any():
+        return fitted.copy()  # the log is not in N·m: none of its joints is (a plausible-looking one too)
+    return np.zeros_like(fitted)
 
 
 def scaled_columns(Rj: np.ndarray | None, g: np.ndarray) -> np.ndarray | None:
