@@ -440,3 +440,23 @@ def test_effort_joints_by_name_where_the_columns_are_numbered(tiago, capsys):
     code, _, err = run(capsys, "train", "--model", "rigid-body", "--robot", urdf, "--joints", JOINTS, *base[:-1],
                        "torso_lift_joint,elbow", "--out", folder / "x.npz")
     assert code == 2 and "effort joint 'elbow' is not one of the log's joints" in err and not (folder / "x.npz").exists()
+
+
+def test_predicted_torque_is_written_in_the_effort_unit_the_mapping_declares(tmp_path, capsys):
+    _jittery_planar_log(tmp_path / "log.csv")
+    table = np.loadtxt(tmp_path / "log.csv", delimiter=",", skiprows=1)
+    table[:, 3:] *= 1000.0  # the same efforts in mN·m
+    np.savetxt(tmp_path / "mnm.csv", table, delimiter=",", header="time,p1,p2,e1,e2", comments="", fmt="%.10g")
+    code, _, err = run(capsys, "train", "--model", "rigid-body", "--robot", "planar2", "--data", tmp_path / "log.csv",
+                       "--columns", LOG_COLUMNS, "--out", tmp_path / "m.npz")
+    assert code == 0, err
+    written = {}
+    for name, columns in (("log", LOG_COLUMNS), ("mnm", LOG_COLUMNS + ":mN.m")):
+        code, out, err = run(capsys, "predict", "--torque", "--model", tmp_path / "m.npz", "--data",
+                             tmp_path / f"{name}.csv", "--columns", columns, "--out", tmp_path / f"{name}_tau.csv")
+        assert code == 0, err
+        written[name] = np.genfromtxt(tmp_path / f"{name}_tau.csv", delimiter=",", names=True)
+    assert "mN.m as the mapping declares" in out
+    for j in (1, 2):
+        np.testing.assert_allclose(written["mnm"][f"tau_hat{j}"], 1000.0 * written["log"][f"tau_hat{j}"],
+                                   rtol=1e-9, atol=1e-9)

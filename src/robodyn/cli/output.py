@@ -31,6 +31,7 @@ from typing import Any
 import numpy as np
 
 from ..io.atomic import atomic_write
+from ..logs.mapping import UNITS
 from ..reproduction.report_plots import plot_torque
 from .data import log_samples
 
@@ -204,13 +205,24 @@ def predict_torque_command(args: Any, model: Any, data: Any) -> None:
     t, tau_hat = torque_predictions(model, data)
     if raw is not None:
         t, tau_hat = at_stamps(t, tau_hat, raw[0])
-    rows = write_torque_predictions(args.out, t, tau_hat)
+    unit, factor = _declared_effort_unit(data)
+    rows = write_torque_predictions(args.out, t, tau_hat / factor)
     where = (f"the log's own stamps (interpolated from the model's grid, Tp = {data.Tp:g} s)" if raw is not None
              else f"{data.N} samples")
+    declared = f", {unit} as the mapping declares" if factor != 1.0 else ""
     print(f"wrote {args.out}: the model's torque at {where}, {rows} rows predicted (nan at the first and last "
-          "sample of each episode), in the log's effort units (the model's effort gain x N·m)")
+          f"sample of each episode), in the log's effort units (the model's effort gain x N·m{declared})")
     if getattr(args, "plot", None):
         _plot_torque(args, model, data, t, tau_hat, raw)
+
+
+def _declared_effort_unit(data: Any) -> tuple[str, float]:
+    """The effort unit a log's mapping declares and its factor to N·m (("N.m", 1.0) if none): the
+    readers convert the efforts to N·m, and ``predict --torque`` writes them back in the log's unit."""
+    units = data.meta.get("units") if isinstance(data.meta, dict) else None
+    unit = units.get("tau") if isinstance(units, dict) else None
+    factor = UNITS["tau"].get(unit) if isinstance(unit, str) else None
+    return (unit, float(factor)) if factor else ("N.m", 1.0)
 
 
 def _plot_torque(args: Any, model: Any, data: Any, t: np.ndarray, tau_hat: np.ndarray, raw) -> None:
