@@ -139,6 +139,7 @@ def _auto_step(t: np.ndarray) -> float:
 def _repeats(raw: RawLog, dropping: bool, source: str) -> tuple[np.ndarray, list[str]]:
     """The log's repeated rows (:mod:`.repeats`), (N,) bool, and the warning about them."""
     stale = repeated_rows(raw.q, raw.qd)
+    stale[1:] &= raw.t[1:] != raw.t[:-1]  # a row written twice under one stamp is a duplicate stamp (kept once)
     count = int(stale.sum())
     if not count:
         return stale, []
@@ -290,8 +291,8 @@ def _episodes(raw: RawLog, resample: float | str | None, max_gap: float | None, 
         episodes, info, more = _uniform_episodes(raw, max_gap, min_samples, source)
     else:
         auto = None
-        if resample == "auto":
-            Tp, auto = nice_step(np.diff(np.unique(raw.t)))
+        if resample == "auto":  # the logger's step: a repeated read's stamp is not one of its samples
+            Tp, auto = nice_step(np.diff(np.unique(raw.t[~stale])))
         else:
             Tp = resample
         if isinstance(Tp, str):

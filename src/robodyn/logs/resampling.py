@@ -240,6 +240,9 @@ def resample(t: np.ndarray, q: np.ndarray, tau: np.ndarray, Tp: float, *, max_ga
     gap = _max_gap(max_gap, median, src)
     ranges = split_episodes(t, gap)
     std, largest, mean = jitter_us(t, ranges, Tp)
+    if stale is not None and stale.any() and np.count_nonzero(~stale) > 2:  # the logger's own samples decide
+        read = t[~stale]
+        mean = max(mean, jitter_us(read, split_episodes(read, gap), Tp)[2])
     if Tp > mean * (1 + COARSE_TOLERANCE):
         raise SettingsError(f"{src}: resample step Tp = {Tp:.6g} s is coarser than the log's mean step "
                             f"{mean:.6g} s; fix: resample at Tp <= {mean:.6g} s, and to go coarser "
