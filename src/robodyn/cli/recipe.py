@@ -2,8 +2,9 @@
 
 ``robodyn train --model rigid-body --robot URDF --data LOG --columns MAP`` with nothing else
 fits a measured log with :data:`robodyn.defaults.LOG_RECIPE` (filter, Coulomb column,
-weighting, offset, effort delay, source of γ, velocity check, stick–slip prediction); every option given on the command line wins over the recipe, and a note
-names what the recipe chose, with the option that changes each. robodyn's own dataset files
+weighting, offset, effort delay, source of γ, velocity check, stick–slip prediction); every
+option given on the command line wins over the recipe, and a note names what the recipe
+chose, with the option that changes each. robodyn's own dataset files
 (``.npz``, or a CSV in robodyn's layout) are not logs: their defaults stay the estimator's own.
 """
 
