@@ -144,3 +144,13 @@ def test_the_setting_is_kept_in_the_model_file_and_checked(model, tmp_path):
         RigidBody(robot="planar2", stick_slip="yes").fit(data)
     with pytest.raises(SettingsError, match="no stick_slip"):
         rd.Hybrid(rigid_body=RigidBody(robot="planar2", stick_slip=True)).fit(data)
+
+
+def test_the_samples_are_taken_a_chunk_at_a_time_with_the_same_result(model):
+    from robodyn.models.stick_slip import stick_slip_gamma
+
+    data = _log(1)
+    q, Tp = data.q, data.Tp
+    q_k, backward, tau = q[1:-1], (q[1:-1] - q[:-2]) / Tp, 0.5 * (data.tau[1:-1] + data.tau[:-2])
+    whole = stick_slip_gamma(model, q_k, backward, backward, tau, Tp)
+    np.testing.assert_array_equal(stick_slip_gamma(model, q_k, backward, backward, tau, Tp, chunk=777), whole)

@@ -26,8 +26,9 @@ v⁺ is the minimiser of the convex function
 
 whose optimality conditions are the lines above. It is found by cyclic coordinate descent.
 Each coordinate's minimiser is a soft threshold in closed form, and the descent runs on all
-samples at once. It stops when no coordinate moves by more than ``TOLERANCE`` of the
-velocities' scale, or after ``MAX_SWEEPS`` sweeps. Where M is positive definite the descent
+samples at once. A sample stops when none of its coordinates moves by more than
+``TOLERANCE`` of its velocities' scale (so its answer does not depend on the others), and
+every sample stops after ``MAX_SWEEPS`` sweeps. Where M is positive definite the descent
 converges to the minimiser (the non-smooth part is separable).
 
 Where the friction does not bind, the prediction is the law's: fc·sign(v⁺) instead of
@@ -43,8 +44,10 @@ import numpy as np
 
 from ..signals.discretisation import ZOH_ITERATIONS
 
-__all__ = ["MAX_SWEEPS", "TOLERANCE", "coulomb_step", "stick_slip_gamma"]
+__all__ = ["CHUNK", "MAX_SWEEPS", "TOLERANCE", "coulomb_step", "stick_slip_gamma"]
 
+#: Samples whose (n, n) inertia is held at once.
+CHUNK = 20000
 #: Coordinate-descent sweeps at most (each is one pass over the joints, all samples at once).
 MAX_SWEEPS = 200
 #: Stop when no velocity moves by more than this fraction of max(|v_free|, Tp·fc/M_ii, 1e-300).
@@ -79,6 +82,7 @@ def coulomb_step(M: np.ndarray, v_free: np.ndarray, Tp: float, bound_plus: np.nd
     v = v_free.copy()  # the step without friction: where the bounds are 0 it is the answer at once
     scale = np.maximum(np.max(np.abs(v_free), axis=1, initial=0.0), np.max(np.maximum(up, down), axis=1, initial=0.0))
     scale = np.maximum(scale, 1e-300)[:, None]
+    active = np.ones(len(v), dtype=bool)  # a sample stops when it has converged: its answer is its own
     for _ in range(MAX_SWEEPS):
         moved = np.zeros(len(v))
         for i in range(v.shape[1]):
@@ -87,15 +91,16 @@ def coulomb_step(M: np.ndarray, v_free: np.ndarray, Tp: float, bound_plus: np.nd
             z = v_free[:, i] - coupling / diagonal[:, i]
             new = np.where(z > up[:, i], z - up[:, i], np.where(z < -down[:, i], z + down[:, i], 0.0))
             moved = np.maximum(moved, np.abs(new - v[:, i]) / scale[:, 0])
-            v[:, i] = new
-        if np.all(moved <= TOLERANCE):
+            v[:, i] = np.where(active, new, v[:, i])
+        active &= moved > TOLERANCE
+        if not active.any():
             break
     return v
 
 
 def stick_slip_gamma(model: Any, q_k: np.ndarray, velocity: np.ndarray, backward: np.ndarray,
                      tau_in: np.ndarray, Tp: float, rows: np.ndarray | None = None,
-                     gamma_given: np.ndarray | None = None) -> np.ndarray:
+                     gamma_given: np.ndarray | None = None, chunk: int = CHUNK) -> np.ndarray:
     """γ(k) of a rigid-body model with its Coulomb friction implicit in the step, (K, n) rad/s².
 
     Parameters
@@ -117,6 +122,8 @@ def stick_slip_gamma(model: Any, q_k: np.ndarray, velocity: np.ndarray, backward
         The joints whose torque drives the prediction (default all).
     gamma_given : ndarray, shape (K, n), optional
         γ of the other joints (required where ``rows`` leaves some out).
+    chunk : int
+        Samples at a time (each sample's step is its own): memory stays bounded for long logs.
 
     Returns
     -------
@@ -125,8 +132,18 @@ def stick_slip_gamma(model: Any, q_k: np.ndarray, velocity: np.ndarray, backward
     """
     n = q_k.shape[1]
     E = np.arange(n) if rows is None else np.asarray(rows, dtype=int)
-    U = np.setdiff1d(np.arange(n), E)
     given = np.zeros_like(q_k) if gamma_given is None else np.asarray(gamma_given, dtype=float)
+    out = np.empty_like(given)
+    for a in range(0, len(q_k), max(1, int(chunk))):
+        sl = slice(a, a + max(1, int(chunk)))
+        out[sl] = _chunk_gamma(model, q_k[sl], velocity[sl], backward[sl], tau_in[sl], Tp, E, given[sl])
+    return out
+
+
+def _chunk_gamma(model: Any, q_k: np.ndarray, velocity: np.ndarray, backward: np.ndarray, tau_in: np.ndarray,
+                 Tp: float, E: np.ndarray, given: np.ndarray) -> np.ndarray:
+    """:func:`stick_slip_gamma` on consecutive samples whose M (K, n, n) is held at once."""
+    U = np.setdiff1d(np.arange(q_k.shape[1]), E)
     M = np.asarray(model.inertia(q_k), dtype=float)
     M_EE, M_EU = M[:, E][:, :, E], M[:, E][:, :, U]
     plus, minus = model.coulomb_bounds()
