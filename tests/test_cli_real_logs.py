@@ -460,3 +460,21 @@ def test_predicted_torque_is_written_in_the_effort_unit_the_mapping_declares(tmp
     for j in (1, 2):
         np.testing.assert_allclose(written["mnm"][f"tau_hat{j}"], 1000.0 * written["log"][f"tau_hat{j}"],
                                    rtol=1e-9, atol=1e-9)
+
+
+def test_joints_in_another_order_than_the_urdfs_are_refused_with_the_order(tiago, capsys):
+    # a log's columns are read in the order --joints gives; the model's q follows the URDF: listing
+    # arm_2 before arm_1 fitted each one's data to the other without a word
+    folder, urdf = tiago
+    names = JOINTS.split(",")
+    shuffled = ",".join([names[0], names[2], names[1], *names[3:]])
+    code, _, err = run(capsys, "train", "--model", "rigid-body", "--robot", urdf, "--joints", shuffled, "--data", TIAGO,
+                       "--columns", COLUMNS, "--effort-joints", EFFORTS, "--out", folder / "m.npz")
+    assert code == 2 and f"fix: --joints {JOINTS}" in err and err.count("\n") == 1, err
+    assert not (folder / "m.npz").exists()
+    code, _, err = run(capsys, "train", "--model", "rigid-body", "--robot", urdf, "--joints", JOINTS, "--data", TIAGO,
+                       "--columns", COLUMNS, "--effort-joints", EFFORTS, "--no-consistent", "--out", folder / "m.npz")
+    assert code == 0, err
+    code, _, err = run(capsys, "predict", "--torque", "--model", folder / "m.npz", "--data", TIAGO, "--columns",
+                       COLUMNS, "--joints", shuffled, "--out", folder / "p.csv")
+    assert code == 2 and "another order than the robot's q" in err and not (folder / "p.csv").exists()

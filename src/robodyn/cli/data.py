@@ -37,6 +37,7 @@ from pathlib import Path
 
 from ..errors import DataError, SettingsError
 from .warning_lines import say
+from .robot import check_joint_order
 from .values import positive_float
 
 __all__ = ["add_log_options", "add_split_options", "is_bag", "is_log", "load_data", "load_model_and_data",
@@ -235,16 +236,15 @@ def _load_on_grid(load_log, path: str, grid: float | None, options: dict) -> tup
 def _log_joints(path: str, args, model) -> list[str] | None:
     """The joint names for a bag or a ``{name}`` mapping: ``--joints``, else the model's."""
     joints = getattr(args, "joints", None)
+    names = list(getattr(getattr(model, "robot_", None), "joint_names", None) or []) or None
+    check_joint_order(joints, names)  # the model's q follows its robot's order
     if is_bag(path):
         return joints
     from ..logs import as_mapping  # deferred: numpy, kept out of the CLI's start
 
     if args.columns is None or not as_mapping(args.columns).names_joints:
         return None
-    if joints is None and model is not None:
-        robot = getattr(model, "robot_", None)
-        joints = list(getattr(robot, "joint_names", None) or []) or None
-    return joints
+    return names if joints is None else joints
 
 
 def _episode_choice(text: str, count: int) -> list:

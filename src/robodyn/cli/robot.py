@@ -19,7 +19,7 @@ from typing import Any
 
 from ..errors import SettingsError
 
-__all__ = ["PLANT_OPTIONS", "add_robot_options", "check_robot_spec", "robot_from_args", "warn_tracking"]
+__all__ = ["PLANT_OPTIONS", "add_robot_options", "check_joint_order", "check_robot_spec", "robot_from_args", "warn_tracking"]
 
 #: The options of :func:`add_robot_options`, as argparse ``dest`` names.
 PLANT_OPTIONS = ("joints", "lock", "armature", "viscous", "coulomb")
@@ -128,6 +128,17 @@ def _one_or_all(values: list[float]) -> float | list[float]:
     return values[0] if len(values) == 1 else values
 
 
+def check_joint_order(given: list[str] | None, order: list[str] | None) -> None:
+    """Refuse ``--joints`` that name the robot's joints in another order than its q (the URDF's):
+    a log's columns are read in the order ``--joints`` gives, and would be fitted to the wrong
+    joints without a word (and ``--armature`` values given to the wrong ones)."""
+    if not given or not order or list(given) == list(order) or sorted(given) != sorted(order):
+        return
+    shown = ",".join(order)
+    raise SettingsError(f"--joints lists the joints in another order than the robot's q, which follows the URDF "
+                        f"({shown[:200]}); the log's columns would go to the wrong joints; fix: --joints {shown[:400]}")
+
+
 def robot_from_args(args: argparse.Namespace, **kwargs: Any):
     """The robot of ``args.robot`` (a built-in name or a URDF path) with the robot options.
 
@@ -156,7 +167,9 @@ def robot_from_args(args: argparse.Namespace, **kwargs: Any):
         for option, key in (("motor_inertia", "armature"), ("viscous", "viscous"), ("coulomb", "coulomb")):
             if given[key] is not None:
                 options[option] = _one_or_all(given[key])
-        return robots.from_urdf(spec, **options, **kwargs)
+        robot = robots.from_urdf(spec, **options, **kwargs)
+        check_joint_order(given["joints"], list(robot.joint_names))
+        return robot
     if spec == "urdf":
         raise SettingsError("--robot urdf needs the file: pass --robot PATH.urdf instead")
     if spec == "planar2":
