@@ -62,3 +62,14 @@ def test_robot_from_meta_rebuilds_the_simulated_robot():
     np.testing.assert_allclose(rebuilt.inertia(q), robot.inertia(q), rtol=1e-15)
     assert robot_from_meta({}) is None
     assert robot_from_meta({"robot": {"name": "no-such-robot"}}) is None
+
+
+def test_the_advice_names_the_joints_that_lose_and_what_a_near_one_skill_means():
+    from robodyn.evaluation import advice
+
+    near = advice({"skill": [0.5, 1.02, None, float("nan")]})
+    assert len(near) == 1 and "q2 (1.02)" in near[0] and "q3" not in near[0] and "q4" not in near[0]
+    assert "torque error larger than the inertial torque" in near[0]
+    far = advice({"skill": [0.5, 1.02, float("inf"), 40.0]})
+    assert "q3 (inf)" in far[0] and "q4 (40)" in far[0] and "learnt nothing usable" in far[0]
+    assert advice({"skill": [0.2, 0.9]}) == []

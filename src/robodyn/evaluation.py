@@ -58,11 +58,15 @@ def advice(scores: dict) -> list[str]:
     the torque itself."""
     lines = []
     skill = np.asarray([np.nan if v is None else v for v in scores.get("skill", [])], dtype=float)
-    losing = [j + 1 for j, v in enumerate(skill) if not v < 1]
+    losing = [j + 1 for j, v in enumerate(skill) if v >= 1]  # NaN: a joint not scored (no effort)
     if losing:
         shown = ", ".join(f"q{j} ({skill[j - 1]:.3g})" for j in losing)
+        near = all(skill[j - 1] < 2 for j in losing)
         lines.append(f"the model loses to the naive predictor 2q(k) - q(k-1) on {shown} "
-                     "(skill = Qav / naive Qav >= 1): it has learnt nothing usable there")
+                     "(skill = Qav / naive Qav >= 1): " + (
+                         "its one-step acceleration is no nearer the measured one than 0 is; on a measured log "
+                         "that means a torque error larger than the inertial torque (docs/real_robots.md): read "
+                         "the torque error" if near else "it has learnt nothing usable there"))
     spd = scores.get("spd_fraction")
     if spd is not None and spd < 1:
         lines.append(f"the identified M is not symmetric positive definite at {100 * (1 - spd):.3g}% "
