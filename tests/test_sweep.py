@@ -43,6 +43,7 @@ def test_a_two_worker_cluster_gives_the_in_process_numbers(folder, capsys):
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
                                   dashboard_address=None) as cluster:
         with distributed.Client(cluster) as client:
+            client.wait_for_workers(2, timeout=300)  # on a loaded machine the second may register late
             addresses = set(client.scheduler_info()["workers"])
         summary = run_sweep(load_spec(folder / "spec.json"), folder / "cluster", scheduler=cluster.scheduler_address)
     assert len(addresses) == 2

@@ -120,8 +120,12 @@ def _on_cluster(client, spec: SweepSpec, data, validation, done) -> None:
     from distributed import as_completed  # deferred: distributed, optional (robodyn[cluster])
 
     shared = client.scatter([data, validation], broadcast=True)
-    futures = [client.submit(fit_cell, cell, *shared, key=f"robodyn-sweep-{cell.name}-{os.getpid()}",
-                             pure=False) for cell in spec.cells]
+    # the cells dealt to the workers in turn (a hint: a worker that is gone or idle takes others'),
+    # so that each starts at once on its share instead of the first one ready taking them all
+    workers = sorted(client.scheduler_info()["workers"])
+    futures = [client.submit(fit_cell, cell, *shared, key=f"robodyn-sweep-{cell.name}-{os.getpid()}", pure=False,
+                             workers=[workers[i % len(workers)]] if workers else None, allow_other_workers=True)
+               for i, cell in enumerate(spec.cells)]
     with interrupt.watch(lambda: client.cancel(futures)):
         try:
             for future in as_completed(futures, loop=client.loop):
