@@ -7,8 +7,8 @@ the next period, with v⁺ = v + Tp γ and v = (q(k) − q(k−1))/Tp. With the 
 the present velocity (fc·sign(v), or tanh(v/v_s)), a joint at rest, whose velocity is
 measurement noise, gets ±fc from sample to sample, and a torque that the friction holds (an
 effort wound up inside the stiction band while nothing moves) accelerates it. On the TIAGo
-log of ``docs/real_robots.md`` this made the one-step error at rest 17 to 68 times the naive
-predictor's.
+log of ``docs/real_robots.md`` this made the one-step error at rest 28 to 135 times the naive
+predictor's (``robodyn evaluate --window 68:`` on the held-out part).
 
 With the friction implicit in the step (Moreau's time stepping), the Coulomb torque f is
 whatever the new velocity calls for, within the identified bounds:
@@ -31,8 +31,9 @@ samples at once. A sample stops when none of its coordinates moves by more than
 every sample stops after ``MAX_SWEEPS`` sweeps. Where M is positive definite the descent
 converges to the minimiser (the non-smooth part is separable).
 
-Where the friction does not bind, the prediction is the law's: fc·sign(v⁺) instead of
-fc·c(v), the law's signal at the present velocity. Joints outside ``rows`` (efforts not
+Where the friction does not hold a joint, its Coulomb torque is fc·sign(v⁺), the sign of the
+new velocity, where the law takes c(v) of the present one; where that sign does not change
+across the step, the two predictions agree. Joints outside ``rows`` (efforts not
 recorded) keep the γ they are given (:mod:`robodyn.protocols.partial_effort`).
 """
 
