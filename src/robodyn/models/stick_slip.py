@@ -32,8 +32,8 @@ every sample stops after ``MAX_SWEEPS`` sweeps. Where M is positive definite the
 converges to the minimiser (the non-smooth part is separable).
 
 Where the friction does not hold a joint, its Coulomb torque is fc·sign(v⁺), the sign of the
-new velocity, where the law takes c(v) of the present one; where that sign does not change
-across the step, the two predictions agree. Joints outside ``rows`` (efforts not
+new velocity, where the law takes c(v) of the present one; with the sign law the two
+predictions agree wherever that sign does not change across the step. Joints outside ``rows`` (efforts not
 recorded) keep the γ they are given (:mod:`robodyn.protocols.partial_effort`).
 """
 
