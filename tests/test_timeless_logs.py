@@ -65,6 +65,7 @@ def test_a_parquet_log_without_time_reads_the_same(tmp_path):
     ("t=time," + MAPPING, TP, "sample_period gives the rows' period too"),
     (MAPPING, 0.0, "is not a positive number of seconds"),
     (MAPPING, float("nan"), "is not a positive number of seconds"),
+    (MAPPING, 1e300, "is not a positive number of seconds up to 60"),
 ])
 def test_time_is_given_one_way_exactly(tmp_path, mapping, period, needle):
     path = tmp_path / "log.csv"

@@ -67,8 +67,9 @@ def finish(episodes: list, args, window: str | None, model=None):
         before = episodes[0].Tp
         episodes = [decimate(e, factor) for e in episodes if e.N >= 3 * max(factor, 1)]
         if not episodes:
-            raise SettingsError(f"{asked}: no episode has {3 * factor} samples; fix: decimate less, or give "
-                                "longer data")
+            need = 3 * factor
+            raise SettingsError(f"{asked}: no episode has {need if need < 10**9 else f'{need:.3g}'} samples; fix: "
+                                "decimate less, or give longer data")
         print(f"decimated by {factor}: Tp {before:g} s -> {episodes[0].Tp:g} s (zero-phase low-pass at "
               f"{episodes[0].meta['decimation']['cutoff_hz']:.3g} Hz first)")
     return join_episodes(episodes)

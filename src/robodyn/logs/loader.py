@@ -50,6 +50,10 @@ __all__ = ["load_log", "read_log", "LogWarning", "LOG_SUFFIXES"]
 LOG_SUFFIXES = (".csv", ".parquet", ".pq", ".db3", ".mcap")
 
 
+#: The longest time between a log's rows that ``sample_period`` takes, s.
+MAX_SAMPLE_PERIOD = 60.0
+
+
 class LogWarning(UserWarning):
     """A log that loads, but looks wrong or was changed on the way (see the message)."""
 
@@ -65,7 +69,8 @@ def read_log(path: str | os.PathLike[str], *, mapping: Any = None, topic: str | 
     source = clean_source(path)
     if sample_period is not None:
         check_real(sample_period, f"{source}: sample_period = {sample_period!r} is not a positive number of "
-                   "seconds; fix: give the time between the log's rows, e.g. 0.004", low=0, low_open=True, numpy=True)
+                   f"seconds up to {MAX_SAMPLE_PERIOD:g}; fix: give the time between the log's rows, e.g. 0.004",
+                   low=0, low_open=True, high=MAX_SAMPLE_PERIOD, numpy=True)
     raw = _read(p, source, mapping, topic, joints, degrees, effort_joints, sample_period is not None)
     if sample_period is None:
         return raw
