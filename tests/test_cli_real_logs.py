@@ -478,3 +478,14 @@ def test_joints_in_another_order_than_the_urdfs_are_refused_with_the_order(tiago
     code, _, err = run(capsys, "predict", "--torque", "--model", folder / "m.npz", "--data", TIAGO, "--columns",
                        COLUMNS, "--joints", shuffled, "--out", folder / "p.csv")
     assert code == 2 and "another order than the robot's q" in err and not (folder / "p.csv").exists()
+
+
+def test_evaluate_says_what_its_true_rows_are_on_a_measured_log(tiago, capsys):
+    folder, urdf = tiago
+    code, _, err = run(capsys, "train", "--model", "rigid-body", "--robot", urdf, "--joints", JOINTS, "--data", TIAGO,
+                       "--columns", COLUMNS, "--effort-joints", EFFORTS, "--no-consistent", "--out", folder / "m.npz")
+    assert code == 0, err
+    code, out, err = run(capsys, "evaluate", "--model", folder / "m.npz", "--data", TIAGO, "--robot", urdf, "--joints",
+                         JOINTS, "--columns", COLUMNS, "--effort-joints", EFFORTS, "--no-free-run")
+    assert code == 0, err
+    assert "torque error, true (%)" in out and "these rows are the model of --robot's URDF" in out
