@@ -191,17 +191,24 @@ def load_data(path: str, args, *, model=None, window: str | None = None):
 
 def _read_options(path: str, args, model) -> dict:
     """The log readers' options that ``args`` sets (mapping, topic, joints, degrees, efforts)."""
-    joints = _log_joints(path, args, model)
+    given, own = getattr(args, "joints", None), _model_joints(model)
+    check_joint_order(given, own)  # the model's q follows its robot's order
+    joints = _log_joints(path, args, given, own)
     return dict(mapping=args.columns, topic=args.topic, joints=joints, degrees=args.degrees,
-                effort_joints=_effort_joints(args, joints, model), sample_period=getattr(args, "sample_period", None))
+                effort_joints=_effort_joints(args, joints, given or own),
+                sample_period=getattr(args, "sample_period", None))
 
 
-def _effort_joints(args, log_joints: list[str] | None, model) -> list[str] | None:
+def _model_joints(model) -> list[str] | None:
+    """The joint names of a fitted model's robot, in its q's order (None without a model or names)."""
+    return list(getattr(getattr(model, "robot_", None), "joint_names", None) or []) or None
+
+
+def _effort_joints(args, log_joints: list[str] | None, joints: list[str] | None) -> list[str] | None:
     """``--effort-joints``; where the log's columns are numbered (``{i}``, not named by the joints),
-    the names of the joints they hold in order (``--joints``, else the model's) are read as their numbers."""
-    effort, joints = getattr(args, "effort_joints", None), getattr(args, "joints", None)
-    if joints is None and model is not None:
-        joints = list(getattr(getattr(model, "robot_", None), "joint_names", None) or []) or None
+    the names of the joints they hold in order (``joints``: ``--joints``, else the model's) are read
+    as their numbers."""
+    effort = getattr(args, "effort_joints", None)
     if effort is None or joints is None or log_joints is not None:
         return effort
     return [str(joints.index(name) + 1) if name in joints else name for name in effort]
@@ -233,18 +240,16 @@ def _load_on_grid(load_log, path: str, grid: float | None, options: dict) -> tup
         return load_log(path, resample="auto", **options), "its own grid ('auto'), to be decimated to the model's"
 
 
-def _log_joints(path: str, args, model) -> list[str] | None:
-    """The joint names for a bag or a ``{name}`` mapping: ``--joints``, else the model's."""
-    joints = getattr(args, "joints", None)
-    names = list(getattr(getattr(model, "robot_", None), "joint_names", None) or []) or None
-    check_joint_order(joints, names)  # the model's q follows its robot's order
+def _log_joints(path: str, args, given: list[str] | None, own: list[str] | None) -> list[str] | None:
+    """The joint names for a bag (``given``: ``--joints``) or a ``{name}`` mapping (``given``, else
+    ``own``, the model's); None for numbered columns."""
     if is_bag(path):
-        return joints
+        return given
     from ..logs import as_mapping  # deferred: numpy, kept out of the CLI's start
 
     if args.columns is None or not as_mapping(args.columns).names_joints:
         return None
-    return names if joints is None else joints
+    return own if given is None else given
 
 
 def _episode_choice(text: str, count: int) -> list:

@@ -12,7 +12,7 @@ from pathlib import Path
 from ..errors import SettingsError
 from .common import check_output, robot_from_spec
 from .data import add_log_options, is_bag, is_log, load_model_and_data
-from .robot import add_robot_options
+from .robot import add_robot_options, is_urdf_spec
 from .warning_lines import say
 
 __all__ = ["add_evaluate_parser", "cmd_evaluate"]
@@ -88,7 +88,7 @@ def cmd_evaluate(args) -> None:
     scores.setdefault("warnings", []).extend(effort_scale_warnings(robot or getattr(model, "robot_", None), data,
                                                                      model))
     print(format_scores(scores))
-    if "oracle" in scores and str(args.robot or "").lower().endswith(".urdf") and is_log(args.data, args):
+    if "oracle" in scores and args.robot and is_urdf_spec(args.robot) and is_log(args.data, args):
         print("oracle, true: on a measured log these rows are the model of --robot's URDF, the recording robot only "
               "as far as its URDF's parameters are right; where the efforts are not N·m they score high")
     if args.plot:

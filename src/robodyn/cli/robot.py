@@ -19,7 +19,7 @@ from typing import Any
 
 from ..errors import SettingsError
 
-__all__ = ["PLANT_OPTIONS", "add_robot_options", "check_joint_order", "check_robot_spec", "robot_from_args", "warn_tracking"]
+__all__ = ["PLANT_OPTIONS", "add_robot_options", "check_joint_order", "check_robot_spec", "is_urdf_spec", "robot_from_args", "warn_tracking"]
 
 #: The options of :func:`add_robot_options`, as argparse ``dest`` names.
 PLANT_OPTIONS = ("joints", "lock", "armature", "viscous", "coulomb")
@@ -75,7 +75,8 @@ def add_robot_options(parser: argparse.ArgumentParser) -> None:
                         help="URDF, planar2: Coulomb friction, N m (one value, or one per joint)")
 
 
-def _is_urdf(spec: str) -> bool:
+def is_urdf_spec(spec: str) -> bool:
+    """Whether a ``--robot`` value names a URDF file (a .urdf name, or a path) rather than a built-in robot."""
     return spec.lower().endswith(".urdf") or os.sep in spec
 
 
@@ -116,7 +117,7 @@ def check_robot_spec(spec: str) -> None:
         fix = f"pass --robot {folder / path.with_suffix('.urdf').name}"
     elif close:
         fix = f"pass --robot {folder / close[0]} (the closest URDF file there)"
-    elif built and not _is_urdf(spec):
+    elif built and not is_urdf_spec(spec):
         fix = f"pass --robot {built[0]} (a built-in robot)"
     else:
         fix = "give the path of an existing URDF file (.urdf), or puma560 or planar2"
@@ -162,7 +163,7 @@ def robot_from_args(args: argparse.Namespace, **kwargs: Any):
     check_robot_spec(spec)
     given = {key: getattr(args, key, None) for key in PLANT_OPTIONS}
     named = [f"--{key}" for key, value in given.items() if value is not None]
-    if _is_urdf(spec):
+    if is_urdf_spec(spec):
         options = {"joints": given["joints"], "locked": given["lock"]}
         for option, key in (("motor_inertia", "armature"), ("viscous", "viscous"), ("coulomb", "coulomb")):
             if given[key] is not None:

@@ -267,8 +267,9 @@ class ColumnMapping:
     def describe(self) -> dict[str, Any]:
         """JSON-ready form (the file form), as recorded in a dataset's meta."""
         roles = ROLES + (("qd",) if self.qd is not None else ())
-        out: dict[str, Any] = {role: getattr(self, role) if isinstance(getattr(self, role), (str, type(None)))
-                               else list(getattr(self, role)) for role in roles}
+        columns = {role: getattr(self, role) for role in roles}  # t may be None: a log without time
+        out: dict[str, Any] = {role: list(value) if isinstance(value, tuple) else value
+                               for role, value in columns.items()}
         out["units"] = {role: self.unit(role) for role in roles if getattr(self, role) is not None}
         if self.n is not None:
             out["n"] = self.n

@@ -345,11 +345,7 @@ class RigidBody(RigidBodyDynamics, FilterParam, IdentifiedModel):
 
     def _predict_episode(self, episode: Dataset, Tp: float) -> np.ndarray:
         q, step, d = episode.q, int(self.chunk_size), self.discretisation
-        if self.stick_slip:
-            q_k, qd, gamma_measured, tau_in = self._episode(episode, Tp)[:4]
-            velocity = qd if d == "paper" else qd - 0.5 * Tp * gamma_measured  # as below
-            gamma = stick_slip_gamma(self, np.ascontiguousarray(q_k), velocity, (q[1:-1] - q[:-2]) / Tp, tau_in, Tp)
-        elif self._raw() and self.coulomb_column == "sign" and episode.qd is None:
+        if not self.stick_slip and self._raw() and self.coulomb_column == "sign" and episode.qd is None:
             tau_in = disc.torque_input(episode.tau, d)
             gamma = np.empty_like(tau_in)
             for a in range(0, len(tau_in), step):
@@ -358,7 +354,9 @@ class RigidBody(RigidBodyDynamics, FilterParam, IdentifiedModel):
         else:
             q_k, qd, gamma_measured, tau_in = self._episode(episode, Tp)[:4]
             backward = qd if d == "paper" else qd - 0.5 * Tp * gamma_measured  # the (filtered) (q(k) − q(k−1))/Tp
-            gamma = predict_gamma_columns(self, np.ascontiguousarray(q_k), backward, tau_in, Tp)
+            q_k = np.ascontiguousarray(q_k)
+            gamma = (stick_slip_gamma(self, q_k, backward, (q[1:-1] - q[:-2]) / Tp, tau_in, Tp) if self.stick_slip
+                     else predict_gamma_columns(self, q_k, backward, tau_in, Tp))
         return Tp**2 * gamma + 2.0 * q[1:-1] - q[:-2]
 
     def predict_torque(self, dataset: Dataset) -> np.ndarray:
