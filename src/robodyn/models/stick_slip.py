@@ -29,7 +29,10 @@ Each coordinate's minimiser is a soft threshold in closed form, and the descent 
 samples at once. A sample stops when none of its coordinates moves by more than
 ``TOLERANCE`` of its velocities' scale (so its answer does not depend on the others), and
 every sample stops after ``MAX_SWEEPS`` sweeps. Where M is positive definite the descent
-converges to the minimiser (the non-smooth part is separable).
+converges to the minimiser (the non-smooth part is separable), but slowly where M is ill
+conditioned: on the Panda log of ``docs/real_robots.md`` about half the samples reach the cap,
+and their predicted q differs from 2000 sweeps' by at most 2.7e-6 rad (a step moves the arm by
+about 4.7e-4 rad; the skill changes in its fourth decimal).
 
 Where the friction does not hold a joint, its Coulomb torque is fc·sign(v⁺), the sign of the
 new velocity, where the law takes c(v) of the present one; with the sign law the two
@@ -134,9 +137,9 @@ def stick_slip_gamma(model: Any, q_k: np.ndarray, velocity: np.ndarray, backward
     n = q_k.shape[1]
     E = np.arange(n) if rows is None else np.asarray(rows, dtype=int)
     given = np.zeros_like(q_k) if gamma_given is None else np.asarray(gamma_given, dtype=float)
-    out = np.empty_like(given)
-    for a in range(0, len(q_k), max(1, int(chunk))):
-        sl = slice(a, a + max(1, int(chunk)))
+    out, step = np.empty_like(given), max(1, int(chunk))
+    for a in range(0, len(q_k), step):
+        sl = slice(a, a + step)
         out[sl] = _chunk_gamma(model, q_k[sl], velocity[sl], backward[sl], tau_in[sl], Tp, E, given[sl])
     return out
 
