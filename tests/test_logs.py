@@ -186,9 +186,9 @@ def test_csv_nan_bad_cell_and_short_row_are_named(tmp_path):
     q = q.copy()
     q[7, 1] = np.nan
     robot_csv(path, t, q, tau)
-    with pytest.raises(DataError, match="column 'joint2_pos' holds nan at data row 8 "
-                                        r"\(t = 0.07 s\); fix: remove"):
-        load_log(path, mapping=MAPPING)
+    with pytest.warns(LogWarning, match=r"1 row \(3.3 %\) miss a value .* in 'joint2_pos': they were dropped"):
+        ds = load_log(path, mapping=MAPPING, resample=TP)[0]
+    np.testing.assert_allclose(ds.q[[6, 8]], q[[6, 8]], atol=1e-12)  # its neighbours as they were
     text = path.read_text().splitlines()
     text[4] = text[4].replace(text[4].split(",")[4], "oops", 1)
     path.write_text("\n".join(text) + "\n")
@@ -293,6 +293,23 @@ def test_degrees_read_as_radians_warns(tmp_path):
     assert "joints joint1_pos, " in said[0] and episodes[0].meta["warnings"] == said
 
 
+@pytest.mark.parametrize("t_scale, unit, named", [(1e3, "", "if t is in ms (a step of 10 ms), fix: give its unit "
+                                                             "in the mapping, t=time:ms"),
+                                                  (1e9, "", "if t is in ns (a step of 10 ms)"),
+                                                  (1e6, ":ms", "if t is in us (a step of 10 ms), fix: give its unit "
+                                                               "in the mapping, t=time:us")])
+def test_time_in_another_unit_than_declared_warns_with_the_unit(tmp_path, t_scale, unit, named):
+    path = tmp_path / "robot.csv"
+    robot_csv(path, t_scale=t_scale)  # 100 Hz, stamped in ms or ns
+    with pytest.warns(LogWarning, match="the median time step is .* slower than any robot's logger") as caught:
+        load_log(path, mapping=MAPPING.replace("t=time", f"t=time{unit}"))
+    assert any(named in str(w.message) for w in caught), [str(w.message) for w in caught]
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # in its own unit: no warning
+        ms = {1e3: ":ms", 1e9: ":ns", 1e6: ":us"}[t_scale]
+        assert load_log(path, mapping=MAPPING.replace("t=time", f"t=time{ms}"))[0].Tp == pytest.approx(TP)
+
+
 # ------------------------------------------------------------------------- plausibility
 
 
@@ -376,9 +393,13 @@ def test_parquet_hostile_columns(tmp_path):
         load_log(path, mapping="t=time,q=pos{i},tau=joint{i}_effort")
     with pytest.raises(DataError, match="column 'label' has type 'string', not numbers"):
         load_log(path, mapping="t=time,q=label,tau=joint1_effort")
-    nulls = pa.array([1.0] * 5 + [None] + [1.0] * 14)
+    nulls = pa.array([float(v) for v in q[:5, 0]] + [None] + [float(v) for v in q[6:, 0]])
     pq.write_table(pa.table({"time": pa.array(t), "p": nulls, "e": pa.array(tau[:, 0])}), path)
-    with pytest.raises(DataError, match="column 'p' has 1 null .* the first at row 5"):
+    with pytest.warns(LogWarning, match=r"1 row \(5 %\) miss a value .* in 'p'"):
+        assert load_log(path, mapping="t=time,q=p,tau=e", resample=TP)[0].N == 20
+    pq.write_table(pa.table({"time": pa.array([0.0, None] + list(t[2:])), "p": pa.array(q[:, 0]),
+                             "e": pa.array(tau[:, 0])}), path)
+    with pytest.raises(DataError, match="column 'time' has 1 null .* the first at row 1"):
         load_log(path, mapping="t=time,q=p,tau=e")
     path.write_bytes(b"PAR1 not really")
     with pytest.raises(DataError, match="not a readable Parquet file"):
@@ -518,13 +539,23 @@ def test_bag_mixed_joint_groups_skip_other_messages(tmp_path):
     np.testing.assert_array_equal(ds.q, q[1:])
 
 
-def test_bag_with_nan_names_the_joint(tmp_path):
+def test_bag_with_nan_drops_the_message_or_names_the_joint(tmp_path):
     t, q, tau = signals(30)
     tau = tau.copy()
     tau[12, 2] = np.inf
     write_bag(tmp_path / "bag", t, q, tau)
-    with pytest.raises(DataError, match="column 'joint_c effort' holds inf at message 12"):
-        load_log(tmp_path / "bag")
+    with pytest.warns(LogWarning, match=r"1 row \(3.3 %\) miss a value .* in 'joint_c.effort'"):
+        ds = load_log(tmp_path / "bag", resample=TP)[0]
+    np.testing.assert_array_equal(ds.tau[[11, 13]], tau[[11, 13]])
+    tau[:, 1] = np.nan  # a driver that sends NaN for a joint without a torque sensor
+    write_bag(tmp_path / "nan", t, q, tau)
+    with pytest.raises(DataError, match=r"column\(s\) 'joint_b.effort' hold no value in any row .* fix: those "
+                                        "joints' efforts are not recorded: name the joints whose effort is, "
+                                        "--effort-joints"):
+        load_log(tmp_path / "nan")
+    with pytest.warns(LogWarning, match=r"1 row \(3.3 %\) miss a value .* in 'joint_c.effort'"):
+        ds = load_log(tmp_path / "nan", effort_joints=["joint_a", "joint_c"], resample=TP)[0]
+    assert list(ds.effort_joints) == [0, 2] and np.all(ds.tau[:, 1] == 0.0)
 
 
 def test_bag_storage_link_outside_the_directory_is_refused(tmp_path):

@@ -6,8 +6,9 @@ Format. UTF-8 text (a BOM is skipped); lines starting with ``#`` and blank lines
 skipped anywhere; the first other line is the header. The delimiter is the one of
 ``,`` ``;`` and tab that occurs most often in the header. Names may be quoted (``"time"``).
 Only the mapped columns are converted; the others may hold anything (text, empty cells,
-``#``: a ``#`` inside a row is data, not a comment), and rows may be longer than the header. Numbers are plain decimals (``nan`` is read, and
-then refused with its column named).
+``#``: a ``#`` inside a row is data, not a comment), and rows may be longer than the header. Numbers are plain decimals; a
+missing value (an empty cell, ``nan``, ``NA``, ``N/A``, ``null``, ``None``; :data:`MISSING`) is read
+as NaN, and the rows that hold one are dropped with a note (:mod:`robodyn.logs.repair`).
 
 Time. Numbers are parsed as float64 and the first stamp is subtracted afterwards, so Unix
 times keep about 0.25 µs (seconds) or 256 ns (nanoseconds since the epoch); that is below
@@ -17,8 +18,9 @@ exactly.
 Speed. ``numpy.loadtxt`` with ``usecols`` (its C parser) reads 10⁶ rows × 13 columns
 (154 MB of text) in about 1.1 s with a peak of 130 MB (the arrays are 104 MB);
 ``pyarrow.csv`` took 2.0 s and 550 MB for the same file on the same two cores, so it is not
-used. When a row cannot be read, a second pass in Python finds the first bad line and
-names it with its column.
+used. Where a cell is not a plain number (an empty one, ``NA``), the columns are read again
+with a Python converter per cell (about 10× slower), and if a cell is neither a number nor a
+missing value, a pass in Python finds the first bad line and names it with its column.
 
 Limits: files up to :data:`MAX_CSV_BYTES` (4 GiB); a header line up to
 :data:`MAX_HEADER_CHARS` characters and :data:`MAX_COLUMNS` columns (checked before the
@@ -28,6 +30,7 @@ rows are read).
 from __future__ import annotations
 
 import csv
+import math
 import os
 import warnings
 from pathlib import Path
@@ -38,9 +41,9 @@ import numpy as np
 from ..errors import DataError
 from ..io.meta import clean_source, quote
 from .mapping import ColumnMapping, ResolvedColumns
-from .table import MAX_SAMPLES, RawLog, check_finite
+from .table import MAX_SAMPLES, RawLog, first_stamp
 
-__all__ = ["read_csv_log", "MAX_CSV_BYTES", "MAX_HEADER_CHARS", "MAX_COLUMNS"]
+__all__ = ["read_csv_log", "MAX_CSV_BYTES", "MAX_HEADER_CHARS", "MAX_COLUMNS", "MISSING"]
 
 #: The largest CSV log read, bytes. A row of k mapped numbers takes at least 2k bytes, so
 #: the arrays read are at most 4 × the file's size (about 0.7 × for ``%.9g`` numbers).
@@ -50,6 +53,8 @@ MAX_HEADER_CHARS = 1 << 20
 #: The most columns a header may have.
 MAX_COLUMNS = 100_000
 _DELIMITERS = (",", ";", "\t")
+#: The texts of a cell (in lower case, stripped) read as a missing value.
+MISSING = frozenset({"", "nan", "na", "n/a", "null", "none"})
 
 
 def _one_line(text: object) -> str:
@@ -117,9 +122,7 @@ def _diagnose(path: Path, source: str, delimiter: str, header_line: int, names: 
             for j in cols.indices:
                 cell = cells[j].strip()
                 try:
-                    if "_" in cell:  # float() accepts '1_0'; numpy does not
-                        raise ValueError
-                    float(cell)
+                    _cell(cell)
                 except ValueError:
                     shown = "an empty cell" if not cell else quote(cell)
                     return DataError(f"{source}: line {lineno}, column {quote(names[j])}: cannot "
@@ -127,6 +130,29 @@ def _diagnose(path: Path, source: str, delimiter: str, header_line: int, names: 
                                      "('.' as the decimal point), or map another column")
     return DataError(f"{source}: the rows cannot be read as numbers; fix: write plain decimal "
                      "numbers, one value per header column")
+
+
+def _cell(text: str) -> float:
+    """A mapped cell as a number; a missing value (:data:`MISSING`) as NaN."""
+    text = text.strip()
+    if text.lower() in MISSING:
+        return math.nan
+    if "_" in text:  # float() accepts '1_0'; numpy does not
+        raise ValueError(text)
+    return float(text)
+
+
+def _read_with_missing(path: Path, source: str, cols: ResolvedColumns) -> np.ndarray | None:
+    """The mapped columns read again, a cell per Python call, with missing values as NaN (the
+    rows that hold them are dropped later, :func:`robodyn.logs.repair.drop_missing`); None
+    where some cell is neither a number nor missing (then :func:`_diagnose` names it)."""
+    with open(path, encoding="utf-8-sig", newline="") as f:
+        _, delimiter, _ = _header(f, source)
+        try:
+            return np.loadtxt(_data_lines(f), delimiter=delimiter, usecols=cols.indices, dtype=np.float64,
+                              comments=None, quotechar='"', ndmin=2, converters=_cell)
+        except ValueError:
+            return None
 
 
 def _data_lines(f: IO[str]):
@@ -160,7 +186,8 @@ def read_csv_log(path: str | os.PathLike[str], mapping: ColumnMapping, *, joints
     DataError
         One line naming the file: missing, empty, too large, not UTF-8, no header, huge
         header; a mapping problem (:meth:`ColumnMapping.resolve`, listing the columns
-        found); no data rows; a bad cell (line and column); NaN or inf (column and row).
+        found); no data rows; a bad cell (line and column). Missing values are NaN here (see
+        the module docstring).
     """
     p = Path(path)
     source = clean_source(path)
@@ -179,7 +206,9 @@ def read_csv_log(path: str | os.PathLike[str], mapping: ColumnMapping, *, joints
                 raise DataError(f"{source}: not enough memory for the log's rows; fix: split the log, "
                                 "or free memory") from None
             except ValueError:
-                raise _diagnose(p, source, delimiter, header_line, names, cols) from None
+                table = _read_with_missing(p, source, cols)
+                if table is None:
+                    raise _diagnose(p, source, delimiter, header_line, names, cols) from None
     except UnicodeDecodeError as exc:
         raise DataError(f"{source}: not UTF-8 text ({exc.reason}); fix: save the log as UTF-8") from None
     if table.shape[0] == 0:
@@ -197,10 +226,8 @@ def _raw_log(table: np.ndarray, cols: ResolvedColumns, mapping: ColumnMapping, s
         t_file, values = np.arange(len(table), dtype=np.float64), table
     else:
         t_file, values = table[:, 0], table[:, 1:]
-        check_finite(t_file, [cols.names["t"][0]], source, row="data row", offset=1)
-    t = (t_file - t_file[0]) * (1.0 if cols.t is None else cols.factors["t"])
-    shown = [*cols.names["q"], *cols.names["tau"], *cols.names.get("qd", ())]
-    check_finite(values, shown, source, row="data row", t=t, offset=1)
+    first = first_stamp(t_file)
+    t = (t_file - first) * (1.0 if cols.t is None else cols.factors["t"])
     q = values[:, :n]
     if cols.effort is None:
         tau = values[:, n:n + m]
@@ -211,7 +238,7 @@ def _raw_log(table: np.ndarray, cols: ResolvedColumns, mapping: ColumnMapping, s
     for block, role in ((q, "q"), (tau, "tau"), (qd, "qd")):
         if block is not None and cols.factors[role] != 1.0:
             block *= cols.factors[role]
-    return RawLog(t=t, q=q, tau=tau, t0=0.0 if cols.t is None else float(t_file[0]) * cols.factors["t"],
+    return RawLog(t=t, q=q, tau=tau, t0=0.0 if cols.t is None else first * cols.factors["t"],
                   columns={role: list(names_) for role, names_ in cols.names.items()},
                   meta={"format": "csv", "mapping": mapping.describe(),
                         **({"joints": list(cols.joints)} if cols.joints is not None else {})},

@@ -4,8 +4,10 @@ Units: SI and radians out (t s, q rad, τ N·m); a log's own units are named by 
 (CSV, Parquet) or are ROS's (bags); ``degrees=True`` reads q in degrees.
 
 The steps, each in its own module: read the mapped columns (:mod:`.csv_log`,
-:mod:`.parquet_log`, :mod:`.rosbag_log`), check for unit mistakes (:mod:`.plausibility`:
-warnings), drop repeated stamps and refuse stamps that go back, split at gaps, and
+:mod:`.parquet_log`, :mod:`.rosbag_log`), mend what real loggers write (:mod:`.repair`: rows
+that miss a value, rows out of time order, angles that wrap at ±π), check for unit mistakes
+(:mod:`.plausibility`: warnings), drop repeated stamps and refuse stamps that go back (a clock
+reset), split at gaps, and
 resample onto a uniform grid if asked (:mod:`.resampling`); each episode becomes a validated
 :class:`~robodyn.data.Dataset` whose ``meta`` records where it came from.
 
@@ -36,7 +38,8 @@ from .csv_log import read_csv_log
 from .mapping import ColumnMapping, as_mapping
 from .grids import nice_step
 from .parquet_log import read_parquet_log
-from .plausibility import check_plausibility
+from .plausibility import check_plausibility, check_time_unit
+from .repair import drop_missing, sort_rows, unwrap_angles
 from .repeats import repeated_rows
 from .resampling import (GAP_STEPS, MIN_EPISODE_SAMPLES, Episode, clean_times, jitter_us, resample as
                        _resample, split_episodes)
@@ -61,7 +64,9 @@ class LogWarning(UserWarning):
 def read_log(path: str | os.PathLike[str], *, mapping: Any = None, topic: str | None = None,
              joints: Sequence[str] | None = None, degrees: bool = False,
              effort_joints: Sequence[str | int] | None = None, sample_period: float | None = None) -> RawLog:
-    """Read a log as recorded (no resampling), dispatching on its type.
+    """Read a log as recorded (no resampling), dispatching on its type, with what real loggers
+    write mended (:mod:`.repair`: rows that miss a value dropped, rows written out of time order
+    sorted, angles that wrap at ±π unwrapped; each in the RawLog's notes).
 
     Parameters are those of :func:`load_log`. Returns a :class:`~robodyn.logs.table.RawLog`.
     """
@@ -72,11 +77,10 @@ def read_log(path: str | os.PathLike[str], *, mapping: Any = None, topic: str | 
                    f"seconds up to {MAX_SAMPLE_PERIOD:g}; fix: give the time between the log's rows, e.g. 0.004",
                    low=0, low_open=True, high=MAX_SAMPLE_PERIOD, numpy=True)
     raw = _read(p, source, mapping, topic, joints, degrees, effort_joints, sample_period is not None)
-    if sample_period is None:
-        return raw
-    raw.t[:] *= float(sample_period)  # row numbers: the rows' stamps on a uniform clock
-    raw.meta["sample_period"] = float(sample_period)  # the log's time is the rows' count times it
-    return raw
+    if sample_period is not None:
+        raw.t[:] *= float(sample_period)  # row numbers: the rows' stamps on a uniform clock
+        raw.meta["sample_period"] = float(sample_period)  # the log's time is the rows' count times it
+    return unwrap_angles(sort_rows(drop_missing(raw, source)))
 
 
 def _read(p: Path, source: str, mapping: Any, topic: str | None, joints: Sequence[str] | None, degrees: bool,
@@ -283,8 +287,13 @@ def _plausibility(raw: RawLog, degrees: bool, limits: tuple[Any, Any] | None, so
     """What looks wrong in the log's values (:mod:`.plausibility`), one warning line each."""
     lower, upper = limits if limits is not None else (None, None)
     labels = raw.meta.get("joints") or raw.columns["q"]
-    return check_plausibility(raw.q, raw.tau, degrees=degrees, names=labels,
-                              lower=lower, upper=upper, source=source, effort=raw.effort)
+    found = check_plausibility(raw.q, raw.tau, degrees=degrees, names=labels,
+                               lower=lower, upper=upper, source=source, effort=raw.effort)
+    units = (raw.meta.get("mapping") or {}).get("units") or {}
+    time_column = raw.columns.get("t") or []
+    if time_column and "sample_period" not in raw.meta and isinstance(units.get("t"), str):
+        found += check_time_unit(raw.t, units["t"], time_column[0], source)  # a bag's clock is ns
+    return found
 
 
 def _episodes(raw: RawLog, resample: float | str | None, max_gap: float | None, method: str, min_samples: int,

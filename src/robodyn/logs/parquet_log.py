@@ -10,12 +10,14 @@ see ``docs/noise.md`` for the measured time and memory).
 
 Column types: t may be a timestamp (any unit; the mapping's t unit is then not used),
 an integer (e.g. ns since the epoch: the first value is subtracted in integers, exactly,
-before the conversion to float s) or a float; q and τ integer or float. Nulls are refused
-with the column and row named, as are NaN and ±inf.
+before the conversion to float s) or a float; q and τ integer or float. Nulls in the time
+column are refused with the row named; elsewhere a null, NaN or ±inf is a missing value, and
+its row is dropped with a note (:mod:`robodyn.logs.repair`).
 """
 
 from __future__ import annotations
 
+import math
 import os
 from pathlib import Path
 from typing import Any
@@ -25,7 +27,7 @@ import numpy as np
 from ..errors import DataError, SettingsError
 from ..io.meta import clean_source, quote
 from .mapping import ColumnMapping
-from .table import MAX_SAMPLES, RawLog, check_finite
+from .table import MAX_SAMPLES, RawLog, first_stamp
 
 __all__ = ["read_parquet_log", "require_pyarrow", "INSTALL_HINT"]
 
@@ -52,12 +54,15 @@ def _column(pf: Any, name: str, source: str) -> Any:
     except (pa.ArrowException, OSError, ValueError) as exc:
         raise DataError(f"{source}: cannot read column {quote(name)} ({quote(str(exc), 80)}); fix: "
                         "copy the file again or re-export it") from None
-    column = table.column(0)
+    return table.column(0)
+
+
+def _no_nulls(column: Any, name: str, source: str) -> None:
+    """Refuse a time column with nulls (a stamp's exact int64 would be lost to NaN)."""
     if column.null_count:
         first = int(np.argmax(column.is_null().to_numpy(zero_copy_only=False)))
         raise DataError(f"{source}: column {quote(name)} has {column.null_count} null (missing) "
                         f"values, the first at row {first}; fix: remove those rows or fill them")
-    return column
 
 
 def _numbers(column: Any, name: str, source: str, *, time: bool) -> tuple[np.ndarray, float | None]:
@@ -65,6 +70,11 @@ def _numbers(column: Any, name: str, source: str, *, time: bool) -> tuple[np.nda
     import pyarrow as pa  # deferred: pyarrow, optional (robodyn[logs])
 
     kind = column.type
+    if time:
+        _no_nulls(column, name, source)
+    elif column.null_count and (pa.types.is_integer(kind) or pa.types.is_floating(kind)):
+        # a null is a missing value: NaN, and its row is dropped (robodyn.logs.repair)
+        return column.cast(pa.float64()).fill_null(math.nan).to_numpy(), None
     if time and (pa.types.is_timestamp(kind) or pa.types.is_duration(kind)):
         return column.cast(pa.int64()).to_numpy(), _TS_FACTOR[kind.unit]
     if pa.types.is_integer(kind):
@@ -100,7 +110,8 @@ def read_parquet_log(path: str | os.PathLike[str], mapping: ColumnMapping, *, jo
         pyarrow is not installed (naming ``pip install 'robodyn[logs]'``).
     DataError
         One line naming the file: missing, not Parquet, a mapping problem (listing the
-        columns found), no rows, a column of text, nulls, NaN or inf.
+        columns found), no rows, a column of text, nulls in the time column. Nulls, NaN and
+        inf elsewhere are NaN here, their rows dropped later (:mod:`robodyn.logs.repair`).
     """
     source = clean_source(path)
     pf, schema, rows = _open(Path(path), source)
@@ -112,10 +123,6 @@ def read_parquet_log(path: str | os.PathLike[str], mapping: ColumnMapping, *, jo
         raise DataError(f"{source}: {rows} rows, more than {MAX_SAMPLES}; fix: split the log")
     t, t0, units, notes = _time(pf, schema, mapping, cols, rows, source)
     q, tau, qd = _signals(pf, names, cols, rows, source)
-    check_finite(q, list(cols.names["q"]), source, t=t)
-    check_finite(tau[:, list(cols.effort_joints)], list(cols.names["tau"]), source, t=t)
-    if qd is not None:
-        check_finite(qd, list(cols.names["qd"]), source, t=t)
     meta = {"format": "parquet", "mapping": {**mapping.describe(), "units": units}}
     if cols.joints is not None:
         meta["joints"] = list(cols.joints)
@@ -161,9 +168,9 @@ def _time(pf: Any, schema: Any, mapping: ColumnMapping, cols: Any, rows: int,
             notes.append(f"column {quote(t_name)} is a timestamp with its own unit; the mapping's t "
                          f"unit {quote(mapping.units['t'])} was not used")
         units["t"] = f"timestamp[{schema.field(cols.t).type.unit}]"
-    check_finite(t_raw.astype(np.float64, copy=False), [t_name], source)
-    t = (t_raw - t_raw[0]).astype(np.float64) * t_factor
-    t0 = float(t_raw[0]) * t_factor
+    first = t_raw[0] if t_raw.dtype.kind == "i" else first_stamp(t_raw)  # int64 stamps stay exact
+    t = (t_raw - first).astype(np.float64) * t_factor
+    t0 = float(first) * t_factor
     return t, t0, units, notes
 
 

@@ -18,6 +18,10 @@ refuses nothing, because each pattern has honest exceptions:
   explanation.
 - **Wrapped angles**: a step between samples larger than π (a continuous joint logged in
   (−π, π]); the fix is ``numpy.unwrap``.
+- **Time in another unit than the one declared** (:func:`check_time_unit`): a median step
+  of :data:`SLOW_STEP` or more (no robot's logger is that slow; a Unix time in ms or ns
+  read as s is) names the units that would give a logger's step, 0.1–100 ms. A log that is
+  really that slow is the exception, and no dynamics can be identified from it.
 - **Dead torque**: a joint whose τ is zero throughout (an effort field the driver does not
   fill), or exactly zero in more than :data:`MOSTLY_ZERO` of the samples (a driver that
   reports its effort only now and then: one real arm's last three joints, 88–90 % zeros):
@@ -33,7 +37,8 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import ArrayLike
 
-__all__ = ["check_plausibility", "MAX_SPAN", "MIN_SPAN", "LIMIT_MARGIN", "MOSTLY_ZERO"]
+__all__ = ["check_plausibility", "check_time_unit", "MAX_SPAN", "MIN_SPAN", "LIMIT_MARGIN", "MOSTLY_ZERO",
+           "SLOW_STEP"]
 
 #: Largest plausible span of a revolute joint's q, rad (two turns).
 MAX_SPAN = 4.0 * math.pi
@@ -43,6 +48,50 @@ MIN_SPAN = math.radians(0.1)
 LIMIT_MARGIN = 0.1
 #: Share of exact zeros above which a joint's τ column is taken for not recorded.
 MOSTLY_ZERO = 0.5
+#: The median time step, s, from which t is taken for another unit than the one declared.
+SLOW_STEP = 0.5
+#: A logger's plausible steps, s: what another unit of t must give to be named.
+_LOGGER_STEPS = (1e-4, 0.1)
+#: The units named, with their factor to s (robodyn.logs.mapping.UNITS["t"]).
+_TIME_UNITS = {"s": 1.0, "ms": 1e-3, "us": 1e-6, "ns": 1e-9}
+
+
+def check_time_unit(t: np.ndarray, unit: str, column: str, source: str) -> list[str]:
+    """A warning where the log's time steps are too slow for a robot's logger (see the module docstring).
+
+    Parameters
+    ----------
+    t : ndarray, shape (N,)
+        The stamps as robodyn reads them, s (the declared unit applied).
+    unit : str
+        The unit declared for the time column (``"s"`` by default).
+    column : str
+        The time column's name, for the fix.
+    source : str
+        The file, for messages.
+
+    Returns
+    -------
+    list of str
+        One line or none.
+    """
+    steps = np.diff(t)
+    steps = steps[steps > 0]
+    if not steps.size:
+        return []
+    step = float(np.median(steps))
+    declared = _TIME_UNITS.get(unit)
+    if declared is None or step < SLOW_STEP:
+        return []
+    low, high = _LOGGER_STEPS
+    options = [(name, step / declared * factor) for name, factor in _TIME_UNITS.items()
+               if low <= step / declared * factor <= high]
+    if not options:
+        return [f"{source}: the median time step is {step:.4g} s, slower than any robot's logger; fix: give the "
+                f"time column's unit in the mapping (t={column}:ms, :us or :ns), or check the time column"]
+    name, real = options[0]
+    return [f"{source}: the median time step is {step:.4g} s with t read as {unit}, slower than any robot's logger; "
+            f"if t is in {name} (a step of {1e3 * real:.3g} ms), fix: give its unit in the mapping, t={column}:{name}"]
 
 
 def _joints(indices: list[int], names: list[str]) -> str:

@@ -128,9 +128,9 @@ def clean_times(t: np.ndarray, q: np.ndarray, tau: np.ndarray, *, source: str, a
     if back.size:
         k = int(back[0]) + 1
         raise DataError(f"{clean_source(source)}: time goes back at sample {k} (t = {t[k - 1]:.9g} s "
-                        f"then {t[k]:.9g} s, from the log's start; {back.size} such steps); fix: split "
-                        "the log where the clock was reset, or sort it by time if the logger writes "
-                        "out of order")
+                        f"then {t[k]:.9g} s, from the log's start; {back.size} such steps), further back than "
+                        "rows written out of order (sorted where each step back is short): a clock "
+                        "that was reset; fix: split the log where the clock was reset")
     repeated = np.flatnonzero(dt == 0)
     if not repeated.size:
         return (t, q, tau, 0, *also)

@@ -47,7 +47,7 @@ from ..errors import DataError, RobodynError, SettingsError
 from ..io.meta import clean_source, quote
 from .jointstate_cdr import Layout, parse_layout
 from .mapping import shown_names
-from .table import MAX_SAMPLES, RawLog, check_finite
+from .table import MAX_SAMPLES, RawLog
 
 __all__ = ["read_rosbag_log", "is_rosbag", "JOINT_STATE", "BLOCK"]
 
@@ -247,7 +247,8 @@ def read_rosbag_log(path: str | os.PathLike[str], *, topic: str | None = None,
         or repeated.
     DataError
         One line naming the bag: unreadable; unknown topic (listing topics); no message
-        with every joint (listing both sets); no effort; NaN or inf (joint named).
+        with every joint (listing both sets); no effort. A NaN or inf position or effort is kept
+        here, its message dropped later (:mod:`robodyn.logs.repair`).
     """
     source = clean_source(path)
     try:
@@ -266,8 +267,6 @@ def read_rosbag_log(path: str | os.PathLike[str], *, topic: str | None = None,
     n = out.count
     t, stamp, order, clock, notes = _time_order(out, decoder, name)
     q, tau, qd = out.q[:n][order], out.tau[:n][order], out.qd[:n][order]
-    check_finite(q, [f"{j} position" for j in wanted], source, row="message", t=t)
-    check_finite(tau, [f"{j} effort" for j in wanted], source, row="message", t=t)
     if not np.isfinite(qd).all():  # a velocity is used only where every message carries one
         if np.isfinite(qd).any():
             notes.append("some messages carry no velocity (or a non-finite one): the velocity is not used")

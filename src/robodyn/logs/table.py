@@ -19,7 +19,7 @@ import numpy as np
 from ..errors import DataError
 from ..io.meta import clean_source, quote
 
-__all__ = ["RawLog", "check_finite", "MAX_SAMPLES"]
+__all__ = ["RawLog", "first_stamp", "MAX_SAMPLES"]
 
 #: Most samples a log may hold (10⁸: 10 GB of 6-joint float64 data).
 MAX_SAMPLES: int = 100_000_000
@@ -68,36 +68,8 @@ class RawLog:
         return int(self.q.shape[1])
 
 
-def check_finite(values: np.ndarray, names: list[str], source: str, *, row: str = "row",
-                 t: np.ndarray | None = None, offset: int = 0) -> None:
-    """Refuse NaN or ±inf in a (N,) or (N, m) block, naming the column and the first row.
-
-    Parameters
-    ----------
-    values : ndarray, shape (N,) or (N, m)
-        The block.
-    names : list of str
-        The column names (one per column of `values`), from the file.
-    source : str
-        The file.
-    row : str
-        What a row is called in the message ("row", "message").
-    t : ndarray, shape (N,), optional
-        Time stamps, s from the start, shown beside the row.
-    offset : int
-        Added to the row index shown (a header line, 1-based rows, ...).
-    """
-    block = values.reshape(len(values), -1)
-    bad = ~np.isfinite(block)
-    if not bad.any():
-        return
-    cols = np.flatnonzero(bad.any(axis=0))
-    j = int(cols[0])
-    k = int(np.argmax(bad[:, j]))
-    value = float(block[k, j])
-    when = f" (t = {float(t[k]):.6g} s)" if t is not None and np.isfinite(t[k]) else ""
-    more = f"; {int(bad[:, j].sum())} such values in that column" if bad[:, j].sum() > 1 else ""
-    others = f", and in {len(cols) - 1} other column(s)" if len(cols) > 1 else ""
-    raise DataError(f"{clean_source(source)}: column {quote(names[j])} holds {value} at {row} "
-                    f"{k + offset}{when}{more}{others}; fix: remove those samples or fill them "
-                    "(each value must be a finite number)")
+def first_stamp(t_file: np.ndarray) -> float:
+    """The log's first finite stamp in the file's unit, what ``t`` counts from (0.0 without one:
+    :func:`robodyn.logs.repair.drop_missing` then refuses the time column)."""
+    finite = t_file[np.isfinite(t_file)][:1]
+    return float(finite[0]) if finite.size else 0.0
