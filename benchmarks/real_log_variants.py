@@ -9,7 +9,8 @@ Run on demand (never downloads; the logs are those of ``docs/real_robots.md``)::
 Protocol. The log is read once; each *variant* (a function below) rewrites the whole log into
 another form a user's logger could have written (no velocity column, degrees and
 milliseconds, nanoseconds since an epoch, efforts as currents, an effort bias, Parquet, extra
-and reordered columns, repeated rows, a gap, a lower rate, ...). Every row remembers the
+and reordered columns, repeated rows, a gap, a lower rate, empty cells, rows written late,
+angles in [0, 2π), ...). Every row remembers the
 original row it came from, and the variant is split where the baseline is split
 (:func:`real_logs_cli.split_log`: the first 75 % of the original rows train, the rest is
 held out), so that the split is at the same instant of time in every variant. Then
@@ -57,6 +58,7 @@ ROBOTS = {
               "roles": {"t": "t", "q": "q{i}", "qd": "qd{i}", "tau": "tau{i}"}},
     "tiago": {"joints": ["torso_lift_joint"] + [f"arm_{i}_joint" for i in range(1, 8)],
               "effort_joints": ["torso_lift_joint"] + [f"arm_{i}_joint" for i in range(1, 5)],
+              "prismatic": ["torso_lift_joint"],
               "roles": {"t": "t", "q": "{name}_position", "qd": "{name}_velocity", "tau": "{name}_effort"}},
 }
 TRAIN_FRACTION = 0.75
@@ -368,10 +370,45 @@ def efforts_recorded_only(log: Log, ctx) -> Log:
                    cols={k: v for k, v in log.cols.items() if k not in drop})
 
 
+def missing_cells(log: Log, ctx) -> Log:
+    """1 % of the training rows with one mapped cell empty (seeded): a NaN as pandas writes it."""
+    rng = np.random.default_rng(ctx.seed + 3)
+    mapped = [c for role in ("q", "qd", "tau") if role in log.roles for c in role_names(log.roles, role, ctx.joints)]
+    if ctx.effort_joints is not None:  # only mapped columns that robodyn reads
+        tau = role_names(log.roles, "tau", ctx.joints)
+        mapped = [c for c in mapped if c not in tau or tau.index(c) in ctx.effort]
+    rows = rng.choice(ctx.cut, size=max(1, ctx.cut // 100), replace=False)
+    cols = {k: (_cells(v) if k in mapped else v) for k, v in log.cols.items()}
+    for k in rows:
+        cols[mapped[rng.integers(len(mapped))]][k] = ""
+    return replace(log, cols={k: (np.array(v) if isinstance(v, list) else v) for k, v in cols.items()},
+                   note=f"{len(rows)} empty cells")
+
+
+def late_rows(log: Log, ctx) -> Log:
+    """2 % of the rows written one step late (each swapped with the row after it, seeded)."""
+    rng = np.random.default_rng(ctx.seed + 4)
+    N = len(log.row)
+    late = rng.choice(np.arange(1, N - 2, 3), size=N // 50, replace=False)  # never two swaps touching
+    order = np.arange(N)
+    order[late], order[late + 1] = late + 1, late
+    return log.take(order)
+
+
+def wrapped_angles(log: Log, ctx) -> Log:
+    """Every revolute joint's q reported in [0, 2π) (a driver's convention): it jumps by 2π where q crosses 0."""
+    cols = dict(log.cols)
+    prismatic = ROBOTS[ctx.robot].get("prismatic", ())
+    for joint, c in zip(ctx.joints, role_names(log.roles, "q", ctx.joints)):
+        if joint not in prismatic:
+            cols[c] = np.mod(cols[c], 2.0 * math.pi)
+    return replace(log, cols=cols, note="q mod 2π")
+
+
 VARIANTS = {f.__name__: f for f in (baseline, no_velocity, deg_ms, ns_epoch_csv, unix_seconds, currents,
                                     effort_offset, effort_mNm, parquet, parquet_ns_float32, extra_columns, dialect,
                                     dup_new_stamp, dup_same_stamp, stale_rows, gap, decimated,
-                                    efforts_recorded_only)}
+                                    efforts_recorded_only, missing_cells, late_rows, wrapped_angles)}
 ONLY = {"decimated": ("panda",), "efforts_recorded_only": ("tiago",)}
 
 

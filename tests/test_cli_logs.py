@@ -7,6 +7,8 @@ Units: t s, q rad (deg where a log says so), τ N·m.
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 from test_logs import MAPPING, robot_csv, write_bag, write_parquet
@@ -167,3 +169,39 @@ def test_bad_filters_are_refused(planar_log, tmp_path, capsys, extra, needle):
     code, _, err = run(capsys, ["train", "--model", "niim", "--data", path, "--columns", MAPPING,
                                 "--filter", "butterworth", "--out", tmp_path / "m.npz"])
     assert code == 2 and "--filter applies to" in err
+
+
+def test_several_runs_train_as_one_log_with_a_gap_between_them(planar_log, tmp_path, capsys):
+    data, cut = planar_log, 480
+    robot_csv(tmp_path / "run1.csv", data.t[:cut], data.q[:cut], data.tau[:cut])
+    robot_csv(tmp_path / "run2.csv", data.t[cut:] - data.t[cut], data.q[cut:], data.tau[cut:])  # its own clock
+    t = data.t.copy()
+    t[cut:] += 1.0  # one file, the runs 1 s apart: a gap, so two episodes
+    robot_csv(tmp_path / "both.csv", t, data.q, data.tau)
+    runs, out, _ = fit_from_cli(capsys, tmp_path, ["--data", tmp_path / "run1.csv", tmp_path / "run2.csv",
+                                                   "--columns", MAPPING])
+    assert "read run1.csv: 480 samples" in out and f"read run2.csv: {data.N - cut} samples" in out
+    one, _, _ = fit_from_cli(capsys, tmp_path, ["--data", tmp_path / "both.csv", "--columns", MAPPING])
+    assert runs.n_episodes_ == one.n_episodes_ == 2 and runs.n_samples_ == one.n_samples_ == data.N
+    np.testing.assert_allclose(runs.base_parameters_, one.base_parameters_, rtol=1e-10,
+                               atol=1e-12 * np.abs(one.base_parameters_).max())
+
+
+@pytest.mark.parametrize("files, needle", [
+    (["run1.csv", "run1.csv", "--columns", MAPPING], "--data names .*run1.csv twice; fix: give each run once"),
+    (["data.npz", "log.parquet"], "--data mixes measured logs and robodyn's dataset files"),
+    (["run1.csv", "slow.csv", "--columns", MAPPING],
+     r"slow.csv: n = 2 joints at Tp = 0.02 s, but the first --data file .* has n = 2 at Tp = 0.01 s; "
+     r"fix: give runs of one robot, on one grid \(--resample 0.01\)"),
+])
+def test_runs_that_do_not_go_together_are_refused(planar_log, tmp_path, capsys, files, needle):
+    data = planar_log
+    robot_csv(tmp_path / "run1.csv", data.t, data.q, data.tau)
+    robot_csv(tmp_path / "slow.csv", data.t[::2], data.q[::2], data.tau[::2])  # uniform at 20 ms
+    write_parquet(tmp_path / "log.parquet", data.t, data.q, data.tau)
+    data.save(tmp_path / "data.npz")
+    paths = [tmp_path / f if f.endswith((".csv", ".npz", ".parquet")) else f for f in files]
+    code, _, err = run(capsys, ["train", "--model", "rigid-body", "--robot", "planar2", "--data", *paths,
+                                "--out", tmp_path / "m.npz"])
+    assert code == 2 and err.count("\n") == 1 and re.search(needle, err), err
+    assert not (tmp_path / "m.npz").exists()

@@ -62,4 +62,4 @@ def test_a_flag_given_twice_means_the_flag_and_an_option_given_once_is_taken(cap
     root = build_parser()
     for data in ("a.npz", "b.npz"):
         args = root.parse_args(["train", "--model", "iim", "--data", data, "--out", "m.npz"])
-        assert (args.model, args.data, args.out) == ("iim", data, "m.npz")
+        assert (args.model, args.data, args.out) == ("iim", [data], "m.npz")  # train takes several runs

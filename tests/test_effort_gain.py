@@ -7,6 +7,7 @@ are recovered, and the model's torques for the log are in the log's units.
 
 from __future__ import annotations
 
+import re
 import warnings
 from pathlib import Path
 
@@ -65,8 +66,8 @@ def test_known_gains_and_a_flipped_sign_are_recovered_with_one_warning_per_joint
         warnings.simplefilter("always")
         model = RigidBody(robot=arm, **PAPER).fit(recorded.slice(0, cut))
     said = [str(w.message) for w in caught if issubclass(w.category, EffortGainWarning)]
-    assert len(said) == 2 and "shoulder" in said[0] and "elbow" in said[1] and "negative" in said[1]
-    assert all("N.m" in s for s in said)
+    assert len(said) == 1 and "identified effort gain of joints shoulder " in said[0]  # one line for both
+    assert re.search(r"elbow -[0-9.]+ \(negative: its sign is flipped", said[0]) and "N.m" in said[0]
     np.testing.assert_allclose(model.effort_gain_, GAINS, rtol=0.03)  # a few %, the noise's order
     plain = RigidBody(robot=arm, effort_gain=False, **PAPER).fit(data.slice(0, cut))  # the unscaled fit
     scaled_error = held_out_error(model, recorded.slice(cut, data.N))
@@ -157,7 +158,7 @@ def test_the_command_line_identifies_gains_by_default_and_takes_no_effort_gain(a
     assert cli.main([*common, "--out", str(folder / "gain.npz")]) == 0
     said = capsys.readouterr()
     said = said.out + said.err
-    assert "identified effort gain" in said and said.count("joint elbow") == 1  # one warning per joint
+    assert said.count("identified effort gain") == 1 and "identified effort gain of joints shoulder " in said  # one line
     np.testing.assert_allclose(rd.load_model(folder / "gain.npz").effort_gain_, GAINS, rtol=1e-6)
     assert cli.main([*common, "--no-effort-gain", "--out", str(folder / "off.npz")]) == 0
     np.testing.assert_array_equal(rd.load_model(folder / "off.npz").effort_gain_, [1.0, 1.0])

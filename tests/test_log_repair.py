@@ -17,7 +17,7 @@ from test_logs import MAPPING, TP, robot_csv, signals, write_csv, write_parquet
 
 from robodyn.errors import DataError
 from robodyn.logs import LogWarning, load_log, read_log
-from robodyn.logs.repair import REORDER_STEPS, WRAP_TOLERANCE
+from robodyn.logs.repair import REORDER_ROWS, WRAP_TOLERANCE
 
 
 def _rows(t, q, tau):
@@ -117,9 +117,12 @@ def test_rows_written_out_of_order_are_sorted(tmp_path):
     for k in (10, 57, 120):
         order[[k, k + 1]] = order[[k + 1, k]]  # a message written one step late
     order[[150, 152]] = order[[152, 150]]  # two steps late
-    robot_csv(tmp_path / "late.csv", t[order], q[order], tau[order], extra=False)
-    robot_csv(tmp_path / "clean.csv", t, q, tau, extra=False)
-    with pytest.warns(LogWarning, match=r"5 rows were out of time order \(the stamps go back by 10 ms at most, "
+    order[[180, 181]] = order[[181, 180]]
+    stamps = t.copy()
+    stamps[181:] += 0.5  # a gap after row 180: the row written late across it steps back 0.51 s
+    robot_csv(tmp_path / "late.csv", stamps[order], q[order], tau[order], extra=False)
+    robot_csv(tmp_path / "clean.csv", stamps, q, tau, extra=False)
+    with pytest.warns(LogWarning, match=r"6 rows were out of time order \(the stamps go back by 510 ms at most, "
                                         "messages written late\\): the rows were sorted by their stamps"):
         mended = load_log(tmp_path / "late.csv", mapping=MAPPING)[0]
     clean = load_log(tmp_path / "clean.csv", mapping=MAPPING)[0]
@@ -136,10 +139,14 @@ def test_a_clock_reset_is_refused_not_sorted(tmp_path):
     with pytest.raises(DataError, match=r"time goes back at sample 100 .* a clock that was reset; fix: split the log"):
         load_log(tmp_path / "reset.csv", mapping=MAPPING)
     late = t.copy()
-    late[[50, 51]] = t[51] + (REORDER_STEPS + 0.5) * TP, t[51]  # one stamp 4 steps in the future: not a late row
+    late[50] = t[50] + (REORDER_ROWS + 1.5) * TP  # its place in time order is 11 rows on: not a row written late
     robot_csv(tmp_path / "far.csv", late, q, tau, extra=False)
     with pytest.raises(DataError, match="time goes back at sample 51"):
         load_log(tmp_path / "far.csv", mapping=MAPPING)
+    late[50] = t[50] + (REORDER_ROWS + 0.5) * TP  # 10 rows on: sorted
+    robot_csv(tmp_path / "near.csv", late, q, tau, extra=False)
+    with pytest.warns(LogWarning, match="1 row was out of time order"):
+        load_log(tmp_path / "near.csv", mapping=MAPPING, resample=TP)  # sorted, the row is off the grid
 
 
 def _wrap(angle):

@@ -12,6 +12,10 @@ episodes, resampling) and their episodes are joined into one dataset that keeps 
 boundaries (:func:`robodyn.data.join_episodes`). Warnings are printed as
 ``robodyn: warning: ...`` lines on standard error.
 
+``train`` takes several files, ``--data RUN1 RUN2 ...`` (the runs of one robot, all logs or all
+datasets): their episodes are joined as a log's are, each file read as one is (``--window`` on
+its own clock), the later ones onto the first one's grid.
+
 Validation (``train``): ``--val FILE`` (any of the above), or a split of ``--data`` by time
 (``--val-fraction F``: the last F of every episode; ``--val-window START:END``: that part of
 the log's own time) or by episode (``--val-episodes I,J``: indices, negative from the end,
@@ -41,7 +45,7 @@ from .robot import check_joint_order
 from .values import positive_float
 
 __all__ = ["add_log_options", "add_split_options", "is_bag", "is_log", "load_data", "load_model_and_data",
-           "load_training_data", "log_samples"]
+           "load_runs", "load_training_data", "log_samples"]
 
 #: Suffixes that are always logs (never robodyn datasets).
 _LOG_ONLY = (".parquet", ".pq", ".db3", ".mcap")
@@ -155,7 +159,7 @@ def load_data(path: str, args, *, model=None, window: str | None = None):
                 raise DataError(f"{str(exc).split('; fix:')[0]}; fix: give robodyn's header t,q1..qn,tau1..taun, "
                                 f"or map the log's columns, e.g. {_COLUMNS_EXAMPLE}") from None
             raise
-        return finish(dataset_episodes(data, args), args, window, model=model)
+        return finish(dataset_episodes(data, args, path), args, window, model=model)
     from ..logs import load_log  # deferred: numpy, kept out of the CLI's start
 
     resample = _resample(args.resample)
@@ -175,6 +179,7 @@ def load_data(path: str, args, *, model=None, window: str | None = None):
             # onto the model's grid to evaluate or predict, onto its own 'auto' grid to train
             caught.clear()
             episodes, where = _load_on_grid(load_log, path, grid, options)
+            where = where.replace("the model's grid", getattr(model, "grid_label", "the model's grid"))
             print(f"robodyn: note: {Path(path).name[:60]} is not uniform: resampled onto {where}, "
                   f"Tp = {episodes[0].Tp:g} s (--resample TP to choose another)", file=sys.stderr)
     _print_warnings(caught, args)
@@ -273,6 +278,35 @@ def _episode_choice(text: str, count: int) -> list:
     return out
 
 
+class _Grid:
+    """The first training file's grid, which the others are read onto (as a model's, :func:`load_data`)."""
+
+    grid_label = "the first --data file's grid"
+
+    def __init__(self, Tp: float) -> None:
+        self.Tp_ = Tp
+
+
+def load_runs(paths: list[str], args, *, window: str | None = None):
+    """``train --data A B ...``: every file's episodes (each file read as :func:`load_data` reads
+    one, ``--window`` on its own clock) in one Dataset, the later files on the first one's grid
+    (resampled or decimated as ``evaluate`` reads a log for a model)."""
+    first = load_data(paths[0], args, window=window)
+    if len(paths) == 1:
+        return first
+    from ..data import join_episodes  # deferred: numpy, kept out of the CLI's start
+
+    episodes = first.episodes()
+    for path in paths[1:]:
+        more = load_data(path, args, model=_Grid(first.Tp), window=window)
+        if more.n != first.n or abs(more.Tp - first.Tp) > 1e-6 * first.Tp:
+            raise SettingsError(f"{str(path)[:80]}: n = {more.n} joints at Tp = {more.Tp:g} s, but the first --data "
+                                f"file {str(paths[0])[:80]} has n = {first.n} at Tp = {first.Tp:g} s; fix: give runs of "
+                                f"one robot, on one grid (--resample {first.Tp:g})")
+        episodes += more.episodes()
+    return join_episodes(episodes)
+
+
 def load_training_data(args):
     """The training data and the validation data (or None) of ``train``."""
     from ..data import join_episodes  # deferred: numpy, kept out of the CLI's start
@@ -285,9 +319,10 @@ def load_training_data(args):
     from .logdata import check_windows  # deferred: numpy, kept out of the CLI's start
 
     check_windows(args)
-    data = load_data(args.data, args)
+    paths = getattr(args, "data_paths", None) or [args.data]
+    data = load_runs(paths, args)
     if val_window is not None:
-        return data, load_data(args.data, args, window=val_window)
+        return data, load_runs(paths, args, window=val_window)
     if fraction is None and chosen is None:
         return data, (load_data(args.val, args) if args.val else None)
     from ..logs import split  # deferred: numpy, kept out of the CLI's start

@@ -20,7 +20,7 @@ from ..errors import SettingsError
 __all__ = ["check_windows", "dataset_episodes", "finish"]
 
 
-def dataset_episodes(data, args) -> list:
+def dataset_episodes(data, args, path: str | None = None) -> list:
     """A dataset file's episodes, with ``--effort-joints`` applied (the others' τ set to 0.0)."""
     from ..logs.resolve import effort_indices  # deferred: scipy.linalg, scipy.optimize, scipy.interpolate (robodyn.logs.resolve), only for this verb
 
@@ -30,7 +30,7 @@ def dataset_episodes(data, args) -> list:
         return episodes
     labels = data.meta.get("joints")
     labels = labels if isinstance(labels, list) and len(labels) == data.n else [f"q{j + 1}" for j in range(data.n)]
-    effort = list(effort_indices(names, labels, str(args.data)[:80]))
+    effort = list(effort_indices(names, labels, str(args.data if path is None else path)[:80]))
     out = []
     for e in episodes:
         tau = np.zeros_like(e.tau)

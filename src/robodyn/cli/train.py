@@ -8,11 +8,12 @@ an option not given leaves the kind's own default (:mod:`robodyn.defaults`).
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
 from .. import defaults
 from ..errors import SettingsError
 from .common import check_output, robot_from_spec
-from .data import add_log_options, add_split_options, is_bag, load_training_data
+from .data import add_log_options, add_split_options, is_bag, is_log, load_training_data
 from .effort import add_effort_options
 from .hybrid import hybrid_from_args
 from .recipe import apply_log_recipe, recipe_note
@@ -41,8 +42,9 @@ def add_train_parser(sub) -> argparse.ArgumentParser:
                             "definite inertia; lagrangian: M positive definite, Coriolis from M, gravity "
                             "from a potential (the neural kind that identifies a robot without its URDF); hybrid: "
                             "rigid-body plus a bounded residual network on its torque (needs --robot)")
-    train.add_argument("--data", required=True, help="training data: a dataset (.npz, .csv) or a log "
-                                                     "(.csv with --columns, .parquet, a ROS 2 bag)")
+    train.add_argument("--data", required=True, nargs="+", metavar="PATH",
+                       help="training data: a dataset (.npz, .csv) or a log (.csv with --columns, .parquet, a ROS 2 "
+                            "bag); several runs of one robot joined as episodes: --data run1.csv run2.csv")
     train.add_argument("--val", help="validation data for early stopping (same kinds as --data)")
     add_split_options(train)
     train.add_argument("--epochs", type=integer(1, MAX_EPOCHS), default=None,
@@ -145,6 +147,7 @@ _KIND_OPTIONS = {
 
 def _make_model(args):
     """The estimator ``train`` fits, from the options (each checked against the kind)."""
+    _data_paths(args)
     from ..models import model_class  # deferred: numpy, kept out of the CLI's start
     from ..parallel import cli_n_jobs  # deferred: numpy, kept out of the CLI's start
 
@@ -206,9 +209,27 @@ def _make_model(args):
     return cls(**options)
 
 
+def _data_paths(args) -> None:
+    """``--data``'s files as ``args.data_paths`` (a list), the first as ``args.data``: each once, and
+    all logs or all of robodyn's datasets (once: the later calls find them)."""
+    if getattr(args, "data_paths", None) is not None:
+        return
+    paths = list(args.data) if isinstance(args.data, (list, tuple)) else [args.data]
+    seen = [str(Path(p).resolve()) for p in paths]
+    twice = next((p for p, key in zip(paths, seen) if seen.count(key) > 1), None)
+    if twice is not None:
+        raise SettingsError(f"--data names {str(twice)[:80]} twice; fix: give each run once")
+    kinds = {is_log(p, args) for p in paths}
+    if len(kinds) > 1:
+        raise SettingsError("--data mixes measured logs and robodyn's dataset files; fix: give runs of one kind "
+                            "(convert the datasets to logs, or the logs to datasets with robodyn's header)")
+    args.data, args.data_paths = paths[0], paths
+
+
 def cmd_train(args) -> None:
     """Fit the model ``args`` describe on ``--data`` and write it to ``--out``."""
-    check_output(args.out, (".npz",), "model files", args.data, args.val)
+    _data_paths(args)
+    check_output(args.out, (".npz",), "model files", *args.data_paths, args.val)
     from ..models.urdf_names import save_with_urdf, urdf_outside  # deferred: numpy, kept out of the CLI's start
 
     model = _make_model(args)

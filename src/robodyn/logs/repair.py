@@ -9,10 +9,11 @@ Three mends, run by :func:`robodyn.logs.read_log` on every reader's output, in t
    resampling then bridges them as it bridges a late sample); a column that holds no value
    in any row is refused instead, naming it and the fix (an effort that is not recorded
    belongs out of ``--effort-joints``).
-2. **Rows out of time order** (:func:`sort_rows`): where every step back is short (at most
-   :data:`REORDER_STEPS` median steps: messages written out of order), the rows are sorted
-   by their stamps. A longer step back is a clock that was reset, which the loader refuses
-   (:func:`robodyn.logs.resampling.clean_times`): sorting would interleave two recordings.
+2. **Rows out of time order** (:func:`sort_rows`): where every row stands within
+   :data:`REORDER_ROWS` rows of its place in time order (messages written late, also across a
+   gap), the rows are sorted by their stamps. Rows farther from their place mean a clock that
+   was reset or two recordings concatenated, which the loader refuses
+   (:func:`robodyn.logs.resampling.clean_times`): sorting would interleave them.
 3. **Angles that wrap at ±π** (:func:`unwrap_angles`): a joint whose position jumps by
    more than π between two samples, every such jump within :data:`WRAP_TOLERANCE` of a
    whole number of turns, is unwrapped (``numpy.unwrap``'s rule). No joint turns by π in one
@@ -31,10 +32,10 @@ from ..errors import DataError
 from ..io.meta import quote
 from .table import RawLog
 
-__all__ = ["drop_missing", "sort_rows", "unwrap_angles", "REORDER_STEPS", "WRAP_TOLERANCE"]
+__all__ = ["drop_missing", "sort_rows", "unwrap_angles", "REORDER_ROWS", "WRAP_TOLERANCE"]
 
-#: The longest step back, in median steps, that is read as rows written out of order.
-REORDER_STEPS = 3.5
+#: The farthest a row may stand from its place in time order, in rows, to be read as written late.
+REORDER_ROWS = 10
 #: How far from a whole number of turns a jump may be and still be read as a wrap, rad
 #: (45° in one sample: faster than any joint).
 WRAP_TOLERANCE = math.pi / 4
@@ -132,19 +133,18 @@ def sort_rows(raw: RawLog) -> RawLog:
     Returns
     -------
     RawLog
-        `raw` itself where the stamps never go back, or go back by more than
-        :data:`REORDER_STEPS` median steps somewhere (a clock reset: refused later, by the
-        loader); else the rows sorted by stamp (stable: equal stamps keep their order), ``t``
-        again from the earliest stamp, and a note.
+        `raw` itself where the stamps never go back, or where some row stands more than
+        :data:`REORDER_ROWS` rows from its place in time order (a clock reset: refused later,
+        by the loader); else the rows sorted by stamp (stable: equal stamps keep their
+        order), ``t`` again from the earliest stamp, and a note.
     """
     dt = np.diff(raw.t)
     back = dt < 0
     if not back.any():
         return raw
-    forward = dt[dt > 0]
-    if not forward.size or -float(dt.min()) > REORDER_STEPS * float(np.median(forward)):
-        return raw
     order = np.argsort(raw.t, kind="stable")
+    if np.abs(order - np.arange(len(order))).max() > REORDER_ROWS:
+        return raw
     t = raw.t[order]
     shift = float(t[0])
     count = int(back.sum())
@@ -186,7 +186,8 @@ def unwrap_angles(raw: RawLog) -> RawLog:
     for j in wrapping:
         turns = np.where(jumps[:, j], np.round(steps[:, j] / (2.0 * math.pi)), 0.0)
         q[1:, j] -= 2.0 * math.pi * np.cumsum(turns)
-        said.append(f"{labels[j]} ({int(jumps[:, j].sum())} times)")
+        count = int(jumps[:, j].sum())
+        said.append(f"{labels[j]} ({count} time{'' if count == 1 else 's'})")
     note = (f"joint(s) {', '.join(said)}: q wraps at ±π in the log (a jump of a whole turn between two samples): "
             "unwrapped")
     return replace(raw, q=q, notes=[*raw.notes, note])

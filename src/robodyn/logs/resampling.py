@@ -9,8 +9,9 @@ within 10⁻⁶·Tp of the median). This module:
 1. **Checks the stamps** (:func:`clean_times`). Repeated stamps keep the last sample of
    each run (the value in force from then on) and are counted. A stamp that goes *back*
    is refused: it means two runs were concatenated or the clock was reset, and sorting
-   would interleave them; the fix is to split the log (or sort it, if the logger writes
-   out of order). ROS bags are sorted by their reader, which knows why.
+   would interleave them; the fix is to split the log into runs (``train --data A B``).
+   Rows written a few steps late are sorted before this, by :func:`robodyn.logs.read_log`
+   (:mod:`robodyn.logs.repair`), and ROS bags by their reader, which knows why.
 2. **Splits at gaps** (:func:`split_episodes`): a step longer than ``max_gap`` (default
    :data:`GAP_STEPS` = 3.5 median steps: two missing samples are bridged, three split)
    ends an episode; an episode is never bridged across a gap. Episodes shorter than
@@ -130,7 +131,8 @@ def clean_times(t: np.ndarray, q: np.ndarray, tau: np.ndarray, *, source: str, a
         raise DataError(f"{clean_source(source)}: time goes back at sample {k} (t = {t[k - 1]:.9g} s "
                         f"then {t[k]:.9g} s, from the log's start; {back.size} such steps), further back than "
                         "rows written out of order (sorted where each step back is short): a clock "
-                        "that was reset; fix: split the log where the clock was reset")
+                        "that was reset; fix: split the log where the clock was reset (train takes the parts as "
+                        "runs: --data part1.csv part2.csv)")
     repeated = np.flatnonzero(dt == 0)
     if not repeated.size:
         return (t, q, tau, 0, *also)

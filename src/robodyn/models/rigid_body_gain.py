@@ -186,12 +186,15 @@ def alternate(factors: dict[str, np.ndarray | None], weights: np.ndarray, KS: np
 
 
 def gain_warnings(g: np.ndarray, fitted: np.ndarray, names: list[str]) -> None:
-    """One :class:`EffortGainWarning` per fitted joint whose gain is negative or more than
-    :data:`PLAUSIBLE_DECADES` decades from 1."""
-    for j in np.flatnonzero(fitted):
-        if g[j] < 0 or abs(np.log10(abs(g[j]))) > PLAUSIBLE_DECADES:
-            what = "negative: its sign is flipped against the torque" if g[j] < 0 else "far from 1"
-            warnings.warn(f"joint {names[j]}: identified effort gain {g[j]:.3g} ({what}); the model's torques are "
-                          f"N.m and the log's efforts are {g[j]:.3g} x that (predictions for the log are in its "
-                          "units); fix: none needed, or --effort-scale to give the scale, --no-effort-gain to fit "
-                          "the efforts as N.m", EffortGainWarning, stacklevel=4)
+    """One :class:`EffortGainWarning` naming every fitted joint whose gain is negative or more
+    than :data:`PLAUSIBLE_DECADES` decades from 1 (none where every gain is plausible)."""
+    odd = [j for j in np.flatnonzero(fitted) if g[j] < 0 or abs(np.log10(abs(g[j]))) > PLAUSIBLE_DECADES]
+    if not odd:
+        return
+    shown = ", ".join(f"{names[j]} {g[j]:.3g}" + (" (negative: its sign is flipped against the torque)" if g[j] < 0
+                                                  else "") for j in odd)
+    which = "joint" if len(odd) == 1 else "joints"
+    warnings.warn(f"identified effort gain of {which} {shown}, negative or far from 1: the model's torques are N.m "
+                  "and the log's efforts are the gain x that (predictions for the log are in its units); fix: none "
+                  "needed, or --effort-scale to give the scales, --no-effort-gain to fit the efforts as N.m",
+                  EffortGainWarning, stacklevel=4)
