@@ -25,7 +25,8 @@ def _rows(t, q, tau):
 
 
 def _header(n):
-    return ",".join(["time", *(f"joint{i}_pos" for i in range(1, n + 1)), *(f"joint{i}_effort" for i in range(1, n + 1))])
+    joints = range(1, n + 1)
+    return ",".join(["time", *(f"joint{i}_pos" for i in joints), *(f"joint{i}_effort" for i in joints)])
 
 
 def _load(path, **kwargs):

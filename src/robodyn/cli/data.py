@@ -279,7 +279,8 @@ def _episode_choice(text: str, count: int) -> list:
 
 
 class _Grid:
-    """The first training file's grid, which the others are read onto (as a model's, :func:`load_data`)."""
+    """The first training file's grid, which the others are read onto (as a model's grid,
+    :func:`load_data`)."""
 
     grid_label = "the first --data file's grid"
 

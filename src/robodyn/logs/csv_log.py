@@ -6,9 +6,10 @@ Format. UTF-8 text (a BOM is skipped); lines starting with ``#`` and blank lines
 skipped anywhere; the first other line is the header. The delimiter is the one of
 ``,`` ``;`` and tab that occurs most often in the header. Names may be quoted (``"time"``).
 Only the mapped columns are converted; the others may hold anything (text, empty cells,
-``#``: a ``#`` inside a row is data, not a comment), and rows may be longer than the header. Numbers are plain decimals; a
-missing value (an empty cell, ``nan``, ``NA``, ``N/A``, ``null``, ``None``; :data:`MISSING`) is read
-as NaN, and the rows that hold one are dropped with a note (:mod:`robodyn.logs.repair`).
+``#``: a ``#`` inside a row is data, not a comment), and rows may be longer than the header.
+Numbers are plain decimals; a missing value (an empty cell, ``nan``, ``NA``, ``N/A``, ``null``,
+``None``; :data:`MISSING`) is read as NaN, and the rows that hold one are dropped with a note
+(:mod:`robodyn.logs.repair`).
 
 Time. Numbers are parsed as float64 and the first stamp is subtracted afterwards, so Unix
 times keep about 0.25 µs (seconds) or 256 ns (nanoseconds since the epoch); that is below

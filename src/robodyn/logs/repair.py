@@ -123,7 +123,7 @@ def _refuse_empty_columns(blocks: list[tuple[str, np.ndarray, str]], source: str
 
 
 def sort_rows(raw: RawLog) -> RawLog:
-    """The log's rows in time order, where they are out of it by short steps only.
+    """The log's rows in time order, where each stands within :data:`REORDER_ROWS` rows of its place.
 
     Parameters
     ----------
@@ -148,8 +148,9 @@ def sort_rows(raw: RawLog) -> RawLog:
     t = raw.t[order]
     shift = float(t[0])
     count = int(back.sum())
-    note = (f"{'1 row was' if count == 1 else f'{count} rows were'} out of time order (the stamps go back by {-1e3 * float(dt.min()):.3g} ms "
-            "at most, messages written late): the rows were sorted by their stamps")
+    rows = "1 row was" if count == 1 else f"{count} rows were"
+    note = (f"{rows} out of time order (the stamps go back by {-1e3 * float(dt.min()):.3g} ms at most, messages "
+            "written late): the rows were sorted by their stamps")
     return replace(raw, t=t - shift, t0=raw.t0 + shift, q=raw.q[order], tau=raw.tau[order],
                    qd=None if raw.qd is None else raw.qd[order], notes=[*raw.notes, note])
 
