@@ -16,7 +16,7 @@ from test_cli_logs import fit_from_cli, planar_log, run  # noqa: F401 (fixture)
 from test_logs import MAPPING, TP, robot_csv, signals, write_csv, write_parquet
 
 from robodyn.errors import DataError
-from robodyn.logs import LogWarning, load_log, read_log
+from robodyn.logs import LogWarning, check_plausibility, load_log, read_log
 from robodyn.logs.repair import REORDER_ROWS, WRAP_TOLERANCE
 
 
@@ -173,7 +173,8 @@ def test_a_jump_that_is_not_a_whole_turn_is_left_and_warned(tmp_path):
     q = q.copy()
     q[60:, 0] += 2.0 * math.pi - 1.5 * WRAP_TOLERANCE  # a glitch, not a wrap
     robot_csv(tmp_path / "glitch.csv", t, q, tau, extra=False)
-    with pytest.warns(LogWarning, match="joint joint1_pos: q jumps by more than π between samples 59 and 60"):
+    with pytest.warns(LogWarning, match=r"joint joint1_pos: q jumps by more than π between samples 59 and 60 "
+                                        r"\(1 time\); not by a whole turn: check the joint's column"):
         raw = read_log(tmp_path / "glitch.csv", mapping=MAPPING)
         load_log(tmp_path / "glitch.csv", mapping=MAPPING)
     np.testing.assert_array_equal(raw.q, q)
@@ -197,3 +198,11 @@ def test_the_command_line_trains_on_a_mended_log_as_on_the_clean_one(planar_log,
     # the same rows, q the same to rounding (q mod 2π, unwrapped, is q to 1e-15): the same fit
     np.testing.assert_allclose(mended.base_parameters_, clean.base_parameters_, rtol=1e-9,
                                atol=1e-9 * np.abs(clean.base_parameters_).max())
+
+
+def test_the_plausibility_check_on_arrays_names_a_wrap_as_such():
+    t, q, _ = signals(100)
+    q = q.copy()
+    q[:, 2] = _wrap(q[:, 2] + 2.9)  # it crosses π: a whole turn, what load_log unwraps before the check
+    said = check_plausibility(q, names=["a", "b", "c"], source="x")
+    assert any("joint c: q jumps by more than π" in s and "it wraps at ±π: unwrap it" in s for s in said), said

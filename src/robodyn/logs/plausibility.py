@@ -16,8 +16,10 @@ refuses nothing, because each pattern has honest exceptions:
 - **Joints that do not move**: a whole motion range below :data:`MIN_SPAN` (0.1°). A
   joint held still cannot be identified; a log in radians read as degrees is the other
   explanation.
-- **Wrapped angles**: a step between samples larger than π (a continuous joint logged in
-  (−π, π]); the fix is ``numpy.unwrap``.
+- **Jumps**: a step between samples larger than π. A whole turn (within
+  :data:`~robodyn.logs.repair.WRAP_TOLERANCE`) is an angle that wraps at ±π, which
+  :func:`robodyn.logs.load_log` unwraps before this check; another jump is a glitch,
+  another joint's column, or another unit.
 - **Time in another unit than the one declared** (:func:`check_time_unit`): a median step
   of :data:`SLOW_STEP` or more (no robot's logger is that slow; a Unix time in ms or ns
   read as s is) names the units that would give a logger's step, 0.1–100 ms. A log that is
@@ -36,6 +38,8 @@ from collections.abc import Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike
+
+from .repair import WRAP_TOLERANCE
 
 __all__ = ["check_plausibility", "check_time_unit", "MAX_SPAN", "MIN_SPAN", "LIMIT_MARGIN", "MOSTLY_ZERO",
            "SLOW_STEP"]
@@ -171,10 +175,13 @@ def check_plausibility(q: ArrayLike, tau: ArrayLike | None = None, *, degrees: b
     if len(q) > 1:
         jumps = np.abs(np.diff(q, axis=0)) > math.pi
         for j in np.flatnonzero(jumps.any(axis=0)):
-            k = int(np.argmax(jumps[:, j])) + 1
+            k, count = int(np.argmax(jumps[:, j])) + 1, int(jumps[:, j].sum())
+            step = np.diff(q[:, j])[jumps[:, j]]
+            turns = np.abs(step - 2.0 * math.pi * np.round(step / (2.0 * math.pi))) <= WRAP_TOLERANCE
+            what = ("it wraps at ±π: unwrap it (numpy.unwrap; load_log does)" if turns.all() else
+                    "not by a whole turn: check the joint's column and its unit")
             out.append(f"{source}: joint {names[j]}: q jumps by more than π between samples {k - 1} "
-                       f"and {k} ({int(jumps[:, j].sum())} times); if it wraps at ±π, unwrap it "
-                       "(numpy.unwrap) before identification")
+                       f"and {k} ({count} time{'' if count == 1 else 's'}); {what}")
     if tau is not None:
         out += _dead_torques(np.asarray(tau, dtype=float), names, source,
                              range(n) if effort is None else effort)
