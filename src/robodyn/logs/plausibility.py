@@ -172,19 +172,28 @@ def check_plausibility(q: ArrayLike, tau: ArrayLike | None = None, *, degrees: b
                           "check the joint order and the robot model")
                 out.append(f"{source}: joint {names[j]}: q reaches [{low[j]:.4g}, {high[j]:.4g}] rad, "
                            f"beyond its limits [{lo[j]:.4g}, {hi[j]:.4g}] rad; {advice}")
-    if len(q) > 1:
-        jumps = np.abs(np.diff(q, axis=0)) > math.pi
-        for j in np.flatnonzero(jumps.any(axis=0)):
-            k, count = int(np.argmax(jumps[:, j])) + 1, int(jumps[:, j].sum())
-            step = np.diff(q[:, j])[jumps[:, j]]
-            turns = np.abs(step - 2.0 * math.pi * np.round(step / (2.0 * math.pi))) <= WRAP_TOLERANCE
-            what = ("it wraps at ±π: unwrap it (numpy.unwrap; load_log does)" if turns.all() else
-                    "not by a whole turn: check the joint's column and its unit")
-            out.append(f"{source}: joint {names[j]}: q jumps by more than π between samples {k - 1} "
-                       f"and {k} ({count} time{'' if count == 1 else 's'}); {what}")
+    out += _jumps(q, names, source)
     if tau is not None:
         out += _dead_torques(np.asarray(tau, dtype=float), names, source,
                              range(n) if effort is None else effort)
+    return out
+
+
+def _jumps(q: np.ndarray, names: Sequence[str], source: str) -> list[str]:
+    """The jump warnings (see the module docstring): one per joint whose q steps by more than π."""
+    if len(q) < 2:
+        return []
+    steps = np.diff(q, axis=0)
+    jumps = np.abs(steps) > math.pi
+    out = []
+    for j in np.flatnonzero(jumps.any(axis=0)):
+        k, count = int(np.argmax(jumps[:, j])) + 1, int(jumps[:, j].sum())
+        step = steps[jumps[:, j], j]
+        turns = np.abs(step - 2.0 * math.pi * np.round(step / (2.0 * math.pi))) <= WRAP_TOLERANCE
+        what = ("it wraps at ±π: unwrap it (numpy.unwrap; load_log does)" if turns.all() else
+                "not by a whole turn: check the joint's column and its unit")
+        out.append(f"{source}: joint {names[j]}: q jumps by more than π between samples {k - 1} "
+                   f"and {k} ({count} time{'' if count == 1 else 's'}); {what}")
     return out
 
 
