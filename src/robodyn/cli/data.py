@@ -178,8 +178,7 @@ def load_data(path: str, args, *, model=None, window: str | None = None):
             # a log with jittery stamps is resampled by default (the jitter is reported below):
             # onto the model's grid to evaluate or predict, onto its own 'auto' grid to train
             caught.clear()
-            episodes, where = _load_on_grid(load_log, path, grid, options)
-            where = where.replace("the model's grid", getattr(model, "grid_label", "the model's grid"))
+            episodes, where = _load_on_grid(load_log, path, grid, options, getattr(model, "grid_label", None))
             print(f"robodyn: note: {Path(path).name[:60]} is not uniform: resampled onto {where}, "
                   f"Tp = {episodes[0].Tp:g} s (--resample TP to choose another)", file=sys.stderr)
     _print_warnings(caught, args)
@@ -231,14 +230,16 @@ def log_samples(path: str, args, model=None):
     return raw.t + raw.t0, raw.tau
 
 
-def _load_on_grid(load_log, path: str, grid: float | None, options: dict) -> tuple[list, str]:
-    """A non-uniform log resampled onto the model's grid ``grid`` (s), or onto its own
-    'auto' grid where ``grid`` is None (train) or coarser than the log (a model trained on
-    decimated data: :func:`robodyn.cli.logdata.finish` decimates it to the model's Tp)."""
+def _load_on_grid(load_log, path: str, grid: float | None, options: dict,
+                  label: str | None = None) -> tuple[list, str]:
+    """A non-uniform log resampled onto the model's grid ``grid`` (s; ``label`` names it, default
+    "the model's grid"), or onto its own 'auto' grid where ``grid`` is None (train) or coarser
+    than the log (a model trained on decimated data: :func:`robodyn.cli.logdata.finish`
+    decimates it to the model's Tp)."""
     if grid is None:
         return load_log(path, resample="auto", **options), "its own grid ('auto')"
     try:
-        return load_log(path, resample=grid, **options), "the model's grid"
+        return load_log(path, resample=grid, **options), label or "the model's grid"
     except SettingsError as exc:
         if "coarser than the log" not in str(exc):
             raise
@@ -295,15 +296,15 @@ def load_runs(paths: list[str], args, *, window: str | None = None):
     first = load_data(paths[0], args, window=window)
     if len(paths) == 1:
         return first
-    from ..data import join_episodes  # deferred: numpy, kept out of the CLI's start
+    from ..data import UNIFORM_RTOL, join_episodes  # deferred: numpy, kept out of the CLI's start
 
     episodes = first.episodes()
     for path in paths[1:]:
         more = load_data(path, args, model=_Grid(first.Tp), window=window)
-        if more.n != first.n or abs(more.Tp - first.Tp) > 1e-6 * first.Tp:
-            raise SettingsError(f"{str(path)[:80]}: n = {more.n} joints at Tp = {more.Tp:g} s, but the first --data "
-                                f"file {str(paths[0])[:80]} has n = {first.n} at Tp = {first.Tp:g} s; fix: give runs of "
-                                f"one robot, on one grid (--resample {first.Tp:g})")
+        if more.n != first.n or abs(more.Tp - first.Tp) > UNIFORM_RTOL * first.Tp:  # join_episodes' rule
+            raise SettingsError(f"{str(path)[:80]}: n = {more.n} joints at Tp = {more.Tp:g} s, but the first "
+                                f"--data file {str(paths[0])[:80]} has n = {first.n} at Tp = {first.Tp:g} s; fix: "
+                                f"give runs of one robot, on one grid (--resample {first.Tp:g})")
         episodes += more.episodes()
     return join_episodes(episodes)
 

@@ -39,7 +39,7 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .repair import WRAP_TOLERANCE
+from .repair import whole_turns
 
 __all__ = ["check_plausibility", "check_time_unit", "MAX_SPAN", "MIN_SPAN", "LIMIT_MARGIN", "MOSTLY_ZERO",
            "SLOW_STEP"]
@@ -188,9 +188,8 @@ def _jumps(q: np.ndarray, names: Sequence[str], source: str) -> list[str]:
     out = []
     for j in np.flatnonzero(jumps.any(axis=0)):
         k, count = int(np.argmax(jumps[:, j])) + 1, int(jumps[:, j].sum())
-        step = steps[jumps[:, j], j]
-        turns = np.abs(step - 2.0 * math.pi * np.round(step / (2.0 * math.pi))) <= WRAP_TOLERANCE
-        what = ("it wraps at ±π: unwrap it (numpy.unwrap; load_log does)" if turns.all() else
+        wraps = whole_turns(steps[jumps[:, j], j]).all()
+        what = ("it wraps at ±π: unwrap it (numpy.unwrap; load_log does)" if wraps else
                 "not by a whole turn: check the joint's column and its unit")
         out.append(f"{source}: joint {names[j]}: q jumps by more than π between samples {k - 1} "
                    f"and {k} ({count} time{'' if count == 1 else 's'}); {what}")

@@ -32,7 +32,7 @@ from ..errors import DataError
 from ..io.meta import quote
 from .table import RawLog
 
-__all__ = ["drop_missing", "sort_rows", "unwrap_angles", "REORDER_ROWS", "WRAP_TOLERANCE"]
+__all__ = ["drop_missing", "sort_rows", "unwrap_angles", "whole_turns", "REORDER_ROWS", "WRAP_TOLERANCE"]
 
 #: The farthest a row may stand from its place in time order, in rows, to be read as written late.
 REORDER_ROWS = 10
@@ -82,10 +82,15 @@ def drop_missing(raw: RawLog, source: str) -> RawLog:
     rows = "1 row" if dropped == 1 else f"{dropped} rows"
     note = (f"{rows} ({100.0 * dropped / len(bad):.2g} %) miss a value (NaN, inf, an empty cell or a "
             f"null) in {shown}: they were dropped, and the resampling bridges them")
-    t = raw.t[keep]
+    return _rows(raw, keep, note)
+
+
+def _rows(raw: RawLog, rows: np.ndarray, note: str) -> RawLog:
+    """``raw`` with only ``rows`` (a mask or an order), ``t`` again from the first of them, and ``note``."""
+    t = raw.t[rows]
     shift = float(t[0])
-    return replace(raw, t=t - shift, t0=raw.t0 + shift, q=raw.q[keep], tau=raw.tau[keep],
-                   qd=None if raw.qd is None else raw.qd[keep], notes=[*raw.notes, note])
+    return replace(raw, t=t - shift, t0=raw.t0 + shift, q=raw.q[rows], tau=raw.tau[rows],
+                   qd=None if raw.qd is None else raw.qd[rows], notes=[*raw.notes, note])
 
 
 def _blocks(raw: RawLog) -> list[tuple[str, np.ndarray, str]]:
@@ -145,14 +150,10 @@ def sort_rows(raw: RawLog) -> RawLog:
     order = np.argsort(raw.t, kind="stable")
     if np.abs(order - np.arange(len(order))).max() > REORDER_ROWS:
         return raw
-    t = raw.t[order]
-    shift = float(t[0])
     count = int(back.sum())
     rows = "1 row was" if count == 1 else f"{count} rows were"
-    note = (f"{rows} out of time order (the stamps go back by {-1e3 * float(dt.min()):.3g} ms at most, messages "
-            "written late): the rows were sorted by their stamps")
-    return replace(raw, t=t - shift, t0=raw.t0 + shift, q=raw.q[order], tau=raw.tau[order],
-                   qd=None if raw.qd is None else raw.qd[order], notes=[*raw.notes, note])
+    return _rows(raw, order, f"{rows} out of time order (the stamps go back by {-1e3 * float(dt.min()):.3g} ms at "
+                             "most, messages written late): the rows were sorted by their stamps")
 
 
 def unwrap_angles(raw: RawLog) -> RawLog:
@@ -173,12 +174,7 @@ def unwrap_angles(raw: RawLog) -> RawLog:
         return raw
     steps = np.diff(raw.q, axis=0)
     jumps = np.abs(steps) > math.pi
-    wrapping = []
-    for j in np.flatnonzero(jumps.any(axis=0)):
-        jump = steps[jumps[:, j], j]
-        turns = np.round(jump / (2.0 * math.pi))
-        if np.all(np.abs(jump - 2.0 * math.pi * turns) <= WRAP_TOLERANCE):
-            wrapping.append(int(j))
+    wrapping = [int(j) for j in np.flatnonzero(jumps.any(axis=0)) if whole_turns(steps[jumps[:, j], j]).all()]
     if not wrapping:
         return raw
     q = raw.q.copy()
@@ -192,3 +188,8 @@ def unwrap_angles(raw: RawLog) -> RawLog:
     note = (f"joint(s) {', '.join(said)}: q wraps at ±π in the log (a jump of a whole turn between two samples): "
             "unwrapped")
     return replace(raw, q=q, notes=[*raw.notes, note])
+
+
+def whole_turns(steps: np.ndarray) -> np.ndarray:
+    """Which of ``steps`` (rad) are within :data:`WRAP_TOLERANCE` of a whole number of turns, bool."""
+    return np.abs(steps - 2.0 * math.pi * np.round(steps / (2.0 * math.pi))) <= WRAP_TOLERANCE

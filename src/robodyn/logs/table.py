@@ -1,4 +1,4 @@
-"""What a log reader returns, :class:`RawLog`, and the checks every reader shares.
+"""What a log reader returns, :class:`RawLog`, and where its time counts from (:func:`first_stamp`).
 
 Units: ``t`` in s, ``q`` in rad, ``tau`` in N·m (already converted by the mapping).
 
@@ -16,8 +16,6 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import DataError
-from ..io.meta import clean_source, quote
 
 __all__ = ["RawLog", "first_stamp", "MAX_SAMPLES"]
 
