@@ -9,6 +9,13 @@ penalty) and the Gauss–Newton normal equations ``JᵀJ + ρI``, ``Jᵀe + ρw`
 weights. A subclass gives :meth:`~ChunkedProblem.residuals`, :meth:`~ChunkedProblem._penalty`
 and the indices of its decayed weights; ``n_problems`` is 1 (B = 1 for the batched LM).
 
+``gram_dtype`` is the precision of the products JᵀJ (float64 by default). With float32 the
+product runs at twice the rate and half the memory traffic, while Jᵀe, the loss and every
+sum over chunks stay float64: the LM's step is then the Gauss–Newton step of a normal
+matrix accurate to ~1e-6 of its norm (the Gauss–Newton matrix is itself an approximation
+of the Hessian), and each step is still accepted or rejected on the float64 loss. A chunk
+whose float32 product is not finite (entries beyond float32's range) is formed in float64.
+
 :func:`by_chunks` is the models' chunked evaluation of a continuous interface (M(q) and
 the like over many states).
 """
@@ -47,6 +54,8 @@ class ChunkedProblem:
     """
 
     n_problems = 1
+    #: precision of the products JᵀJ (see the module); Jᵀe and the sums are always float64
+    gram_dtype: type = np.float64
 
     @staticmethod
     def _chunk_rows(rows: int, chunk_size: int) -> list[slice]:
@@ -75,7 +84,7 @@ class ChunkedProblem:
         for part in self.parts:
             e, J = self.residuals(w[0], part, True)
             J2 = J.reshape(-1, P)
-            jtj += J2.T @ J2  # BLAS syrk-like: the product of an array with its own transpose
+            jtj += self._gram(J2)
             jte += J2.T @ e.ravel()
             sse += float(np.sum(e * e))
             del J, J2
@@ -85,3 +94,13 @@ class ChunkedProblem:
             jte[index] += self.ridge * w[0, index]
             sse += self._penalty(w[0])
         return jtj[None], jte[None], np.array([sse / self.count])
+
+    def _gram(self, J: np.ndarray) -> np.ndarray:
+        """JᵀJ (P, P) of one chunk's J (rows, P), in ``gram_dtype`` where it is finite."""
+        if self.gram_dtype is not np.float64:
+            low = J.astype(self.gram_dtype)
+            with np.errstate(over="ignore", invalid="ignore"):
+                gram = low.T @ low  # BLAS syrk: the product of an array with its own transpose
+            if np.isfinite(gram).all():
+                return gram
+        return J.T @ J

@@ -92,7 +92,14 @@ class CoupledProblem(ChunkedProblem):
     (``mask``): Tikhonov rows ``√(decay·K·n/P_net) w_net`` in the least-squares problem, so
     JᵀJ gains ``decay·K·n/P_net`` on those diagonal entries (weight decay, as MATLAB's
     ``msereg`` performance).
+
+    JᵀJ is formed in float32 (:mod:`.chunked_problem`): it is most of an epoch's work. On
+    the README's Lagrangian case (52 episodes, stride 4, P = 1032, seeds 0–2) that took the
+    fit from 75–101 s to 49–68 s of CPU, with the held-out skill and torque error equal to
+    about 1 % of their values (``benchmarks/README.md``).
     """
+
+    gram_dtype = np.float32
 
     def __init__(self, model: "NeuralModel", signals: EpisodeSignals, chunk_size: int,
                  decay: float = 0.0, mask: np.ndarray | None = None):
