@@ -76,6 +76,19 @@ def test_weight_decay_normal_equations_are_the_penalised_loss_derivatives(short)
     assert not extra[~mask].any()
 
 
+@pytest.mark.parametrize("cls", [PDNIIM, PDIIM])
+def test_inertia_and_bias_equal_inertia_and_bias(cls, short):
+    model = _perturbed(cls, short, hidden=(3,), hidden_bias=(3,))
+    rng = np.random.default_rng(4)
+    q, qd = rng.uniform(-2, 2, (6, 2)), rng.uniform(-1, 1, (6, 2))
+    M, h = model.inertia_and_bias(q, qd)
+    np.testing.assert_array_equal(M, model.inertia(q))
+    np.testing.assert_array_equal(h, model.bias(q, qd))
+    M1, h1 = model.inertia_and_bias(q[2], qd[2])
+    np.testing.assert_array_equal(M1, model.inertia(q[2]))
+    np.testing.assert_array_equal(h1, model.bias(q[2], qd[2]))
+
+
 def test_quadratic_cotangent_is_the_derivative_of_L_Lt_x():
     rng = np.random.default_rng(2)
     L, x = np.tril(rng.standard_normal((3, 4, 4))), rng.standard_normal((3, 4))

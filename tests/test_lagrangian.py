@@ -61,6 +61,27 @@ def states():
     return rng.uniform(-np.pi, np.pi, (20, 2)), rng.uniform(-2, 2, (20, 2))
 
 
+def test_inertia_and_bias_is_inertia_and_bias_from_one_evaluation(model, states, monkeypatch):
+    """The plant's per-step call: M and bias bit for bit as apart, the networks run once."""
+    from robodyn.protocols import ModelPlant
+
+    q, qd = states
+    M, h = model.inertia_and_bias(q, qd)
+    np.testing.assert_array_equal(M, model.inertia(q))
+    np.testing.assert_array_equal(h, model.bias(q, qd))
+    M1, h1 = model.inertia_and_bias(q[3], qd[3])
+    assert M1.shape == (2, 2) and h1.shape == (2,)
+    np.testing.assert_array_equal(M1, model.inertia(q[3]))
+    np.testing.assert_array_equal(h1, model.bias(q[3], qd[3]))
+    calls = []
+    terms = model._terms
+    monkeypatch.setattr(model, "_terms", lambda *a: calls.append(1) or terms(*a))
+    tau = np.array([0.3, -0.2])
+    qdd = ModelPlant(model).forward_dynamics(q[3], qd[3], tau)
+    assert len(calls) == 1
+    np.testing.assert_allclose(M1 @ qdd + h1, tau, rtol=1e-12, atol=1e-12)
+
+
 def test_inertia_is_symmetric_positive_definite_and_its_derivative_exact(model, states):
     q, qd = states
     M = model.inertia(q)

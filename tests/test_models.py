@@ -77,6 +77,24 @@ def test_iim_prediction_is_eq13(planar_data, fitted):
     np.testing.assert_allclose(model.inertia(q[1:-1]) @ Mbar, np.broadcast_to(np.eye(2), Mbar.shape), atol=1e-8)
 
 
+@pytest.mark.parametrize("kind", ["NIIM", "IIM"])
+def test_continuous_form_is_the_discrete_one_at_the_backward_difference(planar_data, fitted, kind):
+    """H(q, q̇) from q(k−1) = q − Tp·q̇ (IIM: M = M̄⁻¹, H = −M̄⁻¹ P), and inertia_and_bias
+    gives inertia and bias bit for bit from one pass of the networks."""
+    _, _, test = planar_data
+    model = fitted[kind]
+    q, qd = test.q[5:40], (test.q[6:41] - test.q[4:39]) / (2 * test.Tp)
+    F, g = model._matrix(q), model.discrete_bias(q, q - model.Tp_ * qd)
+    M, H = (F, g) if kind == "NIIM" else (np.linalg.pinv(F), -np.einsum("kij,kj->ki", np.linalg.pinv(F), g))
+    both = model.inertia_and_bias(q, qd)
+    for got in (both, (model.inertia(q), model.bias(q, qd))):
+        np.testing.assert_array_equal(got[0], M)
+        np.testing.assert_array_equal(got[1], H)
+    one = model.inertia_and_bias(q[3], qd[3])
+    np.testing.assert_array_equal(one[0], M[3])
+    np.testing.assert_array_equal(one[1], H[3])
+
+
 def test_same_seed_same_model_other_seed_other_model(planar_data):
     _, train, _ = planar_data
     a = rd.NIIM(seed=3, epochs=5, progress=False).fit(train)

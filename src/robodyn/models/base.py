@@ -204,6 +204,11 @@ class IdentifiedModel:
                                 f"or (N, {self.n_}) for N states")
         return np.atleast_2d(a), a.ndim == 1
 
+    def inertia_and_bias(self, q: Any, qd: Any) -> tuple[np.ndarray, np.ndarray]:
+        """``(inertia(q), bias(q, qd))``: what a plant needs at each step. Kinds that compute
+        both from one evaluation of their networks override this."""
+        return self.inertia(q), self.bias(q, qd)
+
     def inverse_inertia(self, q: Any) -> np.ndarray:
         """M(q)⁻¹, (N, n, n) for q (N, n) or (n, n) for q (n,); pseudo-inverse where singular."""
         return np.linalg.pinv(self.inertia(q))

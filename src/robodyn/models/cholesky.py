@@ -241,3 +241,11 @@ class PDIIM(_CholeskyModel):
         p, _ = self._bias_field(q, qd)
         H = -np.linalg.solve(Mbar, p[..., None])[..., 0]
         return H[0] if single else H
+
+    def inertia_and_bias(self, q: Any, qd: Any) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`inertia` and :meth:`bias` together, with M̄(q) evaluated once (not three times)."""
+        Mbar, single = self._field_matrix(q)
+        p, _ = self._bias_field(q, qd)
+        M = np.linalg.inv(Mbar)
+        H = -np.linalg.solve(Mbar, p[..., None])[..., 0]
+        return (M[0], H[0]) if single else (M, H)

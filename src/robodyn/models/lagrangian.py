@@ -300,6 +300,21 @@ class Lagrangian(NeuralModel):
         """bias(q, q̇) = C(q, q̇) q̇ + G(q) + f(q̇), N·m (friction included: τ = M q̈ + bias)."""
         return self._at(q, qd, lambda t, _: t["c"] + t["G"] + t["f"])
 
+    def inertia_and_bias(self, q: Any, qd: Any) -> tuple[np.ndarray, np.ndarray]:
+        """M(q) and bias(q, q̇) from one evaluation of the networks (what a plant needs at each
+        step): equal to :meth:`inertia` and :meth:`bias`, at half their cost."""
+        states, velocities, single = self._pair(q, qd)
+        n = states.shape[1]
+
+        def both(sl: slice) -> np.ndarray:
+            t = self._terms(self.weights_, states[sl], velocities[sl])
+            M = self.field_.matrix(t["fac"].L, t["D"])
+            return np.concatenate([M.reshape(len(M), n * n), t["c"] + t["G"] + t["f"]], axis=1)
+
+        out = self._by_chunks(both, len(states))
+        M, h = out[:, : n * n].reshape(-1, n, n), out[:, n * n:]
+        return (M[0], h[0]) if single else (M, h)
+
     def forward_dynamics(self, q: Any, qd: Any, tau: Any) -> np.ndarray:
         """q̈ = M⁻¹ (τ − H(q, q̇)), (N, n) or (n,) rad/s² (M is positive definite: always solvable)."""
         states, velocities, single = self._pair(q, qd)

@@ -222,6 +222,16 @@ class StructuredModel(StructuredFiles, IdentifiedModel):
         _, g = self._components(states, previous)
         return g[0] if single else g
 
+    def inertia_and_bias(self, q: Any, qd: Any) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`inertia` and :meth:`bias` from one pass of the networks (a plant's step)."""
+        states, single = self._as_states(q)
+        velocities, _ = self._as_states(qd, "qd")
+        M, H = self._components(states, states - self.Tp_ * velocities)
+        if self.kind == "IIM":  # M = M̄⁻¹ (pseudo-inverse where singular), H = −M̄⁻¹ P
+            M = np.linalg.pinv(M)
+            H = -np.einsum("kij,kj->ki", M, H)
+        return (M[0], H[0]) if single else (M, H)
+
     def condition_number(self, q: Any) -> np.ndarray:
         """2-norm condition number of the identified matrix at each q, (N,)."""
         states, _ = self._as_states(q)
@@ -312,10 +322,7 @@ class NIIM(StructuredModel):
 
     def bias(self, q: Any, qd: Any) -> np.ndarray:
         """Continuous-time H(q, q̇) = H_NN(q, q − Tp·q̇), N·m; q, q̇ (n,) or (N, n)."""
-        states, single = self._as_states(q)
-        velocities, _ = self._as_states(qd, "qd")
-        H = self.discrete_bias(states, states - self.Tp_ * velocities)
-        return H[0] if single else H
+        return self.inertia_and_bias(q, qd)[1]
 
     def predict_gamma(self, dataset: Dataset) -> np.ndarray:
         """γ_NN solving ``M_NN(k) γ = τ(k) − H_NN(k)`` per sample.
@@ -376,11 +383,7 @@ class IIM(StructuredModel):
 
     def bias(self, q: Any, qd: Any) -> np.ndarray:
         """Continuous-time H(q, q̇) = −M̄(q)⁻¹ P_NN(q, q − Tp·q̇), N·m; q, q̇ (n,) or (N, n)."""
-        states, single = self._as_states(q)
-        velocities, _ = self._as_states(qd, "qd")
-        P = self.discrete_bias(states, states - self.Tp_ * velocities)
-        H = -np.einsum("kij,kj->ki", self.inertia(states), P)
-        return H[0] if single else H
+        return self.inertia_and_bias(q, qd)[1]
 
     def predict_gamma(self, dataset: Dataset) -> np.ndarray:
         s = self._signals(dataset)

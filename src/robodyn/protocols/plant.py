@@ -3,7 +3,8 @@
 Units: time in s, q in rad, q̇ in rad/s, q̈ in rad/s², τ in N·m, M in kg·m².
 
 :class:`ModelPlant` makes anything with the controller interface of an identified model
-(``inertia(q)``, ``bias(q, qd)``, ``n_``) a plant for :func:`robodyn.simulate`:
+(``inertia(q)``, ``bias(q, qd)``, ``n_``; ``inertia_and_bias(q, qd)`` where a model computes
+both at once) a plant for :func:`robodyn.simulate`:
 ``q̈ = M(q)⁻¹ (τ − bias(q, q̇))``. A model's M may be singular or indefinite; where it
 cannot be solved the acceleration is NaN, ``simulate`` then raises
 :class:`~robodyn.errors.SimulationError`, and :func:`run` reports that as divergence with
@@ -62,13 +63,16 @@ class ModelPlant:
         self.n = int(n)
         self._inertia = model.inertia
         self._bias = model.bias
+        both = getattr(model, "inertia_and_bias", None)
+        self._both = both if callable(both) else (lambda q, qd: (self._inertia(q), self._bias(q, qd)))
 
     def forward_dynamics(self, q: Any, qd: Any, tau: Any) -> np.ndarray:
         """q̈ (n,) or (N, n) rad/s² from q (rad), q̇ (rad/s), τ (N·m) of one shape; NaN where
         M(q) cannot be solved."""
         if type(q) is np.ndarray and q.ndim == 1 and q.dtype == np.float64:  # simulate's case
             try:  # LAPACK's dgesv directly: half the call overhead of np.linalg.solve
-                _, _, qdd, info = dgesv(self._inertia(q), tau - self._bias(q, qd))
+                M, bias = self._both(q, qd)
+                _, _, qdd, info = dgesv(M, tau - bias)
             except (np.linalg.LinAlgError, FloatingPointError):
                 info = 1
             return qdd if info == 0 else np.full(self.n, np.nan)
@@ -76,8 +80,8 @@ class ModelPlant:
         if q.ndim == 1:
             return self.forward_dynamics(np.ascontiguousarray(q), qd, tau)
         try:
-            M = self._inertia(q)
-            rhs = tau - self._bias(q, qd)
+            M, bias = self._both(q, qd)
+            rhs = tau - bias
         except (np.linalg.LinAlgError, FloatingPointError):
             return np.full(q.shape, np.nan)
         try:
