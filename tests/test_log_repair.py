@@ -61,6 +61,32 @@ def test_a_text_cell_is_still_refused_with_its_line_and_column(tmp_path):
         read_log(tmp_path / "log.csv", mapping=MAPPING)
 
 
+def test_a_semicolon_file_with_decimal_commas_reads_as_the_plain_one(tmp_path):
+    """A European spreadsheet's export: ';' between cells, ',' as the decimal point."""
+    t, q, tau = signals(40)
+    rows = _rows(t, q, tau)
+    rows[7][2] = ""  # and a missing cell, on the same slow path
+    write_csv(tmp_path / "plain.csv", _header(3), rows)
+    european = ["".join(_header(3).replace(",", ";"))]
+    european += [";".join(repr(v).replace(".", ",") if isinstance(v, float) else str(v) for v in row) for row in rows]
+    (tmp_path / "comma.csv").write_text("\n".join(european) + "\n", encoding="utf-8")
+    comma, plain = read_log(tmp_path / "comma.csv", mapping=MAPPING), read_log(tmp_path / "plain.csv", mapping=MAPPING)
+    for a, b in ((comma.t, plain.t), (comma.q, plain.q), (comma.tau, plain.tau)):
+        np.testing.assert_array_equal(a, b)
+    assert "read ',' as the decimal point (the file is ';'-separated)" in comma.notes
+    assert not any("decimal" in note for note in plain.notes)
+    # a thousands separator is not a decimal comma: refused, named
+    european[5] = european[5].replace(";", ";1.234,", 1)
+    (tmp_path / "thousands.csv").write_text("\n".join(european) + "\n", encoding="utf-8")
+    with pytest.raises(DataError, match=r"line 6, column 'joint1_pos': cannot read '1.234,"):
+        read_log(tmp_path / "thousands.csv", mapping=MAPPING)
+    # in a ','-separated file a comma splits cells, as ever: a quoted '1,5' is refused
+    rows[3][1] = '"1,5"'
+    write_csv(tmp_path / "quoted.csv", _header(3), rows)
+    with pytest.raises(DataError, match=r"line 5, column 'joint1_pos': cannot read '1,5'"):
+        read_log(tmp_path / "quoted.csv", mapping=MAPPING)
+
+
 def test_a_column_without_any_value_is_refused_with_the_fix(tmp_path):
     t, q, tau = signals(40)
     rows = _rows(t, q, tau)

@@ -7,7 +7,8 @@ skipped anywhere; the first other line is the header. The delimiter is the one o
 ``,`` ``;`` and tab that occurs most often in the header. Names may be quoted (``"time"``).
 Only the mapped columns are converted; the others may hold anything (text, empty cells,
 ``#``: a ``#`` inside a row is data, not a comment), and rows may be longer than the header.
-Numbers are plain decimals; a missing value (an empty cell, ``nan``, ``NA``, ``N/A``, ``null``,
+Numbers are plain decimals; in a ``;``-separated file (a European spreadsheet's export) a
+``,`` decimal point is read too, with a note. A missing value (an empty cell, ``nan``, ``NA``, ``N/A``, ``null``,
 ``None``; :data:`MISSING`) is read as NaN, and the rows that hold one are dropped with a note
 (:mod:`robodyn.logs.repair`).
 
@@ -34,6 +35,7 @@ import csv
 import math
 import os
 import warnings
+from dataclasses import replace
 from pathlib import Path
 from typing import IO
 
@@ -123,7 +125,7 @@ def _diagnose(path: Path, source: str, delimiter: str, header_line: int, names: 
             for j in cols.indices:
                 cell = cells[j].strip()
                 try:
-                    _cell(cell)
+                    _cell(cell, decimal_comma=delimiter == ";")
                 except ValueError:
                     shown = "an empty cell" if not cell else quote(cell)
                     return DataError(f"{source}: line {lineno}, column {quote(names[j])}: cannot "
@@ -133,27 +135,40 @@ def _diagnose(path: Path, source: str, delimiter: str, header_line: int, names: 
                      "numbers, one value per header column")
 
 
-def _cell(text: str) -> float:
-    """A mapped cell as a number; a missing value (:data:`MISSING`) as NaN."""
+def _cell(text: str, decimal_comma: bool = False) -> float:
+    """A mapped cell as a number; a missing value (:data:`MISSING`) as NaN; with
+    ``decimal_comma``, one ``,`` in a cell without ``.`` is its decimal point."""
     text = text.strip()
     if text.lower() in MISSING:
         return math.nan
     if "_" in text:  # float() accepts '1_0'; numpy does not
         raise ValueError(text)
+    if decimal_comma and text.count(",") == 1 and "." not in text:
+        text = text.replace(",", ".")
     return float(text)
 
 
-def _read_with_missing(path: Path, source: str, cols: ResolvedColumns) -> np.ndarray | None:
+def _read_with_missing(path: Path, source: str, cols: ResolvedColumns) -> tuple[np.ndarray | None, bool]:
     """The mapped columns read again, a cell per Python call, with missing values as NaN (the
-    rows that hold them are dropped later, :func:`robodyn.logs.repair.drop_missing`); None
-    where some cell is neither a number nor missing (then :func:`_diagnose` names it)."""
+    rows that hold them are dropped later, :func:`robodyn.logs.repair.drop_missing`) and, in a
+    ``;``-separated file, decimal commas; None where some cell is neither a number nor missing
+    (then :func:`_diagnose` names it). The flag says whether a decimal comma was read."""
+    commas = False
+
+    def convert(text: str) -> float:
+        nonlocal commas
+        if decimal_comma and "," in text:
+            commas = True
+        return _cell(text, decimal_comma)
+
     with open(path, encoding="utf-8-sig", newline="") as f:
         _, delimiter, _ = _header(f, source)
+        decimal_comma = delimiter == ";"
         try:
             return np.loadtxt(_data_lines(f), delimiter=delimiter, usecols=cols.indices, dtype=np.float64,
-                              comments=None, quotechar='"', ndmin=2, converters=_cell)
+                              comments=None, quotechar='"', ndmin=2, converters=convert), commas
         except ValueError:
-            return None
+            return None, False
 
 
 def _data_lines(f: IO[str]):
@@ -192,6 +207,7 @@ def read_csv_log(path: str | os.PathLike[str], mapping: ColumnMapping, *, joints
     """
     p = Path(path)
     source = clean_source(path)
+    notes: list[str] = []
     try:
         with _open(p, source) as f:
             names, delimiter, header_line = _header(f, source)
@@ -207,7 +223,9 @@ def read_csv_log(path: str | os.PathLike[str], mapping: ColumnMapping, *, joints
                 raise DataError(f"{source}: not enough memory for the log's rows; fix: split the log, "
                                 "or free memory") from None
             except ValueError:
-                table = _read_with_missing(p, source, cols)
+                table, commas = _read_with_missing(p, source, cols)
+                if commas:
+                    notes.append("read ',' as the decimal point (the file is ';'-separated)")
                 if table is None:
                     raise _diagnose(p, source, delimiter, header_line, names, cols) from None
     except UnicodeDecodeError as exc:
@@ -217,7 +235,7 @@ def read_csv_log(path: str | os.PathLike[str], mapping: ColumnMapping, *, joints
                         "one row per sample")
     if table.shape[0] > MAX_SAMPLES:
         raise DataError(f"{source}: more than {MAX_SAMPLES} rows; fix: split the log")
-    return _raw_log(table, cols, mapping, source)
+    return replace(_raw_log(table, cols, mapping, source), notes=notes)
 
 
 def _raw_log(table: np.ndarray, cols: ResolvedColumns, mapping: ColumnMapping, source: str) -> RawLog:
