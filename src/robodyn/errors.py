@@ -77,7 +77,7 @@ class NotFittedError(RobodynError, ValueError, AttributeError):
 def is_fitted(model: Any) -> bool:
     """True once an estimator holds learned state: an attribute ending in ``_`` (scikit-learn's rule)."""
     learned = getattr(model, "__dict__", {})
-    if "n_" in learned:  # every fitted kind sets n_: the common answer without the scan (hot in simulations)
+    if "n_" in learned:  # every fitted kind sets n_: the answer without the scan (called per RK4 stage)
         return True
     return any(name.endswith("_") and not name.startswith("__") for name in learned)
 

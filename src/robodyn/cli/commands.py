@@ -82,7 +82,7 @@ def cmd_export(args) -> None:
 
 
 def cmd_reproduce(args) -> None:
-    """The paper's whole run into ``--out`` (an hour: see the README)."""
+    """The paper's whole run into ``--out`` (minutes: see the README)."""
     from ..parallel import cli_n_jobs, on_scheduler  # deferred: numpy, kept out of the CLI's start
     from ..reproduction.beyond import BeyondSettings  # deferred: numpy, kept out of the CLI's start
     from ..reproduction.reproduce import ReproductionSettings, reproduce  # deferred: numpy, kept out of the CLI's start

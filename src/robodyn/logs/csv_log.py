@@ -8,9 +8,9 @@ skipped anywhere; the first other line is the header. The delimiter is the one o
 Only the mapped columns are converted; the others may hold anything (text, empty cells,
 ``#``: a ``#`` inside a row is data, not a comment), and rows may be longer than the header.
 Numbers are plain decimals; in a ``;``-separated file (a European spreadsheet's export) a
-``,`` decimal point is read too, with a note. A missing value (an empty cell, ``nan``, ``NA``, ``N/A``, ``null``,
-``None``; :data:`MISSING`) is read as NaN, and the rows that hold one are dropped with a note
-(:mod:`robodyn.logs.repair`).
+``,`` decimal point is read too, with a note. A missing value (an empty cell, ``nan``, ``NA``,
+``N/A``, ``null``, ``None``; :data:`MISSING`) is read as NaN, and the rows that hold one are
+dropped with a note (:mod:`robodyn.logs.repair`).
 
 Time. Numbers are parsed as float64 and the first stamp is subtracted afterwards, so Unix
 times keep about 0.25 µs (seconds) or 256 ns (nanoseconds since the epoch); that is below
@@ -35,7 +35,6 @@ import csv
 import math
 import os
 import warnings
-from dataclasses import replace
 from pathlib import Path
 from typing import IO
 
@@ -154,16 +153,15 @@ def _read_with_missing(path: Path, source: str, cols: ResolvedColumns) -> tuple[
     ``;``-separated file, decimal commas; None where some cell is neither a number nor missing
     (then :func:`_diagnose` names it). The flag says whether a decimal comma was read."""
     commas = False
-
-    def convert(text: str) -> float:
-        nonlocal commas
-        if decimal_comma and "," in text:
-            commas = True
-        return _cell(text, decimal_comma)
-
     with open(path, encoding="utf-8-sig", newline="") as f:
         _, delimiter, _ = _header(f, source)
         decimal_comma = delimiter == ";"
+
+        def convert(text: str) -> float:
+            nonlocal commas
+            commas = commas or (decimal_comma and "," in text)
+            return _cell(text, decimal_comma)
+
         try:
             return np.loadtxt(_data_lines(f), delimiter=delimiter, usecols=cols.indices, dtype=np.float64,
                               comments=None, quotechar='"', ndmin=2, converters=convert), commas
@@ -235,11 +233,12 @@ def read_csv_log(path: str | os.PathLike[str], mapping: ColumnMapping, *, joints
                         "one row per sample")
     if table.shape[0] > MAX_SAMPLES:
         raise DataError(f"{source}: more than {MAX_SAMPLES} rows; fix: split the log")
-    return replace(_raw_log(table, cols, mapping, source), notes=notes)
+    return _raw_log(table, cols, mapping, notes)
 
 
-def _raw_log(table: np.ndarray, cols: ResolvedColumns, mapping: ColumnMapping, source: str) -> RawLog:
-    """The RawLog of the mapped columns read (t, q, τ of the effort joints, q̇), in SI."""
+def _raw_log(table: np.ndarray, cols: ResolvedColumns, mapping: ColumnMapping, notes: list[str]) -> RawLog:
+    """The RawLog of the mapped columns read (t, q, τ of the effort joints, q̇), in SI, with the
+    reader's notes."""
     n, m = cols.n, len(cols.tau)
     if cols.t is None:  # no time column: the row numbers, which the reader scales by the rows' period
         t_file, values = np.arange(len(table), dtype=np.float64), table
@@ -261,4 +260,4 @@ def _raw_log(table: np.ndarray, cols: ResolvedColumns, mapping: ColumnMapping, s
                   columns={role: list(names_) for role, names_ in cols.names.items()},
                   meta={"format": "csv", "mapping": mapping.describe(),
                         **({"joints": list(cols.joints)} if cols.joints is not None else {})},
-                  qd=qd, effort=cols.effort)
+                  qd=qd, effort=cols.effort, notes=list(notes))

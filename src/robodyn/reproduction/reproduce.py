@@ -161,15 +161,14 @@ def reproduce(settings: ReproductionSettings, out_dir, *, progress: bool | None 
     return outcome
 
 
-#: Each stage's share of a default run's time on 2 cores (the estimate of what is left:
-#: :mod:`robodyn.reproduction.stages`); issue 21 measured the paper part at 2 min 16 s of 64 min.
-#: The paper's stages other than the training as measured for issue 20 (``--seeds 1
-#: --no-beyond``: 3 s, 9 s of training, 1 s of figures, 0.5 s of writing), in the same units.
-_PAPER_STAGES = (("paper: simulate train and test, score the floors", 0.2),
-                 ("paper: train NIIM and IIM", 2.6), ("paper: figures", 0.1))
-_BEYOND_STAGES = (("second part: optimise two excitations", 3.0), ("second part: simulate", 1.5),
-                  ("second part: floors (the true robot, every protocol)", 0.5), ("second part: fit and evaluate", 91.0))
-_LAST_STAGE = (("write results.json, report.md and figures", 0.05),)
+#: Each stage's share, in percent, of a default run's time on 2 cores (the estimate of what is
+#: left: :mod:`robodyn.reproduction.stages`), as measured on a quiet machine on 2026-12-25:
+#: 2 s, 26 s, 1 s; 7 s, 3 s, 5 s, 321 s; 1 s of 365 s.
+_PAPER_STAGES = (("paper: simulate train and test, score the floors", 0.6),
+                 ("paper: train NIIM and IIM", 7.1), ("paper: figures", 0.3))
+_BEYOND_STAGES = (("second part: optimise two excitations", 1.9), ("second part: simulate", 0.8),
+                  ("second part: floors (the true robot, every protocol)", 1.4), ("second part: fit and evaluate", 87.6))
+_LAST_STAGE = (("write results.json, report.md and figures", 0.3),)
 #: The seeds of a default run, whose training the share above is
 _DEFAULT_SEEDS = ReproductionSettings().seeds
 

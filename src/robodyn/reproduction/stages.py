@@ -1,6 +1,6 @@
 """One line per stage of a long command, for a log file (no terminal, so no progress bar).
 
-``robodyn reproduce`` runs for about an hour with its second part; where stderr is not a
+``robodyn reproduce`` runs for minutes with its second part; where stderr is not a
 terminal its progress bars are off, and these lines say what runs, how long it has run
 and roughly how long is left::
 
