@@ -87,6 +87,51 @@ def test_a_semicolon_file_with_decimal_commas_reads_as_the_plain_one(tmp_path):
         read_log(tmp_path / "quoted.csv", mapping=MAPPING)
 
 
+def _dated(rows, stamp):
+    """The rows with their time cell written by ``stamp(seconds)``."""
+    return [[stamp(row[0]), *row[1:]] for row in rows]
+
+
+def test_date_time_stamps_read_as_seconds(tmp_path):
+    """pandas writes a datetime index as '2024-05-01 12:00:00.123456': read to the µs, in s."""
+    from datetime import datetime, timedelta, timezone
+
+    t, q, tau = signals(60)
+    t = t + 0.0004 * np.sin(np.arange(60))  # jittered stamps, µs and below
+    rows = _rows(t, q, tau)
+    start = datetime(2024, 5, 1, 12, 0, 0)
+
+    def naive(seconds):
+        return (start + timedelta(seconds=seconds)).isoformat(sep=" ", timespec="microseconds")
+
+    write_csv(tmp_path / "dates.csv", _header(3), _dated(rows, naive))
+    # one zone written two ways on alternate rows ('Z' and its offset +02:00 two hours on): the same instants
+    zoned = [[(start + timedelta(seconds=r[0], hours=2 * (k % 2))).isoformat(timespec="microseconds")
+              + ("+02:00" if k % 2 else "Z"), *r[1:]] for k, r in enumerate(rows)]
+    write_csv(tmp_path / "zoned.csv", _header(3), zoned)
+    write_csv(tmp_path / "plain.csv", _header(3), rows)
+    plain = read_log(tmp_path / "plain.csv", mapping=MAPPING)
+    for name, mapping in (("dates.csv", MAPPING), ("zoned.csv", MAPPING.replace("t=time", "t=time:ms"))):
+        dated = read_log(tmp_path / name, mapping=mapping)
+        np.testing.assert_allclose(dated.t, plain.t, rtol=0, atol=1e-6)  # the file holds µs
+        np.testing.assert_array_equal(dated.q, plain.q)
+        np.testing.assert_array_equal(dated.tau, plain.tau)
+        assert any("holds date-times: read in s (UTC where no zone is given), the mapping's t unit not used"
+                   in note for note in dated.notes)
+    assert dated.t0 == pytest.approx(datetime(2024, 5, 1, 12, tzinfo=timezone.utc).timestamp() + t[0], abs=1e-6)
+    assert not any("date-times" in note for note in plain.notes)
+    mixed = _dated(rows, naive)
+    mixed[10][0] = repr(float(t[10]))
+    write_csv(tmp_path / "mixed.csv", _header(3), mixed)
+    with pytest.raises(DataError, match="the time column 'time' holds both numbers and date-times"):
+        read_log(tmp_path / "mixed.csv", mapping=MAPPING)
+    broken = _dated(rows, naive)
+    broken[20][2] = "n.a."
+    write_csv(tmp_path / "broken.csv", _header(3), broken)
+    with pytest.raises(DataError, match=r"line 22, column 'joint2_pos': cannot read 'n.a.'"):
+        read_log(tmp_path / "broken.csv", mapping=MAPPING)
+
+
 def test_a_column_without_any_value_is_refused_with_the_fix(tmp_path):
     t, q, tau = signals(40)
     rows = _rows(t, q, tau)

@@ -15,7 +15,10 @@ dropped with a note (:mod:`robodyn.logs.repair`).
 Time. Numbers are parsed as float64 and the first stamp is subtracted afterwards, so Unix
 times keep about 0.25 µs (seconds) or 256 ns (nanoseconds since the epoch); that is below
 any logger's jitter, and the grid after resampling is exact. Parquet keeps int64 stamps
-exactly.
+exactly. A time column of ISO 8601 date-times (what pandas writes for a datetime index:
+``2024-05-01 12:00:00.123456``; also with ``T``, ``Z`` or an offset such as ``+02:00``) is read
+to the microsecond, in s, with a note; a date-time without a zone counts as UTC, and the
+mapping's t unit is not used. A column that mixes numbers and date-times is refused.
 
 Speed. ``numpy.loadtxt`` with ``usecols`` (its C parser) reads 10⁶ rows × 13 columns
 (154 MB of text) in about 1.1 s with a peak of 130 MB (the arrays are 104 MB);
@@ -35,6 +38,8 @@ import csv
 import math
 import os
 import warnings
+from dataclasses import dataclass
+from datetime import datetime, timezone
 from pathlib import Path
 from typing import IO
 
@@ -45,7 +50,7 @@ from ..io.meta import clean_source, quote
 from .mapping import ColumnMapping, ResolvedColumns
 from .table import MAX_SAMPLES, RawLog, first_stamp
 
-__all__ = ["read_csv_log", "MAX_CSV_BYTES", "MAX_HEADER_CHARS", "MAX_COLUMNS", "MISSING"]
+__all__ = ["read_csv_log", "datetime_seconds", "MAX_CSV_BYTES", "MAX_HEADER_CHARS", "MAX_COLUMNS", "MISSING"]
 
 #: The largest CSV log read, bytes. A row of k mapped numbers takes at least 2k bytes, so
 #: the arrays read are at most 4 × the file's size (about 0.7 × for ``%.9g`` numbers).
@@ -126,12 +131,22 @@ def _diagnose(path: Path, source: str, delimiter: str, header_line: int, names: 
                 try:
                     _cell(cell, decimal_comma=delimiter == ";")
                 except ValueError:
+                    if j == cols.t and _is_datetime(cell):
+                        continue
                     shown = "an empty cell" if not cell else quote(cell)
                     return DataError(f"{source}: line {lineno}, column {quote(names[j])}: cannot "
                                      f"read {shown} as a number; fix: write plain decimal numbers "
                                      "('.' as the decimal point), or map another column")
     return DataError(f"{source}: the rows cannot be read as numbers; fix: write plain decimal "
                      "numbers, one value per header column")
+
+
+def _is_datetime(text: str) -> bool:
+    try:
+        datetime_seconds(text)
+    except ValueError:
+        return False
+    return True
 
 
 def _cell(text: str, decimal_comma: bool = False) -> float:
@@ -147,26 +162,63 @@ def _cell(text: str, decimal_comma: bool = False) -> float:
     return float(text)
 
 
-def _read_with_missing(path: Path, source: str, cols: ResolvedColumns) -> tuple[np.ndarray | None, bool]:
+def datetime_seconds(text: str) -> float:
+    """An ISO 8601 date-time as s since 1970-01-01 UTC (to the microsecond; no zone: UTC).
+
+    Raises ValueError for anything else."""
+    text = text.strip()
+    if not (len(text) >= 10 and text[:4].isdigit() and text[4] == "-"):  # not a number's form
+        raise ValueError(text)
+    stamp = datetime.fromisoformat(text)
+    return (stamp if stamp.tzinfo else stamp.replace(tzinfo=timezone.utc)).timestamp()
+
+
+@dataclass
+class _Reading:
+    """What the slow path met: decimal commas, and the time column's numbers and date-times."""
+
+    commas: bool = False
+    numbers: bool = False
+    dates: bool = False
+
+
+def _converters(cols: ResolvedColumns, decimal_comma: bool, seen: _Reading) -> dict:
+    """A converter per mapped column (file index): missing values, decimal commas, and for t
+    date-times too; ``seen`` records what they met."""
+    def cell(text: str) -> float:
+        seen.commas = seen.commas or (decimal_comma and "," in text)
+        return _cell(text, decimal_comma)
+
+    def stamp(text: str) -> float:
+        try:
+            value = cell(text)
+        except ValueError:
+            value, seen.dates = datetime_seconds(text), True
+            return value
+        seen.numbers = seen.numbers or math.isfinite(value)
+        return value
+
+    return {j: stamp if j == cols.t else cell for j in cols.indices}
+
+
+def _read_with_missing(path: Path, source: str, cols: ResolvedColumns) -> tuple[np.ndarray | None, _Reading]:
     """The mapped columns read again, a cell per Python call, with missing values as NaN (the
-    rows that hold them are dropped later, :func:`robodyn.logs.repair.drop_missing`) and, in a
-    ``;``-separated file, decimal commas; None where some cell is neither a number nor missing
-    (then :func:`_diagnose` names it). The flag says whether a decimal comma was read."""
-    commas = False
+    rows that hold them are dropped later, :func:`robodyn.logs.repair.drop_missing`), in a
+    ``;``-separated file decimal commas, and date-times in the time column; None where some
+    cell is none of these (then :func:`_diagnose` names it)."""
+    seen = _Reading()
     with open(path, encoding="utf-8-sig", newline="") as f:
         _, delimiter, _ = _header(f, source)
-        decimal_comma = delimiter == ";"
-
-        def convert(text: str) -> float:
-            nonlocal commas
-            commas = commas or (decimal_comma and "," in text)
-            return _cell(text, decimal_comma)
-
         try:
-            return np.loadtxt(_data_lines(f), delimiter=delimiter, usecols=cols.indices, dtype=np.float64,
-                              comments=None, quotechar='"', ndmin=2, converters=convert), commas
+            table = np.loadtxt(_data_lines(f), delimiter=delimiter, usecols=cols.indices, dtype=np.float64,
+                               comments=None, quotechar='"', ndmin=2,
+                               converters=_converters(cols, delimiter == ";", seen))
         except ValueError:
-            return None, False
+            return None, seen
+    if seen.dates and seen.numbers:
+        raise DataError(f"{source}: the time column {quote(cols.names['t'][0])} holds both numbers and "
+                        "date-times; fix: write one kind of stamp throughout")
+    return table, seen
 
 
 def _data_lines(f: IO[str]):
@@ -206,6 +258,7 @@ def read_csv_log(path: str | os.PathLike[str], mapping: ColumnMapping, *, joints
     p = Path(path)
     source = clean_source(path)
     notes: list[str] = []
+    dates = False
     try:
         with _open(p, source) as f:
             names, delimiter, header_line = _header(f, source)
@@ -221,9 +274,13 @@ def read_csv_log(path: str | os.PathLike[str], mapping: ColumnMapping, *, joints
                 raise DataError(f"{source}: not enough memory for the log's rows; fix: split the log, "
                                 "or free memory") from None
             except ValueError:
-                table, commas = _read_with_missing(p, source, cols)
-                if commas:
+                table, seen = _read_with_missing(p, source, cols)
+                if seen.commas:
                     notes.append("read ',' as the decimal point (the file is ';'-separated)")
+                if seen.dates and table is not None:
+                    dates = True
+                    notes.append(f"the time column {quote(cols.names['t'][0])} holds date-times: read in s "
+                                 "(UTC where no zone is given), the mapping's t unit not used")
                 if table is None:
                     raise _diagnose(p, source, delimiter, header_line, names, cols) from None
     except UnicodeDecodeError as exc:
@@ -233,19 +290,21 @@ def read_csv_log(path: str | os.PathLike[str], mapping: ColumnMapping, *, joints
                         "one row per sample")
     if table.shape[0] > MAX_SAMPLES:
         raise DataError(f"{source}: more than {MAX_SAMPLES} rows; fix: split the log")
-    return _raw_log(table, cols, mapping, notes)
+    return _raw_log(table, cols, mapping, notes, dates)
 
 
-def _raw_log(table: np.ndarray, cols: ResolvedColumns, mapping: ColumnMapping, notes: list[str]) -> RawLog:
+def _raw_log(table: np.ndarray, cols: ResolvedColumns, mapping: ColumnMapping, notes: list[str],
+             dates: bool = False) -> RawLog:
     """The RawLog of the mapped columns read (t, q, τ of the effort joints, q̇), in SI, with the
-    reader's notes."""
+    reader's notes; ``dates``: the time column was date-times, read in s already."""
     n, m = cols.n, len(cols.tau)
+    t_factor = 1.0 if cols.t is None or dates else cols.factors["t"]
     if cols.t is None:  # no time column: the row numbers, which the reader scales by the rows' period
         t_file, values = np.arange(len(table), dtype=np.float64), table
     else:
         t_file, values = table[:, 0], table[:, 1:]
     first = first_stamp(t_file)
-    t = (t_file - first) * (1.0 if cols.t is None else cols.factors["t"])
+    t = (t_file - first) * t_factor
     q = values[:, :n]
     if cols.effort is None:
         tau = values[:, n:n + m]
@@ -256,7 +315,7 @@ def _raw_log(table: np.ndarray, cols: ResolvedColumns, mapping: ColumnMapping, n
     for block, role in ((q, "q"), (tau, "tau"), (qd, "qd")):
         if block is not None and cols.factors[role] != 1.0:
             block *= cols.factors[role]
-    return RawLog(t=t, q=q, tau=tau, t0=0.0 if cols.t is None else first * cols.factors["t"],
+    return RawLog(t=t, q=q, tau=tau, t0=0.0 if cols.t is None else first * t_factor,
                   columns={role: list(names_) for role, names_ in cols.names.items()},
                   meta={"format": "csv", "mapping": mapping.describe(),
                         **({"joints": list(cols.joints)} if cols.joints is not None else {})},
