@@ -489,3 +489,26 @@ def test_evaluate_says_what_its_true_rows_are_on_a_measured_log(tiago, capsys):
                          JOINTS, "--columns", COLUMNS, "--effort-joints", EFFORTS, "--no-free-run")
     assert code == 0, err
     assert "torque error, true (%)" in out and "these rows are the model of --robot's URDF" in out
+
+
+def test_a_run_split_by_signal_into_files_is_named_as_such(tiago, capsys):
+    """figaroh ships its TIAGo log as one file per signal: given as several runs, the first file
+    misses the effort columns that another holds, and the refusal says what that means."""
+    folder, urdf = tiago
+    rows = TIAGO.read_text().splitlines()
+    header = rows[0].split(",")
+    parts = {"motion": lambda c: not c.endswith("_effort"), "effort": lambda c: c == "t" or c.endswith("_effort")}
+    for name, keep in parts.items():
+        cols = [j for j, c in enumerate(header) if keep(c)]
+        (folder / f"{name}.csv").write_text("\n".join(",".join(r.split(",")[j] for j in cols) for r in rows) + "\n")
+    common = ["--columns", COLUMNS, "--joints", JOINTS, "--effort-joints", EFFORTS, "--out", folder / "m.npz"]
+    code, _, err = run(capsys, "train", "--model", "rigid-body", "--robot", urdf, "--data", folder / "motion.csv",
+                       folder / "effort.csv", *common)
+    assert code == 2 and not (folder / "m.npz").exists()
+    assert ("motion.csv has no column 'torso_lift_joint_effort', which " in err
+            and "effort.csv holds: several --data files are several runs" in err and "join them by column" in err)
+    assert len(err.strip().splitlines()) == 1
+    # a column no file holds (a typo) keeps the mapping's own message
+    code, _, err = run(capsys, "train", "--model", "rigid-body", "--robot", urdf, "--data", folder / "motion.csv",
+                       folder / "effort.csv", *common[:1], COLUMNS.replace("_effort", "_efort"), *common[2:])
+    assert code == 2 and "is not in the log" in err and "split by signal" not in err

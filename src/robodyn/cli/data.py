@@ -293,9 +293,12 @@ def load_runs(paths: list[str], args, *, window: str | None = None):
     """``train --data A B ...``: every file's episodes (each file read as :func:`load_data` reads
     one, ``--window`` on its own clock) in one Dataset, the later files on the first one's grid
     (resampled or decimated as ``evaluate`` reads a log for a model)."""
-    first = load_data(paths[0], args, window=window)
     if len(paths) == 1:
-        return first
+        return load_data(paths[0], args, window=window)
+    try:
+        first = load_data(paths[0], args, window=window)
+    except DataError as error:
+        raise _split_run(error, paths) from None
     from ..data import UNIFORM_RTOL, join_episodes  # deferred: numpy, kept out of the CLI's start
 
     episodes = first.episodes()
@@ -307,6 +310,28 @@ def load_runs(paths: list[str], args, *, window: str | None = None):
                                 f"give runs of one robot, on one grid (--resample {first.Tp:g})")
         episodes += more.episodes()
     return join_episodes(episodes)
+
+
+def _split_run(error: Exception, paths: list[str]) -> Exception:
+    """The error of the first of several --data files, or, where it misses a mapped column that
+    another file holds, what that means: one run split by signal into files."""
+    from ..io.messages import quote  # deferred: only this refusal needs it
+    from ..logs.csv_log import header_names  # deferred: numpy, kept out of the CLI's start
+    from ..logs.resolve import MissingColumnError  # deferred: numpy, kept out of the CLI's start
+
+    if not isinstance(error, MissingColumnError):
+        return error
+    for path in paths[1:]:
+        try:
+            holds = error.column in header_names(path)
+        except (DataError, OSError, UnicodeDecodeError):
+            continue
+        if holds:
+            return DataError(f"{str(paths[0])[:80]} has no column {quote(error.column)}, which "
+                             f"{str(path)[:80]} holds: several --data files are several runs, each with every "
+                             "mapped column; fix: if the files are one run split by signal, join them by column "
+                             "first (docs/real_robots.md: paste -d, A <(cut -d, -f2- B) > run.csv)")
+    return error
 
 
 def load_training_data(args):

@@ -50,7 +50,7 @@ from ..io.meta import clean_source, quote
 from .mapping import ColumnMapping, ResolvedColumns
 from .table import MAX_SAMPLES, RawLog, first_stamp
 
-__all__ = ["read_csv_log", "datetime_seconds", "MAX_CSV_BYTES", "MAX_HEADER_CHARS", "MAX_COLUMNS", "MISSING"]
+__all__ = ["read_csv_log", "datetime_seconds", "header_names", "MAX_CSV_BYTES", "MAX_HEADER_CHARS", "MAX_COLUMNS", "MISSING"]
 
 #: The largest CSV log read, bytes. A row of k mapped numbers takes at least 2k bytes, so
 #: the arrays read are at most 4 × the file's size (about 0.7 × for ``%.9g`` numbers).
@@ -110,6 +110,14 @@ def _header(f: IO[str], source: str) -> tuple[list[str], str, int]:
         raise DataError(f"{source}: the header (line {lineno}) has {len(names)} columns, more than "
                         f"{MAX_COLUMNS}; fix: export only the columns the log needs")
     return [name.strip() for name in names], delimiter, lineno
+
+
+def header_names(path: str | os.PathLike[str]) -> list[str]:
+    """The column names of a CSV log's header (DataError where it has none)."""
+    p = Path(path)
+    source = clean_source(path)
+    with _open(p, source) as f:
+        return _header(f, source)[0]
 
 
 def _diagnose(path: Path, source: str, delimiter: str, header_line: int, names: list[str],

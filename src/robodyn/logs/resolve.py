@@ -23,7 +23,7 @@ from typing import Any
 from ..errors import DataError, SettingsError
 from ..io.meta import clean_source, quote
 
-__all__ = ["ResolvedColumns", "effort_indices", "placeholder", "resolve_columns", "shown_names", "NAME", "MAX_JOINTS",
+__all__ = ["MissingColumnError", "ResolvedColumns", "effort_indices", "placeholder", "resolve_columns", "shown_names", "NAME", "MAX_JOINTS",
            "SHOWN_NAMES"]
 
 #: The placeholder for a joint's name.
@@ -159,6 +159,14 @@ def _check_roles(names: Sequence[str], roles: tuple[tuple[str, tuple[int, ...]],
             used[j] = role
 
 
+class MissingColumnError(DataError):
+    """A column the mapping names is not in the log's header; ``column`` is its name."""
+
+    def __init__(self, message: str, column: str):
+        super().__init__(message)
+        self.column = column
+
+
 class _Header:
     """A log's header as a mapping reads it: where each name stands, and the joints a
     ``{name}`` pattern found (``labels``; the names given, if any)."""
@@ -176,8 +184,8 @@ class _Header:
 
     def index(self, name: str, role: str) -> int:
         if name not in self.where:
-            raise DataError(f"{self.src}: the mapping's {role} column {quote(name)} is not in the log "
-                            f"(columns found: {self.found}); fix: {self.hint}")
+            raise MissingColumnError(f"{self.src}: the mapping's {role} column {quote(name)} is not in the log "
+                                     f"(columns found: {self.found}); fix: {self.hint}", name)
         if len(self.where[name]) > 1:
             a, b = self.where[name][:2]
             raise DataError(f"{self.src}: column {quote(name)} appears twice in the header (columns "
