@@ -29,6 +29,13 @@ def _header(n):
     return ",".join(["time", *(f"joint{i}_pos" for i in joints), *(f"joint{i}_effort" for i in joints)])
 
 
+def _refused(path, rows, match):
+    """Rows written as a CSV log of three joints at ``path``, whose reading is refused with ``match``."""
+    write_csv(path, _header(3), rows)
+    with pytest.raises(DataError, match=match):
+        read_log(path, mapping=MAPPING)
+
+
 def _load(path, **kwargs):
     return load_log(path, mapping=MAPPING, resample=TP, **kwargs)[0]
 
@@ -56,9 +63,7 @@ def test_a_text_cell_is_still_refused_with_its_line_and_column(tmp_path):
     t, q, tau = signals(30)
     rows = _rows(t, q, tau)
     rows[3][1], rows[9][4] = "", "n.a."
-    write_csv(tmp_path / "log.csv", _header(3), rows)
-    with pytest.raises(DataError, match=r"line 11, column 'joint1_effort': cannot read 'n.a.' as a number"):
-        read_log(tmp_path / "log.csv", mapping=MAPPING)
+    _refused(tmp_path / "log.csv", rows, r"line 11, column 'joint1_effort': cannot read 'n.a.' as a number")
 
 
 def test_a_semicolon_file_with_decimal_commas_reads_as_the_plain_one(tmp_path):
@@ -67,7 +72,7 @@ def test_a_semicolon_file_with_decimal_commas_reads_as_the_plain_one(tmp_path):
     rows = _rows(t, q, tau)
     rows[7][2] = ""  # and a missing cell, on the same slow path
     write_csv(tmp_path / "plain.csv", _header(3), rows)
-    european = ["".join(_header(3).replace(",", ";"))]
+    european = [_header(3).replace(",", ";")]
     european += [";".join(repr(v).replace(".", ",") if isinstance(v, float) else str(v) for v in row) for row in rows]
     (tmp_path / "comma.csv").write_text("\n".join(european) + "\n", encoding="utf-8")
     comma, plain = read_log(tmp_path / "comma.csv", mapping=MAPPING), read_log(tmp_path / "plain.csv", mapping=MAPPING)
@@ -82,9 +87,7 @@ def test_a_semicolon_file_with_decimal_commas_reads_as_the_plain_one(tmp_path):
         read_log(tmp_path / "thousands.csv", mapping=MAPPING)
     # in a ','-separated file a comma splits cells, as ever: a quoted '1,5' is refused
     rows[3][1] = '"1,5"'
-    write_csv(tmp_path / "quoted.csv", _header(3), rows)
-    with pytest.raises(DataError, match=r"line 5, column 'joint1_pos': cannot read '1,5'"):
-        read_log(tmp_path / "quoted.csv", mapping=MAPPING)
+    _refused(tmp_path / "quoted.csv", rows, r"line 5, column 'joint1_pos': cannot read '1,5'")
 
 
 def _dated(rows, stamp):
@@ -122,14 +125,10 @@ def test_date_time_stamps_read_as_seconds(tmp_path):
     assert not any("date-times" in note for note in plain.notes)
     mixed = _dated(rows, naive)
     mixed[10][0] = repr(float(t[10]))
-    write_csv(tmp_path / "mixed.csv", _header(3), mixed)
-    with pytest.raises(DataError, match="the time column 'time' holds both numbers and date-times"):
-        read_log(tmp_path / "mixed.csv", mapping=MAPPING)
+    _refused(tmp_path / "mixed.csv", mixed, "the time column 'time' holds both numbers and date-times")
     broken = _dated(rows, naive)
     broken[20][2] = "n.a."
-    write_csv(tmp_path / "broken.csv", _header(3), broken)
-    with pytest.raises(DataError, match=r"line 22, column 'joint2_pos': cannot read 'n.a.'"):
-        read_log(tmp_path / "broken.csv", mapping=MAPPING)
+    _refused(tmp_path / "broken.csv", broken, r"line 22, column 'joint2_pos': cannot read 'n.a.'")
 
 
 def test_a_column_without_any_value_is_refused_with_the_fix(tmp_path):

@@ -237,10 +237,7 @@ class PDIIM(_CholeskyModel):
 
     def bias(self, q: Any, qd: Any) -> np.ndarray:
         """H(q, q̇) = −M̄(q)⁻¹ p(q, q̇), N·m."""
-        Mbar, single = self._field_matrix(q)
-        p, _ = self._bias_field(q, qd)
-        H = -np.linalg.solve(Mbar, p[..., None])[..., 0]
-        return H[0] if single else H
+        return self.inertia_and_bias(q, qd)[1]
 
     def inertia_and_bias(self, q: Any, qd: Any) -> tuple[np.ndarray, np.ndarray]:
         """:meth:`inertia` and :meth:`bias` together, with M̄(q) evaluated once (not three times)."""

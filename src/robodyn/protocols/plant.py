@@ -61,10 +61,8 @@ class ModelPlant:
                                 f"got {type(model).__name__}; fix: fit the model or load it with rd.load_model")
         self.model = model
         self.n = int(n)
-        self._inertia = model.inertia
-        self._bias = model.bias
-        both = getattr(model, "inertia_and_bias", None)
-        self._both = both if callable(both) else (lambda q, qd: (self._inertia(q), self._bias(q, qd)))
+        both = getattr(model, "inertia_and_bias", None)  # models have it; a robot gives the two apart
+        self._both = both if callable(both) else (lambda q, qd: (model.inertia(q), model.bias(q, qd)))
 
     def forward_dynamics(self, q: Any, qd: Any, tau: Any) -> np.ndarray:
         """q̈ (n,) or (N, n) rad/s² from q (rad), q̇ (rad/s), τ (N·m) of one shape; NaN where
